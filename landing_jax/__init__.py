@@ -1,0 +1,19 @@
+"""landing_jax: differentiable, vectorised landing-gear dynamics on still and moving decks."""
+
+from ._aircraft import GRAVITY_FT_S2 as GRAVITY_FT_S2
+from ._aircraft import TRICYCLE as TRICYCLE
+from ._aircraft import Aircraft as Aircraft
+from ._aircraft import kolar2003 as kolar2003
+from ._aircraft import tricycle_layout as tricycle_layout
+from ._deck import Deck as Deck
+from ._dynamics import Landing as Landing
+from ._gear import AbstractGear as AbstractGear
+from ._gear import LinearGear as LinearGear
+from ._settings import SolverSettings as SolverSettings
+from ._simulate import Loads as Loads
+from ._simulate import Trajectory as Trajectory
+from ._simulate import landing_loads as landing_loads
+from ._simulate import simulate as simulate
+from ._touchdown import Touchdown as Touchdown
+
+__version__ = "0.1.0"

@@ -1,0 +1,116 @@
+"""Rigid aircraft: mass properties and gear layout (DESIGN.md, "Units and signs").
+
+State q = (z, theta, phi) of the CG: heave down, pitch nose-up, roll right-wing-down (ft, rad).
+Gear i at body position (x_i forward of the CG, y_i to starboard) moves down by
+w_i = g_i . q with g_i = (1, -x_i, y_i)  (Kolar 2003, the expressions under eq. 2).
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from ._gear import AbstractGear, LinearGear
+
+GRAVITY_FT_S2 = 32.174
+"""Standard gravity, ft/s^2."""
+
+TRICYCLE = ("left_main", "right_main", "nose")
+"""The paper's gear names, in the order used for its tricycle layout."""
+
+
+class Aircraft(eqx.Module):
+    """A rigid aircraft (heave, pitch, roll) on any number of gears.
+
+    Every number is a differentiable leaf; only the gear names are static.
+
+    **Fields:**
+
+    - `weight_lb`: weight W (lbf); mass m = W / g (slug).
+    - `iyy_slug_ft2`, `ixx_slug_ft2`: pitch and roll inertias about the CG (slug ft^2).
+    - `lift_ratio`: wing lift / weight during the landing (1 = the paper: gravity balanced).
+    - `gear_x_ft`, `gear_y_ft`: gear positions, forward of and starboard of the CG (ft), shape (G,).
+    - `gear`: the gear force law (an [`AbstractGear`][]), with per-gear arrays of shape (G,).
+    - `gear_names`: static tuple of G names.
+    """
+
+    weight_lb: Float[Array, ""]
+    iyy_slug_ft2: Float[Array, ""]
+    ixx_slug_ft2: Float[Array, ""]
+    lift_ratio: Float[Array, ""]
+    gear_x_ft: Float[Array, " G"]
+    gear_y_ft: Float[Array, " G"]
+    gear: AbstractGear
+    gear_names: tuple[str, ...] = eqx.field(static=True)
+
+    def __check_init__(self):
+        n = len(self.gear_names)
+        if n == 0:
+            raise ValueError("Aircraft needs at least one gear")
+        if len(set(self.gear_names)) != n:
+            raise ValueError(f"duplicate gear names in {self.gear_names}")
+        for name in ("gear_x_ft", "gear_y_ft"):
+            shape = jnp.shape(getattr(self, name))
+            if shape[-1:] != (n,):
+                raise ValueError(f"Aircraft.{name} has shape {shape}; expected ({n},)")
+
+    @property
+    def mass_slug(self) -> Float[Array, ""]:
+        """m = W / g (slug)."""
+        return self.weight_lb / GRAVITY_FT_S2
+
+    @property
+    def n_gears(self) -> int:
+        return len(self.gear_names)
+
+    def mass_matrix(self) -> Float[Array, "3 3"]:
+        """M = diag(m, I_yy, I_xx) for q = (z, theta, phi) (the paper's eq. 9)."""
+        return jnp.diag(jnp.stack([self.mass_slug, self.iyy_slug_ft2, self.ixx_slug_ft2]))
+
+    def gear_matrix(self) -> Float[Array, "G 3"]:
+        """Rows g_i = (1, -x_i, y_i): gear i's downward displacement is w_i = g_i . q."""
+        ones = jnp.ones_like(self.gear_x_ft)
+        return jnp.stack([ones, -self.gear_x_ft, self.gear_y_ft], axis=-1)
+
+    def gear_index(self, name: str) -> int:
+        try:
+            return self.gear_names.index(name)
+        except ValueError:
+            raise ValueError(f"no gear named {name!r}; gears are {self.gear_names}") from None
+
+
+def tricycle_layout(nose_arm_ft, main_arm_ft, track_ft):
+    """Gear positions (x, y) of the paper's tricycle, ordered as `TRICYCLE`.
+
+    nose (x = a, y = 0), left main (x = -b, y = -c/2), right main (x = -b, y = c/2).
+    """
+    a, b, c = (jnp.asarray(v, float) for v in (nose_arm_ft, main_arm_ft, track_ft))
+    x = jnp.stack([-b, -b, a])
+    y = jnp.stack([-c / 2, c / 2, jnp.zeros_like(a)])
+    return x, y
+
+
+def kolar2003(damping_lb_s_ft: float = 0.0) -> Aircraft:
+    """The paper's aircraft and gear (Kolar 2003, section 3).
+
+    W = 13,700 lb; a = 12.2867 ft; b = 1.6167 ft; c = 12.7933 ft; I_xx = 5,200 slug ft^2;
+    I_yy = 19,000 slug ft^2; k = 300,000 lb/ft on each gear. The paper gives no damping; pass
+    `damping_lb_s_ft` to give every gear the same damper. Lift equals weight.
+    """
+    x, y = tricycle_layout(12.2867, 1.6167, 12.7933)
+    n = len(TRICYCLE)
+    gear = LinearGear(
+        stiffness_lb_ft=jnp.full((n,), 300_000.0),
+        damping_lb_s_ft=jnp.full((n,), float(damping_lb_s_ft)),
+    )
+    return Aircraft(
+        weight_lb=jnp.asarray(13_700.0),
+        iyy_slug_ft2=jnp.asarray(19_000.0),
+        ixx_slug_ft2=jnp.asarray(5_200.0),
+        lift_ratio=jnp.asarray(1.0),
+        gear_x_ft=x,
+        gear_y_ft=y,
+        gear=gear,
+        gear_names=TRICYCLE,
+    )

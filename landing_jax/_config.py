@@ -1,0 +1,260 @@
+"""Experiment configs (TOML): reading, `extends`, validation, and building the model pytrees.
+
+    raw = read_config(path)            # dict, `extends` resolved, unknown files rejected
+    sim = simulation_from_config(raw, source=path)   # Aircraft, Touchdown, Deck, SolverSettings
+
+`sim.resolved` is the config with every default filled in (written to resolved.json).
+Sections of other commands (cases, optimize, ...) register their schemas in `SECTIONS`.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import jax.numpy as jnp
+
+from ._aircraft import TRICYCLE, Aircraft, kolar2003, tricycle_layout
+from ._deck import Deck
+from ._gear import LinearGear
+from ._schema import ConfigError, Key, choice, non_negative, number, positive, validate, where
+from ._settings import CONTACT_MODES, DEFAULT_CONTACT_WIDTH_FT, SolverSettings
+from ._touchdown import Touchdown
+
+PRESETS = {"kolar2003": kolar2003}
+
+AIRCRAFT_SCHEMA = {
+    "preset": Key(str, None, lambda v: v in PRESETS, "one of " + ", ".join(map(repr, PRESETS))),
+    "weight_lb": positive(unit=" (lbf)"),
+    "ixx_slug_ft2": positive(unit=" (slug ft^2)"),
+    "iyy_slug_ft2": positive(unit=" (slug ft^2)"),
+    "nose_arm_ft": positive(unit=" (ft, CG to nose gear)"),
+    "main_arm_ft": number(expected="a number (ft, CG to main gear line, aft)"),
+    "track_ft": positive(unit=" (ft, between the main gears)"),
+    "lift_ratio": number(1.0, lambda v: 0 <= v <= 2, "a lift/weight ratio in [0, 2]"),
+}
+GEAR_SCHEMA = {
+    "model": choice("linear", ("linear",)),
+    "stiffness_lb_ft": positive(unit=" (lbf/ft)"),
+    "damping_lb_s_ft": non_negative(unit=" (lbf s/ft)"),
+    "x_ft": number(expected="a number (ft forward of the CG)"),
+    "y_ft": number(expected="a number (ft to starboard of the CG)"),
+    "stroke_ft": positive(unit=" (ft, available stroke)"),
+}
+TOUCHDOWN_SCHEMA = {
+    "sink_rate_ft_s": non_negative(24.6, " (ft/s, down)"),
+    "pitch_deg": number(0.0, lambda v: abs(v) < 45, "a pitch in degrees, |pitch| < 45"),
+    "roll_deg": number(0.0, lambda v: abs(v) < 45, "a roll in degrees, |roll| < 45"),
+    "pitch_rate_deg_s": number(0.0),
+    "roll_rate_deg_s": number(0.0),
+    "gap_ft": non_negative(0.0, " (ft)"),
+}
+_DECK_AXES = (("heave", "ft"), ("pitch", "deg"), ("roll", "deg"))
+DECK_SCHEMA: dict[str, Key] = {"model": choice("still", ("still", "sinusoidal"))}
+for _axis, _unit in _DECK_AXES:
+    DECK_SCHEMA[f"{_axis}_amplitude_{_unit}"] = non_negative(0.0, f" ({_unit})")
+    DECK_SCHEMA[f"{_axis}_period_s"] = positive(10.0, " (s)")
+    DECK_SCHEMA[f"{_axis}_phase_deg"] = number(0.0)
+DECK_SCHEMA.update(
+    touchdown_aft_ft=number(0.0, expected="a number (ft aft of the ship's motion centre)"),
+    touchdown_starboard_ft=number(0.0),
+    time_offset_s=number(0.0, expected="a number (s into the ship's motion at touchdown)"),
+)
+SOLVER_SCHEMA = {
+    "duration_s": positive(1.0, " (s)"),
+    "contact": choice("smooth", CONTACT_MODES),
+    "contact_width_ft": positive(DEFAULT_CONTACT_WIDTH_FT, " (ft)"),
+    "rtol": number(None, lambda v: 0 < v < 1, "a tolerance in (0, 1)"),
+    "atol": number(None, lambda v: 0 < v < 1, "a tolerance in (0, 1)"),
+    "max_steps": Key(int, 2048, lambda v: v >= 16, "an integer >= 16"),
+    "max_contact_changes": Key(int, 8, lambda v: v >= 1, "an integer >= 1"),
+    "n_output": Key(int, 501, lambda v: v >= 2, "an integer >= 2"),
+    "smooth_peak_temperature": positive(1e-3),
+}
+
+TOP_LEVEL = {"extends", "kind", "name", "description", "seed", "gear"}
+SECTIONS: dict[str, dict[str, Key]] = {
+    "aircraft": AIRCRAFT_SCHEMA,
+    "touchdown": TOUCHDOWN_SCHEMA,
+    "deck": DECK_SCHEMA,
+    "solver": SOLVER_SCHEMA,
+}
+"""Schemas of the sections every config may have; other commands add theirs."""
+
+
+def _merge(base: dict, over: dict) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = _merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def read_config(path: str | Path, _seen: tuple = ()) -> dict:
+    """Read a TOML config; `extends = "other.toml"` (relative to this file) is merged under it."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: config file not found")
+    try:
+        raw = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{path}: not valid TOML: {e}") from None
+    parent = raw.pop("extends", None)
+    if parent is None:
+        return raw
+    if not isinstance(parent, str):
+        raise ConfigError(f"{path}: extends = {parent!r}: expected a file name (string)")
+    target = (path.parent / parent).resolve()
+    if target in _seen:
+        raise ConfigError(f"{path}: extends = {parent!r} makes a cycle")
+    if not target.is_file():
+        raise ConfigError(f"{path}: extends = {parent!r}: no such file {target}")
+    return _merge(read_config(target, _seen + (target,)), raw)
+
+
+def check_sections(raw: dict, source: str, allowed: set[str]) -> None:
+    """Reject unknown top-level keys or sections."""
+    for key in raw:
+        if key not in allowed:
+            from ._schema import unknown_key_error
+
+            err = unknown_key_error(source, "top level", key, allowed)
+            raise ConfigError(str(err).replace(f"{source}: [top level]: ", f"{source}: "))
+
+
+@dataclasses.dataclass(frozen=True)
+class Simulation:
+    """A validated single-landing config: the model pytrees plus the resolved dict."""
+
+    aircraft: Aircraft
+    touchdown: Touchdown
+    deck: Deck
+    settings: SolverSettings
+    resolved: dict[str, Any]
+    gear_extra: dict[str, dict]  # per-gear keys the model does not use (stroke_ft, ...)
+
+
+def _aircraft(raw: dict, source: str) -> tuple[Aircraft, dict, dict]:
+    ac = validate(raw.get("aircraft", {}), AIRCRAFT_SCHEMA, source, "aircraft")
+    gear_tables = raw.get("gear", {})
+    if not isinstance(gear_tables, dict):
+        raise ConfigError(f"{source}: gear: expected [gear.NAME] tables")
+    base = PRESETS[ac["preset"]]() if ac["preset"] else None
+    if base is not None:
+        a, b, c = 12.2867, 1.6167, 12.7933  # the preset's layout (kolar2003)
+        defaults = dict(
+            weight_lb=float(base.weight_lb), ixx_slug_ft2=float(base.ixx_slug_ft2),
+            iyy_slug_ft2=float(base.iyy_slug_ft2), nose_arm_ft=a, main_arm_ft=b, track_ft=c,
+        )  # fmt: skip
+        for k, v in defaults.items():
+            if ac[k] is None:
+                ac[k] = v
+    for k in ("weight_lb", "ixx_slug_ft2", "iyy_slug_ft2"):
+        if ac[k] is None:
+            raise ConfigError(f"{where(source, 'aircraft', k)}: missing (no preset to take it from)")
+    names = list(base.gear_names) if base is not None else []
+    names += [n for n in gear_tables if n not in names]
+    if not names:
+        raise ConfigError(f"{source}: no gear: give [aircraft] preset or [gear.NAME] tables")
+    layout = None
+    if all(ac[k] is not None for k in ("nose_arm_ft", "main_arm_ft", "track_ft")):
+        x3, y3 = tricycle_layout(ac["nose_arm_ft"], ac["main_arm_ft"], ac["track_ft"])
+        layout = {n: (float(x), float(y)) for n, x, y in zip(TRICYCLE, x3, y3)}
+    gears = {}
+    for i, name in enumerate(names):
+        section = f"gear.{name}"
+        g = validate(gear_tables.get(name, {}), GEAR_SCHEMA, source, section)
+        if base is not None and name in base.gear_names:
+            j = base.gear_index(name)
+            if g["stiffness_lb_ft"] is None:
+                g["stiffness_lb_ft"] = float(base.gear.stiffness_lb_ft[j])
+            if g["damping_lb_s_ft"] is None:
+                g["damping_lb_s_ft"] = float(base.gear.damping_lb_s_ft[j])
+        if g["damping_lb_s_ft"] is None:
+            g["damping_lb_s_ft"] = 0.0
+        if g["stiffness_lb_ft"] is None:
+            raise ConfigError(
+                f"{where(source, section, 'stiffness_lb_ft')}: missing; every gear needs a "
+                "positive stiffness (lbf/ft), from the config or a preset"
+            )
+        for axis, idx in (("x_ft", 0), ("y_ft", 1)):
+            if g[axis] is None:
+                if layout is None or name not in layout:
+                    raise ConfigError(
+                        f"{where(source, section, axis)}: missing; gear {name!r} needs its "
+                        "position (x_ft, y_ft), or a tricycle name (left_main, right_main, nose) "
+                        "with [aircraft] nose_arm_ft, main_arm_ft, track_ft"
+                    )
+                g[axis] = layout[name][idx]
+        gears[name] = g
+    arr = lambda key: jnp.asarray([gears[n][key] for n in names], float)  # noqa: E731
+    aircraft = Aircraft(
+        weight_lb=jnp.asarray(ac["weight_lb"]),
+        iyy_slug_ft2=jnp.asarray(ac["iyy_slug_ft2"]),
+        ixx_slug_ft2=jnp.asarray(ac["ixx_slug_ft2"]),
+        lift_ratio=jnp.asarray(ac["lift_ratio"]),
+        gear_x_ft=arr("x_ft"),
+        gear_y_ft=arr("y_ft"),
+        gear=LinearGear(arr("stiffness_lb_ft"), arr("damping_lb_s_ft")),
+        gear_names=tuple(names),
+    )
+    return aircraft, ac, gears
+
+
+def _deck(raw: dict, source: str) -> tuple[Deck, dict]:
+    d = validate(raw.get("deck", {}), DECK_SCHEMA, source, "deck")
+    if d["model"] == "still":
+        for axis, unit in _DECK_AXES:
+            key = f"{axis}_amplitude_{unit}"
+            if d[key] != 0:
+                raise ConfigError(
+                    f"{where(source, 'deck', key)} = {d[key]!r}: a still deck has no motion; "
+                    "set model = \"sinusoidal\""
+                )
+    rad = math.radians
+    deck = Deck.sinusoidal(
+        heave_amplitude_ft=d["heave_amplitude_ft"], heave_period_s=d["heave_period_s"],
+        heave_phase_rad=rad(d["heave_phase_deg"]),
+        pitch_amplitude_rad=rad(d["pitch_amplitude_deg"]), pitch_period_s=d["pitch_period_s"],
+        pitch_phase_rad=rad(d["pitch_phase_deg"]),
+        roll_amplitude_rad=rad(d["roll_amplitude_deg"]), roll_period_s=d["roll_period_s"],
+        roll_phase_rad=rad(d["roll_phase_deg"]),
+        touchdown_aft_ft=d["touchdown_aft_ft"], touchdown_starboard_ft=d["touchdown_starboard_ft"],
+        time_offset_s=d["time_offset_s"],
+    )  # fmt: skip
+    return deck, d
+
+
+def settings_from_config(raw: dict, source: str) -> tuple[SolverSettings, dict]:
+    s = validate(raw.get("solver", {}), SOLVER_SCHEMA, source, "solver")
+    try:
+        return SolverSettings(**s), s
+    except ValueError as e:
+        raise ConfigError(f"{source}: {e}") from None
+
+
+def simulation_from_config(raw: dict, source: str = "<config>", sections=None) -> Simulation:
+    """Validate the model sections of `raw` and build the pytrees.
+
+    `sections`: the top-level sections allowed besides the model's (default: none more).
+    """
+    allowed = TOP_LEVEL | set(SECTIONS) if sections is None else TOP_LEVEL | set(SECTIONS) | set(sections)
+    check_sections(raw, source, allowed)
+    aircraft, ac, gears = _aircraft(raw, source)
+    td = validate(raw.get("touchdown", {}), TOUCHDOWN_SCHEMA, source, "touchdown")
+    touchdown = Touchdown.from_degrees(
+        td["sink_rate_ft_s"], td["pitch_deg"], td["roll_deg"],
+        td["pitch_rate_deg_s"], td["roll_rate_deg_s"], td["gap_ft"],
+    )  # fmt: skip
+    deck, dk = _deck(raw, source)
+    settings, sv = settings_from_config(raw, source)
+    resolved = {k: raw[k] for k in ("kind", "name", "description", "seed") if k in raw}
+    resolved.update(aircraft=ac, gear=gears, touchdown=td, deck=dk, solver=sv)
+    extra = {n: {"stroke_ft": g["stroke_ft"]} for n, g in gears.items()}
+    return Simulation(aircraft, touchdown, deck, settings, resolved, extra)

@@ -1,0 +1,45 @@
+"""Gear force laws.
+
+A law gives the *ungated* strut force f_i(delta_i, delta_dot_i) (lbf) for stroke delta (ft) and
+stroke rate (ft/s). The contact model (`_contact.py`) turns it into the force the deck feels,
+F_i = f_i while delta_i > 0 and f_i > 0, else 0 (a gear only pushes). A second law (an
+oleo-pneumatic strut) implements the same two methods.
+"""
+
+from __future__ import annotations
+
+import abc
+
+import equinox as eqx
+from jaxtyping import Array, Float
+
+
+class AbstractGear(eqx.Module):
+    """Interface of a gear force law; arrays have one entry per gear, shape (G,)."""
+
+    @abc.abstractmethod
+    def strut_force_lb(
+        self, stroke_ft: Float[Array, " G"], stroke_rate_ft_s: Float[Array, " G"]
+    ) -> Float[Array, " G"]:
+        """Ungated strut force f(delta, delta_dot) (lbf); may be negative (a pull)."""
+
+    @abc.abstractmethod
+    def stiffness_scale_lb_ft(self) -> Float[Array, " G"]:
+        """A stiffness (lbf/ft) that converts force to an equivalent stroke, f / k, so that
+        the contact switch on force has the same width (ft) as the switch on stroke."""
+
+
+class LinearGear(AbstractGear):
+    """The paper's gear: linear spring and damper, f = k delta + c delta_dot (Kolar 2003, eq. 2-3).
+
+    **Fields:** `stiffness_lb_ft` (k, lbf/ft), `damping_lb_s_ft` (c, lbf s/ft), shape (G,).
+    """
+
+    stiffness_lb_ft: Float[Array, " G"]
+    damping_lb_s_ft: Float[Array, " G"]
+
+    def strut_force_lb(self, stroke_ft, stroke_rate_ft_s):
+        return self.stiffness_lb_ft * stroke_ft + self.damping_lb_s_ft * stroke_rate_ft_s
+
+    def stiffness_scale_lb_ft(self):
+        return self.stiffness_lb_ft

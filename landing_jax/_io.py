@@ -1,0 +1,82 @@
+"""Writing results: atomic files, JSON without NaN/inf, CSV tables. Used by the CLI and runner."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+
+def jsonable(x):
+    """Plain-JSON version of x: arrays to lists, non-finite floats to None (JSON null)."""
+    if isinstance(x, dict):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [jsonable(v) for v in x]
+    if hasattr(x, "shape"):
+        arr = np.asarray(x)
+        if arr.ndim == 0:
+            return jsonable(arr.item())
+        return [jsonable(v) for v in arr.tolist()]
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, np.generic):
+        return jsonable(x.item())
+    return x
+
+
+def write_atomic(path: str | Path, text: str | bytes) -> Path:
+    """Write via a temp file in the same folder and rename, so readers never see half a file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    mode = "wb" if isinstance(text, bytes) else "w"
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, mode) as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def write_json(path, obj) -> Path:
+    return write_atomic(path, json.dumps(jsonable(obj), indent=2, sort_keys=False) + "\n")
+
+
+def write_csv(path, columns: dict[str, np.ndarray]) -> Path:
+    """Columns of equal length; floats written with repr (round-trip exact, deterministic)."""
+    names = list(columns)
+    data = [np.asarray(columns[n]) for n in names]
+    n = len(data[0]) if data else 0
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(names)
+    for i in range(n):
+        w.writerow([_cell(col[i]) for col in data])
+    return write_atomic(path, buf.getvalue())
+
+
+def _cell(v):
+    v = v.item() if hasattr(v, "item") else v
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else ""
+    return v
+
+
+def save_figure(fig, path) -> Path:
+    """Save a matplotlib figure atomically as PNG (no timestamps in the metadata)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    return write_atomic(path, buf.getvalue())

@@ -1,0 +1,84 @@
+"""Metrics, tables and figures of one simulated landing (written by `landing-jax simulate`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from . import _io
+
+
+def _by_gear(names, values, touched=None):
+    values = np.asarray(values, float)
+    out = {}
+    for i, n in enumerate(names):
+        v = float(values[i])
+        out[n] = v if (np.isfinite(v) and (touched is None or touched[i])) else None
+    return out
+
+
+def landing_metrics(traj, settings) -> dict:
+    """metrics.json of a landing. A gear that never touches has null peak, stroke and contact."""
+    L = traj.loads
+    names = traj.gear_names
+    touched = np.isfinite(np.asarray(L.first_contact_s))
+    changes = []
+    for t, y, act in zip(
+        np.asarray(traj.contact_change_s),
+        np.asarray(traj.contact_change_state),
+        np.asarray(traj.contact_change_active),
+    ):
+        if np.isfinite(t):
+            changes.append(
+                {
+                    "t_s": float(t),
+                    "in_contact_after": [n for n, a in zip(names, act) if a],
+                    "state": dict(zip(("z_ft", "theta_rad", "phi_rad", "z_dot_ft_s",
+                                       "theta_dot_rad_s", "phi_dot_rad_s"), map(float, y))),  # fmt: skip
+                }
+            )
+    return {
+        "contact": settings.contact,
+        "peak_force_lb": _by_gear(names, L.peak_force_lb, touched),
+        "max_stroke_ft": _by_gear(names, L.peak_stroke_ft, touched),
+        "first_contact_s": _by_gear(names, L.first_contact_s, touched),
+        "time_of_peak_force_s": _by_gear(names, L.time_of_peak_force_s, touched),
+        "smooth_peak_force_lb": _by_gear(names, L.smooth_peak_force_lb, touched),
+        "peak_load_factor": float(L.peak_load_factor),
+        "contact_changes": changes,
+        "solver_steps": int(L.n_steps),
+        "settings": {
+            "duration_s": settings.duration_s,
+            "contact_width_ft": settings.contact_width_ft if settings.contact == "smooth" else None,
+            "rtol": settings.tolerances[0],
+            "atol": settings.tolerances[1],
+        },
+    }
+
+
+def history_columns(traj) -> dict[str, np.ndarray]:
+    q, qd = np.asarray(traj.q), np.asarray(traj.q_dot)
+    cols = {
+        "time_s": np.asarray(traj.time_s),
+        "z_ft": q[:, 0], "theta_rad": q[:, 1], "phi_rad": q[:, 2],
+        "z_dot_ft_s": qd[:, 0], "theta_dot_rad_s": qd[:, 1], "phi_dot_rad_s": qd[:, 2],
+    }  # fmt: skip
+    for i, n in enumerate(traj.gear_names):
+        cols[f"{n}_stroke_ft"] = np.asarray(traj.stroke_ft)[:, i]
+        cols[f"{n}_stroke_rate_ft_s"] = np.asarray(traj.stroke_rate_ft_s)[:, i]
+        cols[f"{n}_force_lb"] = np.asarray(traj.force_lb)[:, i]
+    cols["load_factor"] = np.asarray(traj.load_factor)
+    return cols
+
+
+def write_landing(out_dir, traj, settings, title: str = "") -> dict:
+    """Write metrics.json, history.csv and landing.png into `out_dir`; return the metrics."""
+    from ._plots import landing_figure
+
+    out = Path(out_dir)
+    metrics = landing_metrics(traj, settings)
+    _io.write_json(out / "metrics.json", metrics)
+    _io.write_csv(out / "history.csv", history_columns(traj))
+    _io.save_figure(landing_figure(traj, title), out / "landing.png")
+    return metrics

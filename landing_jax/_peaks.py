@@ -1,0 +1,134 @@
+"""Peaks and crossings of the continuous solution from per-step samples.
+
+The solver saves every accepted step (t_j, value v_j, time derivative v'_j). On each step the
+cubic Hermite interpolant of (v, v') has error O(h^4 v'''') -- about 1e-9 relative at the step
+sizes tight tolerances give -- so its maximum on the step, found in closed form, is the true
+maximum of the continuous solution, not the largest sample (which can be off by ~1e-3).
+Everything is NaN-safe and differentiable (envelope theorem: the gradient of a peak is the
+gradient of the value at the peak's time).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+
+def _hermite(s, h, va, vb, da, db):
+    """Cubic Hermite p(s), s in [0, 1], through (va, h da) at 0 and (vb, h db) at 1."""
+    s2, s3 = s * s, s * s * s
+    return (
+        (2 * s3 - 3 * s2 + 1) * va
+        + (s3 - 2 * s2 + s) * h * da
+        + (-2 * s3 + 3 * s2) * vb
+        + (s3 - s2) * h * db
+    )
+
+
+def _hermite_slope(s, h, va, vb, da, db):
+    """dp/ds."""
+    s2 = s * s
+    return (6 * s2 - 6 * s) * (va - vb) + (3 * s2 - 4 * s + 1) * h * da + (3 * s2 - 2 * s) * h * db
+
+
+def interval_maxima(t, v, dv, valid):
+    """Maximum of the Hermite interpolant on each interval [t_j, t_{j+1}].
+
+    **Arguments:** `t` (n,), `v`, `dv` (n, ...) values and time derivatives, `valid` (n,) rows
+    that hold real samples. **Returns:** `(max_value, time_of_max, interval_valid)`, shapes
+    (n-1, ...), (n-1, ...), (n-1,).
+    """
+    t = jnp.where(valid, t, 0.0)
+    expand = (slice(None),) + (None,) * (v.ndim - 1)
+    v = jnp.where(valid[expand], v, 0.0)
+    dv = jnp.where(valid[expand], dv, 0.0)
+    h = t[1:] - t[:-1]
+    ok = valid[1:] & valid[:-1] & (h > 0)
+    h = jnp.where(ok, h, 1.0)[expand]
+    va, vb, da, db = v[:-1], v[1:], dv[:-1], dv[1:]
+    # dp/ds = A s^2 + B s + C
+    a = 6 * (va - vb) + 3 * h * (da + db)
+    b = -6 * (va - vb) - 4 * h * da - 2 * h * db
+    c = h * da
+    disc = b * b - 4 * a * c
+    has_roots = disc > 0
+    sq = jnp.sqrt(jnp.where(has_roots, disc, 1.0))
+    qq = -0.5 * (b + jnp.where(b >= 0, sq, -sq))
+    qq_ok = has_roots & (jnp.abs(qq) > 0)
+    a_ok = qq_ok & (jnp.abs(a) > 1e-300)
+    s1 = jnp.where(a_ok, qq / jnp.where(a_ok, a, 1.0), 0.0)
+    s2 = jnp.where(qq_ok, c / jnp.where(qq_ok, qq, 1.0), 0.0)
+    linear = (~has_roots | ~a_ok) & (jnp.abs(b) > 0)
+    s3 = jnp.where(linear, -c / jnp.where(linear, b, 1.0), 0.0)
+    cands = jnp.stack(
+        [jnp.zeros_like(va), jnp.ones_like(va), s1, s2, s3], axis=0
+    )
+    cands = jnp.clip(cands, 0.0, 1.0)
+    vals = _hermite(cands, h, va, vb, da, db)
+    best = jnp.argmax(vals, axis=0)
+    vmax = jnp.take_along_axis(vals, best[None], axis=0)[0]
+    smax = jnp.take_along_axis(cands, best[None], axis=0)[0]
+    tmax = t[:-1][expand] + smax * h
+    return vmax, tmax, ok
+
+
+def peak(t, v, dv, valid):
+    """(max over time, time of max) of each column of `v`, using the Hermite interpolant."""
+    vmax, tmax, ok = interval_maxima(t, v, dv, valid)
+    expand = (slice(None),) + (None,) * (v.ndim - 1)
+    vmax = jnp.where(ok[expand], vmax, -jnp.inf)
+    # rows too (a segment may be a single row)
+    rows = jnp.where(valid[expand], v, -jnp.inf)
+    all_v = jnp.concatenate([vmax, rows], axis=0)
+    all_t = jnp.concatenate([tmax, jnp.broadcast_to(jnp.where(valid, t, 0.0)[expand], v.shape)])
+    i = jnp.argmax(all_v, axis=0)
+    return jnp.take_along_axis(all_v, i[None], 0)[0], jnp.take_along_axis(all_t, i[None], 0)[0]
+
+
+def smooth_peak(t, v, dv, valid, temperature):
+    """Log-sum-exp over the per-step maxima, T log sum_j exp(M_j / T), T = temperature * peak.
+
+    Lies in [peak, peak (1 + temperature log n)], with n the number of steps whose maximum is
+    within ~T of the peak; `temperature` is relative.
+    """
+    vmax, _, ok = interval_maxima(t, v, dv, valid)
+    expand = (slice(None),) + (None,) * (v.ndim - 1)
+    exact, _ = peak(t, v, dv, valid)
+    scale = jax.lax.stop_gradient(jnp.maximum(jnp.abs(exact), 1e-30)) * temperature
+    z = jnp.where(ok[expand], (vmax - exact) / scale, -jnp.inf)
+    return exact + scale * jax.scipy.special.logsumexp(z, axis=0)
+
+
+def first_upcrossing(t, v, dv, valid, n_bisect: int = 60):
+    """Time of the first crossing of each column of `v` from <= 0 to > 0; +inf if none.
+
+    Bisection on the Hermite interpolant, then one Newton step so the result carries the
+    implicit-function gradient dt*/dp = -(dv/dp) / v'.
+    """
+    t = jnp.where(valid, t, 0.0)
+    v = jnp.where(valid[:, None], v, 0.0)
+    dv = jnp.where(valid[:, None], dv, 0.0)
+    h = t[1:] - t[:-1]
+    ok = valid[1:] & valid[:-1] & (h >= 0)
+    cross = ok[:, None] & (v[:-1] <= 0) & (v[1:] > 0)
+    found = jnp.any(cross, axis=0)
+    j = jnp.argmax(cross, axis=0)  # first crossing interval, per column
+    cols = jnp.arange(v.shape[1])
+    ta, hj = t[j], h[j]
+    va, vb, da, db = v[j, cols], v[j + 1, cols], dv[j, cols], dv[j + 1, cols]
+    hs = jnp.where(hj > 0, hj, 1.0)
+
+    def body(_, lohi):
+        lo, hi = lohi
+        mid = 0.5 * (lo + hi)
+        pos = _hermite(mid, hs, va, vb, da, db) > 0
+        return jnp.where(pos, lo, mid), jnp.where(pos, mid, hi)
+
+    lo, hi = jax.lax.fori_loop(
+        0, n_bisect, body, (jnp.zeros_like(va), jnp.ones_like(va))
+    )
+    s = jax.lax.stop_gradient(0.5 * (lo + hi))
+    slope = _hermite_slope(s, hs, va, vb, da, db)
+    slope_ok = jnp.abs(slope) > 0
+    s = s - jnp.where(slope_ok, _hermite(s, hs, va, vb, da, db) / jnp.where(slope_ok, slope, 1.0), 0.0)
+    return jnp.where(found, ta + s * hj, jnp.inf)

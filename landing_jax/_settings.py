@@ -1,0 +1,73 @@
+"""Solver settings: static configuration (changing any field recompiles)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+CONTACT_MODES = ("smooth", "exact")
+
+DEFAULT_CONTACT_WIDTH_FT = 1e-3
+"""Default half-width eps of the smooth contact switch (ft); see README "Accuracy"."""
+
+DEFAULT_RTOL = {"smooth": 1e-8, "exact": 1e-10}
+DEFAULT_ATOL = {"smooth": 1e-10, "exact": 1e-12}
+
+
+@dataclasses.dataclass(frozen=True)
+class SolverSettings:
+    """How to integrate a landing.
+
+    **Fields:**
+
+    - `duration_s`: simulated time from touchdown (s).
+    - `contact`: `"smooth"` (C^2 switch of half-width `contact_width_ft`, one integration,
+      differentiable) or `"exact"` (every contact change located as an event; the reference).
+    - `rtol`, `atol`: step-size tolerances (default: 1e-8/1e-10 smooth, 1e-10/1e-12 exact).
+    - `max_steps`: step cap per integration (per contact phase in exact mode); the rows kept
+      for peak finding scale with it.
+    - `max_contact_changes`: exact mode's cap on events (touchdowns and separations).
+    - `n_output`: points of the regular output grid of `simulate` (>= 2).
+    - `smooth_peak_temperature`: relative temperature of the differentiable peak.
+    """
+
+    duration_s: float = 1.0
+    contact: str = "smooth"
+    contact_width_ft: float = DEFAULT_CONTACT_WIDTH_FT
+    rtol: float | None = None
+    atol: float | None = None
+    max_steps: int = 2048
+    max_contact_changes: int = 8
+    n_output: int = 501
+    smooth_peak_temperature: float = 1e-3
+
+    def __post_init__(self):
+        def bad(key, value, expected):
+            raise ValueError(f"solver.{key} = {value!r}: expected {expected}")
+
+        if self.contact not in CONTACT_MODES:
+            bad("contact", self.contact, f"one of {CONTACT_MODES}")
+        if not self.duration_s > 0:
+            bad("duration_s", self.duration_s, "a positive number of seconds")
+        if not self.contact_width_ft > 0:
+            bad("contact_width_ft", self.contact_width_ft, "a positive width in ft")
+        for key in ("rtol", "atol"):
+            v = getattr(self, key)
+            if v is not None and not (0 < v < 1):
+                bad(key, v, "a tolerance in (0, 1)")
+        if int(self.max_steps) < 16:
+            bad("max_steps", self.max_steps, "an integer >= 16")
+        if int(self.max_contact_changes) < 1:
+            bad("max_contact_changes", self.max_contact_changes, "an integer >= 1")
+        if int(self.n_output) < 2:
+            bad("n_output", self.n_output, "an integer >= 2")
+        if not self.smooth_peak_temperature > 0:
+            bad("smooth_peak_temperature", self.smooth_peak_temperature, "a positive number")
+
+    @property
+    def tolerances(self) -> tuple[float, float]:
+        rtol = DEFAULT_RTOL[self.contact] if self.rtol is None else self.rtol
+        atol = DEFAULT_ATOL[self.contact] if self.atol is None else self.atol
+        return rtol, atol
+
+    def replace(self, **changes) -> SolverSettings:
+        return dataclasses.replace(self, **changes)

@@ -1,0 +1,319 @@
+"""Integrate a touchdown with diffrax; the pure, jit/vmap/grad-able core.
+
+`simulate` returns the full `Trajectory` (regular output grid plus peaks); `landing_loads`
+returns only the `Loads` (peaks, first contacts), which is what batches and objectives need.
+
+Smooth contact: one integration over [-tau, T]. The pre-roll tau (free flight, propagated back
+in closed form from the touchdown state) lets a gear that touches at t = 0 pass through the
+whole width of its contact switch, so the switch stays centred on the contact instant.
+
+Exact contact: a `lax.scan` over contact phases. In each phase the set of pushing gears is fixed
+(linear, smooth dynamics), and an event c_i = min(delta_i, f_i / k_i) = 0 ends it; the next set
+is read off the state at the event.
+"""
+
+from __future__ import annotations
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import optimistix as optx
+from jaxtyping import Array, Float
+
+from . import _peaks
+from ._aircraft import Aircraft
+from ._deck import Deck
+from ._dynamics import Landing
+from ._settings import SolverSettings
+from ._touchdown import Touchdown
+
+_LOOKAHEAD_S = 1e-8  # decides the contact state of a gear sitting exactly at c = 0
+
+
+class Loads(eqx.Module):
+    """Peak loads of one landing (arrays of shape (G,) unless stated).
+
+    - `peak_force_lb`: max_t F_i(t), the true maximum of the continuous solution.
+    - `time_of_peak_force_s`.
+    - `smooth_peak_force_lb`: differentiable log-sum-exp peak (see `_peaks.smooth_peak`).
+    - `peak_stroke_ft`: max_t delta_i(t) (negative if the gear never touches).
+    - `first_contact_s`: first time delta_i crosses 0 (+inf: never; the paper's tau1, tau2).
+    - `peak_load_factor`: max_t sum_i F_i / W, scalar.
+    - `n_steps`: accepted solver steps, scalar.
+    """
+
+    peak_force_lb: Float[Array, " G"]
+    time_of_peak_force_s: Float[Array, " G"]
+    smooth_peak_force_lb: Float[Array, " G"]
+    peak_stroke_ft: Float[Array, " G"]
+    first_contact_s: Float[Array, " G"]
+    peak_load_factor: Float[Array, ""]
+    n_steps: Array
+    gear_names: tuple[str, ...] = eqx.field(static=True)
+
+
+class Trajectory(eqx.Module):
+    """Histories on the regular grid `time_s` (n,), plus the `loads` of the landing.
+
+    `q`, `q_dot` (n, 3): (z ft, theta rad, phi rad) and rates. `stroke_ft`, `stroke_rate_ft_s`,
+    `force_lb`, `in_contact` (n, G). `load_factor` (n,) = sum F / W. `contact_change_s` (S,):
+    event times of exact mode (+inf unused; empty in smooth mode), with the state just after each
+    in `contact_change_state` (S, 6) and the pushing set after it in `contact_change_active`.
+    """
+
+    time_s: Float[Array, " n"]
+    q: Float[Array, "n 3"]
+    q_dot: Float[Array, "n 3"]
+    stroke_ft: Float[Array, "n G"]
+    stroke_rate_ft_s: Float[Array, "n G"]
+    force_lb: Float[Array, "n G"]
+    in_contact: Array
+    load_factor: Float[Array, " n"]
+    contact_change_s: Float[Array, " S"]
+    contact_change_state: Float[Array, "S 6"]
+    contact_change_active: Array
+    loads: Loads
+    gear_names: tuple[str, ...] = eqx.field(static=True)
+
+
+def _channels(settings: SolverSettings):
+    """SaveAt fn: per-gear stroke, stroke rate, force and force rate at a saved step."""
+
+    def fn(t, y, args):
+        landing, active = args
+        c, w = settings.contact, settings.contact_width_ft
+        y_dot = landing.vector_field(t, y, c, w, active)
+        forces = lambda tt, yy: landing.gear_forces(tt, yy, c, w, active)  # noqa: E731
+        force, force_rate = jax.jvp(forces, (t, y), (jnp.ones_like(t), y_dot))
+        stroke, rate = landing.strokes(t, y)
+        return dict(stroke=stroke, stroke_rate=rate, force=force, force_rate=force_rate)
+
+    return fn
+
+
+def _term(settings: SolverSettings):
+    def vf(t, y, args):
+        landing, active = args
+        return landing.vector_field(t, y, settings.contact, settings.contact_width_ft, active)
+
+    return diffrax.ODETerm(vf)
+
+
+def _controller(settings: SolverSettings):
+    rtol, atol = settings.tolerances
+    return diffrax.PIDController(rtol=rtol, atol=atol)
+
+
+def _pushing_set(landing: Landing, t, y, active_before):
+    """Which gears push just after (t, y): c_i + tau c_i' > 0 (tau = 1e-8 s)."""
+    y_dot = landing.vector_field(t, y, "exact", 0.0, active_before)
+    c, c_dot = jax.jvp(landing.contact_indicators, (t, y), (jnp.ones_like(t), y_dot))
+    return c + _LOOKAHEAD_S * c_dot > 0
+
+
+def _smooth_solve(landing, touchdown, settings, grid):
+    eps = settings.contact_width_ft
+    y0 = touchdown.initial_state()
+    stroke0, rate0 = landing.strokes(0.0, y0)
+    lowest = jnp.argmax(stroke0)
+    closing = jnp.maximum(rate0[lowest], 1e-6)
+    near = stroke0[lowest] > -2 * eps
+    tau = jnp.where(near, jnp.minimum((2 * eps + stroke0[lowest]) / closing, 1e-2), 0.0)
+    tau = jax.lax.stop_gradient(tau)
+    acc = landing.free_flight_acceleration()
+    q_start = y0[:3] - y0[3:] * tau + 0.5 * acc * tau**2
+    y_start = jnp.concatenate([q_start, y0[3:] - acc * tau])
+    subs = [diffrax.SubSaveAt(t0=True, steps=True, fn=_channels(settings))]
+    if grid is not None:
+        subs.append(diffrax.SubSaveAt(ts=grid))
+    sol = diffrax.diffeqsolve(
+        _term(settings), diffrax.Tsit5(), -tau, settings.duration_s, None, y_start,
+        args=(landing, None), saveat=diffrax.SaveAt(subs=subs),
+        stepsize_controller=_controller(settings), max_steps=settings.max_steps,
+    )  # fmt: skip
+    rows = (sol.ts[0], sol.ys[0])
+    grid_y = sol.ys[1] if grid is not None else None
+    return rows, grid_y, None, sol.stats["num_steps"]
+
+
+def _exact_solve(landing, touchdown, settings, grid):
+    duration = settings.duration_s
+    n_gears = landing.aircraft.n_gears
+    y0 = touchdown.initial_state()
+    t0 = jnp.asarray(0.0)
+    active0 = _pushing_set(landing, t0, y0, jnp.zeros(n_gears, bool))
+
+    def cond(i):
+        def fn(t, y, args, **kwargs):
+            lnd, active = args
+            c = lnd.contact_indicators(t, y)[i]
+            return jnp.where(active[i], c, -c)
+
+        return fn
+
+    event = diffrax.Event(
+        [cond(i) for i in range(n_gears)],
+        root_finder=optx.Newton(rtol=1e-13, atol=1e-13),
+        direction=[False] * n_gears,
+    )
+
+    def phase(carry, _):
+        t_start, y_start, active = carry
+        subs = [
+            diffrax.SubSaveAt(t0=True, steps=True, fn=_channels(settings)),
+            diffrax.SubSaveAt(t1=True),
+        ]
+        if grid is not None:
+            subs.append(diffrax.SubSaveAt(ts=jnp.clip(grid, t_start, duration)))
+        sol = diffrax.diffeqsolve(
+            _term(settings), diffrax.Tsit5(), t_start, duration, None, y_start,
+            args=(landing, active), saveat=diffrax.SaveAt(subs=subs), event=event,
+            stepsize_controller=_controller(settings), max_steps=settings.max_steps,
+        )  # fmt: skip
+        t_end, y_end = sol.ts[1][0], sol.ys[1][0]
+        new_active = _pushing_set(landing, t_end, y_end, active)
+        out = dict(
+            rows_t=sol.ts[0], rows=sol.ys[0], t_start=t_start, active=active,
+            t_end=t_end, y_end=y_end, new_active=new_active, steps=sol.stats["num_steps"],
+        )  # fmt: skip
+        if grid is not None:
+            out["grid_t"], out["grid_y"] = sol.ts[2], sol.ys[2]
+        return (t_end, y_end, new_active), out
+
+    (t_final, _, _), ph = jax.lax.scan(
+        phase, (t0, y0, active0), None, length=settings.max_contact_changes + 1
+    )
+    t_final = eqx.error_if(
+        t_final,
+        t_final < duration,
+        "exact contact: more contact changes than solver.max_contact_changes before "
+        "solver.duration_s; raise max_contact_changes",
+    )
+    rows_t = ph["rows_t"].reshape(-1)
+    rows = jax.tree.map(lambda a: a.reshape((-1,) + a.shape[2:]), ph["rows"])
+    grid_y = grid_active = None
+    if grid is not None:
+        ok = jnp.isfinite(ph["grid_t"]) & (grid[None, :] >= ph["t_start"][:, None])
+        n_phase = ok.shape[0]
+        which = jnp.max(jnp.where(ok, jnp.arange(n_phase)[:, None], -1), axis=0)
+        which = jnp.maximum(which, 0)
+        grid_y = ph["grid_y"][which, jnp.arange(grid.shape[0])]
+        grid_active = ph["active"][which]
+    # the first phase's start is t = 0, not an event; events end phases that did not reach T
+    happened = ph["t_end"] < duration
+    events = dict(
+        t=jnp.where(happened, ph["t_end"], jnp.inf),
+        y=ph["y_end"],
+        active=ph["new_active"],
+        grid_active=grid_active,
+    )
+    return (rows_t, rows), grid_y, events, jnp.sum(ph["steps"])
+
+
+def _loads(landing, rows_t, rows, settings, n_steps) -> Loads:
+    valid = jnp.isfinite(rows_t)
+    force, force_rate = rows["force"], rows["force_rate"]
+    stroke, rate = rows["stroke"], rows["stroke_rate"]
+    peak_force, t_peak = _peaks.peak(rows_t, force, force_rate, valid)
+    smooth = _peaks.smooth_peak(
+        rows_t, force, force_rate, valid, settings.smooth_peak_temperature
+    )
+    peak_stroke, _ = _peaks.peak(rows_t, stroke, rate, valid)
+    first = _peaks.first_upcrossing(rows_t, stroke, rate, valid)
+    weight = landing.aircraft.weight_lb
+    total, _ = _peaks.peak(
+        rows_t, jnp.sum(force, -1) / weight, jnp.sum(force_rate, -1) / weight, valid
+    )
+    finite = jnp.all(jnp.isfinite(peak_force)) & jnp.all(jnp.isfinite(peak_stroke))
+    peak_force = eqx.error_if(
+        peak_force,
+        ~finite,
+        "landing_jax.simulate: non-finite gear force or stroke (bad parameters?)",
+    )
+    return Loads(
+        peak_force_lb=peak_force,
+        time_of_peak_force_s=t_peak,
+        smooth_peak_force_lb=smooth,
+        peak_stroke_ft=peak_stroke,
+        first_contact_s=first,
+        peak_load_factor=total,
+        n_steps=n_steps,
+        gear_names=landing.aircraft.gear_names,
+    )
+
+
+def _solve(aircraft, touchdown, deck, settings, grid):
+    if not isinstance(settings, SolverSettings):
+        raise TypeError(f"settings must be a SolverSettings, got {type(settings).__name__}")
+    deck = Deck.still() if deck is None else deck
+    landing = Landing.build(aircraft, touchdown, deck)
+    solve = _smooth_solve if settings.contact == "smooth" else _exact_solve
+    (rows_t, rows), grid_y, events, n_steps = solve(landing, touchdown, settings, grid)
+    return landing, _loads(landing, rows_t, rows, settings, n_steps), grid_y, events
+
+
+@eqx.filter_jit
+def landing_loads(
+    aircraft: Aircraft,
+    touchdown: Touchdown,
+    deck: Deck | None = None,
+    settings: SolverSettings = SolverSettings(),
+) -> Loads:
+    """Peak loads and strokes of one touchdown (pure; jit, vmap and grad through it).
+
+    **Arguments:** `aircraft` ([`kolar2003`][] or built from a config), `touchdown`, `deck`
+    (default still), `settings` (static).
+
+    **Returns:** [`Loads`][].
+    """
+    return _solve(aircraft, touchdown, deck, settings, None)[1]
+
+
+@eqx.filter_jit
+def simulate(
+    aircraft: Aircraft,
+    touchdown: Touchdown,
+    deck: Deck | None = None,
+    settings: SolverSettings = SolverSettings(),
+) -> Trajectory:
+    """Simulate a touchdown; see [`landing_loads`][] for the arguments.
+
+    **Returns:** [`Trajectory`][] on `settings.n_output` points over [0, duration_s].
+    """
+    grid = jnp.linspace(0.0, settings.duration_s, settings.n_output)
+    landing, loads, grid_y, events = _solve(aircraft, touchdown, deck, settings, grid)
+    if events is None:
+        active = None
+        n_gears = aircraft.n_gears
+        events = dict(
+            t=jnp.full((0,), jnp.inf), y=jnp.zeros((0, 6)), active=jnp.zeros((0, n_gears), bool)
+        )
+    else:
+        active = events["grid_active"]
+    c, w = settings.contact, settings.contact_width_ft
+
+    def at(t, y, act):
+        stroke, rate, f, k = landing.strut_forces(t, y)
+        force = landing.gear_forces(t, y, c, w, act)
+        return stroke, rate, force
+
+    if active is None:
+        stroke, rate, force = jax.vmap(lambda t, y: at(t, y, None))(grid, grid_y)
+    else:
+        stroke, rate, force = jax.vmap(at)(grid, grid_y, active)
+    return Trajectory(
+        time_s=grid,
+        q=grid_y[:, :3],
+        q_dot=grid_y[:, 3:],
+        stroke_ft=stroke,
+        stroke_rate_ft_s=rate,
+        force_lb=force,
+        in_contact=force > 0,
+        load_factor=jnp.sum(force, -1) / aircraft.weight_lb,
+        contact_change_s=events["t"],
+        contact_change_state=events["y"],
+        contact_change_active=events["active"],
+        loads=loads,
+        gear_names=aircraft.gear_names,
+    )

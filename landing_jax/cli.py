@@ -1,0 +1,78 @@
+"""`landing-jax`: the command line.
+
+    landing-jax simulate CONFIG.toml --out DIR     one landing: metrics.json, history.csv, landing.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _enable_x64():
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+
+
+def _cmd_simulate(args) -> int:
+    from . import _io
+    from ._config import read_config, simulation_from_config
+    from ._outputs import write_landing
+    from ._simulate import simulate
+
+    raw = read_config(args.config)
+    sim = simulation_from_config(raw, source=str(args.config))
+    traj = simulate(sim.aircraft, sim.touchdown, sim.deck, sim.settings)
+    out = Path(args.out)
+    _io.write_json(out / "resolved.json", sim.resolved)
+    metrics = write_landing(out, traj, sim.settings, title=Path(args.config).stem)
+    _print_summary(metrics)
+    print(f"wrote {out}/metrics.json, history.csv, landing.png")
+    return 0
+
+
+def _print_summary(metrics):
+    print(f"contact: {metrics['contact']}   peak load factor: {metrics['peak_load_factor']:.3f}")
+    print(f"{'gear':<12}{'peak force (lbf)':>18}{'max stroke (in)':>17}{'first contact (s)':>19}")
+    for g, f in metrics["peak_force_lb"].items():
+        s, t = metrics["max_stroke_ft"][g], metrics["first_contact_s"][g]
+        fmt = lambda v, spec: "never" if v is None else format(v, spec)  # noqa: E731
+        print(f"{g:<12}{fmt(f, '18.1f')}{fmt(None if s is None else 12 * s, '17.3f')}{fmt(t, '19.5f')}")
+
+
+COMMANDS = {"simulate": (_cmd_simulate, "simulate one landing from a config")}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="landing-jax", description="Aircraft landing-gear dynamics on ships (JAX)."
+    )
+    sub = p.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("simulate", help=COMMANDS["simulate"][1])
+    s.add_argument("config", type=Path)
+    s.add_argument("--out", type=Path, required=True, help="output folder")
+    for register in _EXTRA_PARSERS:
+        register(sub)
+    return p
+
+
+_EXTRA_PARSERS: list = []
+"""Functions `f(subparsers)` adding further commands (sweep, optimize, run, ...)."""
+
+
+def main(argv=None) -> int:
+    from ._schema import ConfigError
+
+    args = build_parser().parse_args(argv)
+    _enable_x64()
+    try:
+        return args.func(args) if hasattr(args, "func") else COMMANDS[args.command][0](args)
+    except ConfigError as e:
+        print(f"landing-jax: config error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
