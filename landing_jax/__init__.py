@@ -5,10 +5,16 @@ from ._aircraft import TRICYCLE as TRICYCLE
 from ._aircraft import Aircraft as Aircraft
 from ._aircraft import kolar2003 as kolar2003
 from ._aircraft import tricycle_layout as tricycle_layout
+from ._batch import CaseBatch as CaseBatch
+from ._batch import batch_loads as batch_loads
 from ._deck import Deck as Deck
 from ._dynamics import Landing as Landing
 from ._gear import AbstractGear as AbstractGear
 from ._gear import LinearGear as LinearGear
+from ._modal import ModalSolution as ModalSolution
+from ._modal import modal_landing as modal_landing
+from ._modal import phase_eigenvalues as phase_eigenvalues
+from ._schema import ConfigError as ConfigError
 from ._settings import SolverSettings as SolverSettings
 from ._simulate import Loads as Loads
 from ._simulate import Trajectory as Trajectory

@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from pathlib import Path
 
@@ -53,13 +54,23 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help=COMMANDS["simulate"][1])
     s.add_argument("config", type=Path)
     s.add_argument("--out", type=Path, required=True, help="output folder")
-    for register in _EXTRA_PARSERS:
-        register(sub)
+    for module in _COMMAND_MODULES:
+        try:
+            mod = importlib.import_module(module)
+        except ModuleNotFoundError as e:
+            if e.name != module:
+                raise
+            continue
+        mod.register(sub)
     return p
 
 
-_EXTRA_PARSERS: list = []
-"""Functions `f(subparsers)` adding further commands (sweep, optimize, run, ...)."""
+_COMMAND_MODULES = (
+    "landing_jax._cli_batch",  # sweep, sensitivity
+    "optimize._cli",  # optimize
+    "experiments._cli",  # run
+)
+"""Modules with a `register(subparsers)` that adds commands; each parser sets `func`."""
 
 
 def main(argv=None) -> int:
