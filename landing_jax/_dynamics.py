@@ -34,9 +34,13 @@ class Landing(eqx.Module):
 
     def strokes(self, t, y):
         """(delta_i, delta_dot_i) in ft and ft/s; the deck's velocity enters the stroke rate."""
-        gmat = self.aircraft.gear_matrix()
-        d, d_dot = self.deck.surface_ft(t, self.aircraft.gear_x_ft, self.aircraft.gear_y_ft)
-        return gmat @ y[:3] - d - self.stroke_datum_ft, gmat @ y[3:] - d_dot
+        ac = self.aircraft
+        d, d_dot = self.deck.surface_ft(t, ac.gear_x_ft, ac.gear_y_ft)
+        # w_i = z - x_i theta + y_i phi, written elementwise (not as a matmul) so that a batched
+        # (vmapped) solve performs bit-for-bit the same arithmetic as a single one
+        w = y[0] - ac.gear_x_ft * y[1] + ac.gear_y_ft * y[2]
+        w_dot = y[3] - ac.gear_x_ft * y[4] + ac.gear_y_ft * y[5]
+        return w - d - self.stroke_datum_ft, w_dot - d_dot
 
     def strut_forces(self, t, y):
         """(delta, delta_dot, f, k): strokes, ungated strut forces and stiffness scales."""
@@ -65,10 +69,14 @@ class Landing(eqx.Module):
         """q_ddot = M^-1 (-G^T F + (m g (1 - lift_ratio), 0, 0))."""
         ac = self.aircraft
         gravity = ac.mass_slug * GRAVITY_FT_S2 * (1.0 - ac.lift_ratio)
-        generalised = -ac.gear_matrix().T @ forces_lb + jnp.stack(
-            [gravity, jnp.zeros_like(gravity), jnp.zeros_like(gravity)]
-        )
-        return generalised / jnp.diag(ac.mass_matrix())
+        # -sum_i F_i g_i, summed gear by gear in a fixed order (batch-invariant arithmetic)
+        heave, pitch, roll = gravity, jnp.zeros_like(gravity), jnp.zeros_like(gravity)
+        for i in range(ac.n_gears):
+            f = forces_lb[..., i]
+            heave = heave - f
+            pitch = pitch + f * ac.gear_x_ft[i]
+            roll = roll - f * ac.gear_y_ft[i]
+        return jnp.stack([heave / ac.mass_slug, pitch / ac.iyy_slug_ft2, roll / ac.ixx_slug_ft2])
 
     def free_flight_acceleration(self):
         return self.acceleration(jnp.zeros_like(self.aircraft.gear_x_ft))

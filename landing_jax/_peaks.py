@@ -85,18 +85,43 @@ def peak(t, v, dv, valid):
     return jnp.take_along_axis(all_v, i[None], 0)[0], jnp.take_along_axis(all_t, i[None], 0)[0]
 
 
-def smooth_peak(t, v, dv, valid, temperature):
-    """Log-sum-exp over the per-step maxima, T log sum_j exp(M_j / T), T = temperature * peak.
+_GL_NODES = (0.5 - 0.5 * 0.9061798459386640, 0.5 - 0.5 * 0.5384693101056831, 0.5,
+             0.5 + 0.5 * 0.5384693101056831, 0.5 + 0.5 * 0.9061798459386640)  # fmt: skip
+_GL_WEIGHTS = (0.5 * 0.2369268850561891, 0.5 * 0.4786286704993665, 0.5 * 0.5688888888888889,
+               0.5 * 0.4786286704993665, 0.5 * 0.2369268850561891)  # fmt: skip
 
-    Lies in [peak, peak (1 + temperature log n)], with n the number of steps whose maximum is
-    within ~T of the peak; `temperature` is relative.
+
+def smooth_peak(t, v, dv, valid, temperature):
+    """Differentiable peak: the Boltzmann-weighted mean of v(t) plus T/2,
+
+        P_T = integral v w dt / integral w dt + T / 2,   w = exp((v - v*) / T),  T = temperature v*
+
+    (v* the exact peak, held constant under differentiation). Its gradient is the weighted mean
+    of dv/dp over the neighbourhood of the peak, so it varies smoothly even where the argmax
+    jumps between two local maxima. Gap to the exact peak: O(T^2) at an interior (quadratic)
+    peak, -T/2 at a peak on a force jump (a damper touching down); `temperature` is relative.
+    The integrals use 5-point Gauss-Legendre on each step's Hermite cubic, so they are
+    integrals of the continuous solution, not sums over steps.
     """
-    vmax, _, ok = interval_maxima(t, v, dv, valid)
-    expand = (slice(None),) + (None,) * (v.ndim - 1)
     exact, _ = peak(t, v, dv, valid)
     scale = jax.lax.stop_gradient(jnp.maximum(jnp.abs(exact), 1e-30)) * temperature
-    z = jnp.where(ok[expand], (vmax - exact) / scale, -jnp.inf)
-    return exact + scale * jax.scipy.special.logsumexp(z, axis=0)
+    star = jax.lax.stop_gradient(exact)
+    expand = (slice(None),) + (None,) * (v.ndim - 1)
+    tt = jnp.where(valid, t, 0.0)
+    vv = jnp.where(valid[expand], v, 0.0)
+    dd = jnp.where(valid[expand], dv, 0.0)
+    h = tt[1:] - tt[:-1]
+    ok = (valid[1:] & valid[:-1] & (h > 0))[expand]
+    h = jnp.where(ok, h[expand], 0.0)
+    num = jnp.zeros_like(exact)
+    den = jnp.zeros_like(exact)
+    for s, wq in zip(_GL_NODES, _GL_WEIGHTS):
+        val = _hermite(s, h, vv[:-1], vv[1:], dd[:-1], dd[1:])
+        w = jnp.where(ok, jnp.exp(jnp.minimum((val - star) / scale, 0.0)), 0.0) * h * wq
+        num = num + jnp.sum(w * val, axis=0)
+        den = den + jnp.sum(w, axis=0)
+    safe = den > 0
+    return jnp.where(safe, num / jnp.where(safe, den, 1.0), exact) + 0.5 * scale
 
 
 def first_upcrossing(t, v, dv, valid, n_bisect: int = 60):

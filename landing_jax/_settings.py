@@ -9,8 +9,8 @@ CONTACT_MODES = ("smooth", "exact")
 DEFAULT_CONTACT_WIDTH_FT = 1e-3
 """Default half-width eps of the smooth contact switch (ft); see README "Accuracy"."""
 
-DEFAULT_RTOL = {"smooth": 1e-8, "exact": 1e-10}
-DEFAULT_ATOL = {"smooth": 1e-10, "exact": 1e-12}
+DEFAULT_RTOL = {"smooth": 1e-7, "exact": 1e-10}
+DEFAULT_ATOL = {"smooth": 1e-9, "exact": 1e-12}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -22,7 +22,7 @@ class SolverSettings:
     - `duration_s`: simulated time from touchdown (s).
     - `contact`: `"smooth"` (C^2 switch of half-width `contact_width_ft`, one integration,
       differentiable) or `"exact"` (every contact change located as an event; the reference).
-    - `rtol`, `atol`: step-size tolerances (default: 1e-8/1e-10 smooth, 1e-10/1e-12 exact).
+    - `rtol`, `atol`: step-size tolerances (default: 1e-7/1e-9 smooth, 1e-10/1e-12 exact).
     - `max_steps`: step cap per integration (per contact phase in exact mode); the rows kept
       for peak finding scale with it.
     - `max_contact_changes`: exact mode's cap on events (touchdowns and separations).

@@ -102,7 +102,7 @@ def _term(settings: SolverSettings):
 
 def _controller(settings: SolverSettings):
     rtol, atol = settings.tolerances
-    return diffrax.PIDController(rtol=rtol, atol=atol)
+    return diffrax.PIDController(rtol=rtol, atol=atol, norm=optx.max_norm)
 
 
 def _pushing_set(landing: Landing, t, y, active_before):

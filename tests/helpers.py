@@ -1,0 +1,50 @@
+"""Shared builders for the tests (small, fixed shapes so compiled functions are reused)."""
+
+import jax.numpy as jnp
+import numpy as np
+
+import landing_jax as lj
+
+DURATION_S = 0.3
+EXACT = lj.SolverSettings(contact="exact", duration_s=DURATION_S)
+SMOOTH = lj.SolverSettings(contact="smooth", duration_s=DURATION_S)
+
+
+def single_gear_aircraft(k=300_000.0, c=0.0, weight_lb=13_700.0):
+    """One gear under the CG: heave only (pitch and roll do not couple)."""
+    return lj.Aircraft(
+        weight_lb=jnp.asarray(weight_lb),
+        iyy_slug_ft2=jnp.asarray(19_000.0),
+        ixx_slug_ft2=jnp.asarray(5_200.0),
+        lift_ratio=jnp.asarray(1.0),
+        gear_x_ft=jnp.zeros(1),
+        gear_y_ft=jnp.zeros(1),
+        gear=lj.LinearGear(jnp.asarray([k]), jnp.asarray([c])),
+        gear_names=("center",),
+    )
+
+
+def rm_lm_n_touchdown():
+    """Right main first (roll right-wing-down), then left main, then nose (pitch nose-up)."""
+    return lj.Touchdown.from_degrees(24.6, pitch_deg=3.0, roll_deg=1.0)
+
+
+def damped(aircraft, mains=3000.0, nose=1500.0):
+    import equinox as eqx
+
+    c = jnp.asarray([mains, mains, nose])
+    return eqx.tree_at(lambda a: a.gear.damping_lb_s_ft, aircraft, c)
+
+
+def moving_deck():
+    """A lively sinusoidal deck: heave, pitch and roll, touchdown 150 ft aft of the centre."""
+    return lj.Deck.sinusoidal(
+        heave_amplitude_ft=3.0, heave_period_s=8.0, heave_phase_rad=0.4,
+        pitch_amplitude_rad=np.deg2rad(1.5), pitch_period_s=6.0, pitch_phase_rad=-0.7,
+        roll_amplitude_rad=np.deg2rad(3.0), roll_period_s=9.0, roll_phase_rad=1.0,
+        touchdown_aft_ft=150.0, touchdown_starboard_ft=5.0,
+    )  # fmt: skip
+
+
+def rel(a, b):
+    return np.max(np.abs(np.asarray(a) / np.asarray(b) - 1.0))
