@@ -144,18 +144,17 @@ def _exact_solve(landing, touchdown, settings, grid):
     t0 = jnp.asarray(0.0)
     active0 = _pushing_set(landing, t0, y0, jnp.zeros(n_gears, bool))
 
-    def cond(i):
-        def fn(t, y, args, **kwargs):
-            lnd, active = args
-            c = lnd.contact_indicators(t, y)[i]
-            return jnp.where(active[i], c, -c)
-
-        return fn
+    def signed_margin(t, y, args, **kwargs):
+        """min_i s_i c_i, s_i = +1 for pushing gears, -1 for the others: it falls through zero
+        when any gear starts or stops pushing (one scalar, so any root finder applies)."""
+        lnd, active = args
+        c = lnd.contact_indicators(t, y)
+        return jnp.min(jnp.where(active, c, -c))
 
     event = diffrax.Event(
-        [cond(i) for i in range(n_gears)],
+        signed_margin,
         root_finder=optx.Newton(rtol=1e-13, atol=1e-13),
-        direction=[False] * n_gears,
+        direction=False,
     )
 
     def phase(carry, _):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import landing_jax as lj
-from helpers import SMOOTH, damped, moving_deck
+from helpers import EXACT, SMOOTH, damped, moving_deck
 
 
 def _cases(n=64):
@@ -29,19 +29,49 @@ def _cases(n=64):
     return cases
 
 
+# Batched vs one-at-a-time smooth solves, relative error (measured, default rtol 1e-7, 64 cases):
+# median 4e-11 / max 9e-6 peak force, 5e-10 / 9e-6 stroke, 5e-15 / 3e-7 first contact,
+# 3e-10 / 1.2e-4 smooth peak. XLA's vectorised kernels differ from the scalar ones in the last
+# bit and adaptive step control turns that into a different step sequence, so agreement is to
+# the solver tolerance, not bitwise (tests/test_batch.py pins the bitwise batch-kernel cases).
+SMOOTH_BATCH_RTOL = {"peak_force_lb": 3e-5, "peak_stroke_ft": 3e-5, "first_contact_s": 1e-6,
+                     "smooth_peak_force_lb": 5e-4}  # fmt: skip
+
+
+def _relative_errors(batched, one_by_one, field):
+    errs = []
+    for i, one in enumerate(one_by_one):
+        a, b = np.asarray(getattr(batched, field))[i], np.asarray(getattr(one, field))
+        np.testing.assert_array_equal(np.isfinite(a), np.isfinite(b), err_msg=f"case {i} {field}")
+        ok = np.isfinite(b) & (b != 0)
+        errs.append(np.max(np.abs(a[ok] - b[ok]) / np.abs(b[ok])) if ok.any() else 0.0)
+    return np.asarray(errs)
+
+
 def test_vmap_equals_loop(kolar):
     ac = damped(kolar)
     cases = _cases()
-    batch = lj.CaseBatch.stack(cases)
-    batched = lj.batch_loads(ac, batch, SMOOTH)
-    for i, (td, deck) in enumerate(cases):
-        one = lj.landing_loads(ac, td, deck, SMOOTH)
-        for field in ("peak_force_lb", "peak_stroke_ft", "first_contact_s", "smooth_peak_force_lb"):
-            np.testing.assert_allclose(
-                getattr(batched, field)[i], getattr(one, field), rtol=1e-12, atol=1e-12
-            )
+    batched = lj.batch_loads(ac, lj.CaseBatch.stack(cases), SMOOTH)
+    one_by_one = [lj.landing_loads(ac, td, deck, SMOOTH) for td, deck in cases]
+    for field, rtol in SMOOTH_BATCH_RTOL.items():
+        errs = _relative_errors(batched, one_by_one, field)
+        assert errs.max() < rtol, (field, errs.max())
+        assert np.median(errs) < 1e-8, (field, np.median(errs))
     # the batch really is mixed: some gear never touches within the window in some case
     assert np.any(~np.isfinite(np.asarray(batched.first_contact_s)))
+
+
+def test_exact_vmap_equals_loop(kolar):
+    """Exact mode batched with the aircraft shared (unbatched) across cases. Case 19's nose
+    touches down at 0.258 s, late in the window, after the mains' phases: a per-gear event list
+    under vmap once found spurious events there; the single signed-margin event does not."""
+    ac = damped(kolar)
+    cases = [_cases()[i] for i in (0, 5, 19, 22, 40)]
+    batched = lj.batch_loads(ac, lj.CaseBatch.stack(cases), EXACT)
+    one_by_one = [lj.landing_loads(ac, td, deck, EXACT) for td, deck in cases]
+    for field in ("peak_force_lb", "peak_stroke_ft", "first_contact_s"):
+        assert _relative_errors(batched, one_by_one, field).max() < 1e-10, field
+    np.testing.assert_allclose(np.asarray(batched.first_contact_s)[2, 2], 0.25795, atol=1e-5)
 
 
 def test_max_steps_exhausted_raises(kolar):
