@@ -22,4 +22,17 @@ from ._simulate import landing_loads as landing_loads
 from ._simulate import simulate as simulate
 from ._touchdown import Touchdown as Touchdown
 
+from ._spectral import SEA_STATES as SEA_STATES
+from ._spectral import ShipRAO as ShipRAO
+from ._spectral import sea_state_deck as sea_state_deck
+from ._spectral import spectral_deck as spectral_deck
+from ._cases import CASES_SCHEMA as CASES_SCHEMA
+from ._cases import cases_from_config as cases_from_config
+from ._cases import generate_cases as generate_cases
+from ._cases import sea_state_cases as sea_state_cases
+from ._sensitivity import Sensitivities as Sensitivities
+from ._sensitivity import batch_sensitivities as batch_sensitivities
+from ._sharding import case_mesh as case_mesh
+from ._sharding import initialize_multihost as initialize_multihost
+
 __version__ = "0.1.0"

@@ -2,6 +2,12 @@
 
 A `CaseBatch` is a `Touchdown` and a `Deck` whose leaves carry a leading case axis (n,). The
 aircraft (the design) is shared by all cases.
+
+`batch_loads(aircraft, cases, settings)` is pure (jit/grad through it). With `chunk_size` it
+runs fixed-size chunks through one compiled function (the last chunk padded), so memory is
+bounded by the chunk, not the batch: the per-case rows kept for peak finding are
+`settings.max_steps` x (stroke, rate, force, force rate) x G floats. With `mesh` (see
+`_sharding.case_mesh`) every chunk is split over the mesh's devices.
 """
 
 from __future__ import annotations
@@ -9,6 +15,7 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from ._aircraft import Aircraft
 from ._deck import Deck
@@ -18,10 +25,16 @@ from ._touchdown import Touchdown
 
 
 class CaseBatch(eqx.Module):
-    """`touchdown` and `deck` with a leading case axis on every leaf."""
+    """`touchdown` and `deck` with a leading case axis on every leaf.
+
+    `parameters` (optional): the drawn case parameters in config units (`sink_rate_ft_s`,
+    `pitch_deg`, `hs_ft`, `time_offset_s`, ...), arrays (n,), for tables and figures; the
+    simulation reads only `touchdown` and `deck`.
+    """
 
     touchdown: Touchdown
     deck: Deck
+    parameters: dict | None = None
 
     @property
     def n_cases(self) -> int:
@@ -55,28 +68,59 @@ def _vmapped(aircraft, cases, settings):
 _vmapped_jit = eqx.filter_jit(_vmapped)
 
 
+def pad_cases(cases: CaseBatch, size: int) -> CaseBatch:
+    """`cases` padded to `size` with copies of its last case (same shapes: no recompilation)."""
+    m = cases.n_cases
+    if m == size:
+        return cases
+    return jax.tree.map(lambda x: jnp.concatenate([x, jnp.repeat(x[-1:], size - m, 0)]), cases)
+
+
+def map_chunks(fn, cases: CaseBatch, chunk_size: int, progress: bool | str = False):
+    """`fn(chunk)` over fixed-size chunks of `cases` (the last padded), outputs concatenated
+    along the case axis on the host side of each chunk's result (numpy), so device memory holds
+    one chunk at a time. `progress`: a tqdm bar over chunks (a string sets its label)."""
+    n = cases.n_cases
+    starts = range(0, n, chunk_size)
+    if progress:
+        from tqdm.auto import tqdm
+
+        desc = progress if isinstance(progress, str) else "cases"
+        starts = tqdm(starts, desc=desc, unit="chunk", total=-(-n // chunk_size))
+    pieces = []
+    for start in starts:
+        chunk = cases.slice(start, start + chunk_size)
+        m = chunk.n_cases
+        out = fn(pad_cases(chunk, chunk_size))
+        pieces.append(jax.tree.map(lambda x: np.asarray(x)[:m], out))
+    return jax.tree.map(lambda *xs: jnp.asarray(np.concatenate(xs)), *pieces)
+
+
 def batch_loads(
     aircraft: Aircraft,
     cases: CaseBatch,
     settings: SolverSettings = SolverSettings(),
     chunk_size: int | None = None,
+    progress: bool | str = False,
+    mesh=None,
 ) -> Loads:
-    """`landing_loads` for every case (pure when `chunk_size` is None: jit/grad through it).
+    """`landing_loads` for every case.
 
-    With `chunk_size`, cases run in chunks of that size (the last one padded, so one shape
-    compiles) and results are concatenated: bounded memory for any number of cases.
+    **Arguments:** `aircraft` (shared by all cases), `cases`, `settings` (static),
+    `chunk_size` (None: one vmap over all cases, pure: jit/grad through it; else fixed-size
+    chunks with bounded memory), `progress` (tqdm bar over chunks), `mesh` (a
+    `jax.sharding.Mesh` from `case_mesh()`: cases split over its devices; the chunk size is
+    rounded up to a multiple of the device count).
+
+    **Returns:** [`Loads`][] with a leading case axis (n,) on every array.
     """
-    if chunk_size is None or chunk_size >= cases.n_cases:
+    if mesh is not None:
+        from ._sharding import sharded_loads_fn
+
+        n_dev = mesh.devices.size
+        size = chunk_size or cases.n_cases
+        size = -(-size // n_dev) * n_dev
+        return map_chunks(sharded_loads_fn(aircraft, settings, mesh), cases, size, progress)
+    if chunk_size is None or (chunk_size >= cases.n_cases and not progress):
         return _vmapped(aircraft, cases, settings)
-    n = cases.n_cases
-    pieces = []
-    for start in range(0, n, chunk_size):
-        chunk = cases.slice(start, start + chunk_size)
-        m = chunk.n_cases
-        if m < chunk_size:  # pad with copies of the last case: same shape, no recompilation
-            chunk = jax.tree.map(
-                lambda x: jnp.concatenate([x, jnp.repeat(x[-1:], chunk_size - m, 0)]), chunk
-            )
-        out = _vmapped_jit(aircraft, chunk, settings)
-        pieces.append(jax.tree.map(lambda x: x[:m], out))
-    return jax.tree.map(lambda *xs: jnp.concatenate(xs), *pieces)
+    return map_chunks(lambda c: _vmapped_jit(aircraft, c, settings), cases, chunk_size, progress)

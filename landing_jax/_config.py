@@ -22,6 +22,7 @@ from ._aircraft import TRICYCLE, Aircraft, kolar2003, tricycle_layout
 from ._deck import Deck
 from ._gear import LinearGear
 from ._schema import ConfigError, Key, choice, non_negative, number, positive, validate, where
+from ._spectral import SPECTRAL_DECK_SCHEMA, deck_from_config
 from ._settings import CONTACT_MODES, DEFAULT_CONTACT_WIDTH_FT, SolverSettings
 from ._touchdown import Touchdown
 
@@ -54,7 +55,7 @@ TOUCHDOWN_SCHEMA = {
     "gap_ft": non_negative(0.0, " (ft)"),
 }
 _DECK_AXES = (("heave", "ft"), ("pitch", "deg"), ("roll", "deg"))
-DECK_SCHEMA: dict[str, Key] = {"model": choice("still", ("still", "sinusoidal"))}
+DECK_SCHEMA: dict[str, Key] = {"model": choice("still", ("still", "sinusoidal", "spectral"))}
 for _axis, _unit in _DECK_AXES:
     DECK_SCHEMA[f"{_axis}_amplitude_{_unit}"] = non_negative(0.0, f" ({_unit})")
     DECK_SCHEMA[f"{_axis}_period_s"] = positive(10.0, " (s)")
@@ -64,6 +65,8 @@ DECK_SCHEMA.update(
     touchdown_starboard_ft=number(0.0),
     time_offset_s=number(0.0, expected="a number (s into the ship's motion at touchdown)"),
 )
+_SINUSOIDAL_KEYS = tuple(k for k in DECK_SCHEMA if k.startswith(("heave_", "pitch_", "roll_")))
+DECK_SCHEMA.update(SPECTRAL_DECK_SCHEMA)  # model = "spectral" (landing_jax/_spectral.py)
 SOLVER_SCHEMA = {
     "duration_s": positive(1.0, " (s)"),
     "contact": choice("smooth", CONTACT_MODES),
@@ -208,7 +211,19 @@ def _aircraft(raw: dict, source: str) -> tuple[Aircraft, dict, dict]:
 
 
 def _deck(raw: dict, source: str) -> tuple[Deck, dict]:
-    d = validate(raw.get("deck", {}), DECK_SCHEMA, source, "deck")
+    table = raw.get("deck", {})
+    d = validate(table, DECK_SCHEMA, source, "deck")
+    own = SPECTRAL_DECK_SCHEMA if d["model"] == "spectral" else _SINUSOIDAL_KEYS
+    other = _SINUSOIDAL_KEYS if d["model"] == "spectral" else SPECTRAL_DECK_SCHEMA
+    for key in other:
+        if key in table and key not in own:
+            raise ConfigError(
+                f"{where(source, 'deck', key)}: not a key of a {d['model']} deck (model = "
+                f"{d['model']!r})"
+            )
+    d = {k: v for k, v in d.items() if k not in other or k in own}
+    if d["model"] == "spectral":
+        return deck_from_config(d, raw.get("seed", 0), source), d
     if d["model"] == "still":
         for axis, unit in _DECK_AXES:
             key = f"{axis}_amplitude_{unit}"

@@ -1,0 +1,147 @@
+"""Sensitivities of each gear's peak load and peak stroke to the design, for every case.
+
+The design vector p (P = 2 G + 3) is every gear's stiffness k_i (lbf/ft), every gear's damping
+c_i (lbf s/ft), and the mass properties W (lbf), I_xx, I_yy (slug ft^2). For each case,
+
+    J_F[i, j] = d F_peak,i / d p_j,     J_S[i, j] = d S_peak,i / d p_j,
+
+by `jax.vmap(jax.jacrev(...))` through the smooth-contact solver (the exact peak of the
+continuous solution is differentiable by the envelope theorem: its gradient is the gradient of
+the force at the peak's time). The normalised (elasticity) form is
+
+    E_F[i, j] = d ln F_peak,i / d ln p_j = J_F[i, j] p_j / F_peak,i,
+
+the percentage change of the load per percent change of the parameter. It is undefined (NaN)
+for a gear that never touches (F_peak = 0) and for a stroke that is not positive.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from ._aircraft import Aircraft
+from ._batch import CaseBatch, map_chunks
+from ._gear import LinearGear
+from ._settings import SolverSettings
+from ._simulate import landing_loads
+
+
+def parameter_names(aircraft: Aircraft) -> tuple[str, ...]:
+    """`stiffness_lb_ft.<gear>` x G, `damping_lb_s_ft.<gear>` x G, `weight_lb`,
+    `ixx_slug_ft2`, `iyy_slug_ft2`."""
+    g = aircraft.gear_names
+    return (
+        tuple(f"stiffness_lb_ft.{n}" for n in g)
+        + tuple(f"damping_lb_s_ft.{n}" for n in g)
+        + ("weight_lb", "ixx_slug_ft2", "iyy_slug_ft2")
+    )
+
+
+def design_vector(aircraft: Aircraft) -> Float[Array, " P"]:
+    """p = (k_1..k_G, c_1..c_G, W, I_xx, I_yy)."""
+    if not isinstance(aircraft.gear, LinearGear):
+        raise TypeError(
+            f"sensitivities are defined for LinearGear; got {type(aircraft.gear).__name__}"
+        )
+    return jnp.concatenate(
+        [
+            aircraft.gear.stiffness_lb_ft,
+            aircraft.gear.damping_lb_s_ft,
+            jnp.stack([aircraft.weight_lb, aircraft.ixx_slug_ft2, aircraft.iyy_slug_ft2]),
+        ]
+    )
+
+
+def with_design(aircraft: Aircraft, p) -> Aircraft:
+    """`aircraft` with the design vector `p` (inverse of `design_vector`)."""
+    g = aircraft.n_gears
+    return eqx.tree_at(
+        lambda a: (a.gear.stiffness_lb_ft, a.gear.damping_lb_s_ft, a.weight_lb,
+                   a.ixx_slug_ft2, a.iyy_slug_ft2),
+        aircraft,
+        (p[:g], p[g : 2 * g], p[2 * g], p[2 * g + 1], p[2 * g + 2]),
+    )  # fmt: skip
+
+
+class Sensitivities(eqx.Module):
+    """Jacobians of peak loads and strokes over a batch.
+
+    **Fields:** `parameter_values` (P,), `peak_force_lb`, `peak_stroke_ft` (n, G),
+    `d_force_d_param` (n, G, P) in lbf per unit of p_j, `d_stroke_d_param` (n, G, P) in ft per
+    unit of p_j; static `parameter_names`, `gear_names`. Properties `force_elasticity`,
+    `stroke_elasticity` (n, G, P): d ln F / d ln p.
+    """
+
+    parameter_values: Float[Array, " P"]
+    peak_force_lb: Float[Array, "n G"]
+    peak_stroke_ft: Float[Array, "n G"]
+    d_force_d_param: Float[Array, "n G P"]
+    d_stroke_d_param: Float[Array, "n G P"]
+    parameter_names: tuple[str, ...] = eqx.field(static=True)
+    gear_names: tuple[str, ...] = eqx.field(static=True)
+
+    @staticmethod
+    def _elasticity(jac, value, p):
+        ok = value > 0
+        return jnp.where(ok[..., None], jac * p / jnp.where(ok, value, 1.0)[..., None], jnp.nan)
+
+    @property
+    def force_elasticity(self):
+        return self._elasticity(self.d_force_d_param, self.peak_force_lb, self.parameter_values)
+
+    @property
+    def stroke_elasticity(self):
+        return self._elasticity(self.d_stroke_d_param, self.peak_stroke_ft, self.parameter_values)
+
+
+def _peaks(p, aircraft, touchdown, deck, settings):
+    loads = landing_loads(with_design(aircraft, p), touchdown, deck, settings)
+    out = jnp.stack([loads.peak_force_lb, loads.peak_stroke_ft])
+    return out, out
+
+
+def _jacobians(aircraft, cases, settings):
+    p = design_vector(aircraft)
+    jac, val = jax.vmap(
+        jax.jacrev(_peaks, has_aux=True), in_axes=(None, None, 0, 0, None)
+    )(p, aircraft, cases.touchdown, cases.deck, settings)  # (n, 2, G, P), (n, 2, G)
+    return dict(jac=jac, val=val)
+
+
+_jacobians_jit = eqx.filter_jit(_jacobians)
+
+
+def batch_sensitivities(
+    aircraft: Aircraft,
+    cases: CaseBatch,
+    settings: SolverSettings = SolverSettings(),
+    chunk_size: int | None = None,
+    progress: bool | str = False,
+) -> Sensitivities:
+    """d(peak force, peak stroke)/d(design) for every case: `vmap(jacrev)`, smooth contact.
+
+    **Arguments:** as [`batch_loads`][]; `settings.contact` must be "smooth" (the exact mode's
+    event times are not differentiated). **Returns:** [`Sensitivities`][].
+    """
+    if settings.contact != "smooth":
+        raise ValueError("batch_sensitivities needs settings.contact = 'smooth'")
+    p = design_vector(aircraft)
+    cases = CaseBatch(cases.touchdown, cases.deck)
+    if chunk_size is None:
+        out = _jacobians(aircraft, cases, settings)
+    else:
+        out = map_chunks(lambda c: _jacobians_jit(aircraft, c, settings), cases, chunk_size,
+                         progress)  # fmt: skip
+    jac, val = out["jac"], out["val"]
+    return Sensitivities(
+        parameter_values=p,
+        peak_force_lb=val[:, 0],
+        peak_stroke_ft=val[:, 1],
+        d_force_d_param=jac[:, 0],
+        d_stroke_d_param=jac[:, 1],
+        parameter_names=parameter_names(aircraft),
+        gear_names=aircraft.gear_names,
+    )
