@@ -114,6 +114,7 @@ def batch_loads(
 
     **Returns:** [`Loads`][] with a leading case axis (n,) on every array.
     """
+    cases = CaseBatch(cases.touchdown, cases.deck)  # the simulation reads only these
     if mesh is not None:
         from ._sharding import sharded_loads_fn
 
@@ -121,6 +122,6 @@ def batch_loads(
         size = chunk_size or cases.n_cases
         size = -(-size // n_dev) * n_dev
         return map_chunks(sharded_loads_fn(aircraft, settings, mesh), cases, size, progress)
-    if chunk_size is None or (chunk_size >= cases.n_cases and not progress):
+    if chunk_size is None:
         return _vmapped(aircraft, cases, settings)
     return map_chunks(lambda c: _vmapped_jit(aircraft, c, settings), cases, chunk_size, progress)

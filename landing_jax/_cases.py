@@ -21,6 +21,7 @@ the same batch on every machine and host.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Any
 
@@ -65,6 +66,7 @@ DEFAULT_TIME_OFFSET_RANGE_S = (0.0, 600.0)
 DEFAULT_TOUCHDOWN_AFT_FT = 150.0
 
 
+@functools.partial(jax.jit, static_argnums=(1, 2, 3))
 def unit_samples(key, n: int, n_dims: int, generator: str) -> jax.Array:
     """(n, n_dims) points in [0, 1) for "monte_carlo" or "latin_hypercube"."""
     if generator == "monte_carlo":
@@ -109,11 +111,12 @@ def sample_parameters(
         if n is None or n < 1:
             raise ValueError(f"count = {n!r}: expected a positive number of cases")
         u = unit_samples(key, n, max(len(ranged), 1), generator)
+    u = np.asarray(u)
     out = {}
     for name, spec in ranges.items():
         if name in ranged:
             lo, hi = (float(x) for x in spec)
-            out[name] = lo + (hi - lo) * u[:, ranged.index(name)]
+            out[name] = jnp.asarray(lo + (hi - lo) * u[:, ranged.index(name)])
         else:
             out[name] = jnp.full((n,), float(spec))
     return out
@@ -127,7 +130,9 @@ def _touchdowns(p) -> Touchdown:
     )  # fmt: skip
 
 
+@eqx.filter_jit
 def _decks(p, n, model, seed, ship: ShipRAO, n_components: int) -> Deck:
+    """Decks of n cases (one compile per (n, model, N); eager vmap would compile every op)."""
     zero = jnp.zeros((n,))
     g = lambda k, d=0.0: p.get(k, zero + d)  # noqa: E731
     common = dict(
@@ -138,7 +143,7 @@ def _decks(p, n, model, seed, ship: ShipRAO, n_components: int) -> Deck:
     if model == "spectral":
         deck_key = jax.random.fold_in(jax.random.key(seed), 1)
         keys = jax.vmap(lambda i: jax.random.fold_in(deck_key, i))(jnp.arange(n))
-        heading = g("heading_deg", float(ship.heading_deg))
+        heading = p.get("heading_deg", zero + ship.heading_deg)
 
         def one(key, hs, tp, head, aft, stbd, toff):
             s = eqx.tree_at(lambda r: r.heading_deg, ship, head)
@@ -158,6 +163,26 @@ def _decks(p, n, model, seed, ship: ShipRAO, n_components: int) -> Deck:
         roll_phase_rad=rad(g("roll_phase_deg")),
     )  # fmt: skip
     return jax.vmap(lambda kw: Deck.sinusoidal(**kw))({**sin, **common})
+
+
+def pad_components(deck: Deck, n_components: int) -> Deck:
+    """`deck` with each axis padded to `n_components` sinusoids by zero-amplitude ones (the
+    same motion), so still, sinusoidal and spectral decks stack into one batch. Works on
+    batched decks (leading case axes) too."""
+
+    def pad(x, fill):
+        extra = n_components - x.shape[-1]
+        if extra < 0:
+            raise ValueError(f"deck has {x.shape[-1]} components, more than {n_components}")
+        return jnp.concatenate([x, jnp.full(x.shape[:-1] + (extra,), fill, x.dtype)], axis=-1)
+
+    fills = {"amplitude": 0.0, "period": 10.0, "phase": 0.0}
+    changes = {}
+    for axis in ("heave", "pitch", "roll"):
+        for name in (f"{axis}_amplitude_{'ft' if axis == 'heave' else 'rad'}", f"{axis}_period_s",
+                     f"{axis}_phase_rad"):  # fmt: skip
+            changes[name] = pad(getattr(deck, name), fills[name.split("_")[1]])
+    return dataclasses.replace(deck, **changes)
 
 
 def generate_cases(
@@ -187,6 +212,7 @@ def generate_cases(
     p = sample_parameters(ranges, n, seed, generator, levels)
     n = int(p["sink_rate_ft_s"].shape[0])
     ship = ShipRAO() if ship is None else ship
+    ship = jax.tree.map(lambda x: jnp.asarray(x, float), ship)  # traced, not static
     deck = _decks(p, n, deck_model, seed, ship, n_components)
     return CaseBatch(_touchdowns(p), deck, p)
 

@@ -131,7 +131,7 @@ def batch_sensitivities(
     p = design_vector(aircraft)
     cases = CaseBatch(cases.touchdown, cases.deck)
     if chunk_size is None:
-        out = _jacobians(aircraft, cases, settings)
+        out = _jacobians_jit(aircraft, cases, settings)
     else:
         out = map_chunks(lambda c: _jacobians_jit(aircraft, c, settings), cases, chunk_size,
                          progress)  # fmt: skip

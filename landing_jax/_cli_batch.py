@@ -1,0 +1,310 @@
+"""`landing-jax sweep` and `landing-jax sensitivity`: case batches from a config.
+
+    landing-jax sweep CONFIG.toml --out DIR
+        DIR/cases.csv        one row per case: parameters, deck velocity, peak load / stroke /
+                             first contact per gear, load factor, solver steps
+        DIR/metrics.json     count, per-gear peak-load and stroke percentiles, the worst case
+        DIR/resolved.json    the config with every default filled in
+        DIR/peak_load_hist.png, peak_load_vs_parameters.png, elasticity_heatmap.png,
+        DIR/worst_case.png
+    landing-jax sensitivity CONFIG.toml --out DIR
+        DIR/jacobians.csv    one row per (case, gear): peak load and stroke, their derivatives
+                             and elasticities w.r.t. every design parameter
+        DIR/elasticity_mean.csv, metrics.json, resolved.json, elasticity_heatmap.png
+
+Both are also functions, `run_sweep(raw, source, out_dir)` and `run_sensitivity(...)`, that
+return the metrics dict (the experiment runner calls them). Nothing time-dependent goes into
+metrics.json or the CSVs (same config -> same bytes); throughput is printed only.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import _io
+from ._schema import Key, validate
+
+SWEEP_SCHEMA = {
+    "sensitivity_cases": Key(int, 16, lambda v: v >= 0,
+                             "a number of cases >= 0 for the elasticity heat map (0: none)"),
+    "figures": Key(bool, True, None, "true or false"),
+}  # fmt: skip
+"""`[sweep]`: how many of the cases feed the sweep's elasticity heat map; figures on/off."""
+SENSITIVITY_SCHEMA = {
+    "count": Key(int, None, lambda v: v >= 1, "a positive number of cases (default: all)"),
+    "chunk_size": Key(int, 32, lambda v: v >= 1, "a positive number of cases per chunk"),
+}
+"""`[sensitivity]`: how many of the `[cases]` to differentiate (the first `count`), chunk."""
+
+_SECTIONS = ("sweep", "sensitivity")
+PERCENTILES = (50, 95, 99)
+
+
+def _study(raw, source):
+    from ._cases import case_study_from_config
+
+    return case_study_from_config(raw, source, sections=_SECTIONS)
+
+
+def check_sweep_config(raw: dict, source: str = "<config>"):
+    """Validate a sweep config (model, [cases], [sweep]) and build its cases; runs nothing."""
+    study = _study(raw, source)
+    return study, validate(raw.get("sweep", {}), SWEEP_SCHEMA, source, "sweep")
+
+
+def check_sensitivity_config(raw: dict, source: str = "<config>"):
+    """Validate a sensitivity config (model, [cases], [sensitivity]); runs nothing."""
+    from ._schema import ConfigError
+
+    study = _study(raw, source)
+    s = validate(raw.get("sensitivity", {}), SENSITIVITY_SCHEMA, source, "sensitivity")
+    if study.simulation.settings.contact != "smooth":
+        raise ConfigError(f"{source}: [solver] contact: sensitivities need contact = \"smooth\"")
+    return study, s
+
+
+def deck_velocity_at_spot(deck) -> jax.Array:
+    """Vertical velocity (ft/s, down positive) of the deck at the landing spot at t = 0, per
+    case: it adds to the relative sink speed (sink - this)."""
+    def one(d):
+        _, v = d.surface_ft(0.0, jnp.zeros(1), jnp.zeros(1))
+        return v[0]
+
+    return jax.vmap(one)(deck)
+
+
+def case_columns(cases) -> dict[str, np.ndarray]:
+    """Case index, drawn parameters, deck velocity at the spot and relative sink speed."""
+    n = cases.n_cases
+    cols = {"case": np.arange(n)}
+    params = cases.parameters or {
+        "sink_rate_ft_s": cases.touchdown.sink_rate_ft_s,
+        "pitch_deg": np.degrees(cases.touchdown.pitch_rad),
+        "roll_deg": np.degrees(cases.touchdown.roll_rad),
+    }
+    for k, v in params.items():
+        cols[k] = np.asarray(v, float)
+    v_deck = np.asarray(deck_velocity_at_spot(cases.deck))
+    cols["deck_velocity_ft_s"] = v_deck
+    cols["relative_sink_ft_s"] = np.asarray(cases.touchdown.sink_rate_ft_s) - v_deck
+    return cols
+
+
+def _percentiles(x):
+    x = np.asarray(x, float)
+    out = {f"p{q}": float(np.percentile(x, q)) for q in PERCENTILES}
+    out["max"] = float(np.max(x))
+    return out
+
+
+def _spearman(x, y):
+    rx = np.argsort(np.argsort(x)).astype(float)
+    ry = np.argsort(np.argsort(y)).astype(float)
+    if rx.std() == 0 or ry.std() == 0:
+        return 0.0
+    return float(np.corrcoef(rx, ry)[0, 1])
+
+
+def sweep_metrics(cols, loads, gear_names) -> dict:
+    force = np.asarray(loads.peak_force_lb)
+    stroke = np.asarray(loads.peak_stroke_ft)
+    first = np.asarray(loads.first_contact_s)
+    worst_per_case = force.max(axis=1)
+    w = int(np.argmax(worst_per_case))
+    g = int(np.argmax(force[w]))
+    param_names = [k for k in cols if k != "case"]
+    influence = {k: _spearman(cols[k], worst_per_case) for k in param_names}
+    return {
+        "count": int(force.shape[0]),
+        "peak_force_lb": {n: _percentiles(force[:, i]) for i, n in enumerate(gear_names)},
+        "peak_stroke_ft": {n: _percentiles(stroke[:, i]) for i, n in enumerate(gear_names)},
+        "never_touched": {n: int(np.sum(~np.isfinite(first[:, i])))
+                          for i, n in enumerate(gear_names)},  # fmt: skip
+        "peak_load_factor": _percentiles(loads.peak_load_factor),
+        "worst_case": {
+            "case": w,
+            "gear": gear_names[g],
+            "peak_force_lb": float(force[w, g]),
+            "parameters": {k: float(cols[k][w]) for k in param_names},
+        },
+        "spearman_worst_load_vs_parameter": influence,
+        "max_solver_steps": int(np.max(np.asarray(loads.n_steps))),
+    }
+
+
+def loads_columns(loads, gear_names) -> dict[str, np.ndarray]:
+    cols = {}
+    for i, n in enumerate(gear_names):
+        cols[f"{n}_peak_force_lb"] = np.asarray(loads.peak_force_lb)[:, i]
+        cols[f"{n}_peak_stroke_ft"] = np.asarray(loads.peak_stroke_ft)[:, i]
+        cols[f"{n}_first_contact_s"] = np.asarray(loads.first_contact_s)[:, i]
+        cols[f"{n}_time_of_peak_s"] = np.asarray(loads.time_of_peak_force_s)[:, i]
+    cols["peak_load_factor"] = np.asarray(loads.peak_load_factor)
+    cols["solver_steps"] = np.asarray(loads.n_steps)
+    return cols
+
+
+def _log(progress, msg):
+    if progress:
+        print(msg, flush=True)
+
+
+def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
+    """Run a `[cases]` batch and write cases.csv, metrics.json, resolved.json and figures."""
+    from ._batch import batch_loads
+    from ._sensitivity import batch_sensitivities
+
+    study, sw = check_sweep_config(raw, source)
+    sim, cases = study.simulation, study.cases
+    names = sim.aircraft.gear_names
+    out = Path(out_dir)
+    resolved = dict(sim.resolved, cases=study.resolved, sweep=sw)
+    _io.write_json(out / "resolved.json", resolved)
+    chunk = min(study.chunk_size, cases.n_cases)
+    t0 = time.perf_counter()
+    loads = batch_loads(sim.aircraft, cases, sim.settings, chunk_size=chunk,
+                        progress="sweep" if progress else False)  # fmt: skip
+    jax.block_until_ready(loads.peak_force_lb)
+    elapsed = time.perf_counter() - t0
+    cols = case_columns(cases)
+    metrics = sweep_metrics(cols, loads, names)
+    _io.write_csv(out / "cases.csv", {**cols, **loads_columns(loads, names)})
+    title = f"{Path(source).stem}: {cases.n_cases} cases"
+    if sw["figures"]:
+        from ._plots_batch import load_vs_parameters, peak_load_histograms
+
+        _io.save_figure(peak_load_histograms(loads.peak_force_lb, names, title),
+                        out / "peak_load_hist.png")  # fmt: skip
+        ranked = sorted(metrics["spearman_worst_load_vs_parameter"].items(),
+                        key=lambda kv: -abs(kv[1]))  # fmt: skip
+        top = [k for k, _ in ranked[:3]]
+        _io.save_figure(load_vs_parameters(cols, loads.peak_force_lb, names, top, title),
+                        out / "peak_load_vs_parameters.png")  # fmt: skip
+        _worst_case_figure(sim, cases, metrics["worst_case"]["case"], out / "worst_case.png")
+    n_sens = min(sw["sensitivity_cases"], cases.n_cases)
+    if n_sens and sim.settings.contact == "smooth":
+        sens = batch_sensitivities(sim.aircraft, cases.slice(0, n_sens), sim.settings,
+                                   chunk_size=min(n_sens, 32))  # fmt: skip
+        mean_e = np.nanmean(np.asarray(sens.force_elasticity), axis=0)
+        metrics["mean_force_elasticity"] = {
+            g: dict(zip(sens.parameter_names, map(float, mean_e[i]))) for i, g in enumerate(names)
+        }
+        metrics["sensitivity_cases"] = n_sens
+        if sw["figures"]:
+            from ._plots_batch import elasticity_heatmap
+
+            _io.save_figure(
+                elasticity_heatmap(mean_e, names, sens.parameter_names,
+                                   f"mean elasticity of peak load over {n_sens} cases"),
+                out / "elasticity_heatmap.png",
+            )  # fmt: skip
+    _io.write_json(out / "metrics.json", metrics)
+    _log(progress, f"{cases.n_cases} cases in {elapsed:.2f} s (including compilation): "
+                   f"{cases.n_cases / elapsed:.0f} cases/s")  # fmt: skip
+    return metrics
+
+
+def _worst_case_figure(sim, cases, i, path):
+    from ._plots import landing_figure
+    from ._simulate import simulate
+
+    td, dk = cases.case(i)
+    traj = simulate(sim.aircraft, td, dk, sim.settings)
+    _io.save_figure(landing_figure(traj, f"worst case {i}"), path)
+
+
+def sensitivity_columns(sens) -> dict[str, np.ndarray]:
+    n, n_g, n_p = np.shape(sens.d_force_d_param)
+    cols = {
+        "case": np.repeat(np.arange(n), n_g),
+        "gear": np.tile(np.asarray(sens.gear_names, dtype=object), n),
+        "peak_force_lb": np.asarray(sens.peak_force_lb).reshape(-1),
+        "peak_stroke_ft": np.asarray(sens.peak_stroke_ft).reshape(-1),
+    }
+    tables = (
+        ("d_force", sens.d_force_d_param), ("elasticity_force", sens.force_elasticity),
+        ("d_stroke", sens.d_stroke_d_param), ("elasticity_stroke", sens.stroke_elasticity),
+    )  # fmt: skip
+    for prefix, arr in tables:
+        a = np.asarray(arr).reshape(n * n_g, n_p)
+        for j, p in enumerate(sens.parameter_names):
+            cols[f"{prefix}.{p}"] = a[:, j]
+    return cols
+
+
+def run_sensitivity(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
+    """Jacobians of peak load and stroke for the config's cases; CSVs, metrics, heat map."""
+    from ._plots_batch import elasticity_heatmap
+    from ._sensitivity import batch_sensitivities
+
+    study, s = check_sensitivity_config(raw, source)
+    sim, cases = study.simulation, study.cases
+    if s["count"] is not None:
+        cases = cases.slice(0, min(s["count"], cases.n_cases))
+    out = Path(out_dir)
+    _io.write_json(out / "resolved.json", dict(sim.resolved, cases=study.resolved, sensitivity=s))
+    t0 = time.perf_counter()
+    sens = batch_sensitivities(sim.aircraft, cases, sim.settings,
+                               chunk_size=min(s["chunk_size"], cases.n_cases),
+                               progress="sensitivity" if progress else False)  # fmt: skip
+    elapsed = time.perf_counter() - t0
+    names, pnames = sens.gear_names, sens.parameter_names
+    _io.write_csv(out / "jacobians.csv", sensitivity_columns(sens))
+    e_f = np.asarray(sens.force_elasticity)
+    e_s = np.asarray(sens.stroke_elasticity)
+    mean_f, mean_s = np.nanmean(e_f, axis=0), np.nanmean(e_s, axis=0)
+    summary = {"gear": np.asarray(names, dtype=object)}
+    for j, p in enumerate(pnames):
+        summary[f"force.{p}"] = mean_f[:, j]
+    for j, p in enumerate(pnames):
+        summary[f"stroke.{p}"] = mean_s[:, j]
+    _io.write_csv(out / "elasticity_mean.csv", summary)
+    table = lambda m: {g: dict(zip(pnames, map(float, m[i]))) for i, g in enumerate(names)}  # noqa: E731
+    dominant = {g: pnames[int(np.nanargmax(np.abs(mean_f[i])))] for i, g in enumerate(names)}
+    metrics = {
+        "count": cases.n_cases,
+        "parameters": dict(zip(pnames, map(float, np.asarray(sens.parameter_values)))),
+        "mean_force_elasticity": table(mean_f),
+        "mean_stroke_elasticity": table(mean_s),
+        "p95_abs_force_elasticity": table(np.nanpercentile(np.abs(e_f), 95, axis=0)),
+        "dominant_parameter": dominant,
+    }
+    _io.write_json(out / "metrics.json", metrics)
+    _io.save_figure(
+        elasticity_heatmap(mean_f, names, pnames,
+                           f"mean d ln F_peak / d ln p over {cases.n_cases} cases"),
+        out / "elasticity_heatmap.png",
+    )  # fmt: skip
+    _log(progress, f"sensitivities of {cases.n_cases} cases in {elapsed:.2f} s "
+                   "(including compilation)")  # fmt: skip
+    return metrics
+
+
+def _cmd(run):
+    def cmd(args) -> int:
+        from ._config import read_config
+
+        raw = read_config(args.config)
+        run(raw, str(args.config), args.out, progress=not args.quiet)
+        print(f"wrote {args.out}")
+        return 0
+
+    return cmd
+
+
+def register(subparsers) -> None:
+    """Add `sweep` and `sensitivity` to the `landing-jax` command line."""
+    for name, run, text in (
+        ("sweep", run_sweep, "run a batch of touchdown cases from a config ([cases])"),
+        ("sensitivity", run_sensitivity, "Jacobians of peak loads w.r.t. the design, per case"),
+    ):
+        p = subparsers.add_parser(name, help=text)
+        p.add_argument("config", type=Path)
+        p.add_argument("--out", type=Path, required=True, help="output folder")
+        p.add_argument("--quiet", action="store_true", help="no progress bar")
+        p.set_defaults(func=_cmd(run))

@@ -1,0 +1,166 @@
+"""Batched = looped on 64 mixed cases; sharded over 2 CPU devices = one device.
+
+All batch tests share `SETTINGS` and the case shapes (chunks of 32 cases, 64 deck components)
+with test_sensitivity.py and test_sweep_cli.py, so each function compiles once per session.
+"""
+
+import os
+import pickle
+import subprocess
+import sys
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import landing_jax as lj
+from landing_jax._cases import generate_cases, pad_components
+
+SETTINGS = lj.SolverSettings(duration_s=0.3, rtol=1e-10, atol=1e-12, max_steps=512)
+CHUNK = 32
+N_COMPONENTS = 64
+FIELDS = ("peak_force_lb", "smooth_peak_force_lb", "peak_stroke_ft", "first_contact_s",
+          "time_of_peak_force_s", "peak_load_factor")  # fmt: skip
+
+
+def mixed_cases() -> lj.CaseBatch:
+    """64 cases: 40 sea-state-5 spectral decks, 12 sinusoidal, 8 still, 4 that touch late or
+    never (a gap the aircraft cannot close in 0.3 s, or a steep nose-up, slow touchdown)."""
+    spectral = lj.sea_state_cases(40, seed=4, sea_state=5)
+    sinus = generate_cases(
+        {"sink_rate_ft_s": (8.0, 24.6), "pitch_deg": (0.0, 6.0), "roll_deg": (-3.0, 3.0),
+         "heave_amplitude_ft": (0.0, 3.0), "heave_period_s": (6.0, 10.0),
+         "heave_phase_deg": (0.0, 360.0), "pitch_amplitude_deg": (0.0, 1.5),
+         "pitch_period_s": 7.0, "roll_amplitude_deg": (0.0, 3.0), "roll_period_s": 11.0,
+         "touchdown_aft_ft": 150.0, "time_offset_s": (0.0, 10.0)},
+        12, seed=5, generator="latin_hypercube", deck_model="sinusoidal",
+    )  # fmt: skip
+    still = generate_cases(
+        {"sink_rate_ft_s": (10.0, 24.6), "pitch_deg": (0.0, 6.0), "roll_deg": (-3.0, 3.0),
+         "pitch_rate_deg_s": (-2.0, 2.0), "roll_rate_deg_s": (-2.0, 2.0)},
+        8, seed=6, deck_model="still",
+    )  # fmt: skip
+    late = lj.CaseBatch.stack(
+        [(lj.Touchdown.from_degrees(10.0, 0.0, 0.0, 0.0, 0.0, gap_ft=4.0), lj.Deck.still()),
+         (lj.Touchdown.from_degrees(6.0, 8.0, 0.0, 0.0, 0.0), lj.Deck.still()),
+         (lj.Touchdown.from_degrees(5.0, 10.0, 4.0, 0.0, 0.0), lj.Deck.still()),
+         (lj.Touchdown.from_degrees(12.0, 0.0, 0.0, 0.0, 0.0, gap_ft=5.0),
+          lj.Deck.sinusoidal(heave_amplitude_ft=2.0, heave_period_s=8.0))]
+    )  # fmt: skip
+    parts = [spectral, sinus, still, late]
+    parts = [lj.CaseBatch(c.touchdown, pad_components(c.deck, N_COMPONENTS)) for c in parts]
+    return jax.tree.map(lambda *xs: jnp.concatenate(xs), *parts)
+
+
+@pytest.fixture(scope="session")
+def batch_setup():
+    aircraft = lj.kolar2003(3000.0)
+    cases = mixed_cases()
+    loads = lj.batch_loads(aircraft, cases, SETTINGS, chunk_size=CHUNK)
+    return aircraft, cases, loads
+
+
+UNBATCHED_TOL = {"peak_force_lb": 1e-7, "peak_stroke_ft": 1e-7, "first_contact_s": 1e-8,
+                 "time_of_peak_force_s": 1e-5, "peak_load_factor": 1e-5,
+                 "smooth_peak_force_lb": 3e-4}  # fmt: skip
+
+
+def _assert_same(a_loads, b_loads, rows_a=slice(None), rtol=0.0, what=""):
+    for f in FIELDS + ("n_steps",):
+        a = np.asarray(getattr(a_loads, f))[rows_a]
+        b = np.asarray(getattr(b_loads, f))
+        np.testing.assert_array_equal(np.isfinite(a), np.isfinite(b), err_msg=f"{what} {f}")
+        ok = np.isfinite(b)
+        if rtol == 0.0 or f == "n_steps":
+            np.testing.assert_array_equal(a[ok], b[ok], err_msg=f"{what} {f}")
+        else:
+            np.testing.assert_allclose(a[ok], b[ok], rtol=rtol, atol=0, err_msg=f"{what} {f}")
+
+
+def test_batch_has_mixed_cases(batch_setup):
+    _, cases, batched = batch_setup
+    assert cases.n_cases == 64
+    first = np.asarray(batched.first_contact_s)
+    assert np.any(~np.isfinite(first).all(axis=1)), "some case must have a gear that never touches"
+    assert np.any(~np.isfinite(first).any(axis=1)), "some case must never touch at all"
+    assert np.any(np.asarray(cases.deck.heave_amplitude_ft).max(axis=1) > 0.5)
+
+
+def test_batched_equals_looped_through_the_batch_kernel(batch_setup):
+    """One case at a time through the same compiled batch function (the case alone in its
+    chunk, padded with copies of itself): bitwise the result it had among 63 other cases.
+    So a case's result depends neither on its neighbours nor on how long they run."""
+    aircraft, cases, batched = batch_setup
+    for i in (0, 41, 56, 62, 63):  # spectral, sinusoidal, still, late/never
+        one = lj.batch_loads(aircraft, cases.slice(i, i + 1), SETTINGS, chunk_size=CHUNK)
+        _assert_same(batched, one, slice(i, i + 1), what=f"case {i}")
+    perm = np.random.default_rng(0).permutation(cases.n_cases)
+    shuffled = lj.batch_loads(aircraft, jax.tree.map(lambda x: x[perm], cases), SETTINGS,
+                              chunk_size=CHUNK)  # fmt: skip
+    _assert_same(batched, shuffled, perm, what="shuffled")
+
+
+def test_batched_equals_unbatched_solves_to_solver_tolerance(batch_setup):
+    """Against `landing_loads` of each case alone (its own, unbatched XLA kernel). XLA's scalar
+    and vectorised kernels (the deck's 64-term sums, diffrax's stage dot products) differ in the
+    last bit, and adaptive step control turns that into a different step sequence, so equality
+    holds to the solver tolerance, not bitwise. Measured (rtol = 1e-10): peak force 8e-9, stroke
+    6e-9, first contact 4e-10, time of peak 6e-7, load factor 1.4e-6 relative; the log-sum-exp
+    peak, a sum over the accepted steps, moves with them: 8e-5."""
+    aircraft, cases, batched = batch_setup
+    for i in range(cases.n_cases):
+        td, dk = cases.case(i)
+        one = lj.landing_loads(aircraft, td, dk, SETTINGS)
+        for f in FIELDS:
+            a, b = np.asarray(getattr(batched, f))[i], np.asarray(getattr(one, f))
+            np.testing.assert_array_equal(np.isfinite(a), np.isfinite(b))
+            ok = np.isfinite(b)
+            scale = np.abs(b[ok]).max() if ok.any() else 1.0
+            np.testing.assert_allclose(a[ok], b[ok], rtol=0, atol=UNBATCHED_TOL[f] * max(scale, 1e-3),
+                                       err_msg=f"case {i} {f}")  # fmt: skip
+
+
+def test_chunking_does_not_change_results(batch_setup):
+    aircraft, cases, batched = batch_setup
+    # the first 40 cases in one 32-chunk plus a padded one; same compiled function
+    part = lj.batch_loads(aircraft, cases.slice(0, 40), SETTINGS, chunk_size=CHUNK, progress=True)
+    _assert_same(batched, part, slice(0, 40), what="40 of 64")
+
+
+_SHARDED = """
+import sys, numpy as np, jax
+jax.config.update("jax_enable_x64", True)
+assert jax.device_count() == 2, jax.devices()
+sys.path.insert(0, {tests!r})
+import landing_jax as lj
+from landing_jax._sharding import case_mesh, shard_cases
+import pickle
+import test_batch as tb
+cases = pickle.load(open({cases!r}, "rb"))
+mesh = case_mesh()
+placed = shard_cases(lj.CaseBatch(cases.touchdown, cases.deck).slice(0, 32), mesh)
+assert len(placed.touchdown.sink_rate_ft_s.sharding.device_set) == 2
+assert placed.touchdown.sink_rate_ft_s.addressable_shards[0].data.shape == (16,)
+loads = lj.batch_loads(lj.kolar2003(3000.0), cases, tb.SETTINGS, chunk_size=tb.CHUNK, mesh=mesh)
+np.savez({out!r}, **{{f: np.asarray(getattr(loads, f)) for f in tb.FIELDS + ("n_steps",)}})
+"""
+
+
+def test_sharded_over_two_cpu_devices_equals_one_device(batch_setup, tmp_path):
+    _, _, batched = batch_setup
+    out = tmp_path / "sharded.npz"
+    cases_file = tmp_path / "cases.pkl"
+    cases_file.write_bytes(pickle.dumps(jax.tree.map(np.asarray, batch_setup[1])))
+    tests = str(Path(__file__).resolve().parent)
+    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2",
+               JAX_PLATFORMS="cpu")  # fmt: skip
+    env["PYTHONPATH"] = os.pathsep.join([str(Path(tests).parent), env.get("PYTHONPATH", "")])
+    r = subprocess.run([sys.executable, "-c", _SHARDED.format(tests=tests, out=str(out), cases=str(cases_file))],
+                       env=env, capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert r.returncode == 0, r.stderr[-3000:]
+    sharded = np.load(out)
+    for f in FIELDS + ("n_steps",):  # bitwise
+        a, b = sharded[f], np.asarray(getattr(batched, f))
+        np.testing.assert_array_equal(a, b, err_msg=f)
