@@ -68,6 +68,18 @@ def _vmapped(aircraft, cases, settings):
 _vmapped_jit = eqx.filter_jit(_vmapped)
 
 
+def strong_floats(tree):
+    """Floating leaves as strongly typed arrays of the default float dtype, so designs built
+    from Python numbers (weakly typed) and from configs share one compiled function."""
+
+    def fix(x):
+        if isinstance(x, float) or (hasattr(x, "dtype") and jnp.issubdtype(x.dtype, jnp.floating)):
+            return jnp.asarray(x, dtype=jnp.result_type(float))
+        return x
+
+    return jax.tree.map(fix, tree)
+
+
 def pad_cases(cases: CaseBatch, size: int) -> CaseBatch:
     """`cases` padded to `size` with copies of its last case (same shapes: no recompilation)."""
     m = cases.n_cases
@@ -114,7 +126,8 @@ def batch_loads(
 
     **Returns:** [`Loads`][] with a leading case axis (n,) on every array.
     """
-    cases = CaseBatch(cases.touchdown, cases.deck)  # the simulation reads only these
+    cases = strong_floats(CaseBatch(cases.touchdown, cases.deck))  # all the simulation reads
+    aircraft = strong_floats(aircraft)
     if mesh is not None:
         from ._sharding import sharded_loads_fn
 

@@ -23,7 +23,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from ._aircraft import Aircraft
-from ._batch import CaseBatch, map_chunks
+from ._batch import CaseBatch, map_chunks, strong_floats
 from ._gear import LinearGear
 from ._settings import SolverSettings
 from ._simulate import landing_loads
@@ -128,8 +128,9 @@ def batch_sensitivities(
     """
     if settings.contact != "smooth":
         raise ValueError("batch_sensitivities needs settings.contact = 'smooth'")
+    aircraft = strong_floats(aircraft)
     p = design_vector(aircraft)
-    cases = CaseBatch(cases.touchdown, cases.deck)
+    cases = strong_floats(CaseBatch(cases.touchdown, cases.deck))
     if chunk_size is None:
         out = _jacobians_jit(aircraft, cases, settings)
     else:

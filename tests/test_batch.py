@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import landing_jax as lj
+from landing_jax._batch import strong_floats
 from landing_jax._cases import generate_cases, pad_components
 
 SETTINGS = lj.SolverSettings(duration_s=0.3, rtol=1e-10, atol=1e-12, max_steps=512)
@@ -56,8 +57,8 @@ def mixed_cases() -> lj.CaseBatch:
 
 @pytest.fixture(scope="session")
 def batch_setup():
-    aircraft = lj.kolar2003(3000.0)
-    cases = mixed_cases()
+    aircraft = strong_floats(lj.kolar2003(3000.0))  # one compile for every way of building it
+    cases = strong_floats(mixed_cases())
     loads = lj.batch_loads(aircraft, cases, SETTINGS, chunk_size=CHUNK)
     return aircraft, cases, loads
 

@@ -1,0 +1,88 @@
+"""Sensitivities: vmap(jacrev) against central finite differences, and a scaling law.
+
+Uses test_batch.SETTINGS (rtol 1e-10: the finite differences need a quiet solver) so that the
+single-case `landing_loads` compiled there is reused for the 54 finite-difference solves.
+"""
+
+import jax
+import numpy as np
+import pytest
+from test_batch import SETTINGS
+
+import landing_jax as lj
+from landing_jax._batch import strong_floats
+from landing_jax._sensitivity import design_vector, with_design
+
+N_CASES = 3
+FD_STEP = 1e-3  # relative; measured: truncation ~h^2 and solver noise ~1e-10/h both << 1e-4
+
+
+@pytest.fixture(scope="session")
+def sens_setup():
+    aircraft = strong_floats(lj.kolar2003(3000.0))
+    cases = strong_floats(lj.sea_state_cases(N_CASES, seed=11, sea_state=5))
+    return aircraft, cases, lj.batch_sensitivities(aircraft, cases, SETTINGS)
+
+
+def test_shapes_and_names(sens_setup):
+    aircraft, _, sens = sens_setup
+    assert sens.d_force_d_param.shape == (N_CASES, 3, 9)
+    assert sens.parameter_names[:3] == tuple(f"stiffness_lb_ft.{g}" for g in lj.TRICYCLE)
+    assert sens.parameter_names[-3:] == ("weight_lb", "ixx_slug_ft2", "iyy_slug_ft2")
+    np.testing.assert_array_equal(np.asarray(with_design(aircraft, design_vector(aircraft))
+                                             .gear.damping_lb_s_ft), 3000.0)  # fmt: skip
+
+
+def test_jacobians_match_central_finite_differences(sens_setup):
+    """|E_AD - E_FD| <= 1e-4 max(|E_FD|, 0.1) for every gear, parameter and case, in the
+    elasticity form E = (dF/dp) p / F: 1e-4 relative for every elasticity above 0.1, and 1e-5
+    of the load per unit log-parameter below (where a relative error means nothing)."""
+    aircraft, cases, sens = sens_setup
+    p0 = design_vector(aircraft)
+    for i in range(N_CASES):
+        td, dk = cases.case(i)
+        fd = np.zeros((2, 3, p0.shape[0]))
+        for j in range(p0.shape[0]):
+            h = FD_STEP * float(p0[j])
+            out = []
+            for sign in (1.0, -1.0):
+                loads = lj.landing_loads(with_design(aircraft, p0.at[j].add(sign * h)), td, dk,
+                                         SETTINGS)  # fmt: skip
+                out.append(np.stack([np.asarray(loads.peak_force_lb),
+                                     np.asarray(loads.peak_stroke_ft)]))  # fmt: skip
+            fd[:, :, j] = (out[0] - out[1]) / (2 * h)
+        ad = np.stack([np.asarray(sens.d_force_d_param[i]), np.asarray(sens.d_stroke_d_param[i])])
+        value = np.stack([np.asarray(sens.peak_force_lb[i]), np.asarray(sens.peak_stroke_ft[i])])
+        e_ad = ad * np.asarray(p0) / value[..., None]
+        e_fd = fd * np.asarray(p0) / value[..., None]
+        assert np.all(np.abs(e_ad - e_fd) <= 1e-4 * np.maximum(np.abs(e_fd), 0.1)), (
+            i, np.max(np.abs(e_ad - e_fd) / np.maximum(np.abs(e_fd), 0.1)))
+        # and the elasticity property agrees with its definition
+        np.testing.assert_allclose(np.asarray(sens.force_elasticity[i]), e_ad[0], rtol=1e-12)
+        assert np.max(np.abs(e_fd)) > 0.3  # the check has something to check
+
+
+def test_elasticities_obey_the_scaling_law(sens_setup):
+    """Scaling every k, c, W and inertia by lambda leaves the motion unchanged and multiplies
+    the forces by lambda (lift = weight; the contact switch depends on f/k), so by Euler's
+    theorem for homogeneous functions sum_j E_F,j = 1 and sum_j E_S,j = 0 for every gear."""
+    _, _, sens = sens_setup
+    np.testing.assert_allclose(np.sum(np.asarray(sens.force_elasticity), -1), 1.0, atol=1e-6)
+    np.testing.assert_allclose(np.sum(np.asarray(sens.stroke_elasticity), -1), 0.0, atol=1e-6)
+
+
+def test_never_touching_gear_has_undefined_elasticity():
+    fake = lj.Sensitivities(
+        parameter_values=jax.numpy.ones(2),
+        peak_force_lb=jax.numpy.asarray([[0.0, 5.0]]),
+        peak_stroke_ft=jax.numpy.asarray([[-0.1, 0.2]]),
+        d_force_d_param=jax.numpy.zeros((1, 2, 2)),
+        d_stroke_d_param=jax.numpy.ones((1, 2, 2)),
+        parameter_names=("a", "b"),
+        gear_names=("x", "y"),
+    )
+    e = np.asarray(fake.stroke_elasticity)
+    assert np.all(np.isnan(e[0, 0])) and np.allclose(e[0, 1], 5.0)
+    with pytest.raises(ValueError, match="smooth"):
+        lj.batch_sensitivities(lj.kolar2003(), lj.sea_state_cases(2, 0, n_components=4),
+                               SETTINGS.replace(contact="exact"))  # fmt: skip

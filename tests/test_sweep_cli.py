@@ -1,0 +1,131 @@
+"""`landing-jax sweep` / `sensitivity` end to end on a small config (shapes and settings shared
+with test_batch.py and test_sensitivity.py, so nothing but the worst-case plot compiles anew)."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+import landing_jax as lj
+from landing_jax._cli_batch import run_sensitivity, run_sweep
+from landing_jax._config import read_config
+from landing_jax.cli import main
+
+CONFIG = """
+kind = "sweep"
+name = "tiny_sweep"
+seed = 11
+
+[aircraft]
+preset = "kolar2003"
+[gear.left_main]
+damping_lb_s_ft = 3000.0
+[gear.right_main]
+damping_lb_s_ft = 3000.0
+[gear.nose]
+damping_lb_s_ft = 3000.0
+
+[deck]
+model = "spectral"
+sea_state = 5
+touchdown_aft_ft = 150.0
+
+[cases]
+count = 32
+chunk_size = 32
+sea_state = 5
+[cases.ranges]
+sink_rate_ft_s = [10.0, 24.6]
+pitch_deg = [0.0, 6.0]
+roll_deg = [-3.0, 3.0]
+time_offset_s = [0.0, 600.0]
+
+[solver]
+duration_s = 0.3
+rtol = 1e-10
+atol = 1e-12
+max_steps = 512
+
+[sweep]
+sensitivity_cases = 3
+
+[sensitivity]
+count = 3
+"""
+
+
+@pytest.fixture(scope="module")
+def config(tmp_path_factory):
+    path = tmp_path_factory.mktemp("cfg") / "tiny_sweep.toml"
+    path.write_text(CONFIG)
+    return path
+
+
+@pytest.fixture(scope="module")
+def sweep(config, tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep")
+    assert main(["sweep", str(config), "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+def _rows(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def test_sweep_writes_tables_metrics_and_figures(sweep):
+    for name in ("cases.csv", "metrics.json", "resolved.json", "peak_load_hist.png",
+                 "peak_load_vs_parameters.png", "elasticity_heatmap.png", "worst_case.png"):
+        assert (sweep / name).stat().st_size > 0, name  # fmt: skip
+    rows = _rows(sweep / "cases.csv")
+    metrics = json.loads((sweep / "metrics.json").read_text())
+    assert len(rows) == 32 == metrics["count"]
+    for col in ("sink_rate_ft_s", "hs_ft", "time_offset_s", "relative_sink_ft_s",
+                "right_main_peak_force_lb", "nose_first_contact_s", "solver_steps"):
+        assert col in rows[0], col  # fmt: skip
+    for gear in lj.TRICYCLE:
+        f = np.array([float(r[f"{gear}_peak_force_lb"]) for r in rows])
+        for q in (50, 95, 99):
+            assert metrics["peak_force_lb"][gear][f"p{q}"] == pytest.approx(np.percentile(f, q))
+        assert metrics["peak_force_lb"][gear]["max"] == f.max()
+    worst = metrics["worst_case"]
+    row = rows[worst["case"]]
+    assert float(row[f"{worst['gear']}_peak_force_lb"]) == worst["peak_force_lb"]
+    assert worst["peak_force_lb"] == max(m["max"] for m in metrics["peak_force_lb"].values())
+    assert float(row["sink_rate_ft_s"]) == worst["parameters"]["sink_rate_ft_s"]
+    relative = [float(r["sink_rate_ft_s"]) - float(r["deck_velocity_ft_s"]) for r in rows]
+    np.testing.assert_allclose([float(r["relative_sink_ft_s"]) for r in rows], relative)
+    assert set(metrics["mean_force_elasticity"]) == set(lj.TRICYCLE)
+
+
+def test_sweep_matches_the_library_and_is_deterministic(sweep, config, tmp_path):
+    raw = read_config(config)
+    cases = lj.cases_from_config(raw, str(config))
+    rows = _rows(sweep / "cases.csv")
+    np.testing.assert_array_equal([float(r["hs_ft"]) for r in rows],
+                                  np.asarray(cases.parameters["hs_ft"]))  # fmt: skip
+    raw["sweep"]["figures"] = False
+    metrics = run_sweep(raw, str(config), tmp_path, progress=False)
+    assert (tmp_path / "metrics.json").read_bytes() == (sweep / "metrics.json").read_bytes()
+    assert (tmp_path / "cases.csv").read_bytes() == (sweep / "cases.csv").read_bytes()
+    assert metrics["count"] == 32
+
+
+def test_sensitivity_command(config, tmp_path):
+    metrics = run_sensitivity(read_config(config), str(config), tmp_path, progress=False)
+    rows = _rows(tmp_path / "jacobians.csv")
+    assert len(rows) == 3 * 3 and metrics["count"] == 3
+    assert (tmp_path / "elasticity_heatmap.png").stat().st_size > 0
+    e = [float(r["elasticity_force.weight_lb"]) for r in rows if r["gear"] == "nose"]
+    assert metrics["mean_force_elasticity"]["nose"]["weight_lb"] == pytest.approx(np.mean(e))
+    mean = _rows(tmp_path / "elasticity_mean.csv")
+    assert [r["gear"] for r in mean] == list(lj.TRICYCLE)
+
+
+def test_bad_config_exits_2(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(CONFIG.replace("sink_rate_ft_s = [10.0, 24.6]", "sink_rate = [10.0, 24.6]"))
+    assert main(["sweep", str(bad), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "bad.toml: [cases.ranges]" in err and "sink_rate_ft_s" in err
