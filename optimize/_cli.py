@@ -1,0 +1,277 @@
+"""`landing-jax optimize CONFIG.toml --out DIR`: robust gear sizing, and `run_optimize` (the
+experiment runner's entry point).
+
+DIR receives `design.json` (the selected design with units, bounds and the baseline),
+`history.csv` (one row per step), `metrics.json` (`baseline` and `optimized`, each on `train`
+and `heldout` cases), `convergence.png`, `peak_distributions.png`, `worst_case_history.png`,
+`resolved.json` and `checkpoint.npz` (for `--resume`).
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import time
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+
+from landing_jax import _io
+from landing_jax._schema import ConfigError, where
+
+from . import _config as _cfg
+from ._evaluate import (
+    batch_peaks,
+    efficiencies,
+    linear_drop_optimum,
+    summarize,
+    trajectories,
+)
+from ._loop import Problem, run
+from ._objective import static_load_lb
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("optimize", help="size gear stiffness and damping (optax)")
+    p.add_argument("config", type=Path)
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.npz")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_optimize)
+
+
+def _cmd_optimize(args) -> int:
+    from landing_jax._config import read_config
+
+    raw = read_config(args.config)
+    m = run_optimize(raw, str(args.config), args.out, resume=args.resume,
+                     progress=not args.no_progress)  # fmt: skip
+    b, o = m["baseline"]["heldout"], m["optimized"]["heldout"]
+    print(f"held-out worst peak load: baseline {b['worst_peak_force_lb_overall']:.0f} lbf, "
+          f"optimized {o['worst_peak_force_lb_overall']:.0f} lbf "
+          f"({100 * m['improvement']['heldout_worst_peak_change']:+.1f}%)")  # fmt: skip
+    print(f"stroke limits met on held-out cases: {o['meets_stroke']}; wrote {args.out}")
+    return 0
+
+
+def _cases(raw, source, seed=None, count=None):
+    import landing_jax as lj
+
+    if "cases" not in raw:
+        raise ConfigError(f"{where(source, 'cases')}: missing; optimize needs a [cases] batch")
+    r = copy.deepcopy(raw)
+    if seed is not None:
+        r["cases"]["seed"] = seed
+    if count is not None:
+        r["cases"]["count"] = count
+    return lj.cases_from_config(r, source)
+
+
+def _fingerprint(raw) -> str:
+    return hashlib.sha256(json.dumps(raw, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def build_problem(raw: dict, source: str):
+    """Validate the config and build (Problem, LoopSpec, extras) without running anything."""
+    from landing_jax._config import simulation_from_config
+
+    sim = simulation_from_config(raw, source, sections={"cases", "optimize", "design"})
+    o = _cfg.optimize_options(raw, source)
+    obj, cons, loop = _cfg.specs_from_options(o, source)
+    if sim.settings.contact != "smooth":
+        raise ConfigError(f"{where(source, 'solver', 'contact')}: optimize needs \"smooth\" "
+                          "contact for gradients (use [optimize] eval_contact for evaluation)")  # fmt: skip
+    aircraft = sim.aircraft
+    names = aircraft.gear_names
+    stroke = []
+    for n in names:
+        s = sim.gear_extra[n]["stroke_ft"]
+        if s is None:
+            raise ConfigError(f"{where(source, f'gear.{n}', 'stroke_ft')}: missing; optimize "
+                              "needs every gear's available stroke (ft)")  # fmt: skip
+        stroke.append(s)
+    if o["reference"] == "static":
+        ref = static_load_lb(aircraft)
+    else:
+        al = o["allowable_lb"]
+        for k, v in al.items():
+            if k not in names:
+                raise ConfigError(f"{where(source, 'optimize', f'allowable_lb.{k}')}: no gear "
+                                  f"named {k!r}; gears are {', '.join(names)}")  # fmt: skip
+            if not (isinstance(v, int | float) and not isinstance(v, bool) and v > 0):
+                raise ConfigError(f"{where(source, 'optimize', f'allowable_lb.{k}')} = {v!r}: "
+                                  "expected a positive load (lbf)")  # fmt: skip
+        missing = [n for n in names if n not in al]
+        if missing:
+            raise ConfigError(f"{where(source, 'optimize', 'allowable_lb')}: missing gears "
+                              f"{missing} (reference = \"allowable\")")  # fmt: skip
+        ref = np.asarray([al[n] for n in names], float)
+    space, design_resolved = _cfg.design_from_config(raw, source, aircraft)
+    train = _cases(raw, source)
+    heldout_count = o["heldout_count"] or train.n_cases
+    if raw["cases"].get("seed", raw.get("seed", 0)) == o["heldout_seed"]:
+        raise ConfigError(f"{where(source, 'optimize', 'heldout_seed')} = {o['heldout_seed']}: "
+                          "must differ from the training seed")  # fmt: skip
+    heldout = _cases(raw, source, seed=o["heldout_seed"], count=heldout_count)
+    sink_ref = float(np.max(np.asarray(train.touchdown.sink_rate_ft_s)))
+    problem = Problem(
+        aircraft=aircraft, space=space, cases=train,
+        reference_lb=jnp.asarray(ref), stroke_ft=jnp.asarray(stroke, float),
+        sink_ref_ft_s=jnp.asarray(max(sink_ref, 1.0)), settings=sim.settings,
+        objective=obj, constraints=cons,
+    )  # fmt: skip
+    resolved = dict(sim.resolved, optimize=o, design=design_resolved, cases=raw.get("cases", {}))
+    return problem, loop, dict(sim=sim, options=o, heldout=heldout, resolved=resolved)
+
+
+def _per_gear(names, arr):
+    return {n: (None if not np.isfinite(v) else float(v)) for n, v in zip(names, arr)}
+
+
+def _evaluate_all(problem, extras, designs: dict) -> tuple[dict, dict]:
+    """metrics per design and batch, and the trajectories the figures need."""
+    o = extras["options"]
+    names = problem.aircraft.gear_names
+    g = len(names)
+    settings = problem.settings.replace(contact=o["eval_contact"])
+    traj_settings = settings.replace(n_output=o["eval_samples"])
+    batches = {"train": problem.cases, "heldout": extras["heldout"]}
+    chunk = int(extras["resolved"]["cases"].get("chunk_size", 256))
+    peaks = {d: {b: batch_peaks(ac, cs, settings, chunk) for b, cs in batches.items()}
+             for d, ac in designs.items()}  # fmt: skip
+    metrics, trajs = {}, {}
+    for d, ac in designs.items():
+        metrics[d] = {}
+        for b in batches:
+            metrics[d][b] = summarize(names, peaks[d][b], problem.reference_lb, problem.stroke_ft,
+                                      extras["loop"].constraint_tol)  # fmt: skip
+    for b, cs in batches.items():
+        # each design's design cases (worst per gear): 2G cases, one compiled shape
+        idx = np.concatenate([peaks[d][b]["peak_force_lb"].argmax(axis=0) for d in designs])
+        for j, (d, ac) in enumerate(designs.items()):
+            tr = trajectories(ac, cs, idx, traj_settings)
+            trajs[(d, b)] = (idx, tr)
+            eff = efficiencies(tr, problem.stroke_ft)
+            own = np.arange(g) + j * g  # rows of this design's own worst cases
+            rows = own
+            metrics[d][b]["efficiency"] = _per_gear(names, eff["efficiency"][rows, np.arange(g)])
+            metrics[d][b]["efficiency_available_stroke"] = _per_gear(
+                names, eff["efficiency_available"][rows, np.arange(g)]
+            )
+            metrics[d][b]["energy_ft_lb"] = _per_gear(names, eff["energy_ft_lb"][rows, np.arange(g)])
+    return metrics, dict(peaks=peaks, trajs=trajs)
+
+
+def run_optimize(raw: dict, source: str, out_dir, resume: bool = False, progress: bool = True,
+                 _callback=None) -> dict:  # fmt: skip
+    """Run the `[optimize]` experiment of a config into `out_dir`; return metrics.json's dict.
+
+    **Arguments:** `raw` (the config dict, `extends` resolved), `source` (its name, for
+    messages), `out_dir`, `resume` (continue from `out_dir/checkpoint.npz` when present),
+    `progress` (tqdm bar). Raises `ConfigError` on a bad config before anything is traced.
+    """
+    from . import _plots
+
+    out = Path(out_dir)
+    problem, loop, extras = build_problem(raw, source)
+    extras["loop"] = loop
+    names = problem.aircraft.gear_names
+    _io.write_json(out / "resolved.json", extras["resolved"])
+    t0 = time.perf_counter()
+    result = run(problem, loop, checkpoint_path=out / "checkpoint.npz", resume=resume,
+                 progress=progress, fingerprint=_fingerprint(raw), callback=_callback)  # fmt: skip
+    wall_opt = time.perf_counter() - t0
+    space = problem.space
+    baseline = problem.aircraft
+    optimized = space.apply(baseline, result.design)
+    designs = {"baseline": baseline, "optimized": optimized}
+    metrics, data = _evaluate_all(problem, extras, designs)
+    best = result.history[result.best_step]
+
+    bm, om = metrics["baseline"], metrics["optimized"]
+    change = lambda b: (om[b]["worst_peak_force_lb_overall"] / bm[b]["worst_peak_force_lb_overall"]  # noqa: E731
+                        - 1.0)  # fmt: skip
+    lin = linear_drop_optimum()
+    metrics["improvement"] = {
+        "train_worst_peak_change": change("train"),
+        "heldout_worst_peak_change": change("heldout"),
+    }
+    metrics["linear_spring_damper_optimum"] = lin
+    metrics["optimization"] = {
+        "steps": result.n_steps, "selected_step": result.best_step,
+        "feasible_on_train": result.feasible, "converged": result.converged,
+        "constraint_tol": loop.constraint_tol, "objective": problem.objective.kind,
+        "temperature": problem.objective.temperature,
+        "selected_objective_smooth": best["objective"],
+        "selected_objective_exact": best["exact_objective"],
+        "selected_violation": {k[len("violation_"):]: v for k, v in best.items()
+                               if k.startswith("violation_")},
+        "wall_s": wall_opt, "eval_contact": extras["options"]["eval_contact"],
+    }  # fmt: skip
+    _io.write_json(out / "metrics.json", metrics)
+
+    units = {"stiffness": "lb_ft", "damping": "lb_s_ft"}
+    design_json = {
+        "units": {"stiffness": "lbf/ft", "damping": "lbf s/ft", "stroke": "ft", "load": "lbf"},
+        "groups": space.as_dict(result.design),
+        "gears": {
+            n: {
+                "stiffness_lb_ft": float(optimized.gear.stiffness_lb_ft[i]),
+                "damping_lb_s_ft": float(optimized.gear.damping_lb_s_ft[i]),
+                "baseline_stiffness_lb_ft": float(baseline.gear.stiffness_lb_ft[i]),
+                "baseline_damping_lb_s_ft": float(baseline.gear.damping_lb_s_ft[i]),
+                "stroke_ft": float(problem.stroke_ft[i]),
+                "reference_load_lb": float(problem.reference_lb[i]),
+                "damping_ratio_vs_static_mass": float(
+                    optimized.gear.damping_lb_s_ft[i]
+                    / (2 * np.sqrt(float(optimized.gear.stiffness_lb_ft[i])
+                                   * float(problem.reference_lb[i]) / 32.174))
+                ),  # fmt: skip
+            }
+            for i, n in enumerate(names)
+        },
+        "selected_step": result.best_step,
+        "feasible_on_train": result.feasible,
+    }
+    del units
+    _io.write_json(out / "design.json", design_json)
+
+    cols: dict[str, list] = {"step": list(range(len(result.history)))}
+    for k in result.history[0]:
+        if k.startswith("u_"):
+            continue
+        v0 = result.history[0][k]
+        if isinstance(v0, list):
+            labels = space.group_names if k in ("stiffness_lb_ft", "damping_lb_s_ft") else names
+            for j, lab in enumerate(labels):
+                cols[f"{k}_{lab}" if k not in ("stiffness_lb_ft", "damping_lb_s_ft")
+                     else f"{lab}_{k}"] = [r[k][j] for r in result.history]  # fmt: skip
+        else:
+            cols[k] = [r[k] for r in result.history]
+    _io.write_csv(out / "history.csv", {k: np.asarray(v) for k, v in cols.items()})
+
+    _io.save_figure(_plots.convergence_figure(result.history, loop.constraint_tol,
+                                              result.best_step), out / "convergence.png")  # fmt: skip
+    ph = data["peaks"]
+    _io.save_figure(
+        _plots.distribution_figure(names, ph["baseline"]["heldout"]["peak_force_lb"],
+                                   ph["optimized"]["heldout"]["peak_force_lb"],
+                                   f"held-out peak loads ({bm['heldout']['n_cases']} cases)"),
+        out / "peak_distributions.png",
+    )  # fmt: skip
+    panels = []
+    g = len(names)
+    for j, d in enumerate(("baseline", "optimized")):
+        pf = ph[d]["heldout"]["peak_force_lb"]
+        worst_gear = int(np.argmax(pf.max(axis=0)))
+        row = j * g + worst_gear
+        idx, tb = data["trajs"][("baseline", "heldout")]
+        _, ta = data["trajs"][("optimized", "heldout")]
+        panels.append((
+            f"worst held-out case for the {d} design (case {int(idx[row])}, {names[worst_gear]})",
+            np.asarray(tb.time_s[row]), np.asarray(tb.force_lb[row]), np.asarray(ta.force_lb[row]),
+        ))  # fmt: skip
+    _io.save_figure(_plots.worst_case_figure(names, panels), out / "worst_case_history.png")
+    return metrics

@@ -1,0 +1,79 @@
+"""Figures of an optimisation run: convergence, peak-load distributions, worst-case histories."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def convergence_figure(history: list[dict], constraint_tol: float, best_step: int):
+    """Objective (smooth and exact) and the worst relative violation of each constraint."""
+    plt = _plt()
+    steps = np.arange(len(history))
+    fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    ax[0].plot(steps, [r["objective"] for r in history], label="smooth objective J")
+    ax[0].plot(steps, [r["exact_objective"] for r in history], label="exact (hard max)")
+    ax[0].axvline(best_step, color="0.5", ls="--", lw=0.8, label=f"selected (step {best_step})")
+    ax[0].set_ylabel("peak load / reference")
+    names = [k for k in history[0] if k.startswith("violation_")]
+    for k in names:
+        ax[1].plot(steps, [r[k] for r in history], label=k.replace("violation_", "") + " max g")
+    ax[1].axhline(constraint_tol, color="r", lw=0.8, ls=":", label=f"tolerance {constraint_tol:g}")
+    ax[1].axhline(0.0, color="k", lw=0.6)
+    ax[1].set_yscale("symlog", linthresh=1e-3)
+    ax[1].set_ylabel("worst relative violation")
+    ax[1].set_xlabel("step")
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def distribution_figure(names, before: np.ndarray, after: np.ndarray, title: str):
+    """Histograms of per-case peak load per gear (N, G), before and after."""
+    plt = _plt()
+    g = len(names)
+    fig, ax = plt.subplots(1, g, figsize=(3.6 * g, 3.4), squeeze=False)
+    for i, n in enumerate(names):
+        a = ax[0, i]
+        lo = min(before[:, i].min(), after[:, i].min()) / 1000
+        hi = max(before[:, i].max(), after[:, i].max()) / 1000
+        bins = np.linspace(lo, hi, 31)
+        a.hist(before[:, i] / 1000, bins, alpha=0.55, label="baseline")
+        a.hist(after[:, i] / 1000, bins, alpha=0.55, label="optimized")
+        a.axvline(before[:, i].max() / 1000, color="C0", lw=1)
+        a.axvline(after[:, i].max() / 1000, color="C1", lw=1)
+        a.set_title(n, fontsize=9)
+        a.set_xlabel("peak load (1000 lbf)")
+        a.grid(alpha=0.3)
+    ax[0, 0].set_ylabel("cases")
+    ax[0, 0].legend(fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def worst_case_figure(names, panels):
+    """`panels`: list of (title, t (n,), force_before (n, G), force_after (n, G))."""
+    plt = _plt()
+    fig, ax = plt.subplots(1, len(panels), figsize=(6 * len(panels), 3.8), squeeze=False)
+    for a, (title, t, fb, fa) in zip(ax[0], panels):
+        for i, n in enumerate(names):
+            a.plot(t, fb[:, i] / 1000, color=f"C{i}", ls="--", lw=1, label=f"{n} baseline")
+            a.plot(t, fa[:, i] / 1000, color=f"C{i}", lw=1.5, label=f"{n} optimized")
+        a.set_title(title, fontsize=9)
+        a.set_xlabel("time from touchdown (s)")
+        a.set_ylabel("gear load (1000 lbf)")
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
