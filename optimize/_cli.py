@@ -18,18 +18,15 @@ from pathlib import Path
 import jax.numpy as jnp
 import numpy as np
 
+import equinox as eqx
+
 from landing_jax import _io
+from landing_jax._batch import map_chunks
 from landing_jax._schema import ConfigError, where
 
 from . import _config as _cfg
-from ._evaluate import (
-    batch_peaks,
-    efficiencies,
-    linear_drop_optimum,
-    summarize,
-    trajectories,
-)
-from ._loop import Problem, run
+from ._evaluate import efficiencies, linear_drop_optimum, summarize
+from ._loop import Problem, batch_trajectories, run
 from ._objective import static_load_lb
 
 
@@ -126,42 +123,52 @@ def build_problem(raw: dict, source: str):
     return problem, loop, dict(sim=sim, options=o, heldout=heldout, resolved=resolved)
 
 
+_trajectories_jit = eqx.filter_jit(batch_trajectories)
+
+
 def _per_gear(names, arr):
     return {n: (None if not np.isfinite(v) else float(v)) for n, v in zip(names, arr)}
 
 
 def _evaluate_all(problem, extras, designs: dict) -> tuple[dict, dict]:
-    """metrics per design and batch, and the trajectories the figures need."""
+    """metrics per design and batch, and the trajectories the figures need.
+
+    Every case is simulated (`simulate`, output grid of `eval_samples` points) in fixed-size
+    chunks: one compilation serves both designs and both batches, and gives each case's exact
+    peaks and the energies of the efficiency.
+    """
     o = extras["options"]
     names = problem.aircraft.gear_names
     g = len(names)
-    settings = problem.settings.replace(contact=o["eval_contact"])
-    traj_settings = settings.replace(n_output=o["eval_samples"])
+    settings = problem.settings.replace(contact=o["eval_contact"], n_output=o["eval_samples"])
     batches = {"train": problem.cases, "heldout": extras["heldout"]}
     chunk = int(extras["resolved"]["cases"].get("chunk_size", 256))
-    peaks = {d: {b: batch_peaks(ac, cs, settings, chunk) for b, cs in batches.items()}
-             for d, ac in designs.items()}  # fmt: skip
-    metrics, trajs = {}, {}
+    chunk = min(chunk, max(b.n_cases for b in batches.values()))
+    metrics, data = {}, {}
     for d, ac in designs.items():
         metrics[d] = {}
-        for b in batches:
-            metrics[d][b] = summarize(names, peaks[d][b], problem.reference_lb, problem.stroke_ft,
-                                      extras["loop"].constraint_tol)  # fmt: skip
-    for b, cs in batches.items():
-        # each design's design cases (worst per gear): 2G cases, one compiled shape
-        idx = np.concatenate([peaks[d][b]["peak_force_lb"].argmax(axis=0) for d in designs])
-        for j, (d, ac) in enumerate(designs.items()):
-            tr = trajectories(ac, cs, idx, traj_settings)
-            trajs[(d, b)] = (idx, tr)
+        for b, cs in batches.items():
+            tr = map_chunks(lambda c: _trajectories_jit(ac, c, settings), cs, chunk)
+            peaks = {
+                "peak_force_lb": np.asarray(tr.loads.peak_force_lb),
+                "peak_stroke_ft": np.asarray(tr.loads.peak_stroke_ft),
+                "peak_load_factor": np.asarray(tr.loads.peak_load_factor),
+            }
+            m = summarize(names, peaks, problem.reference_lb, problem.stroke_ft,
+                          extras["loop"].constraint_tol)  # fmt: skip
             eff = efficiencies(tr, problem.stroke_ft)
-            own = np.arange(g) + j * g  # rows of this design's own worst cases
-            rows = own
-            metrics[d][b]["efficiency"] = _per_gear(names, eff["efficiency"][rows, np.arange(g)])
-            metrics[d][b]["efficiency_available_stroke"] = _per_gear(
-                names, eff["efficiency_available"][rows, np.arange(g)]
+            worst = peaks["peak_force_lb"].argmax(axis=0)  # each gear's design case
+            cols = np.arange(g)
+            m["efficiency"] = _per_gear(names, eff["efficiency"][worst, cols])
+            m["efficiency_available_stroke"] = _per_gear(
+                names, eff["efficiency_available"][worst, cols]
             )
-            metrics[d][b]["energy_ft_lb"] = _per_gear(names, eff["energy_ft_lb"][rows, np.arange(g)])
-    return metrics, dict(peaks=peaks, trajs=trajs)
+            m["energy_ft_lb"] = _per_gear(names, eff["energy_ft_lb"][worst, cols])
+            m["efficiency_median"] = _per_gear(names, np.nanmedian(eff["efficiency"], axis=0))
+            metrics[d][b] = m
+            data[(d, b)] = dict(peaks=peaks, time_s=np.asarray(tr.time_s),
+                                force_lb=np.asarray(tr.force_lb))  # fmt: skip
+    return metrics, data
 
 
 def run_optimize(raw: dict, source: str, out_dir, resume: bool = False, progress: bool = True,
@@ -254,24 +261,19 @@ def run_optimize(raw: dict, source: str, out_dir, resume: bool = False, progress
 
     _io.save_figure(_plots.convergence_figure(result.history, loop.constraint_tol,
                                               result.best_step), out / "convergence.png")  # fmt: skip
-    ph = data["peaks"]
+    ph = {d: data[(d, "heldout")]["peaks"]["peak_force_lb"] for d in designs}
     _io.save_figure(
-        _plots.distribution_figure(names, ph["baseline"]["heldout"]["peak_force_lb"],
-                                   ph["optimized"]["heldout"]["peak_force_lb"],
+        _plots.distribution_figure(names, ph["baseline"], ph["optimized"],
                                    f"held-out peak loads ({bm['heldout']['n_cases']} cases)"),
         out / "peak_distributions.png",
     )  # fmt: skip
     panels = []
-    g = len(names)
-    for j, d in enumerate(("baseline", "optimized")):
-        pf = ph[d]["heldout"]["peak_force_lb"]
-        worst_gear = int(np.argmax(pf.max(axis=0)))
-        row = j * g + worst_gear
-        idx, tb = data["trajs"][("baseline", "heldout")]
-        _, ta = data["trajs"][("optimized", "heldout")]
+    for d in ("baseline", "optimized"):
+        case, gear = np.unravel_index(np.argmax(ph[d]), ph[d].shape)
+        before, after = data[("baseline", "heldout")], data[("optimized", "heldout")]
         panels.append((
-            f"worst held-out case for the {d} design (case {int(idx[row])}, {names[worst_gear]})",
-            np.asarray(tb.time_s[row]), np.asarray(tb.force_lb[row]), np.asarray(ta.force_lb[row]),
+            f"worst held-out case for the {d} design (case {int(case)}, {names[gear]})",
+            before["time_s"][case], before["force_lb"][case], after["force_lb"][case],
         ))  # fmt: skip
     _io.save_figure(_plots.worst_case_figure(names, panels), out / "worst_case_history.png")
     return metrics

@@ -20,8 +20,6 @@ from __future__ import annotations
 
 import math
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 
 from landing_jax import CaseBatch, SolverSettings, batch_loads
@@ -80,20 +78,6 @@ def batch_peaks(aircraft, cases: CaseBatch, settings: SolverSettings, chunk_size
         "peak_load_factor": np.asarray(loads.peak_load_factor),
         "first_contact_s": np.asarray(loads.first_contact_s),
     }
-
-
-def _take(cases: CaseBatch, idx) -> CaseBatch:
-    idx = jnp.asarray(idx)
-    return CaseBatch(
-        jax.tree.map(lambda x: x[idx], cases.touchdown), jax.tree.map(lambda x: x[idx], cases.deck)
-    )
-
-
-def trajectories(aircraft, cases: CaseBatch, idx, settings: SolverSettings):
-    """`simulate` of the cases `idx` (vmapped; one compilation per len(idx))."""
-    from ._loop import batch_trajectories
-
-    return batch_trajectories(aircraft, _take(cases, idx), settings)
 
 
 def efficiencies(traj, stroke_ft) -> dict:

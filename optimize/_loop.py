@@ -218,7 +218,7 @@ def step(problem: Problem, loop: LoopSpec, state: OptState) -> tuple[OptState, d
                    state.penalty)  # fmt: skip
     report = {k: v for k, v in terms.items() if k != "constraints"}
     report["lagrangian"] = value
-    report["grad_norm"] = optax.global_norm(grad)
+    report["grad_norm"] = optax.tree.norm(grad)
     report["penalty"] = state.penalty
     report["u"] = {"stiffness": state.design.stiffness_u, "damping": state.design.damping_u}
     new = OptState(design, opt_state, mult, mu, state.step + 1)

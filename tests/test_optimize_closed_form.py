@@ -1,0 +1,122 @@
+r"""The optimiser against a closed-form optimum: a one-DOF drop onto a linear spring-damper.
+
+A mass m (lift = weight, so no net gravity) lands at sink speed v on a spring k and damper c
+that only push; S is the available stroke. With omega = sqrt(k/m), zeta = c / (2 sqrt(k m)),
+omega_d = omega sqrt(1 - zeta^2), the compression is
+
+    delta(t) = (v / omega_d) exp(-zeta omega t) sin(omega_d t),
+
+and F = k delta + c delta_dot > 0 throughout the compression. In tau = omega_d t, with
+r = zeta / sqrt(1 - zeta^2):
+
+- the stroke peaks where delta_dot = 0, tan tau_s = 1 / r:  delta_max = (v / omega) g(zeta),
+  g = exp(-r tau_s) sin(tau_s) / sqrt(1 - zeta^2);
+- F / (m v omega) = exp(-r tau) (A sin tau + B cos tau), A = 1/sqrt(1-zeta^2) - 2 zeta r,
+  B = 2 zeta. dF/dt(0) = v (k - c^2/m) is > 0 iff zeta < 1/2; then F peaks at
+  tan tau_f = (A - r B) / (B + r A), else at t = 0: F_peak = m v omega h(zeta), h = 2 zeta.
+
+With the stroke limit active, omega = v g / S, so F_peak = (m v^2 / S) g(zeta) h(zeta): the
+optimum is the zeta minimising g h, independent of m, v and S. A 1-D minimisation of this
+closed form gives zeta* = 0.40397, g h = 0.52060, i.e. the shock-absorber efficiency
+eta* = (m v^2 / 2) / (F_peak S) = 1 / (2 g h) = 0.96043 (the energy absorbed at full stroke is
+the drop's kinetic energy). Then k* = m (v g / S)^2, c* = 2 zeta* sqrt(k* m). The closed form is
+checked below against `scipy.integrate.solve_ivp` of the same ODE.
+
+The aircraft is a single gear at x = y = 0: only heave couples. The optimiser sees the exact
+Hermite peak (`peak = "exact"`, differentiable at a unique interior maximum); the log-sum-exp
+peak in time carries a relative bias of ~1e-3 that moves this very flat optimum by ~0.8% in zeta.
+"""
+
+import math
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from scipy.optimize import minimize_scalar
+
+import landing_jax as lj
+import optimize as opt
+
+WEIGHT_LB = 10_000.0
+SINK_FT_S = 10.0
+STROKE_FT = 0.25
+
+
+def _g_h(z):
+    wd = math.sqrt(1 - z * z)
+    r = z / wd
+    ts = math.atan2(wd, z)
+    g = math.exp(-r * ts) * math.sin(ts) / wd
+    if z >= 0.5:
+        return g, 2 * z
+    a, b = 1 / wd - 2 * z * r, 2 * z
+    tf = math.atan2(a - r * b, b + r * a)
+    return g, math.exp(-r * tf) * (a * math.sin(tf) + b * math.cos(tf))
+
+
+@pytest.fixture(scope="module")
+def truth():
+    res = minimize_scalar(lambda z: math.prod(_g_h(z)), bounds=(0.05, 0.95), method="bounded",
+                          options={"xatol": 1e-12})  # fmt: skip
+    z = res.x
+    gh = math.prod(_g_h(z))
+    m = WEIGHT_LB / lj.GRAVITY_FT_S2
+    k = m * (SINK_FT_S * _g_h(z)[0] / STROKE_FT) ** 2
+    return dict(zeta=z, gh=gh, force=m * SINK_FT_S**2 * gh / STROKE_FT, k=k,
+                c=2 * z * math.sqrt(k * m), m=m)  # fmt: skip
+
+
+def test_closed_form_optimum_values(truth):
+    # the closed form itself, and the library's copy of it used in reports
+    assert truth["zeta"] == pytest.approx(0.40397, abs=2e-5)
+    assert 1 / (2 * truth["gh"]) == pytest.approx(0.96043, abs=2e-5)
+    lin = opt.linear_drop_optimum()
+    assert lin["damping_ratio"] == pytest.approx(truth["zeta"], rel=1e-6)
+    assert lin["efficiency"] == pytest.approx(1 / (2 * truth["gh"]), rel=1e-9)
+
+
+def test_closed_form_matches_ode(truth):
+    from scipy.integrate import solve_ivp
+
+    for z in (0.2, truth["zeta"], 0.6):
+        sol = solve_ivp(lambda t, y: [y[1], -y[0] - 2 * z * y[1]], [0, 4], [0.0, 1.0],
+                        max_step=1e-3, rtol=1e-11, atol=1e-12)  # fmt: skip
+        force = sol.y[0] + 2 * z * sol.y[1]  # omega = v = m = 1
+        g, h = _g_h(z)
+        assert sol.y[0].max() == pytest.approx(g, rel=1e-6)
+        assert force.max() == pytest.approx(h, rel=1e-6)
+
+
+def test_optimizer_reaches_closed_form_optimum(truth):
+    ac = lj.Aircraft(
+        weight_lb=jnp.asarray(WEIGHT_LB), iyy_slug_ft2=jnp.asarray(1000.0),
+        ixx_slug_ft2=jnp.asarray(1000.0), lift_ratio=jnp.asarray(1.0),
+        gear_x_ft=jnp.zeros(1), gear_y_ft=jnp.zeros(1),
+        gear=lj.LinearGear(jnp.asarray([3e5]), jnp.asarray([3000.0])), gear_names=("gear",),
+    )  # fmt: skip
+    cases = lj.CaseBatch.stack([(lj.Touchdown(SINK_FT_S), lj.Deck.still())])
+    space = opt.design_space(ac, stiffness_bounds_lb_ft=(1e4, 1e7), damping_bounds_lb_s_ft=(10.0, 1e6))
+    problem = opt.Problem(
+        ac, space, cases, reference_lb=jnp.asarray([WEIGHT_LB]), stroke_ft=jnp.asarray([STROKE_FT]),
+        sink_ref_ft_s=jnp.asarray(SINK_FT_S), settings=lj.SolverSettings(duration_s=0.3),
+        objective=opt.ObjectiveSpec(peak="exact"), constraints=opt.ConstraintSpec(),
+    )  # fmt: skip
+    loop = opt.LoopSpec(learning_rate=0.05, schedule="cosine", max_iter=500, patience=10**6,
+                        penalty=10.0, multiplier_every=5, constraint_tol=1e-4,
+                        checkpoint_every=0)  # fmt: skip
+    res = opt.run(problem, loop, progress=False)
+    assert res.feasible
+    k, c = (float(v[0]) for v in space.group_values(res.design))
+    zeta = c / (2 * math.sqrt(k * truth["m"]))
+    row = res.history[res.best_step]
+    # the start is far off: zeta 0.155, 25% over the optimal peak force, stroke violated
+    first = res.history[0]
+    assert first["worst_peak_force_lb"][0] > 1.2 * truth["force"]
+    assert zeta == pytest.approx(truth["zeta"], rel=0.01)
+    assert row["worst_peak_force_lb"][0] == pytest.approx(truth["force"], rel=0.01)
+    assert row["max_stroke_ft"][0] <= STROKE_FT * (1 + 1e-4)
+    assert k == pytest.approx(truth["k"], rel=0.03)
+    # efficiency of the reached design, from its own peak force and stroke
+    eta = 0.5 * truth["m"] * SINK_FT_S**2 / (row["worst_peak_force_lb"][0] * row["max_stroke_ft"][0])
+    assert eta == pytest.approx(1 / (2 * truth["gh"]), rel=0.01)
+    assert np.isfinite(row["grad_norm"])

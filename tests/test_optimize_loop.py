@@ -1,0 +1,195 @@
+"""The optax loop on the paper's aircraft: one compilation, bitwise resume, the command line.
+
+A tiny problem (4 sinusoidal-deck cases, 0.3 s, 6 steps) so that the step compiles once for the
+whole module: every run below reuses it, which the recompile guard checks.
+"""
+
+import json
+import tomllib
+
+import jax
+import numpy as np
+import pytest
+
+import optimize as opt
+from landing_jax._schema import ConfigError
+from optimize import _cli, _loop
+
+CONFIG = """
+kind = "optimize"
+seed = 7
+[aircraft]
+preset = "kolar2003"
+[gear.left_main]
+damping_lb_s_ft = 3000.0
+stroke_ft = 0.45
+[gear.right_main]
+damping_lb_s_ft = 3000.0
+stroke_ft = 0.45
+[gear.nose]
+damping_lb_s_ft = 1500.0
+stroke_ft = 0.45
+[deck]
+model = "sinusoidal"
+heave_amplitude_ft = 3.0
+heave_period_s = 9.0
+pitch_amplitude_deg = 1.0
+pitch_period_s = 7.0
+[cases]
+count = 4
+generator = "latin_hypercube"
+[cases.ranges]
+sink_rate_ft_s = [18.0, 24.6]
+pitch_deg = [1.0, 5.0]
+roll_deg = [-2.0, 2.0]
+heave_phase_deg = [0.0, 360.0]
+pitch_phase_deg = [0.0, 360.0]
+[solver]
+duration_s = 0.3
+max_steps = 256
+rtol = 1e-6
+atol = 1e-8
+[optimize]
+max_iter = 6
+checkpoint_every = 2
+multiplier_every = 2
+learning_rate = 0.1
+heldout_seed = 8
+eval_samples = 101
+reference = "allowable"
+[optimize.allowable_lb]
+left_main = 1.0e5
+right_main = 1.0e5
+nose = 1.0e5
+"""
+
+
+@pytest.fixture(scope="module")
+def built():
+    raw = tomllib.loads(CONFIG)
+    problem, loop, extras = _cli.build_problem(raw, "tiny.toml")
+    return raw, problem, loop
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(built):
+    _, problem, loop = built
+    before = _loop.TRACE_COUNT["step"]
+    res = opt.run(problem, loop, progress=False)
+    return res, _loop.TRACE_COUNT["step"] - before
+
+
+def test_step_compiles_once(uninterrupted):
+    res, traces = uninterrupted
+    assert res.n_steps == 6
+    assert traces <= 1  # 1, or 0 if an earlier test in this process compiled the same step
+
+
+def test_history_is_consistent(built, uninterrupted):
+    _, problem, _ = built
+    res, _ = uninterrupted
+    ref = np.asarray(problem.reference_lb)
+    s = np.asarray(problem.stroke_ft)
+    for row in res.history:
+        # exact objective = hard worst case of the normalised peaks
+        assert row["exact_objective"] == pytest.approx(max(np.asarray(row["worst_peak_force_lb"]) / ref))
+        assert row["violation_stroke"] == pytest.approx(max(np.asarray(row["max_stroke_ft"]) / s - 1))
+        # smooth worst case bounds: max <= J <= max + T log(N G)
+        t = problem.objective.temperature
+        assert row["exact_objective"] - 1e-3 <= row["objective"] <= row["exact_objective"] + t * np.log(12) + 1e-3
+    # the design moved, within its bounds, main pair tied
+    k0, k5 = np.asarray(res.history[0]["stiffness_lb_ft"]), np.asarray(res.history[-1]["stiffness_lb_ft"])
+    assert not np.allclose(k0, k5)
+    assert np.all(k5 >= 1e4) and np.all(k5 <= 1e7)
+    assert problem.space.gear_group == (0, 0, 1)
+
+
+def test_resume_reproduces_uninterrupted_run(built, uninterrupted, tmp_path):
+    _, problem, loop = built
+    ref, _ = uninterrupted
+    ckpt = tmp_path / "ckpt.npz"
+    before = _loop.TRACE_COUNT["step"]
+
+    def interrupt(i, row):
+        if i == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        opt.run(problem, loop, checkpoint_path=ckpt, progress=False, callback=interrupt, fingerprint="a")
+    state2, hist2 = _loop.load_checkpoint(ckpt, _loop.init_state(problem, loop), "a")
+    assert len(hist2) == 2 and int(state2.step) == 2  # the last checkpoint before the interrupt
+    res = opt.run(problem, loop, checkpoint_path=ckpt, resume=True, progress=False, fingerprint="a")
+    assert res.n_steps == ref.n_steps
+    assert res.history == ref.history  # bitwise: floats compared exactly
+    for a, b in zip(jax.tree.leaves(res.state), jax.tree.leaves(ref.state)):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    assert res.best_step == ref.best_step
+    assert _loop.TRACE_COUNT["step"] == before  # no recompilation across runs
+    with pytest.raises(ValueError, match="another problem"):
+        opt.run(problem, loop, checkpoint_path=ckpt, resume=True, progress=False, fingerprint="b")
+
+
+def test_command_line(built, uninterrupted, tmp_path):
+    from landing_jax.cli import main
+
+    cfg = tmp_path / "tiny.toml"
+    cfg.write_text(CONFIG)
+    before = _loop.TRACE_COUNT["step"]
+    out = tmp_path / "run"
+    assert main(["optimize", str(cfg), "--out", str(out), "--no-progress"]) == 0
+    assert _loop.TRACE_COUNT["step"] == before  # same problem structure: the cached step
+    for f in ("design.json", "history.csv", "metrics.json", "convergence.png",
+              "peak_distributions.png", "worst_case_history.png", "resolved.json"):  # fmt: skip
+        assert (out / f).is_file(), f
+    m = json.loads((out / "metrics.json").read_text())
+    gears = ("left_main", "right_main", "nose")
+    for d in ("baseline", "optimized"):
+        for b in ("train", "heldout"):
+            e = m[d][b]
+            assert set(e["worst_peak_force_lb"]) == set(gears)
+            assert set(e["max_stroke_ft"]) == set(gears)
+            for g in gears:
+                eta = e["efficiency"][g]
+                assert eta is None or 0 < eta <= 1.0 + 1e-3
+    # the baseline is the config's gear, evaluated on the training batch the loop saw
+    res, _ = uninterrupted
+    np.testing.assert_allclose(
+        [m["baseline"]["train"]["worst_peak_force_lb"][g] for g in gears],
+        res.history[0]["worst_peak_force_lb"], rtol=1e-5,  # solver rtol 1e-6: jit vs grad graphs
+    )  # fmt: skip
+    d = json.loads((out / "design.json").read_text())
+    assert d["units"]["stiffness"] == "lbf/ft"
+    assert d["gears"]["left_main"]["stiffness_lb_ft"] == d["gears"]["right_main"]["stiffness_lb_ft"]
+    rows = (out / "history.csv").read_text().splitlines()
+    assert len(rows) == 1 + 6 and "exact_objective" in rows[0]
+
+
+@pytest.mark.parametrize(
+    "edit, words",
+    [
+        (("optimize", "learning_rat", 0.1), "learning_rat"),
+        (("optimize", "objective", "worst"), "objective"),
+        (("design", "stiffnes_min_lb_ft", 1.0), "stiffnes_min_lb_ft"),
+    ],
+)
+def test_config_errors_name_the_key(edit, words):
+    raw = tomllib.loads(CONFIG)
+    section, key, value = edit
+    raw.setdefault(section, {})[key] = value
+    with pytest.raises(ConfigError, match=words):
+        _cli.build_problem(raw, "tiny.toml")
+
+
+def test_config_errors_design_and_stroke():
+    raw = tomllib.loads(CONFIG)
+    raw["design"] = {"groups": {"main": ["left_main", "right_main"], "nose": ["nosе"]}}
+    with pytest.raises(ConfigError, match=r"\[design\] groups.nose: no gear named"):
+        _cli.build_problem(raw, "tiny.toml")
+    raw = tomllib.loads(CONFIG)
+    del raw["gear"]["nose"]["stroke_ft"]
+    with pytest.raises(ConfigError, match=r"\[gear.nose\] stroke_ft: missing"):
+        _cli.build_problem(raw, "tiny.toml")
+    raw = tomllib.loads(CONFIG)
+    raw["optimize"]["heldout_seed"] = 7
+    with pytest.raises(ConfigError, match="heldout_seed"):
+        _cli.build_problem(raw, "tiny.toml")

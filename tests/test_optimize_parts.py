@@ -1,0 +1,106 @@
+"""Design variables, objectives and constraints on their own (no ODE solves: fast)."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import landing_jax as lj
+import optimize as opt
+from optimize import _constraints, _objective
+
+
+def _loads(peak, smooth=None, stroke=None, nz=None):
+    peak = jnp.asarray(peak, float)
+    n, g = peak.shape
+    z = jnp.zeros((n, g))
+    return lj.Loads(
+        peak_force_lb=peak, time_of_peak_force_s=z,
+        smooth_peak_force_lb=peak if smooth is None else jnp.asarray(smooth, float),
+        peak_stroke_ft=z if stroke is None else jnp.asarray(stroke, float),
+        first_contact_s=z, peak_load_factor=jnp.zeros(n) if nz is None else jnp.asarray(nz),
+        n_steps=jnp.zeros(n, int), gear_names=tuple(f"g{i}" for i in range(g)),
+    )  # fmt: skip
+
+
+def test_design_bounds_tying_and_fixed(kolar):
+    space = opt.design_space(
+        kolar, stiffness_bounds_lb_ft=(2e4, 1e6), damping_bounds_lb_s_ft={"main": (100.0, 1e5),
+        "nose": (50.0, 5e4)}, free={"nose": {"damping": False}},
+        start={"nose": {"damping_lb_s_ft": 0.0}},
+    )  # fmt: skip
+    assert space.group_names == ("main", "nose") and space.gear_group == (0, 0, 1)
+    d0 = space.init()
+    k, c = space.group_values(d0)
+    np.testing.assert_allclose(k, [3e5, 3e5], rtol=1e-12)  # the aircraft's values
+    assert float(c[1]) == 0.0  # fixed: kept exactly, even outside the bounds
+    assert float(c[0]) == pytest.approx(100.0, rel=1e-5)  # free: 0 clipped into [100, 1e5]
+    for u in (-50.0, 50.0):  # any unconstrained iterate is physical
+        d = opt.Design(jnp.full(2, u), jnp.full(2, u))
+        k, c = space.group_values(d)
+        assert np.all((np.asarray(k) >= 2e4 * (1 - 1e-12)) & (np.asarray(k) <= 1e6 * (1 + 1e-12)))
+        assert 100.0 * (1 - 1e-12) <= float(c[0]) <= 1e5 * (1 + 1e-12) and float(c[1]) == 0.0
+    ac = space.apply(kolar, opt.Design(jnp.asarray([0.3, -0.2]), jnp.asarray([0.1, 0.0])))
+    kg = np.asarray(ac.gear.stiffness_lb_ft)
+    assert kg[0] == kg[1] != kg[2]  # the main pair tied
+    # the map is log-sigmoid: d log k / du = (log hi - log lo) s (1 - s)
+    f = lambda u: jnp.log(space.group_values(opt.Design(u, jnp.zeros(2)))[0][0])  # noqa: E731
+    u0 = jnp.asarray([0.3, 0.0])
+    s = jax.nn.sigmoid(0.3)
+    assert float(jax.grad(f)(u0)[0]) == pytest.approx(np.log(1e6 / 2e4) * s * (1 - s), rel=1e-12)
+    # a fixed parameter gets no gradient
+    g = jax.grad(lambda dc: jnp.sum(space.group_values(opt.Design(u0, dc))[1]))(jnp.zeros(2))
+    assert float(g[1]) == 0.0 and float(g[0]) > 0
+
+
+def test_static_load_share(kolar):
+    a, b, w = 12.2867, 1.6167, 13_700.0
+    f = opt.static_load_lb(kolar)
+    np.testing.assert_allclose(f, [w * a / (2 * (a + b))] * 2 + [w * b / (a + b)], rtol=1e-10)
+
+
+def test_objectives():
+    rng = np.random.default_rng(0)
+    peak = rng.uniform(1.0, 3.0, (16, 3))
+    ref = jnp.asarray([1.0, 2.0, 0.5])
+    loads = _loads(peak)
+    r = peak / np.asarray(ref)
+    t = 0.05
+    j = float(_objective.objective(loads, ref, opt.ObjectiveSpec("max", t)))
+    assert r.max() <= j <= r.max() + t * np.log(r.size)
+    per_case = t * np.log(np.sum(np.exp(r / t), axis=1))
+    assert float(_objective.objective(loads, ref, opt.ObjectiveSpec("mean", t))) == pytest.approx(per_case.mean())
+    top4 = np.sort(per_case)[-4:].mean()  # alpha = 0.75 of 16 cases: the 4 worst
+    cvar = float(_objective.objective(loads, ref, opt.ObjectiveSpec("cvar", t, 0.75)))
+    assert cvar == pytest.approx(top4, rel=1e-12)
+    ex = float(_objective.exact_objective(loads, ref, opt.ObjectiveSpec("cvar", t, 0.75)))
+    assert ex == pytest.approx(np.sort(r.max(axis=1))[-4:].mean(), rel=1e-12)
+    # temperature -> 0 gives the hard worst case
+    j0 = float(_objective.objective(loads, ref, opt.ObjectiveSpec("max", 1e-6)))
+    assert j0 == pytest.approx(r.max(), abs=1e-5)
+    # the smooth worst case's gradient is a softmax: weights sum to 1 / ref
+    g = jax.grad(lambda p: _objective.objective(_loads(p), ref, opt.ObjectiveSpec("max", t)))(jnp.asarray(peak))
+    np.testing.assert_allclose(float(jnp.sum(g * ref)), 1.0, rtol=1e-12)
+    with pytest.raises(ValueError, match="objective"):
+        opt.ObjectiveSpec("worst")
+
+
+def test_augmented_lagrangian_terms():
+    stroke = jnp.asarray([[0.5, 0.9], [1.1, 0.2]])
+    spec = opt.ConstraintSpec(max_load_factor=5.0)
+    loads = _loads(np.ones((2, 2)), stroke=stroke, nz=[4.0, 6.0])
+    vals = _constraints.constraint_values(loads, jnp.asarray([1.0, 1.0]), spec, 1.0, 1.0)
+    np.testing.assert_allclose(vals["stroke"], [[-0.5, -0.1], [0.1, -0.8]])
+    np.testing.assert_allclose(vals["load_factor"], [-0.2, 0.2])
+    lam = _constraints.init_multipliers(vals)
+    mu = 10.0
+    # lam = 0: psi = mu/2 * max(0, g)^2
+    p = float(_constraints.penalty(vals, lam, mu))
+    assert p == pytest.approx(mu / 2 * (0.1**2 + 0.2**2))
+    lam = _constraints.update_multipliers(vals, lam, mu)
+    np.testing.assert_allclose(lam["stroke"], [[0, 0], [1.0, 0]])
+    np.testing.assert_allclose(lam["load_factor"], [0, 2.0])
+    # d psi / d g = max(0, lam + mu g): the multiplier estimate
+    grad = jax.grad(lambda v: _constraints.penalty(v, lam, mu))(vals)
+    np.testing.assert_allclose(grad["stroke"], np.maximum(0, np.asarray(lam["stroke"]) + mu * np.asarray(vals["stroke"])))
+    assert {k: float(v) for k, v in _constraints.worst_violation(vals).items()} == pytest.approx({"stroke": 0.1, "load_factor": 0.2})
