@@ -10,6 +10,7 @@ and `heldout` cases), `convergence.png`, `peak_distributions.png`, `worst_case_h
 from __future__ import annotations
 
 import copy
+import dataclasses
 import hashlib
 import json
 import time
@@ -36,6 +37,9 @@ def register(subparsers) -> None:
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.npz")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--max-iter", type=int, default=None,
+                   help="stop after this many steps in all (the schedule keeps the config's "
+                        "max_iter as its horizon; with --resume: evaluate a checkpoint early)")
     p.set_defaults(func=_cmd_optimize)
 
 
@@ -44,7 +48,7 @@ def _cmd_optimize(args) -> int:
 
     raw = read_config(args.config)
     m = run_optimize(raw, str(args.config), args.out, resume=args.resume,
-                     progress=not args.no_progress)  # fmt: skip
+                     progress=not args.no_progress, max_iter=args.max_iter)  # fmt: skip
     b, o = m["baseline"]["heldout"], m["optimized"]["heldout"]
     print(f"held-out worst peak load: baseline {b['worst_peak_force_lb_overall']:.0f} lbf, "
           f"optimized {o['worst_peak_force_lb_overall']:.0f} lbf "
@@ -172,17 +176,22 @@ def _evaluate_all(problem, extras, designs: dict) -> tuple[dict, dict]:
 
 
 def run_optimize(raw: dict, source: str, out_dir, resume: bool = False, progress: bool = True,
-                 _callback=None) -> dict:  # fmt: skip
+                 max_iter: int | None = None, _callback=None) -> dict:  # fmt: skip
     """Run the `[optimize]` experiment of a config into `out_dir`; return metrics.json's dict.
 
     **Arguments:** `raw` (the config dict, `extends` resolved), `source` (its name, for
     messages), `out_dir`, `resume` (continue from `out_dir/checkpoint.npz` when present),
-    `progress` (tqdm bar). Raises `ConfigError` on a bad config before anything is traced.
+    `progress` (tqdm bar), `max_iter` (override the step cap; the schedule keeps the config's
+    horizon and the checkpoint stays valid). Raises `ConfigError` on a bad config before anything is traced.
     """
     from . import _plots
 
+    if max_iter is not None and max_iter < 1:
+        raise ConfigError(f"--max-iter {max_iter}: expected a positive number of steps")
     out = Path(out_dir)
     problem, loop, extras = build_problem(raw, source)
+    if max_iter is not None:
+        loop = dataclasses.replace(loop, max_iter=max_iter, schedule_steps=loop.max_iter)
     extras["loop"] = loop
     names = problem.aircraft.gear_names
     _io.write_json(out / "resolved.json", extras["resolved"])

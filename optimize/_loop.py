@@ -55,7 +55,9 @@ class LoopSpec:
     `schedule` (one of `SCHEDULES`; decays to `final_lr_factor` x the rate over `max_iter`),
     `warmup_steps`, `max_iter`, `tol` and `patience` (stopping), `penalty` mu_0,
     `penalty_growth`, `penalty_max`, `multiplier_every`, `constraint_tol` (relative violation
-    accepted as feasible), `checkpoint_every` (steps; 0: never).
+    accepted as feasible), `checkpoint_every` (steps; 0: never), `schedule_steps` (the decay
+    horizon of the schedule; default `max_iter`, so that a run stopped early with a smaller
+    `max_iter` keeps the schedule of the full run).
     """
 
     optimizer: str = "adam"
@@ -72,6 +74,7 @@ class LoopSpec:
     multiplier_every: int = 5
     constraint_tol: float = 1e-3
     checkpoint_every: int = 10
+    schedule_steps: int | None = None
 
     def __post_init__(self):
         def bad(key, value, expected):
@@ -98,7 +101,8 @@ class LoopSpec:
 @functools.lru_cache(maxsize=None)
 def make_optimizer(spec: LoopSpec) -> optax.GradientTransformation:
     """The optax transformation of `spec` (cached: one object per spec, so one compilation)."""
-    lr, n = spec.learning_rate, spec.max_iter
+    lr = spec.learning_rate
+    n = spec.max_iter if spec.schedule_steps is None else spec.schedule_steps
     if spec.schedule == "constant":
         sched = optax.constant_schedule(lr)
     elif spec.schedule == "cosine":

@@ -104,3 +104,18 @@ def test_augmented_lagrangian_terms():
     grad = jax.grad(lambda v: _constraints.penalty(v, lam, mu))(vals)
     np.testing.assert_allclose(grad["stroke"], np.maximum(0, np.asarray(lam["stroke"]) + mu * np.asarray(vals["stroke"])))
     assert {k: float(v) for k, v in _constraints.worst_violation(vals).items()} == pytest.approx({"stroke": 0.1, "load_factor": 0.2})
+
+
+def test_rebound_speed():
+    from types import SimpleNamespace
+
+    t = jnp.linspace(0.0, 1.0, 11)
+    # case 0: touches at 0.25 s, then rises at up to 3 ft/s; case 1: never up after contact
+    zdot = jnp.stack([jnp.where(t > 0.5, -3.0 * t, 5.0), jnp.full(11, 2.0)])
+    q_dot = jnp.stack([zdot, jnp.zeros((2, 11)), jnp.zeros((2, 11))], axis=-1)
+    traj = SimpleNamespace(time_s=t, q_dot=q_dot,
+                           loads=SimpleNamespace(first_contact_s=jnp.asarray([[0.25, 0.3], [0.1, jnp.inf]])))  # fmt: skip
+    v = _constraints.rebound_speed_ft_s(traj)
+    np.testing.assert_allclose(v, [3.0, -2.0])
+    spec = opt.ConstraintSpec(max_rebound_ft_s=1.0)
+    assert spec.names == ("stroke", "rebound") and spec.needs_trajectory
