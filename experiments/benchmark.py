@@ -80,8 +80,8 @@ def _schema():
         "exact_batch_sizes": ints([1, 64, 1024], empty=True),
         "exact_chunk_size": count(1024),
         "exact_chunked_cases": count(10_000, zero=True),
-        "max_steps": count(256),
-        "max_steps_per_s": count(512),
+        "max_steps": count(384),
+        "max_steps_per_s": count(768),
         "repeats": count(3),
         "scipy_cases": count(100),
         "scipy_methods": Key(list, ["DOP853", "RK45"], lambda v: len(v) > 0, "solve_ivp methods"),
@@ -106,7 +106,7 @@ def _schema():
         "durations_s": floats([0.25, 0.5, 1.0, 2.0, 4.0]),
         "duration_cases": count(1024),
         "duration_scipy_cases": count(8),
-        "profile_max_steps": ints([2048, 512, 256], empty=True),
+        "profile_max_steps": ints([2048, 1024, 384], empty=True),
         "profile_cases": count(1024),
         "sink_rate_ft_s": pair([12.0, 24.6]),
         "pitch_deg": pair([0.0, 5.0]),
@@ -225,6 +225,15 @@ def robust_objective_np(peaks, temperature, reference_lb):
 
 
 def _rss_mb() -> float:
+    """Peak resident memory of this process (MB): VmHWM, which exec resets (ru_maxrss does not:
+    a child forked from a big parent inherits the parent's RSS as its floor)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
 
 
@@ -299,6 +308,11 @@ def worker(raw: dict, source: str, spec: dict, quick: bool = False) -> dict:
         first, best, runs, g = _time_calls(lambda: grad(theta), bench["repeats"])
         res.update(gradient=np.asarray(g).tolist(), rss_before_gradient_mb=rss_mid)
         steps = None
+    elif what == "solve_only":  # profile: the integration loop alone, no per-step rows
+        jitted = eqx.filter_jit(jax.vmap(lambda td, dk: _solve_only(ac, td, dk, settings)))
+        fn = lambda: jitted(cases.touchdown, cases.deck)  # noqa: E731
+        first, best, runs, out = _time_calls(fn, bench["repeats"])
+        steps = np.asarray(out)
     else:
         raise ValueError(f"unknown measurement {what!r}")
     res.update(
@@ -308,6 +322,25 @@ def worker(raw: dict, source: str, spec: dict, quick: bool = False) -> dict:
     if steps is not None:
         res.update(steps_mean=float(np.mean(steps)), steps_max=int(np.max(steps)))
     return res
+
+
+def _solve_only(aircraft, touchdown, deck, settings):
+    """The smooth solve of `landing_loads` (same terms, solver, controller, max_steps) saving
+    only the final state: what the integration itself costs, without SaveAt rows and peaks."""
+    import diffrax
+
+    import landing_jax as lj
+
+    landing = lj.Landing.build(aircraft, touchdown, deck)
+    c, w = settings.contact, settings.contact_width_ft
+    term = diffrax.ODETerm(lambda t, y, args: landing.vector_field(t, y, c, w, None))
+    rtol, atol = settings.tolerances
+    sol = diffrax.diffeqsolve(
+        term, diffrax.Tsit5(), 0.0, settings.duration_s, None, touchdown.initial_state(),
+        saveat=diffrax.SaveAt(t1=True), max_steps=settings.max_steps,
+        stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),
+    )  # fmt: skip
+    return sol.stats["num_steps"]
 
 
 def measure(raw, source, spec, bench, log=print) -> dict:
@@ -328,8 +361,9 @@ def measure(raw, source, spec, bench, log=print) -> dict:
         )  # fmt: skip
         lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
         if proc.returncode != 0 or not lines:
-            tail = (proc.stderr or proc.stdout).strip().splitlines()[-3:]
-            res = dict(spec, error=f"worker exit {proc.returncode}: " + " | ".join(tail))
+            text = (proc.stderr or proc.stdout).strip().splitlines()
+            why = [ln for ln in text if "Error" in ln or "max_steps" in ln or "Killed" in ln][-2:]
+            res = dict(spec, error=f"worker exit {proc.returncode}: " + " | ".join(why or text[-3:]))
         else:
             res = json.loads(lines[-1])
     res["wall_s"] = time.perf_counter() - t
@@ -454,24 +488,34 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
     n_ref = min(n_ref, N)
     s_exact = _settings(sim, bench, "exact")
     s_smooth = _settings(sim, bench, "smooth")
-    one = lambda td, dk: lj.landing_loads(sim.aircraft, td, dk, s_exact)  # noqa: E731
-    one_smooth = lambda td, dk: lj.landing_loads(sim.aircraft, td, dk, s_smooth)  # noqa: E731
-    exact_ref, smooth_ref = [], []
-    t = time.perf_counter()
-    for i in range(n_ref):
-        td, dk = cases_all.case(i)
-        exact_ref.append(np.asarray(one(td, dk).peak_force_lb))
-        if i == 0:
-            t_after_compile = time.perf_counter()
-    t_loop = (time.perf_counter() - t_after_compile) / max(n_ref - 1, 1)
-    for i in range(n_ref):
-        smooth_ref.append(np.asarray(one_smooth(*cases_all.case(i)).peak_force_lb))
-    exact_ref, smooth_ref = np.array(exact_ref), np.array(smooth_ref)
+    # the reference is exact mode at tight tolerances; default-tolerance exact is checked against it
+    s_tight = s_exact.replace(rtol=1e-12, atol=1e-14, max_steps=4 * s_exact.max_steps)
+
+    def loop(settings):
+        out = []
+        t = t_after_compile = time.perf_counter()
+        for i in range(n_ref):
+            out.append(np.asarray(lj.landing_loads(sim.aircraft, *cases_all.case(i), settings).peak_force_lb))
+            if i == 0:
+                t_after_compile = time.perf_counter()
+        return np.array(out), (time.perf_counter() - t_after_compile) / max(n_ref - 1, 1)
+
+    exact_ref, _ = loop(s_tight)
+    exact_default, t_loop = loop(s_exact)
+    smooth_ref, _ = loop(s_smooth)
     smooth_err = B.relative_error(smooth_ref, exact_ref)
+    default_err = B.relative_error(exact_default, exact_ref)
     metrics["landing_jax_exact_loop"] = dict(per_case_s=t_loop, cases=n_ref,
                                              note="jitted landing_loads called in a Python loop")
+    metrics["reference"] = dict(kind="landing_jax exact, one case at a time, rtol 1e-12, atol 1e-14",
+                                cases=n_ref)  # fmt: skip
     metrics["landing_jax_smooth_accuracy"] = dict(max_relative_error=smooth_err, cases=n_ref)
-    log(f"  exact one-by-one: {t_loop * 1e3:.2f} ms/case; smooth vs exact: {smooth_err:.2e}")
+    metrics["landing_jax_exact_default_accuracy"] = {
+        "max_relative_error": default_err, "cases": n_ref,
+        "cases_over_1e-4": np.flatnonzero(_per_case_error(exact_default, exact_ref) > 1e-4).tolist(),
+    }
+    log(f"  exact one-by-one: {t_loop * 1e3:.2f} ms/case; vs tight exact: smooth {smooth_err:.2e}, "
+        f"default-tolerance exact {default_err:.2e}")  # fmt: skip
 
     # -- baseline A: SciPy --------------------------------------------------------------------
     log(f"[2/8] baseline A: SciPy solve_ivp (methods {bench['scipy_methods']})")
@@ -491,14 +535,16 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
     t = time.perf_counter()
     scipy_a = B.scipy_loop(model, np_cases, T, idx=range(m), method=best_method, **sc_kw)
     scipy_case_s = (time.perf_counter() - t) / m
-    agree_err = B.relative_error(scipy_a["peak_force_lb"], exact_ref[:m])
-    per_case_err = np.max(np.abs(scipy_a["peak_force_lb"] - exact_ref[:m])
-                          / np.maximum(exact_ref[:m], 0.01 * exact_ref[:m].max(-1, keepdims=True)), -1)  # fmt: skip
-    checks["scipy_agrees_with_exact"] = dict(
-        passed=bool(agree_err <= bench["agreement_rtol"]), max_relative_error=agree_err,
-        tolerance=bench["agreement_rtol"], cases=m,
-        cases_over_tolerance=int(np.sum(per_case_err > bench["agreement_rtol"])),
-    )  # fmt: skip
+    for name, ref in (("scipy_agrees_with_exact", exact_default),
+                      ("scipy_agrees_with_tight_exact", exact_ref)):  # fmt: skip
+        err = B.relative_error(scipy_a["peak_force_lb"], ref[:m])
+        per = _per_case_error(scipy_a["peak_force_lb"], ref[:m])
+        checks[name] = dict(
+            passed=bool(err <= bench["agreement_rtol"]), max_relative_error=err,
+            tolerance=bench["agreement_rtol"], cases=m,
+            cases_over_tolerance=np.flatnonzero(per > bench["agreement_rtol"]).tolist(),
+        )  # fmt: skip
+    agree_err = checks["scipy_agrees_with_exact"]["max_relative_error"]
     metrics["scipy"] = dict(
         method=best_method, methods=methods, per_case_s=scipy_case_s, cases_measured=m,
         cases_per_s=1.0 / scipy_case_s, n_rhs_mean=float(scipy_a["n_rhs"].mean()),
@@ -568,8 +614,7 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
         if "peak_force_lb_head" in r:
             head = np.asarray(r["peak_force_lb_head"])[:n_ref]
             r["error_vs_exact_one_by_one"] = B.relative_error(head, exact_ref[: len(head)])
-            per = np.max(np.abs(head - exact_ref[: len(head)]) / np.maximum(
-                exact_ref[: len(head)], 0.01 * exact_ref[: len(head)].max(-1, keepdims=True)), -1)
+            per = _per_case_error(head, exact_ref[: len(head)])
             r["cases_checked"], r["cases_over_1e-3"] = len(head), int(np.sum(per > 1e-3))
             r.pop("peak_force_lb_head")
     for r in lj_runs:
@@ -654,8 +699,11 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
     # -- profile: where the batched time goes (SaveAt rows scale with max_steps) -----------------
     log("[7/8] profile: batched smooth pass against max_steps (rows saved per step)")
     npf = min(bench["profile_cases"], N)
-    metrics["profile"] = [measure(raw, source, dict(what="forward", mode="smooth", n=npf, max_steps=ms),
-                                  bench, log) for ms in bench["profile_max_steps"]]  # fmt: skip
+    prof = [measure(raw, source, dict(what="forward", mode="smooth", n=npf, max_steps=ms), bench, log)
+            for ms in bench["profile_max_steps"]]  # fmt: skip
+    if bench["profile_max_steps"]:
+        prof.append(measure(raw, source, dict(what="solve_only", mode="smooth", n=npf), bench, log))
+    metrics["profile"] = prof
 
     # -- floor -----------------------------------------------------------------------------------
     log("[8/8] arithmetic floor")
@@ -675,6 +723,13 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
     log(_summary(metrics))
     log(f"wrote {out_dir}/metrics.json, benchmark.csv, benchmark.png ({metrics['elapsed_s']:.0f} s)")
     return metrics
+
+
+def _per_case_error(peaks, reference):
+    """(n,) per case: max over gears of the relative error of `_baselines.relative_error`."""
+    peaks, reference = np.asarray(peaks), np.asarray(reference)
+    scale = np.maximum(reference, 0.01 * reference.max(-1, keepdims=True))
+    return np.max(np.abs(peaks - reference) / np.maximum(scale, 1e-30), -1)
 
 
 def _fd_check(sim, bench, cases_all, model, np_cases, n, T, method, sc_kw) -> dict:
@@ -876,7 +931,9 @@ def _summary(metrics) -> str:
         lines.append(f"target {k}: {'MET' if v.get('met') else 'MISSED'}  " + json.dumps(
             {a: (float(f'{b:.4g}') if isinstance(b, float) else b) for a, b in v.items() if a != "met"}))
     for k, v in metrics["checks"].items():
-        lines.append(f"check {k}: {'PASSED' if v['passed'] else 'FAILED'}  max error {v['max_relative_error']:.2e}")
+        lines.append(f"check {k}: {'PASSED' if v['passed'] else 'FAILED'}  max error "
+                     f"{v['max_relative_error']:.2e} (tolerance {v['tolerance']:.0e}; cases over: "
+                     f"{v['cases_over_tolerance']})")  # fmt: skip
     return "\n".join(lines)
 
 
