@@ -51,7 +51,7 @@ GEAR_PARAMETERS = ("stiffness_lb_ft", "damping_lb_s_ft")
 
 
 def _schema():
-    from landing_jax._schema import Key, choice, number, positive
+    from landing_jax._schema import Key, choice, positive
 
     def ints(default, empty=False):
         ok = lambda v: all(isinstance(x, int) and x >= 1 for x in v) and (empty or len(v) > 0)  # noqa: E731
@@ -119,7 +119,6 @@ def _schema():
         "roll_period_s": pair([8.0, 14.0]),
         "touchdown_aft_ft": pair([100.0, 200.0]),
         "touchdown_starboard_ft": pair([-5.0, 5.0]),
-        "time_budget_s": number(1800.0, lambda v: v > 0, "a positive number of seconds"),
     }
 
 

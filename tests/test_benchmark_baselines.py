@@ -115,7 +115,7 @@ def test_cases_prefix_is_stable(setup):
 def test_benchmark_config_errors_name_the_key():
     raw = read_config(CONFIG)
     raw["benchmark"]["batch_size"] = [1]
-    with pytest.raises(lj.ConfigError, match=r"benchmark.toml: \[benchmark\] unknown key 'batch_size'"):
+    with pytest.raises(lj.ConfigError, match=r"benchmark.toml: \[benchmark\]: unknown key 'batch_size'"):
         bm.resolve(raw, str(CONFIG))
     raw = read_config(CONFIG)
     raw["benchmark"]["scipy_rtol"] = "tight"

@@ -41,7 +41,8 @@ def test_preset_config_builds_paper_aircraft(tmp_path):
 @pytest.mark.parametrize(
     "extra, match",
     [
-        ("[touchdown]\nsink_rate = 3.0\n", r"\[touchdown\]: unknown key 'sink_rate' \(did you mean 'sink_rate_ft_s'\?\)"),
+        (("sink_rate_ft_s = 20.0", "sink_rate = 20.0"), r"\[touchdown\]: unknown key 'sink_rate' \(did you mean 'sink_rate_ft_s'\?\)"),
+        ("[solver]\nsink_rate = 3.0\n", r"\[solver\]: unknown key 'sink_rate'"),
         ("[gear.nose]\nstiffness_lb_ft = -5.0\n", r"\[gear.nose\] stiffness_lb_ft = -5.0: expected a positive number"),
         ("[gear.nose]\nstiffness_lb_ft = \"stiff\"\n", r"stiffness_lb_ft = 'stiff': expected a number"),
         ("[solver]\ncontact = \"exakt\"\n", r"\[solver\] contact = 'exakt': expected one of 'smooth', 'exact'"),
@@ -50,7 +51,8 @@ def test_preset_config_builds_paper_aircraft(tmp_path):
     ],
 )
 def test_bad_configs_name_the_key(tmp_path, extra, match):
-    text = BASE.replace("[solver]\nduration_s = 0.3\n", "") + extra
+    text = BASE.replace("[solver]\nduration_s = 0.3\n", "")
+    text = text.replace(*extra) if isinstance(extra, tuple) else text + extra
     with pytest.raises(lj.ConfigError, match=match) as e:
         _load(tmp_path, text)
     assert "c.toml" in str(e.value)
