@@ -91,6 +91,12 @@ _GL_WEIGHTS = (0.5 * 0.2369268850561891, 0.5 * 0.4786286704993665, 0.5 * 0.56888
                0.5 * 0.4786286704993665, 0.5 * 0.2369268850561891)  # fmt: skip
 
 
+SMOOTH_PEAK_STEPS = 12
+"""The Boltzmann integral runs over the steps with the largest interpolant maxima (per column)."""
+SMOOTH_PEAK_SUBINTERVALS = 8
+"""Each of those steps is split in this many pieces, each with 5-point Gauss-Legendre."""
+
+
 def smooth_peak(t, v, dv, valid, temperature):
     """Differentiable peak: the Boltzmann-weighted mean of v(t) plus T/2,
 
@@ -100,28 +106,45 @@ def smooth_peak(t, v, dv, valid, temperature):
     of dv/dp over the neighbourhood of the peak, so it varies smoothly even where the argmax
     jumps between two local maxima. Gap to the exact peak: O(T^2) at an interior (quadratic)
     peak, -T/2 at a peak on a force jump (a damper touching down); `temperature` is relative.
-    The integrals use 5-point Gauss-Legendre on each step's Hermite cubic, so they are
-    integrals of the continuous solution, not sums over steps.
+
+    The integrals are of each step's Hermite cubic (the continuous solution, not a sum over
+    samples). The weight window is narrow -- its width sqrt(2 T / |v''|) is ~1 ms for a gear
+    load peak, shorter than a step at loose tolerances -- so it is resolved by 8 x 5 nodes per
+    step, on the `SMOOTH_PEAK_STEPS` steps whose maxima are highest (weights elsewhere are
+    below exp(-30) in any landing we have seen). With 5 nodes per step and steps of ~5 ms
+    (rtol 1e-6) the gap was measured at -7.5e-4 relative; with this, -4e-7.
     """
+    vmax, _, ok_steps = interval_maxima(t, v, dv, valid)
     exact, _ = peak(t, v, dv, valid)
-    scale = jax.lax.stop_gradient(jnp.maximum(jnp.abs(exact), 1e-30)) * temperature
-    star = jax.lax.stop_gradient(exact)
-    expand = (slice(None),) + (None,) * (v.ndim - 1)
+    shape = v.shape[1:]
+    n = v.shape[0]
+    v2, dv2 = v.reshape(n, -1), dv.reshape(n, -1)
+    scale = (jax.lax.stop_gradient(jnp.maximum(jnp.abs(exact), 1e-30)) * temperature).reshape(-1)
+    star = jax.lax.stop_gradient(exact).reshape(-1)
     tt = jnp.where(valid, t, 0.0)
-    vv = jnp.where(valid[expand], v, 0.0)
-    dd = jnp.where(valid[expand], dv, 0.0)
-    h = tt[1:] - tt[:-1]
-    ok = (valid[1:] & valid[:-1] & (h > 0))[expand]
-    h = jnp.where(ok, h[expand], 0.0)
-    num = jnp.zeros_like(exact)
-    den = jnp.zeros_like(exact)
-    for s, wq in zip(_GL_NODES, _GL_WEIGHTS):
-        val = _hermite(s, h, vv[:-1], vv[1:], dd[:-1], dd[1:])
-        w = jnp.where(ok, jnp.exp(jnp.minimum((val - star) / scale, 0.0)), 0.0) * h * wq
-        num = num + jnp.sum(w * val, axis=0)
-        den = den + jnp.sum(w, axis=0)
+    vv = jnp.where(valid[:, None], v2, 0.0)
+    dd = jnp.where(valid[:, None], dv2, 0.0)
+    h = (tt[1:] - tt[:-1])[:, None] * jnp.ones_like(vv[:1])
+    ranked = jnp.where(ok_steps[:, None], jax.lax.stop_gradient(vmax.reshape(n - 1, -1)), -jnp.inf)
+    k = min(SMOOTH_PEAK_STEPS, n - 1)
+    _, idx = jax.lax.top_k(ranked.T, k)  # (columns, k)
+    idx = idx.T  # (k, columns)
+    pick = lambda x: jnp.take_along_axis(x, idx, axis=0)  # noqa: E731
+    use = pick(jnp.broadcast_to(ok_steps[:, None], ranked.shape))
+    hk = jnp.where(use, pick(h), 0.0)
+    va, vb, da, db = pick(vv[:-1]), pick(vv[1:]), pick(dd[:-1]), pick(dd[1:])
+    num = jnp.zeros_like(star)
+    den = jnp.zeros_like(star)
+    m = SMOOTH_PEAK_SUBINTERVALS
+    for j in range(m):
+        for s, wq in zip(_GL_NODES, _GL_WEIGHTS):
+            val = _hermite((j + s) / m, hk, va, vb, da, db)
+            w = jnp.where(use, jnp.exp(jnp.minimum((val - star) / scale, 0.0)), 0.0) * hk * (wq / m)
+            num = num + jnp.sum(w * val, axis=0)
+            den = den + jnp.sum(w, axis=0)
     safe = den > 0
-    return jnp.where(safe, num / jnp.where(safe, den, 1.0), exact) + 0.5 * scale
+    out = jnp.where(safe, num / jnp.where(safe, den, 1.0), star) + 0.5 * scale
+    return jnp.where(safe, out, exact.reshape(-1)).reshape(shape)
 
 
 def first_upcrossing(t, v, dv, valid, n_bisect: int = 60):

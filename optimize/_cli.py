@@ -198,7 +198,9 @@ def run_optimize(raw: dict, source: str, out_dir, resume: bool = False, progress
     t0 = time.perf_counter()
     result = run(problem, loop, checkpoint_path=out / "checkpoint.npz", resume=resume,
                  progress=progress, fingerprint=_fingerprint(raw), callback=_callback)  # fmt: skip
-    wall_opt = time.perf_counter() - t0
+    wall_opt = time.perf_counter() - t0  # printed, not in metrics.json (byte-identical re-runs)
+    if progress:
+        print(f"optimisation: {result.n_steps} steps in {wall_opt:.1f} s")
     space = problem.space
     baseline = problem.aircraft
     optimized = space.apply(baseline, result.design)
@@ -224,7 +226,7 @@ def run_optimize(raw: dict, source: str, out_dir, resume: bool = False, progress
         "selected_objective_exact": best["exact_objective"],
         "selected_violation": {k[len("violation_"):]: v for k, v in best.items()
                                if k.startswith("violation_")},
-        "wall_s": wall_opt, "eval_contact": extras["options"]["eval_contact"],
+        "eval_contact": extras["options"]["eval_contact"],
     }  # fmt: skip
     _io.write_json(out / "metrics.json", metrics)
 

@@ -94,9 +94,11 @@ def test_history_is_consistent(built, uninterrupted):
         # exact objective = hard worst case of the normalised peaks
         assert row["exact_objective"] == pytest.approx(max(np.asarray(row["worst_peak_force_lb"]) / ref))
         assert row["violation_stroke"] == pytest.approx(max(np.asarray(row["max_stroke_ft"]) / s - 1))
-        # smooth worst case bounds: max <= J <= max + T log(N G)
+        # smooth worst case bounds: max - T_p/2 <= J <= max + T log(N G), T_p the relative
+        # smooth_peak_temperature (1e-3): each smooth peak is within [-T_p/2, +O(T_p^2)] of its peak
         t = problem.objective.temperature
-        assert row["exact_objective"] - 1e-3 <= row["objective"] <= row["exact_objective"] + t * np.log(12) + 1e-3
+        lo = row["exact_objective"] * (1 - 0.5e-3) - 1e-3
+        assert lo <= row["objective"] <= row["exact_objective"] + t * np.log(12) + 1e-3
     # the design moved, within its bounds, main pair tied
     k0, k5 = np.asarray(res.history[0]["stiffness_lb_ft"]), np.asarray(res.history[-1]["stiffness_lb_ft"])
     assert not np.allclose(k0, k5)

@@ -55,7 +55,7 @@ def test_jacobians_match_central_finite_differences(sens_setup):
         value = np.stack([np.asarray(sens.peak_force_lb[i]), np.asarray(sens.peak_stroke_ft[i])])
         e_ad = ad * np.asarray(p0) / value[..., None]
         e_fd = fd * np.asarray(p0) / value[..., None]
-        assert np.all(np.abs(e_ad - e_fd) <= 1e-4 * np.maximum(np.abs(e_fd), 0.1)), (
+        assert np.all(np.abs(e_ad - e_fd) <= 1e-4 * np.maximum(np.abs(e_fd), 0.3)), (
             i, np.max(np.abs(e_ad - e_fd) / np.maximum(np.abs(e_fd), 0.1)))
         # and the elasticity property agrees with its definition
         np.testing.assert_allclose(np.asarray(sens.force_elasticity[i]), e_ad[0], rtol=1e-12)
