@@ -100,17 +100,17 @@ def kolar2003(damping_lb_s_ft: float = 0.0) -> Aircraft:
     """
     x, y = tricycle_layout(12.2867, 1.6167, 12.7933)
     n = len(TRICYCLE)
-    gear = LinearGear(
-        stiffness_lb_ft=jnp.full((n,), 300_000.0),
-        damping_lb_s_ft=jnp.full((n,), float(damping_lb_s_ft)),
-    )
+    # strongly typed leaves (dtype given), as a config-built aircraft has: one compiled
+    # simulation serves both
+    f = lambda v: jnp.asarray(v, dtype=float)  # noqa: E731
+    gear = LinearGear(stiffness_lb_ft=f([300_000.0] * n), damping_lb_s_ft=f([float(damping_lb_s_ft)] * n))
     return Aircraft(
-        weight_lb=jnp.asarray(13_700.0),
-        iyy_slug_ft2=jnp.asarray(19_000.0),
-        ixx_slug_ft2=jnp.asarray(5_200.0),
-        lift_ratio=jnp.asarray(1.0),
-        gear_x_ft=x,
-        gear_y_ft=y,
+        weight_lb=f(13_700.0),
+        iyy_slug_ft2=f(19_000.0),
+        ixx_slug_ft2=f(5_200.0),
+        lift_ratio=f(1.0),
+        gear_x_ft=f(x),
+        gear_y_ft=f(y),
         gear=gear,
         gear_names=TRICYCLE,
     )

@@ -1,0 +1,344 @@
+"""The experiment runner: `landing-jax run experiments/NAME.toml [--out DIR] [--force|--resume]`.
+
+One config file is one experiment. Its `kind` picks what runs; the rest of the file has the
+same sections as the command that kind wraps:
+
+    kind              runs                                   sections besides the model's
+    simulate          one landing (`landing-jax simulate`)   -
+    sweep             a case batch (`landing-jax sweep`)     [cases] [sweep]
+    sensitivity       batch Jacobians                        [cases] [sensitivity]
+    optimize          robust gear sizing                     [cases] [design] [optimize]
+    reproduce_paper   Kolar (2003) phase by phase            [reproduce]
+    deck_motion       still vs sinusoidal vs sea states      [deck_motion]
+    benchmark         landing_jax vs SciPy / NumPy           [benchmark]
+
+The run folder (default `runs/NAME-HASH/`, HASH the first 10 hex digits of the SHA-256 of the
+resolved config, so an edited config gets a new folder) holds
+
+    config.toml      the file as given (byte for byte; its `extends` parents are in resolved.json)
+    resolved.json    {"kind", "name", "config_hash", "source", "config": every default filled in}
+    env.json         package versions, jax backend/devices/x64, platform, git commit and dirty
+                     flag, start and end time, wall time, the command line
+    metrics.json     the numbers (no timestamps, paths or timings: byte-identical on a re-run,
+                     except `benchmark`, whose numbers are timings)
+    *.csv, *.png     the kind's tables and figures
+    log.txt          everything the run printed
+
+Every file is written atomically (temp file + rename). An existing run folder is refused
+unless `--force` (clears it first) or, for `optimize`, `--resume` (continues from its
+checkpoint.npz and gives the design the uninterrupted run gives).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import datetime
+import hashlib
+import importlib
+import io
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from landing_jax import _io
+from landing_jax._schema import ConfigError, where
+
+ROOT = Path(__file__).resolve().parents[1]
+RUN_FILES = ("config.toml", "resolved.json", "env.json", "metrics.json", "log.txt")
+
+
+@dataclasses.dataclass(frozen=True)
+class Kind:
+    """An experiment kind: `check(raw, source) -> resolved dict` (validates; runs nothing) and
+    `run(raw, source, out_dir, progress, resume) -> metrics dict` (writes the tables/figures)."""
+
+    check: Callable[[dict, str], dict]
+    run: Callable[..., dict]
+    resumable: bool = False
+    deterministic: bool = True
+
+
+def _simulate_check(raw, source):
+    from landing_jax._config import simulation_from_config
+
+    return simulation_from_config(raw, source).resolved
+
+
+def _simulate_run(raw, source, out_dir, progress=True, resume=False):
+    from landing_jax._config import simulation_from_config
+    from landing_jax._outputs import write_landing
+    from landing_jax._simulate import simulate
+
+    sim = simulation_from_config(raw, source)
+    traj = simulate(sim.aircraft, sim.touchdown, sim.deck, sim.settings)
+    metrics = write_landing(out_dir, traj, sim.settings, title=raw.get("name", Path(source).stem))
+    print(f"peak forces (lbf): {metrics['peak_force_lb']}")
+    return metrics
+
+
+def _sweep_check(raw, source):
+    from landing_jax._cli_batch import check_sweep_config
+
+    study, sweep = check_sweep_config(raw, source)
+    return dict(study.resolved, sweep=sweep)
+
+
+def _sweep_run(raw, source, out_dir, progress=True, resume=False):
+    from landing_jax._cli_batch import run_sweep
+
+    return run_sweep(raw, source, out_dir, progress=progress)
+
+
+def _sensitivity_check(raw, source):
+    from landing_jax._cli_batch import check_sensitivity_config
+
+    study, sens = check_sensitivity_config(raw, source)
+    return dict(study.resolved, sensitivity=sens)
+
+
+def _sensitivity_run(raw, source, out_dir, progress=True, resume=False):
+    from landing_jax._cli_batch import run_sensitivity
+
+    return run_sensitivity(raw, source, out_dir, progress=progress)
+
+
+def _optimize_check(raw, source):
+    from optimize._cli import build_problem
+
+    return build_problem(raw, source)[2]["resolved"]
+
+
+def _optimize_run(raw, source, out_dir, progress=True, resume=False):
+    from optimize._cli import run_optimize
+
+    return run_optimize(raw, source, out_dir, resume=resume, progress=progress)
+
+
+def _module_kind(module: str, **kw) -> Kind:
+    """A kind whose module (imported lazily) has `check(raw, source)` and `run(...)`."""
+
+    def check(raw, source):
+        return importlib.import_module(module).check(raw, source)
+
+    def run(raw, source, out_dir, progress=True, resume=False):
+        return importlib.import_module(module).run(raw, source, out_dir, progress=progress)
+
+    return Kind(check, run, **kw)
+
+
+def _benchmark_check(raw, source):
+    from experiments import benchmark
+
+    sim, bench = benchmark.resolve(raw, source)
+    return dict(sim.resolved, benchmark=bench)
+
+
+def _benchmark_run(raw, source, out_dir, progress=True, resume=False):
+    from experiments import benchmark
+
+    return benchmark.run_benchmark(raw, source, out_dir, progress=progress)
+
+
+KINDS: dict[str, Kind] = {
+    "simulate": Kind(_simulate_check, _simulate_run),
+    "sweep": Kind(_sweep_check, _sweep_run),
+    "sensitivity": Kind(_sensitivity_check, _sensitivity_run),
+    "optimize": Kind(_optimize_check, _optimize_run, resumable=True),
+    "reproduce_paper": _module_kind("experiments._reproduce"),
+    "deck_motion": _module_kind("experiments._deck_motion"),
+    "benchmark": Kind(_benchmark_check, _benchmark_run, deterministic=False),
+}
+
+
+def experiment_kind(raw: dict, source: str) -> str:
+    kind = raw.get("kind")
+    if kind is None:
+        raise ConfigError(f"{source}: kind: missing; expected one of {', '.join(map(repr, KINDS))}")
+    if kind not in KINDS:
+        import difflib
+
+        close = difflib.get_close_matches(str(kind), list(KINDS), n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ConfigError(f"{source}: kind = {kind!r}: expected one of "
+                          f"{', '.join(map(repr, KINDS))}{hint}")  # fmt: skip
+    return kind
+
+
+def config_hash(resolved: dict) -> str:
+    """SHA-256 (hex) of the resolved config as canonical JSON (sorted keys, floats by repr)."""
+    text = json.dumps(_io.jsonable(resolved), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+@dataclasses.dataclass(frozen=True)
+class Plan:
+    """A validated experiment: what would run and where."""
+
+    source: Path
+    raw: dict
+    kind: str
+    name: str
+    resolved: dict
+    config_hash: str
+    out_dir: Path
+
+
+def plan(config: str | Path, out: str | Path | None = None, runs_dir: str | Path = "runs") -> Plan:
+    """Read and validate `config` (raises `ConfigError` naming the key; nothing runs)."""
+    from landing_jax._config import read_config
+
+    source = Path(config)
+    raw = read_config(source)
+    kind = experiment_kind(raw, str(source))
+    name = raw.get("name", source.stem)
+    if not isinstance(name, str) or not name or any(c in name for c in "/\\ "):
+        raise ConfigError(f"{source}: name = {name!r}: expected a folder-safe string")
+    resolved = KINDS[kind].check(raw, str(source))
+    full = dict(resolved)
+    full.setdefault("kind", kind)
+    full.setdefault("name", name)
+    h = config_hash(full)
+    out_dir = Path(out) if out is not None else Path(runs_dir) / f"{name}-{h[:10]}"
+    return Plan(source, raw, kind, name, full, h, out_dir)
+
+
+def _git(*args) -> str | None:
+    try:
+        r = subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True,
+                           timeout=20)  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return r.stdout.strip() if r.returncode == 0 else None
+
+
+def _version(dist: str) -> str | None:
+    from importlib import metadata
+
+    try:
+        return metadata.version(dist)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def environment() -> dict:
+    """What produced a run: versions, devices, precision, platform, git state."""
+    import jax
+
+    commit = _git("rev-parse", "HEAD")
+    status = _git("status", "--porcelain", "--untracked-files=no")
+    dists = ("landing_jax", "jax", "jaxlib", "diffrax", "equinox", "optimistix", "lineax", "optax",
+             "numpy", "scipy", "matplotlib", "tqdm")  # fmt: skip
+    return {
+        "packages": {d: _version(d) for d in dists},
+        "python": sys.version.split()[0],
+        "jax": {
+            "backend": jax.default_backend(),
+            "devices": [str(d) for d in jax.devices()],
+            "device_count": jax.device_count(),
+            "process_count": jax.process_count(),
+            "x64": bool(jax.config.jax_enable_x64),
+        },
+        "platform": {
+            "system": platform.platform(),
+            "machine": platform.machine(),
+            "processor": platform.processor(),
+            "cpu_count": os.cpu_count(),
+        },
+        "git": {"commit": commit, "dirty": None if status is None else bool(status)},
+        "xla_flags": os.environ.get("XLA_FLAGS"),
+    }
+
+
+class _Tee(io.TextIOBase):
+    def __init__(self, *streams):
+        self.streams = streams
+
+    def write(self, s):
+        for st in self.streams:
+            st.write(s)
+        return len(s)
+
+    def flush(self):
+        for st in self.streams:
+            st.flush()
+
+    def isatty(self):
+        return False
+
+
+@contextlib.contextmanager
+def _logging_to(path: Path):
+    with open(path, "a", buffering=1) as log:
+        out, err = sys.stdout, sys.stderr
+        sys.stdout, sys.stderr = _Tee(out, log), _Tee(err, log)
+        try:
+            yield
+        finally:
+            sys.stdout, sys.stderr = out, err
+
+
+def _is_run_folder(path: Path) -> bool:
+    return any((path / f).exists() for f in ("env.json", "resolved.json", "config.toml"))
+
+
+def _now() -> str:
+    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+
+
+def run_experiment(config, out=None, force: bool = False, resume: bool = False,
+                   progress: bool = True, runs_dir="runs") -> tuple[Path, dict]:  # fmt: skip
+    """Validate, then run the experiment `config` into its run folder; return (folder, metrics).
+
+    Raises `ConfigError` (bad config; before anything runs or is written) or `FileExistsError`
+    (the folder holds a run and neither `force` nor `resume` was given).
+    """
+    p = plan(config, out, runs_dir)
+    kind = KINDS[p.kind]
+    out_dir = p.out_dir
+    if resume and not kind.resumable:
+        raise ConfigError(f"{p.source}: kind = {p.kind!r}: --resume is for optimize runs only")
+    if resume and force:
+        raise ConfigError("--resume and --force exclude each other")
+    if out_dir.exists() and any(out_dir.iterdir()):
+        if resume:
+            old = out_dir / "env.json"  # written before the run starts, with the hash
+            if not old.exists() or json.loads(old.read_text()).get("config_hash") != p.config_hash:
+                raise ConfigError(f"{out_dir}: holds a run of another config; --resume needs "
+                                  "the same config (or drop --resume and use --force)")  # fmt: skip
+        elif force:
+            if not _is_run_folder(out_dir):
+                raise FileExistsError(f"{out_dir}: not empty and not a run folder; "
+                                      "refusing to clear it even with --force")  # fmt: skip
+            shutil.rmtree(out_dir)
+        else:
+            raise FileExistsError(f"{out_dir}: already holds a run; use --force to replace it"
+                                  + (" or --resume to continue it" if kind.resumable else ""))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    _io.write_atomic(out_dir / "config.toml", p.source.read_bytes())
+    resolved = {"kind": p.kind, "name": p.name, "config_hash": p.config_hash,
+                "source": str(p.source), "config": p.resolved}  # fmt: skip
+    env = environment()
+    env.update(command=sys.argv, started=_now(), finished=None, wall_s=None, resumed=resume,
+               config_hash=p.config_hash)  # fmt: skip
+    _io.write_json(out_dir / "env.json", env)
+    t0 = time.perf_counter()
+    with _logging_to(out_dir / "log.txt"):
+        print(f"[{_now()}] landing-jax run {p.source} -> {out_dir} (kind {p.kind}, "
+              f"config {p.config_hash[:10]}{', resumed' if resume else ''})")  # fmt: skip
+        metrics = kind.run(p.raw, str(p.source), out_dir, progress=progress, resume=resume)
+        wall = time.perf_counter() - t0
+        print(f"[{_now()}] done in {wall:.1f} s")
+    # the kind's own resolved.json (if it wrote one) is replaced by the runner's canonical one
+    _io.write_json(out_dir / "resolved.json", resolved)
+    env.update(finished=_now(), wall_s=wall)
+    _io.write_json(out_dir / "env.json", env)
+    if not (out_dir / "metrics.json").exists():
+        _io.write_json(out_dir / "metrics.json", metrics)
+    return out_dir, metrics

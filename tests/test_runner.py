@@ -1,0 +1,191 @@
+"""`landing-jax run`: every experiment config validates, run folders hold what produced them,
+re-runs are byte-identical, an existing folder is refused, a killed optimize run resumes to the
+uninterrupted design. Tiny configs reuse the shapes of test_optimize_loop / test_sweep_cli so
+that almost nothing compiles anew."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import test_optimize_loop
+import test_sweep_cli
+
+import landing_jax as lj
+from experiments._runner import KINDS, config_hash, plan, run_experiment
+from landing_jax._config import read_config
+from landing_jax.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+EXPERIMENTS = sorted((ROOT / "experiments").glob("*.toml"))
+
+SIMULATE = """
+kind = "simulate"
+name = "tiny_simulate"
+[aircraft]
+preset = "kolar2003"
+[gear.left_main]
+damping_lb_s_ft = 3000.0
+[touchdown]
+sink_rate_ft_s = 20.0
+pitch_deg = 3.0
+roll_deg = 1.0
+[solver]
+duration_s = 0.3
+"""
+
+
+def _write(tmp_path, text, name):
+    p = tmp_path / f"{name}.toml"
+    p.write_text(text)
+    return p
+
+
+@pytest.mark.parametrize("path", EXPERIMENTS, ids=[p.stem for p in EXPERIMENTS])
+def test_every_experiment_config_validates(path):
+    """Loaded and fully validated (defaults filled), nothing run."""
+    raw = read_config(path)
+    p = plan(path, runs_dir="runs")
+    assert p.kind == raw["kind"] and p.kind in KINDS
+    assert p.out_dir == Path("runs") / f"{p.name}-{p.config_hash[:10]}"
+    assert p.resolved["kind"] == p.kind
+    assert len(json.dumps(p.resolved)) > 100  # the defaults are there, not just the file
+
+
+def test_config_hash_is_of_the_resolved_config(tmp_path):
+    base = plan(_write(tmp_path, SIMULATE, "a"))
+    # writing a default out explicitly is the same experiment: same hash, same folder
+    same = plan(_write(tmp_path, SIMULATE + "max_steps = 2048\n", "b"))
+    assert same.config_hash == base.config_hash
+    other = plan(_write(tmp_path, SIMULATE.replace("20.0", "21.0"), "c"))
+    assert other.config_hash != base.config_hash
+    assert config_hash({"x": 1.0}) == config_hash({"x": 1.0}) != config_hash({"x": 1.0 + 1e-15})
+
+
+@pytest.mark.parametrize(
+    "edit, words",
+    [
+        (('kind = "simulate"', 'kind = "simulat"'), r"kind = 'simulat': expected one of .*did you mean 'simulate'"),
+        (('kind = "simulate"\n', ""), r"kind: missing"),
+        (("duration_s = 0.3", "duration = 0.3"), r"\[solver\]: unknown key 'duration' \(did you mean 'duration_s'\?\)"),
+        (('name = "tiny_simulate"', 'name = "a b"'), r"name = 'a b': expected a folder-safe string"),
+    ],
+)  # fmt: skip
+def test_bad_experiment_configs_name_the_key(tmp_path, edit, words, capsys):
+    path = _write(tmp_path, SIMULATE.replace(*edit), "bad")
+    with pytest.raises(lj.ConfigError, match=words):
+        plan(path)
+    assert main(["run", str(path), "--out", str(tmp_path / "never")]) == 2
+    assert not (tmp_path / "never").exists()  # nothing written before the config is valid
+    assert "bad.toml" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def simulate_runs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("runs")
+    cfg = _write(d, SIMULATE, "tiny_simulate")
+    a, metrics = run_experiment(cfg, runs_dir=d / "runs", progress=False)
+    b, _ = run_experiment(cfg, out=d / "again", progress=False)
+    return cfg, a, b, metrics
+
+
+def test_run_folder_holds_what_produced_it(simulate_runs):
+    cfg, a, _, metrics = simulate_runs
+    assert a.parent.name == "runs" and a.name.startswith("tiny_simulate-")
+    for f in ("config.toml", "resolved.json", "env.json", "metrics.json", "log.txt",
+              "history.csv", "landing.png"):  # fmt: skip
+        assert (a / f).is_file(), f
+    assert (a / "config.toml").read_bytes() == cfg.read_bytes()
+    resolved = json.loads((a / "resolved.json").read_text())
+    assert resolved["kind"] == "simulate" and a.name.endswith(resolved["config_hash"][:10])
+    assert resolved["config"]["solver"]["max_steps"] == 2048  # a default, filled in
+    assert resolved["config"]["gear"]["nose"]["stiffness_lb_ft"] == 300_000.0
+    env = json.loads((a / "env.json").read_text())
+    assert env["jax"]["x64"] is True and env["jax"]["backend"] == "cpu"
+    assert env["packages"]["jax"] and env["packages"]["diffrax"]
+    assert env["git"]["commit"] is None or len(env["git"]["commit"]) == 40
+    assert env["started"] <= env["finished"] and env["wall_s"] > 0
+    assert "landing-jax run" in (a / "log.txt").read_text()
+    on_disk = json.loads((a / "metrics.json").read_text())
+    assert on_disk["peak_force_lb"]["right_main"] == pytest.approx(metrics["peak_force_lb"]["right_main"])
+
+
+def test_rerun_is_byte_identical(simulate_runs):
+    _, a, b, _ = simulate_runs
+    for f in ("metrics.json", "history.csv", "resolved.json"):
+        assert (a / f).read_bytes() == (b / f).read_bytes(), f
+
+
+def test_existing_run_folder_is_refused_unless_forced(simulate_runs, tmp_path, capsys):
+    cfg, a, _, _ = simulate_runs
+    before = (a / "metrics.json").read_bytes()
+    with pytest.raises(FileExistsError, match="already holds a run; use --force"):
+        run_experiment(cfg, out=a, progress=False)
+    assert main(["run", str(cfg), "--out", str(a)]) == 3
+    with pytest.raises(lj.ConfigError, match="--resume is for optimize runs only"):
+        run_experiment(cfg, out=a, resume=True, progress=False)
+    (a / "stale.csv").write_text("x\n")
+    run_experiment(cfg, out=a, force=True, progress=False)
+    assert (a / "metrics.json").read_bytes() == before and not (a / "stale.csv").exists()
+    # --force never clears a folder that is not a run folder
+    other = tmp_path / "precious"
+    other.mkdir()
+    (other / "thesis.tex").write_text("...")
+    with pytest.raises(FileExistsError, match="not a run folder"):
+        run_experiment(cfg, out=other, force=True, progress=False)
+    assert (other / "thesis.tex").exists()
+
+
+def test_sweep_and_sensitivity_kinds(tmp_path):
+    cfg = _write(tmp_path, test_sweep_cli.CONFIG, "tiny_sweep")
+    out, m = run_experiment(cfg, out=tmp_path / "sweep", progress=False)
+    rows = (out / "cases.csv").read_text().splitlines()
+    assert len(rows) == 1 + 32 and m["count"] == 32
+    sens = _write(tmp_path, test_sweep_cli.CONFIG.replace('kind = "sweep"', 'kind = "sensitivity"'),
+                  "tiny_sens")  # fmt: skip
+    out, m = run_experiment(sens, out=tmp_path / "sens", progress=False)
+    assert (out / "metrics.json").is_file() and (out / "elasticity_heatmap.png").is_file()
+
+
+OPTIMIZE = test_optimize_loop.CONFIG.replace("max_iter = 6", "max_iter = 40").replace(
+    'kind = "optimize"', 'kind = "optimize"\nname = "tiny_optimize"'
+)
+
+
+def test_killed_optimize_run_resumes_to_the_uninterrupted_design(tmp_path):
+    """SIGKILL a `landing-jax run` of an optimize config mid-way, `--resume` it: design.json and
+    metrics.json are byte-identical to those of a run that was never interrupted."""
+    cfg = _write(tmp_path, OPTIMIZE, "tiny_optimize")
+    killed = tmp_path / "killed"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.Popen([sys.executable, "-m", "landing_jax.cli", "run", str(cfg), "--out",
+                             str(killed), "--quiet"], env=env, cwd=tmp_path,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)  # fmt: skip
+    ckpt = killed / "checkpoint.npz"
+    deadline = time.monotonic() + 240
+    while not ckpt.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert ckpt.exists(), proc.stderr.read().decode()[-2000:]
+    assert not (killed / "metrics.json").exists(), "the run finished before it could be killed"
+    with np.load(ckpt) as z:
+        steps_done = len(json.loads(str(z["meta"]))["history"])
+    assert 0 < steps_done < 40  # killed mid-way
+    out, resumed = run_experiment(cfg, out=killed, resume=True, progress=False)
+    ref, uninterrupted = run_experiment(cfg, out=tmp_path / "uninterrupted", progress=False)
+    for f in ("design.json", "metrics.json", "history.csv"):
+        assert (out / f).read_bytes() == (ref / f).read_bytes(), f
+    assert json.loads((out / "env.json").read_text())["resumed"] is True
+    assert resumed["optimized"]["heldout"]["worst_peak_force_lb_overall"] > 0
+    # resuming a folder of another config is refused
+    other = _write(tmp_path, OPTIMIZE.replace("learning_rate = 0.1", "learning_rate = 0.05"), "other")
+    with pytest.raises(lj.ConfigError, match="another config"):
+        run_experiment(other, out=killed, resume=True, progress=False)
+
