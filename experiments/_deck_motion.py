@@ -12,7 +12,10 @@ One touchdown (the `[touchdown]` section: the paper's 24.6 ft/s sink) lands
     the ship's motion centre; the touchdown phase phi is swept over [0, 360) deg in `n_phases`
     equal steps through the deck's time offset t_off = phi / 360 * T_sweep (T_sweep: the common
     period of the moving axes, or `sweep_period_s`), so phi is the heave phase at touchdown when
-    `heave_phase_deg` = 0;
+    `heave_phase_deg` = 0. With `spot_heave_sweep` the sweep is repeated on the landing spot's
+    vertical motion alone, as pure heave (the deck's rotation removed): it separates the effect
+    of the relative sink speed from that of the deck's tilt, which changes the gaps and so the
+    order in which the gears touch;
 (c) on spectral decks of each sea state in `sea_states` (`landing_jax._spectral`: ITTC spectrum
     through the `[deck]` ship's RAOs), `cases_per_sea_state` cases each: the same touchdown, its
     own sea (H_s and T_p drawn over the sea state's ranges, or its nominal values, with
