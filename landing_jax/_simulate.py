@@ -105,6 +105,14 @@ def _controller(settings: SolverSettings):
     return diffrax.PIDController(rtol=rtol, atol=atol, norm=optx.max_norm)
 
 
+_EVENT_HYSTERESIS_FT = 1e-10
+"""The signed margin is offset by this (ft), so that every phase starts with a positive margin
+even when the event that began it was located a rounding error early (c = +4e-16 on a gear that
+just stopped pushing); without it a new touchdown within the phase's first step went unseen.
+Each event moves by ~1e-10 ft / |c'|, about 1e-11 s."""
+_MISSED_CONTACT_FT = 1e-6
+
+
 def _pushing_set(landing: Landing, t, y, active_before):
     """Which gears push just after (t, y): c_i + tau c_i' > 0 (tau = 1e-8 s)."""
     y_dot = landing.vector_field(t, y, "exact", 0.0, active_before)
@@ -149,7 +157,7 @@ def _exact_solve(landing, touchdown, settings, grid):
         when any gear starts or stops pushing (one scalar, so any root finder applies)."""
         lnd, active = args
         c = lnd.contact_indicators(t, y)
-        return jnp.min(jnp.where(active, c, -c))
+        return jnp.min(jnp.where(active, c, -c)) + _EVENT_HYSTERESIS_FT
 
     event = diffrax.Event(
         signed_margin,
@@ -171,6 +179,14 @@ def _exact_solve(landing, touchdown, settings, grid):
             stepsize_controller=_controller(settings), max_steps=settings.max_steps,
         )  # fmt: skip
         t_end, y_end = sol.ts[1][0], sol.ys[1][0]
+        # guard: a gear on the wrong side of the deck by more than the tolerance means a
+        # contact change went unseen (the solve would otherwise return a tunnelled aircraft)
+        c_end = landing.contact_indicators(t_end, y_end)
+        missed = jnp.any(jnp.where(active, c_end < -_MISSED_CONTACT_FT, c_end > _MISSED_CONTACT_FT))
+        y_end = eqx.error_if(
+            y_end, missed, "exact contact: a contact change was missed within one step "
+            "(gear through the deck); please report the case, and use contact = 'smooth'"
+        )  # fmt: skip
         new_active = _pushing_set(landing, t_end, y_end, active)
         out = dict(
             rows_t=sol.ts[0], rows=sol.ys[0], t_start=t_start, active=active,
@@ -245,6 +261,12 @@ def _loads(landing, rows_t, rows, settings, n_steps) -> Loads:
 def _solve(aircraft, touchdown, deck, settings, grid):
     if not isinstance(settings, SolverSettings):
         raise TypeError(f"settings must be a SolverSettings, got {type(settings).__name__}")
+    if settings.contact == "exact" and not jax.config.jax_enable_x64:
+        raise ValueError(
+            "contact = 'exact' needs float64: its event root finder works to 1e-13 "
+            "(call jax.config.update('jax_enable_x64', True); the CLI does). float32 is "
+            "supported in smooth mode only (peak loads ~2e-5 relative off float64; README)."
+        )
     deck = Deck.still() if deck is None else deck
     landing = Landing.build(aircraft, touchdown, deck)
     solve = _smooth_solve if settings.contact == "smooth" else _exact_solve

@@ -118,14 +118,10 @@ def test_phase_cases_equal_single_landings(tiny_run, model):
     np.testing.assert_allclose(f_still, still.peak_force_lb, rtol=SMOOTH_VS_EXACT_RTOL)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "landing_jax exact mode misses the nose touchdown at phase 225 deg: the right main's "
-    "separation event leaves its contact indicator at +4e-16 with the gear classed as not "
-    "pushing, so the next phase's signed margin starts at -4e-16 and the first (0.01 s, free "
-    "flight) step, in which the nose touches, is no down-crossing; the aircraft passes through "
-    "the deck (nose 'peak' 672,000 lbf at t = 0.6 s). A hysteresis of 1e-10 ft on the margin in "
-    "_simulate._exact_solve.signed_margin fixes it (smooth/exact then 6e-7)"))
 def test_exact_mode_after_a_separation_in_free_flight(tiny_run, model):
+    """Phase 225 deg: the right main separates and the nose touches within the next (free
+    flight, 0.01 s) step. Exact mode once missed that touchdown (the separation event left the
+    margin at -4e-16) and let the aircraft through the deck (nose 'peak' 672,000 lbf)."""
     _, metrics, out = tiny_run
     sim, resolved = model
     phase = read_csv(out / "phase_sweep.csv")
@@ -211,3 +207,25 @@ def test_check_resolves_and_names_bad_keys():
     raw = copy.deepcopy(tiny_raw())
     raw["deck_motions"] = {}
     assert "'deck_motions'" in _error(raw) and "did you mean 'deck_motion'" in _error(raw)
+
+
+def test_a_missed_contact_change_raises_instead_of_tunnelling(tiny_run, model, monkeypatch):
+    """Without the hysteresis the 225 deg landing misses the nose touchdown; the end-of-phase
+    guard then raises instead of returning the tunnelled aircraft's 672,000 lbf."""
+    import jax
+
+    from landing_jax import _simulate
+
+    _, _, out = tiny_run
+    sim, resolved = model
+    phase = read_csv(out / "phase_sweep.csv")
+    deck = dm.sinusoidal_deck(resolved["sinusoid"], time_offset_s=phase["time_offset_s"][5])
+    monkeypatch.setattr(_simulate, "_EVENT_HYSTERESIS_FT", 0.0)
+    jax.clear_caches()
+    try:
+        with pytest.raises(Exception, match="a contact change was missed"):
+            jax.block_until_ready(lj.landing_loads(sim.aircraft, sim.touchdown, deck,
+                                                   sim.settings.replace(contact="exact")))  # fmt: skip
+    finally:
+        monkeypatch.undo()
+        jax.clear_caches()
