@@ -103,6 +103,7 @@ def _schema():
         "fd_relative_step": positive(1e-4),
         "chunk_size": count(1000),
         "chunked_cases": ints([1000, 10_000, 100_000]),
+        "sharded_cases": count(10_000, zero=True),  # smooth, sharded over one device per core
         "durations_s": floats([0.25, 0.5, 1.0, 2.0, 4.0]),
         "duration_cases": count(1024),
         "duration_scipy_cases": count(8),
@@ -128,7 +129,7 @@ QUICK = dict(
     scipy_method_cases=2, agreement_cases=4, calibration_cases=4, rk4_steps=[1000, 4000],
     rk4_cases=[16], gradient_cases=16, gradient_memory_cases=0, fd_check_cases=0,
     chunk_size=16, chunked_cases=[32], durations_s=[0.5], duration_cases=16,
-    duration_scipy_cases=1, profile_max_steps=[], profile_cases=16, subprocess=False,
+    duration_scipy_cases=1, profile_max_steps=[], profile_cases=16, subprocess=False, sharded_cases=0,
 )  # fmt: skip
 """Overrides of `--quick` (and `quick = true`): a smoke run of the stages, in one process
 (so the shapes it repeats compile once), under ~60 s on a quiet 2-core machine. Its numbers
@@ -285,7 +286,11 @@ def worker(raw: dict, source: str, spec: dict, quick: bool = False) -> dict:
         first, best, runs, out = _time_calls(fn, max(bench["repeats"], 10))
         steps = np.asarray(out.n_steps)
     elif what == "forward":
-        if chunk is None:  # one vmap under one jit: the library's own jitted batch
+        if spec.get("devices", 1) > 1:  # both cores: cases sharded over host devices
+            assert jax.device_count() == spec["devices"], jax.devices()
+            mesh = lj.case_mesh()
+            fn = lambda: lj.batch_loads(ac, cases, settings, chunk_size=chunk, mesh=mesh)  # noqa: E731
+        elif chunk is None:  # one vmap under one jit: the library's own jitted batch
             from landing_jax._batch import _vmapped_jit
 
             fn = lambda: _vmapped_jit(ac, cases, settings)  # noqa: E731
@@ -353,6 +358,9 @@ def measure(raw, source, spec, bench, log=print) -> dict:
             res = dict(spec, error=f"{type(e).__name__}: {e}")
     else:
         env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+        if spec.get("devices", 1) > 1:  # one XLA CPU device per core (jax.sharding over cases)
+            env["XLA_FLAGS"] = (env.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count="
+                                f"{spec['devices']}").strip()  # fmt: skip
         payload = json.dumps(dict(raw=raw, source=source, spec=spec, quick=bench["quick"]))
         proc = subprocess.run(
             [sys.executable, "-m", "experiments.benchmark", "--worker"], input=payload,
@@ -374,6 +382,8 @@ def _describe(r):
     head = f"  {r['what']:<9}{r.get('mode', 'smooth'):<7}n={r.get('n', 1):<7}"
     if r.get("chunk"):
         head += f"chunk={r['chunk']:<6}"
+    if r.get("devices", 1) > 1:
+        head += f"devices={r['devices']} "
     if "error" in r:
         return head + f"FAILED: {r['error'][:300]}"
     mem = r.get("peak_rss_mb")
@@ -608,6 +618,11 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
     if bench["exact_chunked_cases"]:
         lj_runs.append(measure(raw, source, dict(what="forward", mode="exact", n=min(bench["exact_chunked_cases"], N),
                                                  chunk=bench["exact_chunk_size"]), bench, log))  # fmt: skip
+    if bench["sharded_cases"] and bench["subprocess"]:
+        n_sh = min(bench["sharded_cases"], N)
+        lj_runs.append(measure(raw, source, dict(what="forward", mode="smooth", n=n_sh,
+                                                 chunk=bench["chunk_size"], devices=os.cpu_count() or 1),
+                               bench, log))  # fmt: skip
     # correctness of the vmapped passes against the one-by-one exact reference
     for r in lj_runs:
         if "peak_force_lb_head" in r:
@@ -621,7 +636,7 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
             rows.append(dict(impl="landing_jax", mode=r["mode"], n=r["n"], run_s=r["run_s"],
                              compile_s=r["compile_s"], cases_per_s=r["cases_per_s"],
                              duration_s=r["duration_s"], peak_rss_mb=r.get("peak_rss_mb"),
-                             chunk=r.get("chunk"), what=r["what"]))  # fmt: skip
+                             chunk=r.get("chunk"), what=r["what"], devices=r.get("devices", 1)))  # fmt: skip
     metrics["landing_jax"] = lj_runs
 
     # -- gradient --------------------------------------------------------------------------------

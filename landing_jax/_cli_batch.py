@@ -102,11 +102,19 @@ def _percentiles(x):
     return out
 
 
+def _ranks(x):
+    """Ranks with ties averaged (a constant column has one rank)."""
+    x = np.asarray(x, float)
+    _, inverse, counts = np.unique(x, return_inverse=True, return_counts=True)
+    start = np.cumsum(counts) - counts
+    return (start + (counts - 1) / 2.0)[inverse]
+
+
 def _spearman(x, y):
-    rx = np.argsort(np.argsort(x)).astype(float)
-    ry = np.argsort(np.argsort(y)).astype(float)
+    """Spearman rank correlation; None (JSON null) for a parameter that does not vary."""
+    rx, ry = _ranks(x), _ranks(y)
     if rx.std() == 0 or ry.std() == 0:
-        return 0.0
+        return None
     return float(np.corrcoef(rx, ry)[0, 1])
 
 
@@ -180,8 +188,8 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
 
         _io.save_figure(peak_load_histograms(loads.peak_force_lb, names, title),
                         out / "peak_load_hist.png")  # fmt: skip
-        ranked = sorted(metrics["spearman_worst_load_vs_parameter"].items(),
-                        key=lambda kv: -abs(kv[1]))  # fmt: skip
+        ranked = sorted(((k, v) for k, v in metrics["spearman_worst_load_vs_parameter"].items()
+                         if v is not None), key=lambda kv: -abs(kv[1]))  # fmt: skip
         top = [k for k, _ in ranked[:3]]
         _io.save_figure(load_vs_parameters(cols, loads.peak_force_lb, names, top, title),
                         out / "peak_load_vs_parameters.png")  # fmt: skip

@@ -31,6 +31,15 @@ def jsonable(x):
     return x
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _umask()
+
+
 def write_atomic(path: str | Path, text: str | bytes) -> Path:
     """Write via a temp file in the same folder and rename, so readers never see half a file."""
     path = Path(path)
@@ -38,6 +47,7 @@ def write_atomic(path: str | Path, text: str | bytes) -> Path:
     mode = "wb" if isinstance(text, bytes) else "w"
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the file the usual mode
         with os.fdopen(fd, mode) as f:
             f.write(text)
         os.replace(tmp, path)

@@ -129,3 +129,15 @@ def test_bad_config_exits_2(tmp_path, capsys):
     assert main(["sweep", str(bad), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "bad.toml: [cases.ranges]" in err and "sink_rate_ft_s" in err
+
+
+def test_spearman_matches_scipy_and_is_null_for_constant_parameters():
+    from scipy.stats import spearmanr
+
+    from landing_jax._cli_batch import _spearman
+
+    rng = np.random.default_rng(3)
+    x = np.round(rng.uniform(0, 5, 40))  # ties
+    y = x**2 + rng.normal(0, 3, 40)
+    assert _spearman(x, y) == pytest.approx(spearmanr(x, y).statistic, rel=1e-12)
+    assert _spearman(np.zeros(40), y) is None
