@@ -257,17 +257,24 @@ def environment() -> dict:
 
 
 class _Tee(io.TextIOBase):
-    def __init__(self, *streams):
-        self.streams = streams
+    """Writes to the terminal as is, and to the log with progress-bar redraws (text after a
+    carriage return, before the newline) collapsed to their last state."""
+
+    def __init__(self, terminal, log):
+        self.terminal, self.log, self._line = terminal, log, ""
 
     def write(self, s):
-        for st in self.streams:
-            st.write(s)
+        self.terminal.write(s)
+        for part in s.split("\n")[:-1]:
+            self.log.write((self._line + part).rsplit("\r", 1)[-1] + "\n")
+            self._line = ""
+        self._line = (self._line + s.split("\n")[-1]).rsplit("\r", 1)[-1] if "\r" in s else \
+            self._line + s.split("\n")[-1]
         return len(s)
 
     def flush(self):
-        for st in self.streams:
-            st.flush()
+        self.terminal.flush()
+        self.log.flush()
 
     def isatty(self):
         return False
@@ -277,11 +284,15 @@ class _Tee(io.TextIOBase):
 def _logging_to(path: Path):
     with open(path, "a", buffering=1) as log:
         out, err = sys.stdout, sys.stderr
-        sys.stdout, sys.stderr = _Tee(out, log), _Tee(err, log)
+        tees = (_Tee(out, log), _Tee(err, log))
+        sys.stdout, sys.stderr = tees
         try:
             yield
         finally:
             sys.stdout, sys.stderr = out, err
+            for t in tees:
+                if t._line.strip():
+                    log.write(t._line + "\n")
 
 
 def _is_run_folder(path: Path) -> bool:

@@ -142,7 +142,8 @@ def test_files_and_phase_table(result):
     assert [r["in_contact"] for r in rows[:3]] == [
         "right_main", "left_main+right_main", "left_main+right_main+nose"
     ]
-    assert float(rows[1]["t_start_s"]) == pytest.approx(m["tau1_s"], rel=1e-12)
+    # the event is located 1e-10 ft past the crossing (the event hysteresis): ~4e-12 s after tau1
+    assert float(rows[1]["t_start_s"]) == pytest.approx(m["tau1_s"], abs=1e-10)
     for r in rows:
         assert float(r["t_end_s"]) == pytest.approx(float(r["t_end_modal_s"]), abs=1e-9)
     hist = list(csv.DictReader((out / "history.csv").open()))
