@@ -161,7 +161,13 @@ def _exact_solve(landing, touchdown, settings, grid):
 
     event = diffrax.Event(
         signed_margin,
-        root_finder=optx.Newton(rtol=1e-13, atol=1e-13),
+        # bisection, not Newton: the margin is a min over gears, with a kink wherever two gears'
+        # margins cross; when two gears separate microseconds apart (benchmark case 833: 4e-6 s)
+        # the kink sits at the root and Newton cycled until its step cap. The sign pattern is
+        # fixed (flip=True: margin > 0 at the step's start, <= 0 at its end, the only crossing
+        # direction=False reports; diffrax hands non-event batch elements t_next - t, which
+        # falls to 0 the same way), so no "detect" check runs and vmap is safe.
+        root_finder=optx.Bisection(rtol=1e-13, atol=1e-13, flip=True),
         direction=False,
     )
 

@@ -114,3 +114,26 @@ def test_gravity_with_partial_lift(kolar):
     landing = lj.Landing.build(ac, lj.Touchdown(gap_ft=10.0), lj.Deck.still())
     acc = landing.free_flight_acceleration()
     np.testing.assert_allclose(acc, [0.75 * lj.GRAVITY_FT_S2, 0, 0], rtol=1e-14)
+
+
+def test_exact_two_separations_microseconds_apart(kolar):
+    """The right and left mains separate 4.4e-6 s apart (benchmark case 833): the event margin
+    has a kink at its root there, on which a Newton event finder cycled to its step cap. Exact
+    (bisection) agrees with smooth to the smooth law's accuracy, batched or alone."""
+    ac = damped(kolar)
+    td = lj.Touchdown(12.410411607664098, 0.01358536090028452, -0.0012778895131561768)
+    deck = lj.Deck.sinusoidal(
+        heave_amplitude_ft=0.0078090730928565, heave_period_s=9.399556607911613,
+        heave_phase_rad=5.089137224083668, pitch_amplitude_rad=0.0027753434621316506,
+        pitch_period_s=6.872879344829973, pitch_phase_rad=0.2972448443773522,
+        roll_amplitude_rad=0.03419193279436677, roll_period_s=12.625961865058722,
+        roll_phase_rad=6.254917053469875, touchdown_aft_ft=106.68301136276956,
+        touchdown_starboard_ft=-3.785710906329464,
+    )  # fmt: skip
+    settings = EXACT.replace(duration_s=0.1)
+    traj = lj.simulate(ac, td, deck, settings)
+    events = np.asarray(traj.contact_change_s)
+    events = events[np.isfinite(events)]
+    assert len(events) >= 5 and 0 < events[4] - events[3] < 1e-5  # the two separations
+    smooth = lj.landing_loads(ac, td, deck, SMOOTH.replace(duration_s=0.1))
+    np.testing.assert_allclose(traj.loads.peak_force_lb, smooth.peak_force_lb, rtol=1e-4)
