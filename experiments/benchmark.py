@@ -214,6 +214,49 @@ def robust_objective(theta, aircraft, cases, settings, temperature, reference_lb
     return reference_lb * temperature * jax.scipy.special.logsumexp(z)
 
 
+def chunked_robust_gradient(theta, aircraft, cases, settings, temperature, reference_lb, chunk):
+    """(J, dJ/dtheta) of `robust_objective` in memory bounded by `chunk` cases.
+
+    dJ/dtheta = sum_ig w_ig dF_ig/dtheta with w = softmax(F / (F_ref T)) over cases and gears,
+    so a chunked forward pass gives F and w, and the reverse pass runs chunk by chunk on
+    sum_ig w_ig F_ig with w held fixed (the last chunk padded with zero weights)."""
+    import jax
+    import jax.numpy as jnp
+
+    import landing_jax as lj
+    from landing_jax._batch import pad_cases
+
+    loads = lj.batch_loads(with_design(aircraft, theta), cases, settings, chunk_size=chunk)
+    z = loads.smooth_peak_force_lb / (reference_lb * temperature)
+    value = reference_lb * temperature * jax.scipy.special.logsumexp(z)
+    w = jax.nn.softmax(z.ravel()).reshape(z.shape)
+    grad = jnp.zeros_like(theta)
+    for start in range(0, cases.n_cases, chunk):
+        part = cases.slice(start, min(start + chunk, cases.n_cases))
+        wp = jnp.zeros((chunk, z.shape[1]), z.dtype).at[: part.n_cases].set(w[start:start + part.n_cases])
+        grad = grad + _weighted_peak_grad(theta, aircraft, pad_cases(part, chunk), wp, settings)
+    return value, grad
+
+
+def _weighted_peak_grad(theta, aircraft, cases, weights, settings):
+    import equinox as eqx
+    import jax
+    import jax.numpy as jnp
+
+    import landing_jax as lj
+
+    global _WEIGHTED_GRAD
+    if _WEIGHTED_GRAD is None:
+        def weighted(th, ac, cs, w, st):
+            return jnp.sum(w * lj.batch_loads(with_design(ac, th), cs, st).smooth_peak_force_lb)
+
+        _WEIGHTED_GRAD = eqx.filter_jit(jax.grad(weighted))
+    return _WEIGHTED_GRAD(theta, aircraft, cases, weights, settings)
+
+
+_WEIGHTED_GRAD = None
+
+
 def robust_objective_np(peaks, temperature, reference_lb):
     z = np.asarray(peaks).ravel() / (reference_lb * temperature)
     zmax = z.max()
@@ -309,7 +352,11 @@ def worker(raw: dict, source: str, spec: dict, quick: bool = False) -> dict:
             res.update(forward_compile_s=max(f_first - f_best, 0.0), forward_run_s=f_best,
                        forward_runs_s=f_runs, objective_lb=float(value))  # fmt: skip
         rss_mid = _rss_mb()
-        first, best, runs, g = _time_calls(lambda: grad(theta), bench["repeats"])
+        if chunk:  # bounded memory: chunked forward for the weights, reverse pass per chunk
+            fn = lambda: chunked_robust_gradient(theta, *args, chunk)[1]  # noqa: E731
+        else:
+            fn = lambda: grad(theta)  # noqa: E731
+        first, best, runs, g = _time_calls(fn, bench["repeats"])
         res.update(gradient=np.asarray(g).tolist(), rss_before_gradient_mb=rss_mid)
         steps = None
     elif what == "solve_only":  # profile: the integration loop alone, no per-step rows
@@ -647,9 +694,9 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
         rss = grad_runs[0].get("peak_rss_mb")
         projected = None if rss is None else rss * n_mem / grad_runs[0]["n"]
         if projected is not None and projected > bench["gradient_memory_limit_mb"]:
-            grad_runs.append(dict(what="gradient", n=n_mem, error=f"skipped: projected peak RSS "
-                                  f"{projected:.0f} MB > gradient_memory_limit_mb"))  # fmt: skip
-            log(f"  gradient n={n_mem}: skipped, projected {projected:.0f} MB")
+            log(f"  gradient n={n_mem} in one pass: projected {projected:.0f} MB; chunked instead")
+            grad_runs.append(measure(raw, source, dict(what="gradient", n=n_mem, forward=False,
+                                                       chunk=bench["chunk_size"]), bench, log))  # fmt: skip
         else:
             grad_runs.append(measure(raw, source, dict(what="gradient", n=n_mem, forward=False),
                                      bench, log))  # fmt: skip

@@ -121,3 +121,17 @@ def test_benchmark_config_errors_name_the_key():
     raw["benchmark"]["scipy_rtol"] = "tight"
     with pytest.raises(lj.ConfigError, match=r"\[benchmark\] scipy_rtol"):
         bm.resolve(raw, str(CONFIG))
+
+
+def test_chunked_gradient_equals_one_pass(setup):
+    """The bounded-memory gradient (softmax weights from a chunked forward pass, reverse pass
+    chunk by chunk) is the one-pass reverse-mode gradient of the robust objective."""
+    import jax
+
+    sim, cases = setup["sim"], setup["cases"]
+    settings = sim.settings.replace(duration_s=DURATION_S, contact="smooth")
+    theta = bm.design_of(sim.aircraft)
+    args = (sim.aircraft, cases, settings, 0.01, 1e5)
+    value, grad = bm.chunked_robust_gradient(theta, *args, 3)  # 8 cases: chunks of 3, 3, 2 (+1 pad)
+    assert float(value) == pytest.approx(float(bm.robust_objective(theta, *args)), rel=1e-14)
+    np.testing.assert_allclose(grad, jax.grad(bm.robust_objective)(theta, *args), rtol=1e-12)
