@@ -887,6 +887,15 @@ def _targets(metrics, bench) -> dict:
             target_vs_scipy=300, target_vs_rk4=5,
             met=bool(r["cases_per_s"] / sc >= 300 and r["cases_per_s"] / rk_rate >= 5 and err <= 1e-3),
         )  # fmt: skip
+    both = [r for r in metrics["landing_jax"] if r.get("devices", 1) > 1 and "error" not in r]
+    if both and big:
+        r = max(both, key=lambda r: r["n"])
+        out["smooth_batch_both_cores"] = dict(
+            n=r["n"], devices=r["devices"], cases_per_s=r["cases_per_s"],
+            vs_scipy=r["cases_per_s"] / sc, vs_rk4=r["cases_per_s"] / rk_rate,
+            target_vs_scipy=300, target_vs_rk4=5,
+            met=bool(r["cases_per_s"] / sc >= 300 and r["cases_per_s"] / rk_rate >= 5),
+        )  # fmt: skip
     g = metrics["gradient"]
     if "gradient_over_forward" in g:
         out["gradient"] = dict(
@@ -894,11 +903,13 @@ def _targets(metrics, bench) -> dict:
             speedup_vs_scipy_fd=g["speedup_vs_scipy_fd"], target_ratio=4, target_speedup=500,
             met=bool(g["gradient_over_forward"] <= 4 and g["speedup_vs_scipy_fd"] >= 500),
         )  # fmt: skip
-    mem = [r for r in g["runs"] if "error" not in r and r.get("peak_rss_mb") is not None]
+    n_mem = max(r["n"] for r in g["runs"]) if g["runs"] else 0  # the memory target's size
+    mem = [r for r in g["runs"] if "error" not in r and r.get("peak_rss_mb") is not None
+           and r["n"] == n_mem]  # fmt: skip
     if mem:
-        r = max(mem, key=lambda r: r["n"])
+        r = mem[0]
         out["gradient_memory"] = dict(n=r["n"], peak_rss_mb=r["peak_rss_mb"], target_mb=4096,
-                                      met=bool(r["peak_rss_mb"] < 4096))  # fmt: skip
+                                      chunk=r.get("chunk"), met=bool(r["peak_rss_mb"] < 4096))  # fmt: skip
     elif g["runs"] and "error" in g["runs"][-1]:
         out["gradient_memory"] = dict(n=g["runs"][-1]["n"], error=g["runs"][-1]["error"], met=False)
     ratio = metrics["scaling"]["per_case_ratio_max_over_min"]
