@@ -3,6 +3,10 @@
 State q = (z, theta, phi) of the CG: heave down, pitch nose-up, roll right-wing-down (ft, rad).
 Gear i at body position (x_i forward of the CG, y_i to starboard) moves down by
 w_i = g_i . q with g_i = (1, -x_i, y_i)  (Kolar 2003, the expressions under eq. 2).
+
+For `kinematics = "rigid"` (`_kinematics.py`) each gear also has a contact-point height h_i
+below the CG along body z (ft) and a strut axis (rake and cant angles, rad), and the body has
+I_zz and I_xz; the linear kinematics ignore them.
 """
 
 from __future__ import annotations
@@ -33,6 +37,16 @@ class Aircraft(eqx.Module):
     - `gear_x_ft`, `gear_y_ft`: gear positions, forward of and starboard of the CG (ft), shape (G,).
     - `gear`: the gear force law (an [`AbstractGear`][]), with per-gear arrays of shape (G,).
     - `gear_names`: static tuple of G names.
+    - `gear_height_ft`: contact point (tyre on the deck, strut extended) below the CG along body
+      z (ft), shape (G,); default 0 (the paper's linear model has no height).
+    - `strut_rake_rad`, `strut_cant_rad`: strut axis tilt from body z, wheel end forward (rake)
+      and to starboard (cant), shape (G,); default 0 (strut vertical in the body).
+    - `izz_slug_ft2`: yaw inertia (slug ft^2); default I_xx + I_yy (perpendicular-axis
+      estimate for a flat body; the paper gives none).
+    - `ixz_slug_ft2`: product of inertia I_xz = integral of x z dm (slug ft^2, body x forward,
+      z down); default 0.
+
+    The last five are used by the rigid kinematics only; `None` takes the default.
     """
 
     weight_lb: Float[Array, ""]
@@ -43,6 +57,21 @@ class Aircraft(eqx.Module):
     gear_y_ft: Float[Array, " G"]
     gear: AbstractGear
     gear_names: tuple[str, ...] = eqx.field(static=True)
+    gear_height_ft: Float[Array, " G"] = None
+    strut_rake_rad: Float[Array, " G"] = None
+    strut_cant_rad: Float[Array, " G"] = None
+    izz_slug_ft2: Float[Array, ""] = None
+    ixz_slug_ft2: Float[Array, ""] = None
+
+    def __post_init__(self):
+        zeros = lambda: jnp.zeros_like(jnp.asarray(self.gear_x_ft, float))  # noqa: E731
+        for name in ("gear_height_ft", "strut_rake_rad", "strut_cant_rad"):
+            if getattr(self, name) is None:
+                setattr(self, name, zeros())
+        if self.izz_slug_ft2 is None:
+            self.izz_slug_ft2 = jnp.asarray(self.ixx_slug_ft2, float) + self.iyy_slug_ft2
+        if self.ixz_slug_ft2 is None:
+            self.ixz_slug_ft2 = jnp.zeros_like(jnp.asarray(self.ixx_slug_ft2, float))
 
     def __check_init__(self):
         n = len(self.gear_names)
@@ -50,7 +79,8 @@ class Aircraft(eqx.Module):
             raise ValueError("Aircraft needs at least one gear")
         if len(set(self.gear_names)) != n:
             raise ValueError(f"duplicate gear names in {self.gear_names}")
-        for name in ("gear_x_ft", "gear_y_ft"):
+        per_gear = ("gear_x_ft", "gear_y_ft", "gear_height_ft", "strut_rake_rad", "strut_cant_rad")
+        for name in per_gear:
             shape = jnp.shape(getattr(self, name))
             if shape[-1:] != (n,):
                 raise ValueError(f"Aircraft.{name} has shape {shape}; expected ({n},)")
@@ -91,12 +121,20 @@ def tricycle_layout(nose_arm_ft, main_arm_ft, track_ft):
     return x, y
 
 
-def kolar2003(damping_lb_s_ft: float = 0.0) -> Aircraft:
+KOLAR2003_IZZ_SLUG_FT2 = 5_200.0 + 19_000.0
+"""I_zz of the preset: the paper gives none; I_xx + I_yy (perpendicular-axis estimate)."""
+
+
+def kolar2003(damping_lb_s_ft: float = 0.0, gear_height_ft: float = 0.0) -> Aircraft:
     """The paper's aircraft and gear (Kolar 2003, section 3).
 
     W = 13,700 lb; a = 12.2867 ft; b = 1.6167 ft; c = 12.7933 ft; I_xx = 5,200 slug ft^2;
     I_yy = 19,000 slug ft^2; k = 300,000 lb/ft on each gear. The paper gives no damping; pass
     `damping_lb_s_ft` to give every gear the same damper. Lift equals weight.
+
+    For the rigid kinematics: every gear's contact point `gear_height_ft` below the CG (the
+    paper gives none; default 0), struts vertical in the body, I_zz = I_xx + I_yy (not in the
+    paper), I_xz = 0.
     """
     x, y = tricycle_layout(12.2867, 1.6167, 12.7933)
     n = len(TRICYCLE)
@@ -113,4 +151,9 @@ def kolar2003(damping_lb_s_ft: float = 0.0) -> Aircraft:
         gear_y_ft=f(y),
         gear=gear,
         gear_names=TRICYCLE,
+        gear_height_ft=f([float(gear_height_ft)] * n),
+        strut_rake_rad=f([0.0] * n),
+        strut_cant_rad=f([0.0] * n),
+        izz_slug_ft2=f(KOLAR2003_IZZ_SLUG_FT2),
+        ixz_slug_ft2=f(0.0),
     )

@@ -23,7 +23,7 @@ from ._deck import Deck
 from ._gear import LinearGear
 from ._schema import ConfigError, Key, choice, non_negative, number, positive, validate, where
 from ._spectral import SPECTRAL_DECK_SCHEMA, deck_from_config
-from ._settings import CONTACT_MODES, DEFAULT_CONTACT_WIDTH_FT, SolverSettings
+from ._settings import CONTACT_MODES, DEFAULT_CONTACT_WIDTH_FT, KINEMATICS, SolverSettings
 from ._touchdown import Touchdown
 
 PRESETS = {"kolar2003": kolar2003}
@@ -37,6 +37,9 @@ AIRCRAFT_SCHEMA = {
     "main_arm_ft": number(expected="a number (ft, CG to main gear line, aft)"),
     "track_ft": positive(unit=" (ft, between the main gears)"),
     "lift_ratio": number(1.0, lambda v: 0 <= v <= 2, "a lift/weight ratio in [0, 2]"),
+    # rigid kinematics only (solver.kinematics = "rigid"); default: preset, else I_xx + I_yy, 0
+    "izz_slug_ft2": positive(unit=" (slug ft^2)"),
+    "ixz_slug_ft2": number(expected="a number (slug ft^2, product of inertia, body x fwd z down)"),
 }
 GEAR_SCHEMA = {
     "model": choice("linear", ("linear",)),
@@ -45,6 +48,10 @@ GEAR_SCHEMA = {
     "x_ft": number(expected="a number (ft forward of the CG)"),
     "y_ft": number(expected="a number (ft to starboard of the CG)"),
     "stroke_ft": positive(unit=" (ft, available stroke)"),
+    # rigid kinematics only: contact point below the CG, strut axis tilt from body z
+    "height_ft": non_negative(unit=" (ft, contact point below the CG)"),
+    "strut_rake_deg": number(0.0, lambda v: abs(v) < 60, "an angle in degrees, |rake| < 60"),
+    "strut_cant_deg": number(0.0, lambda v: abs(v) < 60, "an angle in degrees, |cant| < 60"),
 }
 TOUCHDOWN_SCHEMA = {
     "sink_rate_ft_s": non_negative(24.6, " (ft/s, down)"),
@@ -77,6 +84,7 @@ SOLVER_SCHEMA = {
     "max_contact_changes": Key(int, 8, lambda v: v >= 1, "an integer >= 1"),
     "n_output": Key(int, 501, lambda v: v >= 2, "an integer >= 2"),
     "smooth_peak_temperature": positive(1e-3),
+    "kinematics": choice("linear", KINEMATICS),
 }
 
 TOP_LEVEL = {"extends", "kind", "name", "description", "seed", "gear"}
@@ -154,6 +162,7 @@ def _aircraft(raw: dict, source: str) -> tuple[Aircraft, dict, dict]:
         defaults = dict(
             weight_lb=float(base.weight_lb), ixx_slug_ft2=float(base.ixx_slug_ft2),
             iyy_slug_ft2=float(base.iyy_slug_ft2), nose_arm_ft=a, main_arm_ft=b, track_ft=c,
+            izz_slug_ft2=float(base.izz_slug_ft2), ixz_slug_ft2=float(base.ixz_slug_ft2),
         )  # fmt: skip
         for k, v in defaults.items():
             if ac[k] is None:
@@ -161,6 +170,10 @@ def _aircraft(raw: dict, source: str) -> tuple[Aircraft, dict, dict]:
     for k in ("weight_lb", "ixx_slug_ft2", "iyy_slug_ft2"):
         if ac[k] is None:
             raise ConfigError(f"{where(source, 'aircraft', k)}: missing (no preset to take it from)")
+    if ac["izz_slug_ft2"] is None:
+        ac["izz_slug_ft2"] = ac["ixx_slug_ft2"] + ac["iyy_slug_ft2"]
+    if ac["ixz_slug_ft2"] is None:
+        ac["ixz_slug_ft2"] = 0.0
     names = list(base.gear_names) if base is not None else []
     names += [n for n in gear_tables if n not in names]
     if not names:
@@ -179,8 +192,12 @@ def _aircraft(raw: dict, source: str) -> tuple[Aircraft, dict, dict]:
                 g["stiffness_lb_ft"] = float(base.gear.stiffness_lb_ft[j])
             if g["damping_lb_s_ft"] is None:
                 g["damping_lb_s_ft"] = float(base.gear.damping_lb_s_ft[j])
+            if g["height_ft"] is None:
+                g["height_ft"] = float(base.gear_height_ft[j])
         if g["damping_lb_s_ft"] is None:
             g["damping_lb_s_ft"] = 0.0
+        if g["height_ft"] is None:
+            g["height_ft"] = 0.0
         if g["stiffness_lb_ft"] is None:
             raise ConfigError(
                 f"{where(source, section, 'stiffness_lb_ft')}: missing; every gear needs a "
@@ -206,6 +223,11 @@ def _aircraft(raw: dict, source: str) -> tuple[Aircraft, dict, dict]:
         gear_y_ft=arr("y_ft"),
         gear=LinearGear(arr("stiffness_lb_ft"), arr("damping_lb_s_ft")),
         gear_names=tuple(names),
+        gear_height_ft=arr("height_ft"),
+        strut_rake_rad=jnp.deg2rad(arr("strut_rake_deg")),
+        strut_cant_rad=jnp.deg2rad(arr("strut_cant_deg")),
+        izz_slug_ft2=jnp.asarray(ac["izz_slug_ft2"], float),
+        ixz_slug_ft2=jnp.asarray(ac["ixz_slug_ft2"], float),
     )
     return aircraft, ac, gears
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 CONTACT_MODES = ("smooth", "exact")
+KINEMATICS = ("linear", "rigid")
 
 DEFAULT_CONTACT_WIDTH_FT = 1e-3
 """Default half-width eps of the smooth contact switch (ft); see README "Accuracy"."""
@@ -28,6 +29,8 @@ class SolverSettings:
     - `max_contact_changes`: exact mode's cap on events (touchdowns and separations).
     - `n_output`: points of the regular output grid of `simulate` (>= 2).
     - `smooth_peak_temperature`: relative temperature of the differentiable peak.
+    - `kinematics`: `"linear"` (the paper's small-angle kinematics, the default) or `"rigid"`
+      (exact rotations, gear heights, strut axes and gyroscopic terms; `_kinematics.py`).
     """
 
     duration_s: float = 1.0
@@ -39,6 +42,7 @@ class SolverSettings:
     max_contact_changes: int = 8
     n_output: int = 501
     smooth_peak_temperature: float = 1e-3
+    kinematics: str = "linear"
 
     def __post_init__(self):
         def bad(key, value, expected):
@@ -46,6 +50,8 @@ class SolverSettings:
 
         if self.contact not in CONTACT_MODES:
             bad("contact", self.contact, f"one of {CONTACT_MODES}")
+        if self.kinematics not in KINEMATICS:
+            bad("kinematics", self.kinematics, f"one of {KINEMATICS}")
         if not self.duration_s > 0:
             bad("duration_s", self.duration_s, "a positive number of seconds")
         if not self.contact_width_ft > 0:

@@ -129,7 +129,7 @@ def _smooth_solve(landing, touchdown, settings, grid):
     near = stroke0[lowest] > -2 * eps
     tau = jnp.where(near, jnp.minimum((2 * eps + stroke0[lowest]) / closing, 1e-2), 0.0)
     tau = jax.lax.stop_gradient(tau)
-    acc = landing.free_flight_acceleration()
+    acc = landing.free_flight_acceleration(y0)
     q_start = y0[:3] - y0[3:] * tau + 0.5 * acc * tau**2
     y_start = jnp.concatenate([q_start, y0[3:] - acc * tau])
     subs = [diffrax.SubSaveAt(t0=True, steps=True, fn=_channels(settings))]
@@ -274,7 +274,7 @@ def _solve(aircraft, touchdown, deck, settings, grid):
             "supported in smooth mode only (peak loads ~2e-5 relative off float64; README)."
         )
     deck = Deck.still() if deck is None else deck
-    landing = Landing.build(aircraft, touchdown, deck)
+    landing = Landing.build(aircraft, touchdown, deck, settings.kinematics)
     solve = _smooth_solve if settings.contact == "smooth" else _exact_solve
     (rows_t, rows), grid_y, events, n_steps = solve(landing, touchdown, settings, grid)
     return landing, _loads(landing, rows_t, rows, settings, n_steps), grid_y, events

@@ -1,0 +1,146 @@
+"""Exact rigid-body kinematics (`SolverSettings(kinematics="rigid")`) beside the paper's linear.
+
+Choices (issue 7):
+
+- Free coordinates stay q = (z, theta, phi): heave of the CG (ft, down), pitch (rad, nose-up),
+  roll (rad, right-wing-down). Attitude by aerospace 3-2-1 Euler angles with yaw held at 0, so
+  the body-to-world rotation (world x forward, y starboard, z down) is
+
+      R = R_y(theta) R_x(phi) = [[ ct,  st sp,  st cp],
+                                 [  0,     cp,    -sp],
+                                 [-st,  ct sp,  ct cp]]      (ct = cos theta, ...)
+
+  No surge, sway or yaw: the CG does not move horizontally and the heading is fixed (ideal,
+  workless constraints; on a still deck the gear forces are vertical and the surge/sway
+  constraints carry nothing, the yaw constraint carries the world-vertical torque that the
+  rotating body's gyroscopic coupling would otherwise turn into yaw).
+- Body rates from the Euler rates (yaw rate 0): p = phi_dot, q = theta_dot cos phi,
+  r = -theta_dot sin phi. Kinetic energy, exact:
+
+      T = 1/2 m z_dot^2 + 1/2 (I_xx p^2 + I_yy q^2 + I_zz r^2) - I_xz p r
+
+  (I_xz = integral x z dm, body axes). Lagrange's equations d/dt dT/dq_dot - dT/dq = Q give
+  M(q) q_ddot = Q + dT/dq - (d^2 T / dq_dot dq) q_dot, with M = d^2 T / dq_dot^2; all three
+  terms by JAX autodiff of T (the Coriolis/gyroscopic term as a jvp). For small angles
+  M -> diag(m, I_yy, I_xx) and the velocity terms vanish at second order: the paper's eq. 9.
+- Gear i: contact point (tyre on the deck, strut extended) at body r_i = (x_i, y_i, h_i), h_i
+  below the CG; strut axis u_i (body, pointing down to the wheel) = (tan rake, tan cant, 1)
+  normalised. The wheel slides frictionlessly on the deck; when the strut is compressed by
+  delta_i the wheel is at r_i - delta_i u_i.
+- Deck: a plane through c(t) = (L, -S, h(t) + D0) (the ship's motion centre, L ft forward and S
+  ft to port of the CG's horizontal position, on the deck) with downward normal
+  n(t) = R_s(t) e_z = (sin theta_s cos phi_s, -sin phi_s, cos theta_s cos phi_s), R_s the ship's
+  attitude by the same 3-2-1 rule. For small ship angles this is DESIGN.md's
+  d_i = h - X_i theta_s + Y_i phi_s.
+- Stroke (along the strut axis): the wheel point lies on the deck plane,
+
+      delta_i = A_i / B_i,   A_i = n . (p_CG + R r_i - c),   B_i = n . (R u_i),
+
+  exact for any attitude; delta_dot_i is its total time derivative (deck motion included).
+  With h_i = 0, vertical struts and small angles, delta_i = z - x_i theta + y_i phi - d_i - D0,
+  the linear stroke.
+- Force: strut force f_i = f(delta_i, delta_dot_i) (the gear law, along the strut; this is the
+  gear load reported as `force_lb`); the deck's reaction is normal to the deck with magnitude
+  f_i / B_i, acting at the wheel. Its generalised force, by virtual work, is
+  Q_i = -f_i d delta_i / dq (the moment of the normal force about the CG with its true lever
+  arm, r_i - delta_i u_i rotated); gravity less lift adds (m g (1 - lift_ratio), 0, 0).
+- D0 puts the lowest contact point `gap_ft` vertically above the deck at t = 0.
+
+Units: ft, slug, lbf, s, rad (DESIGN.md).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from ._aircraft import Aircraft
+
+
+def rotate(theta, phi, vx, vy, vz):
+    """R(theta, phi) v for body vectors v given by components (arrays broadcast): world x, y, z."""
+    ct, st, cp, sp = jnp.cos(theta), jnp.sin(theta), jnp.cos(phi), jnp.sin(phi)
+    return (
+        ct * vx + st * sp * vy + st * cp * vz,
+        cp * vy - sp * vz,
+        -st * vx + ct * sp * vy + ct * cp * vz,
+    )
+
+
+def strut_axis_body(aircraft: Aircraft):
+    """u_i = (tan rake, tan cant, 1) / norm, body axes, each (G,)."""
+    ux, uy = jnp.tan(aircraft.strut_rake_rad), jnp.tan(aircraft.strut_cant_rad)
+    norm = jnp.sqrt(ux * ux + uy * uy + 1.0)
+    return ux / norm, uy / norm, 1.0 / norm
+
+
+def deck_plane(deck, t):
+    """Downward unit normal n (3 scalars) and the ship motion centre (L, -S, h) (D0 not added)."""
+    (h, ths, phs), _ = deck.ship_motion(t)
+    n = (jnp.sin(ths) * jnp.cos(phs), -jnp.sin(phs), jnp.cos(ths) * jnp.cos(phs))
+    return n, (deck.touchdown_aft_ft, -deck.touchdown_starboard_ft, h)
+
+
+def penetration(aircraft: Aircraft, deck, t, q):
+    """(A_i, B_i, n_z): A_i = n . (p_i - (L, -S, h)) (ft; D0 not subtracted), B_i = n . R u_i."""
+    z, theta, phi = q[0], q[1], q[2]
+    px, py, pz = rotate(theta, phi, aircraft.gear_x_ft, aircraft.gear_y_ft, aircraft.gear_height_ft)
+    pz = pz + z
+    ux, uy, uz = rotate(theta, phi, *strut_axis_body(aircraft))
+    (nx, ny, nz), (cx, cy, cz) = deck_plane(deck, t)
+    a = nx * (px - cx) + ny * (py - cy) + nz * (pz - cz)
+    b = nx * ux + ny * uy + nz * uz
+    return a, b, nz
+
+
+def stroke(aircraft: Aircraft, deck, datum_ft, t, q):
+    """delta_i = (A_i - D0 n_z) / B_i (ft), along the strut axis."""
+    a, b, nz = penetration(aircraft, deck, t, q)
+    return (a - datum_ft * nz) / b
+
+
+def stroke_datum(aircraft: Aircraft, deck, q0, gap_ft):
+    """D0 such that the lowest contact point is `gap_ft` vertically above the deck at t = 0."""
+    a, _, nz = penetration(aircraft, deck, jnp.zeros_like(q0[0]), q0)
+    return jnp.max(a / nz) + gap_ft
+
+
+def stroke_kinematics(aircraft: Aircraft, deck, datum_ft, t, y):
+    """(delta, delta_dot, d delta / dq): strokes (ft), rates (ft/s), Jacobian (G, 3) in ft/rad."""
+    q, q_dot = y[:3], y[3:]
+    s = jnp.concatenate([jnp.reshape(jnp.asarray(t, y.dtype), (1,)), q])
+    f = lambda s: stroke(aircraft, deck, datum_ft, s[0], s[1:])  # noqa: E731
+    delta = f(s)
+    jac = jax.jacfwd(f)(s)  # (G, 4): d/dt, d/dz, d/dtheta, d/dphi
+    rate = jac[:, 0] + jac[:, 1] * q_dot[0] + jac[:, 2] * q_dot[1] + jac[:, 3] * q_dot[2]
+    return delta, rate, jac[:, 1:]
+
+
+def kinetic_energy(aircraft: Aircraft, q, q_dot):
+    """T(q, q_dot) (ft lbf): heave plus the rotation's exact 1/2 w^T I w (yaw rate 0)."""
+    phi = q[2]
+    p = q_dot[2]
+    qq = q_dot[1] * jnp.cos(phi)
+    r = -q_dot[1] * jnp.sin(phi)
+    rot = (
+        aircraft.ixx_slug_ft2 * p * p + aircraft.iyy_slug_ft2 * qq * qq
+        + aircraft.izz_slug_ft2 * r * r
+    )  # fmt: skip
+    return 0.5 * aircraft.mass_slug * q_dot[0] ** 2 + 0.5 * rot - aircraft.ixz_slug_ft2 * p * r
+
+
+def acceleration(aircraft: Aircraft, q, q_dot, generalised_force):
+    """q_ddot from Lagrange's equations: M q_ddot = Q + dT/dq - (d^2 T / dq_dot dq) q_dot.
+
+    T separates heave from rotation (M[0, 1:] = 0), so the 2x2 rotation block is solved by
+    Cramer's rule, elementwise (batch-invariant arithmetic, as the linear model's)."""
+    t_fn = lambda qq, vv: kinetic_energy(aircraft, qq, vv)  # noqa: E731
+    grad_v = jax.grad(t_fn, argnums=1)
+    mass = jax.jacfwd(grad_v, argnums=1)(q, q_dot)
+    _, coriolis = jax.jvp(lambda qq: grad_v(qq, q_dot), (q,), (q_dot,))
+    rhs = generalised_force + jax.grad(t_fn, argnums=0)(q, q_dot) - coriolis
+    a, b, c, d = mass[1, 1], mass[1, 2], mass[2, 1], mass[2, 2]
+    det = a * d - b * c
+    theta_dd = (d * rhs[1] - b * rhs[2]) / det
+    phi_dd = (a * rhs[2] - c * rhs[1]) / det
+    return jnp.stack([rhs[0] / mass[0, 0], theta_dd, phi_dd])
