@@ -108,7 +108,7 @@ def test_batched_equals_unbatched_solves_to_solver_tolerance(batch_setup):
     and vectorised kernels (the deck's 64-term sums, diffrax's stage dot products) differ in the
     last bit, and adaptive step control turns that into a different step sequence, so equality
     holds to the solver tolerance, not bitwise. Measured (rtol = 1e-10): peak force 8e-9, stroke
-    6e-9, first contact 4e-10, time of peak 6e-7, load factor 1.4e-6 relative; the log-sum-exp
+    6e-9, first contact 4e-10, time of peak 6e-7, load factor 1.4e-6 relative; the smooth
     peak, a sum over the accepted steps, moves with them: 8e-5."""
     aircraft, cases, batched = batch_setup
     for i in range(cases.n_cases):

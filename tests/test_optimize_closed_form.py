@@ -23,7 +23,7 @@ the drop's kinetic energy). Then k* = m (v g / S)^2, c* = 2 zeta* sqrt(k* m). Th
 checked below against `scipy.integrate.solve_ivp` of the same ODE.
 
 The aircraft is a single gear at x = y = 0: only heave couples. The optimiser sees the exact
-Hermite peak (`peak = "exact"`, differentiable at a unique interior maximum); the log-sum-exp
+Hermite peak (`peak = "exact"`, differentiable at a unique interior maximum); the smooth
 peak in time carries a relative bias of ~1e-3 that moves this very flat optimum by ~0.8% in zeta.
 """
 

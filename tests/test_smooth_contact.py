@@ -75,7 +75,7 @@ def test_grad_peak_vs_finite_differences(case):
     ac, deck, _ = case
     k0, c0 = ac.gear.stiffness_lb_ft, ac.gear.damping_lb_s_ft
 
-    def objective(k, c):  # mixes every gear's exact and log-sum-exp peaks
+    def objective(k, c):  # mixes every gear's exact and smooth (Boltzmann) peaks
         loads = lj.landing_loads(_with_gear(ac, k, c), TD, deck, TIGHT)
         return jnp.sum(loads.peak_force_lb * jnp.array([1.0, 0.5, 2.0])) + jnp.sum(
             loads.smooth_peak_force_lb * jnp.array([0.3, 1.0, 0.2])
