@@ -24,7 +24,7 @@ checked below against `scipy.integrate.solve_ivp` of the same ODE.
 
 The aircraft is a single gear at x = y = 0: only heave couples. The optimiser sees the exact
 Hermite peak (`peak = "exact"`, differentiable at a unique interior maximum); the smooth
-peak in time carries a relative bias of ~1e-3 that moves this very flat optimum by ~0.8% in zeta.
+peak in time carries a relative bias of up to T/2 = 5e-4, enough to move this very flat optimum.
 """
 
 import math
