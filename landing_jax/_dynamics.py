@@ -123,7 +123,8 @@ class Landing(eqx.Module):
 
     def energy_ft_lb(self, t, y, active=None):
         """Kinetic + spring energy (ft lbf) of linear gear: T + sum_i 1/2 k_i delta_i^2 over
-        gears in contact. Conserved with zero damping, still deck and lift = weight."""
+        gears in contact (rigid kinematics: the exact T(q, q_dot) and strokes along the struts).
+        Conserved with zero damping, still deck and lift = weight."""
         q_dot = y[3:]
         if self.kinematics == "rigid":
             kinetic = rigid.kinetic_energy(self.aircraft, y[:3], q_dot)
