@@ -130,10 +130,9 @@ def test_exact_two_separations_microseconds_apart(kolar):
         roll_phase_rad=6.254917053469875, touchdown_aft_ft=106.68301136276956,
         touchdown_starboard_ft=-3.785710906329464,
     )  # fmt: skip
-    settings = EXACT.replace(duration_s=0.1)
-    traj = lj.simulate(ac, td, deck, settings)
+    traj = lj.simulate(ac, td, deck, EXACT)  # the shared settings: no extra compile
     events = np.asarray(traj.contact_change_s)
     events = events[np.isfinite(events)]
     assert len(events) >= 5 and 0 < events[4] - events[3] < 1e-5  # the two separations
-    smooth = lj.landing_loads(ac, td, deck, SMOOTH.replace(duration_s=0.1))
+    smooth = lj.landing_loads(ac, td, deck, SMOOTH)
     np.testing.assert_allclose(traj.loads.peak_force_lb, smooth.peak_force_lb, rtol=1e-4)
