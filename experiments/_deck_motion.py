@@ -196,19 +196,9 @@ def _broadcast(tree, n):
 
 def sinusoidal_deck(sin: dict, time_offset_s=0.0):
     """The `Deck` of a resolved `[deck_motion.sinusoid]` table (angles from deg to rad)."""
-    import landing_jax as lj
+    from landing_jax._config import sinusoidal_deck_from_table
 
-    r = math.radians
-    return lj.Deck.sinusoidal(
-        heave_amplitude_ft=sin["heave_amplitude_ft"], heave_period_s=sin["heave_period_s"],
-        heave_phase_rad=r(sin["heave_phase_deg"]),
-        pitch_amplitude_rad=r(sin["pitch_amplitude_deg"]), pitch_period_s=sin["pitch_period_s"],
-        pitch_phase_rad=r(sin["pitch_phase_deg"]),
-        roll_amplitude_rad=r(sin["roll_amplitude_deg"]), roll_period_s=sin["roll_period_s"],
-        roll_phase_rad=r(sin["roll_phase_deg"]),
-        touchdown_aft_ft=sin["touchdown_aft_ft"],
-        touchdown_starboard_ft=sin["touchdown_starboard_ft"], time_offset_s=time_offset_s,
-    )  # fmt: skip
+    return sinusoidal_deck_from_table(sin, time_offset_s)
 
 
 def spot_heave_deck(sin: dict, time_offset_s=0.0):

@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from landing_jax import _io
+from landing_jax._modal import bisect_root
 from landing_jax._schema import ConfigError, Key, non_negative, positive, validate, where
 
 KIND = "reproduce_paper"
@@ -142,21 +143,6 @@ def check(raw: dict, source: str) -> dict:
 # --- small numerical helpers ---------------------------------------------------------------
 
 
-def _bisect(fn, lo, hi, n=200):
-    """Root of fn in [lo, hi] (fn(lo), fn(hi) of opposite signs), to machine precision."""
-    flo = fn(lo)
-    for _ in range(n):
-        mid = 0.5 * (lo + hi)
-        if mid in (lo, hi):
-            break
-        fm = fn(mid)
-        if (fm > 0) == (flo > 0):
-            lo, flo = mid, fm
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
-
-
 def _modal_state(modal, t):
     """(len(t), 6) closed-form state of the modal solution at times t (across phases)."""
     t = np.atleast_1d(np.asarray(t, float))
@@ -179,7 +165,7 @@ def _first_zero_crossing(modal, index, t_end, step):
     if bad.size == 0:
         return None
     j = int(bad[0])
-    return _bisect(lambda tt: _modal_state(modal, [tt])[0, index], grid[j - 1], grid[j])
+    return bisect_root(lambda tt: _modal_state(modal, [tt])[0, index], grid[j - 1], grid[j])
 
 
 def _decimals(text: str) -> int:

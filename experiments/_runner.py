@@ -48,10 +48,11 @@ from collections.abc import Callable
 from pathlib import Path
 
 from landing_jax import _io
-from landing_jax._schema import ConfigError, where
+from landing_jax._schema import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
-RUN_FILES = ("config.toml", "resolved.json", "env.json", "metrics.json", "log.txt")
+RUN_MARKERS = ("config.toml", "resolved.json", "env.json")
+"""Files the runner writes first: a folder holding any of them is a run folder."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -265,11 +266,10 @@ class _Tee(io.TextIOBase):
 
     def write(self, s):
         self.terminal.write(s)
-        for part in s.split("\n")[:-1]:
-            self.log.write((self._line + part).rsplit("\r", 1)[-1] + "\n")
-            self._line = ""
-        self._line = (self._line + s.split("\n")[-1]).rsplit("\r", 1)[-1] if "\r" in s else \
-            self._line + s.split("\n")[-1]
+        *done, self._line = (self._line + s).split("\n")
+        for line in done:
+            self.log.write(line.rsplit("\r", 1)[-1] + "\n")
+        self._line = self._line.rsplit("\r", 1)[-1]
         return len(s)
 
     def flush(self):
@@ -296,7 +296,7 @@ def _logging_to(path: Path):
 
 
 def _is_run_folder(path: Path) -> bool:
-    return any((path / f).exists() for f in ("env.json", "resolved.json", "config.toml"))
+    return any((path / f).exists() for f in RUN_MARKERS)
 
 
 def _now() -> str:

@@ -31,6 +31,7 @@ Timings are wall-clock and depend on the machine and its load; they are not dete
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import os
@@ -234,27 +235,23 @@ def chunked_robust_gradient(theta, aircraft, cases, settings, temperature, refer
     for start in range(0, cases.n_cases, chunk):
         part = cases.slice(start, min(start + chunk, cases.n_cases))
         wp = jnp.zeros((chunk, z.shape[1]), z.dtype).at[: part.n_cases].set(w[start:start + part.n_cases])
-        grad = grad + _weighted_peak_grad(theta, aircraft, pad_cases(part, chunk), wp, settings)
+        grad = grad + _weighted_peak_grad_fn()(theta, aircraft, pad_cases(part, chunk), wp, settings)
     return value, grad
 
 
-def _weighted_peak_grad(theta, aircraft, cases, weights, settings):
+@functools.cache
+def _weighted_peak_grad_fn():
+    """d/dtheta sum_ig w_ig F_ig (jitted once; jax imported only when the benchmark runs)."""
     import equinox as eqx
     import jax
     import jax.numpy as jnp
 
     import landing_jax as lj
 
-    global _WEIGHTED_GRAD
-    if _WEIGHTED_GRAD is None:
-        def weighted(th, ac, cs, w, st):
-            return jnp.sum(w * lj.batch_loads(with_design(ac, th), cs, st).smooth_peak_force_lb)
+    def weighted(th, ac, cs, w, st):
+        return jnp.sum(w * lj.batch_loads(with_design(ac, th), cs, st).smooth_peak_force_lb)
 
-        _WEIGHTED_GRAD = eqx.filter_jit(jax.grad(weighted))
-    return _WEIGHTED_GRAD(theta, aircraft, cases, weights, settings)
-
-
-_WEIGHTED_GRAD = None
+    return eqx.filter_jit(jax.grad(weighted))
 
 
 def robust_objective_np(peaks, temperature, reference_lb):
@@ -549,7 +546,7 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
 
     def loop(settings):
         out = []
-        t = t_after_compile = time.perf_counter()
+        t_after_compile = time.perf_counter()
         for i in range(n_ref):
             out.append(np.asarray(lj.landing_loads(sim.aircraft, *cases_all.case(i), settings).peak_force_lb))
             if i == 0:

@@ -254,8 +254,15 @@ def _deck(raw: dict, source: str) -> tuple[Deck, dict]:
                     f"{where(source, 'deck', key)} = {d[key]!r}: a still deck has no motion; "
                     "set model = \"sinusoidal\""
                 )
+    return sinusoidal_deck_from_table(d), d
+
+
+def sinusoidal_deck_from_table(d: dict, time_offset_s=None) -> Deck:
+    """The `Deck` of a resolved sinusoidal table (`heave_amplitude_ft`, `*_period_s`,
+    `*_phase_deg`, `pitch/roll_amplitude_deg`, spot offsets; angles from deg to rad).
+    `time_offset_s` overrides the table's (which is then optional)."""
     rad = math.radians
-    deck = Deck.sinusoidal(
+    return Deck.sinusoidal(
         heave_amplitude_ft=d["heave_amplitude_ft"], heave_period_s=d["heave_period_s"],
         heave_phase_rad=rad(d["heave_phase_deg"]),
         pitch_amplitude_rad=rad(d["pitch_amplitude_deg"]), pitch_period_s=d["pitch_period_s"],
@@ -263,9 +270,8 @@ def _deck(raw: dict, source: str) -> tuple[Deck, dict]:
         roll_amplitude_rad=rad(d["roll_amplitude_deg"]), roll_period_s=d["roll_period_s"],
         roll_phase_rad=rad(d["roll_phase_deg"]),
         touchdown_aft_ft=d["touchdown_aft_ft"], touchdown_starboard_ft=d["touchdown_starboard_ft"],
-        time_offset_s=d["time_offset_s"],
+        time_offset_s=d["time_offset_s"] if time_offset_s is None else time_offset_s,
     )  # fmt: skip
-    return deck, d
 
 
 def settings_from_config(raw: dict, source: str) -> tuple[SolverSettings, dict]:

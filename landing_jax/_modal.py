@@ -109,7 +109,8 @@ class ModalSolution:
     stroke_datum_ft: float
 
 
-def _bisect(fn, lo, hi, n=200):
+def bisect_root(fn, lo, hi, n=200):
+    """Root of scalar fn in [lo, hi] (fn(lo), fn(hi) of opposite signs), to machine precision."""
     flo = fn(lo)
     for _ in range(n):
         mid = 0.5 * (lo + hi)
@@ -173,7 +174,7 @@ def modal_landing(
             j = int(np.argmax(bad.any(axis=1)))
             for i in np.flatnonzero(bad[j]):
                 fn = lambda tt, i=i: stroke(phase.state([tt]))[0, i] * sign[i]  # noqa: E731
-                te = _bisect(fn, grid[j], grid[j + 1])
+                te = bisect_root(fn, grid[j], grid[j + 1])
                 if te < t_end:
                     t_end, who = te, i
         phase = dataclasses.replace(phase, t_end_s=t_end)
@@ -188,7 +189,7 @@ def modal_landing(
                 lo, hi = tt[max(j - 1, 0)], tt[min(j + 1, 2000)]
                 dfn = lambda x, i=i: rate(phase.state([x]))[0, i]  # noqa: E731
                 if dfn(lo) > 0 > dfn(hi):
-                    tp = _bisect(dfn, lo, hi)
+                    tp = bisect_root(dfn, lo, hi)
                     sp = stroke(phase.state([tp]))[0, i]
                 else:
                     sp = strokes[j, i]

@@ -37,7 +37,7 @@ from landing_jax._io import write_atomic
 
 from . import _constraints, _objective
 from ._constraints import ConstraintSpec
-from ._design import Design
+from ._design import Design, DesignSpace
 from ._objective import ObjectiveSpec
 
 OPTIMIZERS = ("adam", "adamw", "sgd", "rmsprop", "adabelief")

@@ -9,11 +9,11 @@ import signal
 import subprocess
 import sys
 import time
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+import test_config_cli
 import test_optimize_loop
 import test_sweep_cli
 
@@ -25,20 +25,7 @@ from landing_jax.cli import main
 ROOT = Path(__file__).resolve().parents[1]
 EXPERIMENTS = sorted((ROOT / "experiments").glob("*.toml"))
 
-SIMULATE = """
-kind = "simulate"
-name = "tiny_simulate"
-[aircraft]
-preset = "kolar2003"
-[gear.left_main]
-damping_lb_s_ft = 3000.0
-[touchdown]
-sink_rate_ft_s = 20.0
-pitch_deg = 3.0
-roll_deg = 1.0
-[solver]
-duration_s = 0.3
-"""
+SIMULATE = 'kind = "simulate"\nname = "tiny_simulate"\n' + test_config_cli.BASE
 
 
 def _write(tmp_path, text, name):
