@@ -6,12 +6,25 @@ Stroke of gear i: delta_i = (g_i . q) - d_i(t) - D0, with D0 = max_j (w_j(0) - d
 the lowest gear starts at delta = -gap and the others the right distance above the deck.
 State y = (z, theta, phi, z_dot, theta_dot, phi_dot) in ft, rad, ft/s, rad/s.
 
+Two-mass gear (`gear.two_mass`, the oleo strut of `_oleo.py`): the state grows by each gear's
+unsprung-mass coordinate u_i (ft, down) and its rate, y = (q, q_dot, u, u_dot), length 6 + 2G.
+delta_i above is then the *geometric* stroke (that of a rigid tyre on a strut at top-out); the
+tyre deflection is delta_t,i = u_i - d_i(t) and the strut stroke s_i = delta_i - delta_t,i + s_0,i
+(s_0: the free-flight top-out extension). The strut force F_s acts on the airframe in place of
+F, the gated tyre force F_t on the deck, and
+
+    m_s z_ddot = ... + g (m_s - lift_ratio m),    m_u u_ddot_i = m_u g + F_s,i - F_t,i
+
+with m_s = m - sum m_u (the wing lifts the whole weight, the struts carry the wheels).
+
 `kinematics = "rigid"` replaces the strokes, the generalised gear forces, the mass matrix and
 adds the gyroscopic terms by the exact rigid-body ones of `_kinematics.py`; the contact laws,
 deck motion and everything downstream are shared. `"linear"` (the default) is the paper's.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -23,13 +36,35 @@ from ._deck import Deck
 from ._touchdown import Touchdown
 
 
+class GearState(NamedTuple):
+    """Per-gear quantities at (t, y), each (G,).
+
+    `stroke_ft`, `stroke_rate_ft_s`: the strut's stroke and rate (the stroke a gear has to
+    have); `contact_ft`, `contact_rate_ft_s`: the deflection of what touches the deck (the
+    strut itself for a single-mass gear, the tyre for a two-mass one); `strut_force_lb`
+    (ungated); `contact_force_lb` (ungated force of the contact element); `scale_lb_ft` (its
+    stiffness scale); `jacobian` (G, 3) d delta / dq for rigid kinematics, else None.
+    """
+
+    stroke_ft: object
+    stroke_rate_ft_s: object
+    contact_ft: object
+    contact_rate_ft_s: object
+    strut_force_lb: object
+    contact_force_lb: object
+    scale_lb_ft: object
+    jacobian: object
+
+
 class Landing(eqx.Module):
-    """Everything a touchdown's vector field needs: aircraft, deck and the stroke datum D0,
-    and the (static) kinematics, `"linear"` or `"rigid"`."""
+    """Everything a touchdown's vector field needs: aircraft, deck, the stroke datum D0, the
+    two-mass gear's top-out stroke s_0 (zeros otherwise), and the (static) kinematics,
+    `"linear"` or `"rigid"`."""
 
     aircraft: Aircraft
     deck: Deck
     stroke_datum_ft: object  # D0 (ft), scalar
+    top_out_stroke_ft: object = None  # s_0 (ft), (G,), two-mass gear only
     kinematics: str = eqx.field(static=True, default="linear")
 
     @classmethod
@@ -39,35 +74,92 @@ class Landing(eqx.Module):
         y0 = touchdown.initial_state()
         if kinematics == "rigid":
             datum = rigid.stroke_datum(aircraft, deck, y0[:3], touchdown.gap_ft)
-            return cls(aircraft, deck, datum, kinematics)
-        if kinematics != "linear":
+        elif kinematics == "linear":
+            w0 = aircraft.gear_matrix() @ y0[:3]
+            d0, _ = deck.surface_ft(0.0, aircraft.gear_x_ft, aircraft.gear_y_ft)
+            datum = jnp.max(w0 - d0) + touchdown.gap_ft
+        else:
             raise ValueError(f"kinematics = {kinematics!r}: expected 'linear' or 'rigid'")
-        w0 = aircraft.gear_matrix() @ y0[:3]
-        d0, _ = deck.surface_ft(0.0, aircraft.gear_x_ft, aircraft.gear_y_ft)
-        return cls(aircraft, deck, jnp.max(w0 - d0) + touchdown.gap_ft)
+        top_out = None
+        gear = aircraft.gear
+        if gear.two_mass:
+            lift = aircraft.lift_ratio * gear.unsprung_weight_lb
+            top_out = gear.top_out_stroke_ft(lift)
+        return cls(aircraft, deck, datum, top_out, kinematics)
 
-    def strokes(self, t, y):
-        """(delta_i, delta_dot_i) in ft and ft/s; the deck's velocity enters the stroke rate."""
-        if self.kinematics == "rigid":
-            return rigid.stroke_kinematics(self.aircraft, self.deck, self.stroke_datum_ft, t, y)[:2]
+    @property
+    def two_mass(self) -> bool:
+        return self.aircraft.gear.two_mass
+
+    @property
+    def n_positions(self) -> int:
+        """Generalised coordinates: 3, plus one unsprung mass per gear for a two-mass gear."""
+        return 3 + (self.aircraft.n_gears if self.two_mass else 0)
+
+    def initial_state(self, touchdown: Touchdown):
+        """y0: the touchdown's (q, q_dot); a two-mass gear adds u, u_dot with each tyre at the
+        geometric stroke (the lowest touching at -gap) and the struts at top-out s_0."""
+        y0 = touchdown.initial_state()
+        if not self.two_mass:
+            return y0
         ac = self.aircraft
+        delta, delta_dot, _ = self._geometric(0.0, y0)
+        d, d_dot = self.deck.surface_ft(0.0, ac.gear_x_ft, ac.gear_y_ft)
+        return jnp.concatenate([y0, delta + d, delta_dot + d_dot])
+
+    def positions_and_rates(self, y):
+        """(positions, rates): (q, u) and (q_dot, u_dot)."""
+        g = self.n_positions - 3
+        return (
+            jnp.concatenate([y[:3], y[6 : 6 + g]]),
+            jnp.concatenate([y[3:6], y[6 + g :]]),
+        )
+
+    def from_positions_and_rates(self, positions, rates):
+        return jnp.concatenate([positions[:3], rates[:3], positions[3:], rates[3:]])
+
+    def _geometric(self, t, y):
+        """(delta, delta_dot, d delta / dq or None): stroke of a rigid tyre at top-out."""
+        ac = self.aircraft
+        if self.kinematics == "rigid":
+            return rigid.stroke_kinematics(ac, self.deck, self.stroke_datum_ft, t, y)
         d, d_dot = self.deck.surface_ft(t, ac.gear_x_ft, ac.gear_y_ft)
         # w_i = z - x_i theta + y_i phi, written elementwise (not as a matmul) so that a batched
         # (vmapped) solve performs bit-for-bit the same arithmetic as a single one
         w = y[0] - ac.gear_x_ft * y[1] + ac.gear_y_ft * y[2]
         w_dot = y[3] - ac.gear_x_ft * y[4] + ac.gear_y_ft * y[5]
-        return w - d - self.stroke_datum_ft, w_dot - d_dot
+        return w - d - self.stroke_datum_ft, w_dot - d_dot, None
 
-    def strut_forces(self, t, y):
-        """(delta, delta_dot, f, k): strokes, ungated strut forces and stiffness scales."""
-        stroke, rate = self.strokes(t, y)
+    def gear_state(self, t, y) -> GearState:
+        """Strokes, deflections and ungated forces of every gear at (t, y)."""
+        delta, delta_dot, jac = self._geometric(t, y)
         gear = self.aircraft.gear
-        return stroke, rate, gear.strut_force_lb(stroke, rate), gear.stiffness_scale_lb_ft()
+        k = gear.stiffness_scale_lb_ft()
+        if not self.two_mass:
+            f = gear.strut_force_lb(delta, delta_dot)
+            return GearState(delta, delta_dot, delta, delta_dot, f, f, k, jac)
+        ac, g = self.aircraft, self.aircraft.n_gears
+        d, d_dot = self.deck.surface_ft(t, ac.gear_x_ft, ac.gear_y_ft)
+        tyre, tyre_rate = y[6 : 6 + g] - d, y[6 + g :] - d_dot
+        stroke = delta - tyre + self.top_out_stroke_ft
+        rate = delta_dot - tyre_rate
+        strut = gear.strut_force_lb(stroke, rate)
+        return GearState(stroke, rate, tyre, tyre_rate, strut, gear.tyre_force_lb(tyre), k, jac)
+
+    def strokes(self, t, y):
+        """(s_i, s_dot_i): strut strokes (ft) and rates (ft/s); the deck's velocity enters."""
+        st = self.gear_state(t, y)
+        return st.stroke_ft, st.stroke_rate_ft_s
+
+    def contact_deflections(self, t, y):
+        """(delta_i, delta_dot_i) of the element touching the deck (strut or tyre), ft, ft/s."""
+        st = self.gear_state(t, y)
+        return st.contact_ft, st.contact_rate_ft_s
 
     def contact_indicators(self, t, y):
-        """c_i = min(delta_i, f_i / k_i) (ft); gear i pushes iff c_i > 0."""
-        stroke, _, f, k = self.strut_forces(t, y)
-        return contact_indicator(stroke, f, k)
+        """c_i = min(delta_i, f_i / k_i) (ft) of the contact element; it pushes iff c_i > 0."""
+        st = self.gear_state(t, y)
+        return contact_indicator(st.contact_ft, st.contact_force_lb, st.scale_lb_ft)
 
     def gear_forces(self, t, y, contact: str, width_ft: float, active=None):
         """Deck reaction F_i >= 0 (lbf) of each gear.
@@ -76,13 +168,33 @@ class Landing(eqx.Module):
         `contact="exact"`: f_i on the gears in the boolean `active` set, else 0 (between events
         the set is fixed and the force is the exact one).
         """
-        stroke, _, f, k = self.strut_forces(t, y)
-        return _gate(stroke, f, k, contact, width_ft, active)
+        st = self.gear_state(t, y)
+        return _gate(st, contact, width_ft, active)
+
+    def strut_forces_lb(self, t, y, contact: str, width_ft: float, active=None):
+        """Force each strut puts on the airframe (lbf): the deck reaction for a single-mass
+        gear, the (ungated) strut force for a two-mass one."""
+        st = self.gear_state(t, y)
+        return st.strut_force_lb if self.two_mass else _gate(st, contact, width_ft, active)
+
+    def _gravity_lb(self):
+        """Net weight less lift on the airframe body, g (m_s - lift_ratio m) (lbf)."""
+        ac = self.aircraft
+        body = ac.weight_lb - (jnp.sum(ac.gear.unsprung_weight_lb) if self.two_mass else 0.0)
+        return body - ac.lift_ratio * ac.weight_lb
+
+    def _body(self):
+        """The airframe body: the aircraft less its unsprung masses."""
+        if not self.two_mass:
+            return self.aircraft
+        ac = self.aircraft
+        return eqx.tree_at(lambda a: a.weight_lb, ac, ac.weight_lb - jnp.sum(ac.gear.unsprung_weight_lb))
 
     def acceleration(self, forces_lb):
-        """q_ddot = M^-1 (-G^T F + (m g (1 - lift_ratio), 0, 0))."""
+        """q_ddot = M^-1 (-G^T F + (g (m_s - lift_ratio m), 0, 0)) (linear kinematics)."""
         ac = self.aircraft
-        gravity = ac.mass_slug * GRAVITY_FT_S2 * (1.0 - ac.lift_ratio)
+        gravity = self._gravity_lb()
+        mass = self._body().mass_slug
         # -sum_i F_i g_i, summed gear by gear in a fixed order (batch-invariant arithmetic)
         heave, pitch, roll = gravity, jnp.zeros_like(gravity), jnp.zeros_like(gravity)
         for i in range(ac.n_gears):
@@ -90,54 +202,82 @@ class Landing(eqx.Module):
             heave = heave - f
             pitch = pitch + f * ac.gear_x_ft[i]
             roll = roll - f * ac.gear_y_ft[i]
-        return jnp.stack([heave / ac.mass_slug, pitch / ac.iyy_slug_ft2, roll / ac.ixx_slug_ft2])
-
-    def free_flight_acceleration(self, y=None):
-        """q_ddot with no gear force; rigid kinematics need the state `y` (velocity terms)."""
-        if self.kinematics == "rigid":
-            if y is None:
-                raise ValueError("rigid kinematics: free_flight_acceleration needs the state y")
-            return self._rigid_acceleration(y, jnp.zeros_like(self.aircraft.gear_x_ft), None)
-        return self.acceleration(jnp.zeros_like(self.aircraft.gear_x_ft))
+        return jnp.stack([heave / mass, pitch / ac.iyy_slug_ft2, roll / ac.ixx_slug_ft2])
 
     def _rigid_acceleration(self, y, forces_lb, jacobian):
         """Lagrange's equations with the exact kinetic energy; Q = -sum_i F_i d delta_i/dq."""
         ac = self.aircraft
-        gravity = ac.mass_slug * GRAVITY_FT_S2 * (1.0 - ac.lift_ratio)
+        gravity = self._gravity_lb()
         q_force = [gravity, jnp.zeros_like(gravity), jnp.zeros_like(gravity)]
-        if jacobian is not None:
-            for i in range(ac.n_gears):  # fixed order (batch-invariant arithmetic)
-                for j in range(3):
-                    q_force[j] = q_force[j] - forces_lb[..., i] * jacobian[i, j]
-        return rigid.acceleration(ac, y[:3], y[3:], jnp.stack(q_force))
+        for i in range(ac.n_gears):  # fixed order (batch-invariant arithmetic)
+            for j in range(3):
+                q_force[j] = q_force[j] - forces_lb[..., i] * jacobian[i, j]
+        return rigid.acceleration(self._body(), y[:3], y[3:6], jnp.stack(q_force))
+
+    def _accelerations(self, t, y, contact, width_ft, active):
+        """(q_ddot, u_ddot or None)."""
+        st = self.gear_state(t, y)
+        deck = _gate(st, contact, width_ft, active)
+        on_body = st.strut_force_lb if self.two_mass else deck
+        if self.kinematics == "rigid":
+            q_dd = self._rigid_acceleration(y, on_body, st.jacobian)
+        else:
+            q_dd = self.acceleration(on_body)
+        if not self.two_mass:
+            return q_dd, None
+        m_u = self.aircraft.gear.unsprung_mass_slug
+        return q_dd, GRAVITY_FT_S2 + (st.strut_force_lb - deck) / m_u
+
+    def free_flight_acceleration(self, y=None):
+        """Accelerations of all positions, (q_ddot, u_ddot), with every contact force off.
+        `y=None`: any state (the paper's linear, single-mass model does not depend on it)."""
+        if y is None:
+            if self.kinematics == "rigid" or self.two_mass:
+                raise ValueError("free_flight_acceleration needs the state y (rigid kinematics "
+                                 "or a two-mass gear)")  # fmt: skip
+            y = jnp.zeros(6, jnp.result_type(float))
+        q_dd, u_dd = self._accelerations(0.0, y, "exact", 0.0, jnp.zeros(self.aircraft.n_gears, bool))
+        return q_dd if u_dd is None else jnp.concatenate([q_dd, u_dd])
 
     def vector_field(self, t, y, contact, width_ft, active=None):
-        if self.kinematics == "rigid":
-            ac = self.aircraft
-            stroke, rate, jac = rigid.stroke_kinematics(ac, self.deck, self.stroke_datum_ft, t, y)
-            f, k = ac.gear.strut_force_lb(stroke, rate), ac.gear.stiffness_scale_lb_ft()
-            forces = _gate(stroke, f, k, contact, width_ft, active)
-            return jnp.concatenate([y[3:], self._rigid_acceleration(y, forces, jac)])
-        forces = self.gear_forces(t, y, contact, width_ft, active)
-        return jnp.concatenate([y[3:], self.acceleration(forces)])
+        q_dd, u_dd = self._accelerations(t, y, contact, width_ft, active)
+        if u_dd is None:
+            return jnp.concatenate([y[3:6], q_dd])
+        g = self.aircraft.n_gears
+        return jnp.concatenate([y[3:6], q_dd, y[6 + g :], u_dd])
 
     def energy_ft_lb(self, t, y, active=None):
-        """Kinetic + spring energy (ft lbf) of linear gear: T + sum_i 1/2 k_i delta_i^2 over
-        gears in contact (rigid kinematics: the exact T(q, q_dot) and strokes along the struts).
-        Conserved with zero damping, still deck and lift = weight."""
-        q_dot = y[3:]
+        """Kinetic + elastic + gravity energy (ft lbf), conserved with no damping or friction on
+        a still deck: T (+ 1/2 m_u u_dot^2) + gear potentials over gears in contact (linear
+        gear 1/2 k delta^2; two-mass: strut air spring and stops always, tyre in contact)
+        - work of weight less lift. Rigid kinematics: the exact T(q, q_dot), strokes along the
+        struts."""
+        body = self._body()
+        q_dot = y[3:6]
         if self.kinematics == "rigid":
-            kinetic = rigid.kinetic_energy(self.aircraft, y[:3], q_dot)
+            kinetic = rigid.kinetic_energy(body, y[:3], q_dot)
         else:
-            kinetic = 0.5 * jnp.sum(jnp.diag(self.aircraft.mass_matrix()) * q_dot**2)
-        stroke, _, f, k = self.strut_forces(t, y)
+            m = jnp.stack([body.mass_slug, body.iyy_slug_ft2, body.ixx_slug_ft2])
+            kinetic = 0.5 * jnp.sum(m * q_dot**2)
+        st = self.gear_state(t, y)
         if active is None:
-            active = contact_indicator(stroke, f, k) > 0
-        return kinetic + jnp.sum(jnp.where(active, 0.5 * k * stroke**2, 0.0))
+            active = contact_indicator(st.contact_ft, st.contact_force_lb, st.scale_lb_ft) > 0
+        gravity = -self._gravity_lb() * y[0]
+        gear = self.aircraft.gear
+        if not self.two_mass:
+            elastic = jnp.sum(jnp.where(active, 0.5 * gear.stiffness_lb_ft * st.stroke_ft**2, 0.0))
+            return kinetic + elastic + gravity
+        g = self.aircraft.n_gears
+        u, u_dot = y[6 : 6 + g], y[6 + g :]
+        kinetic = kinetic + jnp.sum(0.5 * gear.unsprung_mass_slug * u_dot**2)
+        gravity = gravity - jnp.sum(gear.unsprung_weight_lb * u)
+        tyre = jnp.where(active, gear.tyre.potential_ft_lb(st.contact_ft), 0.0)
+        strut = gear.strut_potential_ft_lb(st.stroke_ft)
+        return kinetic + jnp.sum(tyre) + jnp.sum(strut) + gravity
 
 
-def _gate(stroke, f, k, contact, width_ft, active):
-    """Deck reaction from the ungated strut force: smooth switch or the exact active set."""
+def _gate(st: GearState, contact, width_ft, active):
+    """Deck reaction from the ungated contact force: smooth switch or the exact active set."""
     if contact == "smooth":
-        return smooth_contact_force(stroke, f, k, width_ft)
-    return jnp.where(active, f, 0.0)
+        return smooth_contact_force(st.contact_ft, st.contact_force_lb, st.scale_lb_ft, width_ft)
+    return jnp.where(active, st.contact_force_lb, 0.0)

@@ -2,20 +2,30 @@
 
 A law gives the *ungated* strut force f_i(delta_i, delta_dot_i) (lbf) for stroke delta (ft) and
 stroke rate (ft/s). The contact model (`_contact.py`) turns it into the force the deck feels,
-F_i = f_i while delta_i > 0 and f_i > 0, else 0 (a gear only pushes). A second law (an
-oleo-pneumatic strut) implements the same two methods.
+F_i = f_i while delta_i > 0 and f_i > 0, else 0 (a gear only pushes). The oleo-pneumatic
+strut on a tyre (`_oleo.py`) implements the same interface with a second (unsprung) mass.
 """
 
 from __future__ import annotations
 
 import abc
+from typing import ClassVar
 
 import equinox as eqx
 from jaxtyping import Array, Float
 
 
 class AbstractGear(eqx.Module):
-    """Interface of a gear force law; arrays have one entry per gear, shape (G,)."""
+    """Interface of a gear force law; arrays have one entry per gear, shape (G,).
+
+    `two_mass = False`: the law's force acts between airframe and deck (the paper's gear).
+    `two_mass = True` ([`OleoGear`][]): the strut acts between airframe and an unsprung mass
+    that has its own coordinate, and a tyre law carries the deck contact (`_oleo.py`).
+    `DESIGN_PARAMETERS`: names of the (G,) fields that sizing and sensitivities vary.
+    """
+
+    two_mass: ClassVar[bool] = False
+    DESIGN_PARAMETERS: ClassVar[tuple[str, ...]] = ()
 
     @abc.abstractmethod
     def strut_force_lb(
@@ -34,6 +44,8 @@ class LinearGear(AbstractGear):
 
     **Fields:** `stiffness_lb_ft` (k, lbf/ft), `damping_lb_s_ft` (c, lbf s/ft), shape (G,).
     """
+
+    DESIGN_PARAMETERS: ClassVar[tuple[str, ...]] = ("stiffness_lb_ft", "damping_lb_s_ft")
 
     stiffness_lb_ft: Float[Array, " G"]
     damping_lb_s_ft: Float[Array, " G"]

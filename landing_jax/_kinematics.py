@@ -107,7 +107,7 @@ def stroke_datum(aircraft: Aircraft, deck, q0, gap_ft):
 
 def stroke_kinematics(aircraft: Aircraft, deck, datum_ft, t, y):
     """(delta, delta_dot, d delta / dq): strokes (ft), rates (ft/s), Jacobian (G, 3) in ft/rad."""
-    q, q_dot = y[:3], y[3:]
+    q, q_dot = y[:3], y[3:6]
     s = jnp.concatenate([jnp.reshape(jnp.asarray(t, y.dtype), (1,)), q])
     f = lambda s: stroke(aircraft, deck, datum_ft, s[0], s[1:])  # noqa: E731
     delta = f(s)

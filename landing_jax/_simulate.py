@@ -57,10 +57,14 @@ class Loads(eqx.Module):
 class Trajectory(eqx.Module):
     """Histories on the regular grid `time_s` (n,), plus the `loads` of the landing.
 
-    `q`, `q_dot` (n, 3): (z ft, theta rad, phi rad) and rates. `stroke_ft`, `stroke_rate_ft_s`,
-    `force_lb`, `in_contact` (n, G). `load_factor` (n,) = sum F / W. `contact_change_s` (S,):
-    event times of exact mode (+inf unused; empty in smooth mode), with the state just after each
-    in `contact_change_state` (S, 6) and the pushing set after it in `contact_change_active`.
+    `q`, `q_dot` (n, 3): (z ft, theta rad, phi rad) and rates. `stroke_ft`, `stroke_rate_ft_s`
+    (the strut's), `force_lb` (the deck's reaction), `in_contact` (n, G). `strut_force_lb`
+    (n, G): the force each strut puts on the airframe, and `tyre_deflection_ft` (n, G): both
+    differ from `force_lb` and `stroke_ft` only for a two-mass (oleo) gear.
+    `load_factor` (n,) = sum F / W. `contact_change_s` (S,): event times of exact mode (+inf
+    unused; empty in smooth mode), with the state just after each in `contact_change_state`
+    (S, 6, or 6 + 2G for a two-mass gear) and the pushing set after it in
+    `contact_change_active`.
     """
 
     time_s: Float[Array, " n"]
@@ -70,16 +74,19 @@ class Trajectory(eqx.Module):
     stroke_rate_ft_s: Float[Array, "n G"]
     force_lb: Float[Array, "n G"]
     in_contact: Array
+    strut_force_lb: Float[Array, "n G"]
+    tyre_deflection_ft: Float[Array, "n G"]
     load_factor: Float[Array, " n"]
     contact_change_s: Float[Array, " S"]
-    contact_change_state: Float[Array, "S 6"]
+    contact_change_state: Float[Array, "S Y"]
     contact_change_active: Array
     loads: Loads
     gear_names: tuple[str, ...] = eqx.field(static=True)
 
 
 def _channels(settings: SolverSettings):
-    """SaveAt fn: per-gear stroke, stroke rate, force and force rate at a saved step."""
+    """SaveAt fn: per-gear stroke, stroke rate, force and force rate at a saved step (a
+    two-mass gear adds the tyre deflection and rate, `contact`, and the strut force)."""
 
     def fn(t, y, args):
         landing, active = args
@@ -87,8 +94,12 @@ def _channels(settings: SolverSettings):
         y_dot = landing.vector_field(t, y, c, w, active)
         forces = lambda tt, yy: landing.gear_forces(tt, yy, c, w, active)  # noqa: E731
         force, force_rate = jax.jvp(forces, (t, y), (jnp.ones_like(t), y_dot))
-        stroke, rate = landing.strokes(t, y)
-        return dict(stroke=stroke, stroke_rate=rate, force=force, force_rate=force_rate)
+        st = landing.gear_state(t, y)
+        out = dict(stroke=st.stroke_ft, stroke_rate=st.stroke_rate_ft_s, force=force,
+                   force_rate=force_rate)  # fmt: skip
+        if landing.two_mass:
+            out.update(contact=st.contact_ft, contact_rate=st.contact_rate_ft_s)
+        return out
 
     return fn
 
@@ -123,16 +134,16 @@ def _pushing_set(landing: Landing, t, y, active_before):
 
 def _smooth_solve(landing, touchdown, settings, grid):
     eps = settings.contact_width_ft
-    y0 = touchdown.initial_state()
-    stroke0, rate0 = landing.strokes(0.0, y0)
+    y0 = landing.initial_state(touchdown)
+    stroke0, rate0 = landing.contact_deflections(0.0, y0)
     lowest = jnp.argmax(stroke0)
     closing = jnp.maximum(rate0[lowest], 1e-6)
     near = stroke0[lowest] > -2 * eps
     tau = jnp.where(near, jnp.minimum((2 * eps + stroke0[lowest]) / closing, 1e-2), 0.0)
     tau = jax.lax.stop_gradient(tau)
     acc = landing.free_flight_acceleration(y0)
-    q_start = y0[:3] - y0[3:] * tau + 0.5 * acc * tau**2
-    y_start = jnp.concatenate([q_start, y0[3:] - acc * tau])
+    pos, vel = landing.positions_and_rates(y0)
+    y_start = landing.from_positions_and_rates(pos - vel * tau + 0.5 * acc * tau**2, vel - acc * tau)
     subs = [diffrax.SubSaveAt(t0=True, steps=True, fn=_channels(settings))]
     if grid is not None:
         subs.append(diffrax.SubSaveAt(ts=grid))
@@ -149,7 +160,7 @@ def _smooth_solve(landing, touchdown, settings, grid):
 def _exact_solve(landing, touchdown, settings, grid):
     duration = settings.duration_s
     n_gears = landing.aircraft.n_gears
-    y0 = touchdown.initial_state()
+    y0 = landing.initial_state(touchdown)
     t0 = jnp.asarray(0.0)
     active0 = _pushing_set(landing, t0, y0, jnp.zeros(n_gears, bool))
 
@@ -242,7 +253,8 @@ def _loads(landing, rows_t, rows, settings, n_steps) -> Loads:
         rows_t, force, force_rate, valid, settings.smooth_peak_temperature
     )
     peak_stroke, _ = _peaks.peak(rows_t, stroke, rate, valid)
-    first = _peaks.first_upcrossing(rows_t, stroke, rate, valid)
+    contact, contact_rate = rows.get("contact", stroke), rows.get("contact_rate", rate)
+    first = _peaks.first_upcrossing(rows_t, contact, contact_rate, valid)
     weight = landing.aircraft.weight_lb
     total, _ = _peaks.peak(
         rows_t, jnp.sum(force, -1) / weight, jnp.sum(force_rate, -1) / weight, valid
@@ -315,29 +327,33 @@ def simulate(
         active = None
         n_gears = aircraft.n_gears
         events = dict(
-            t=jnp.full((0,), jnp.inf), y=jnp.zeros((0, 6)), active=jnp.zeros((0, n_gears), bool)
-        )
+            t=jnp.full((0,), jnp.inf), y=jnp.zeros((0, grid_y.shape[-1])),
+            active=jnp.zeros((0, n_gears), bool),
+        )  # fmt: skip
     else:
         active = events["grid_active"]
     c, w = settings.contact, settings.contact_width_ft
 
     def at(t, y, act):
-        stroke, rate, f, k = landing.strut_forces(t, y)
+        st = landing.gear_state(t, y)
         force = landing.gear_forces(t, y, c, w, act)
-        return stroke, rate, force
+        strut = landing.strut_forces_lb(t, y, c, w, act)
+        return st.stroke_ft, st.stroke_rate_ft_s, force, strut, st.contact_ft
 
     if active is None:
-        stroke, rate, force = jax.vmap(lambda t, y: at(t, y, None))(grid, grid_y)
+        stroke, rate, force, strut, tyre = jax.vmap(lambda t, y: at(t, y, None))(grid, grid_y)
     else:
-        stroke, rate, force = jax.vmap(at)(grid, grid_y, active)
+        stroke, rate, force, strut, tyre = jax.vmap(at)(grid, grid_y, active)
     return Trajectory(
         time_s=grid,
         q=grid_y[:, :3],
-        q_dot=grid_y[:, 3:],
+        q_dot=grid_y[:, 3:6],
         stroke_ft=stroke,
         stroke_rate_ft_s=rate,
         force_lb=force,
         in_contact=force > 0,
+        strut_force_lb=strut,
+        tyre_deflection_ft=tyre,
         load_factor=jnp.sum(force, -1) / aircraft.weight_lb,
         contact_change_s=events["t"],
         contact_change_state=events["y"],

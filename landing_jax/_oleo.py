@@ -1,0 +1,232 @@
+"""Oleo-pneumatic strut on a tyre: the two-mass gear of Milwitzky & Cook (NACA Report 1154, 1953).
+
+Each gear has an unsprung mass m_u (wheel, axle, piston; weight `unsprung_weight_lb`) with its
+own vertical coordinate, between the strut above and the tyre below. With s the strut stroke
+(ft, compression positive, 0 at top-out) and s_dot its rate:
+
+    strut force   F_s = F_air(s) + F_oil(s, s_dot) + F_seal(s_dot) + F_stops(s)
+    air spring    F_air = p0 A (V0 / (V0 - A s))^n - p_atm A                  (polytropic)
+    orifice       F_oil = rho A^3 / (2 (C_d A_o)^2) s_dot |s_dot|
+                  A_o = A_c(s) in compression (s_dot > 0), A_r in rebound (s_dot < 0);
+                  A_c(s) = pi/4 (d_o^2 - d_pin(s)^2) with an optional metering pin table
+    seal          F_seal = F_f tanh(s_dot / v_f)       (Coulomb friction, smoothed over v_f)
+    stops         F_stops = k_stop (r(s - S - w) - r(-s - w)),  r = C^2 smooth ramp of
+                  half-width w: each stop starts to act at its end of the stroke (s = 0 top-out,
+                  s = S bottoming) and is fully linear 2w beyond it
+
+with p0 the pre-charge (absolute, psia), V0 the air volume at full extension, A the piston
+area (the same area is taken as pneumatic and hydraulic: a single-chamber strut), n the
+polytropic exponent (1 isothermal, 1.4 adiabatic; drop tests fit ~1.1), rho the oil density,
+C_d the discharge coefficient, S the stroke available (bottoming) and p_atm = 14.696 psi.
+
+The tyre (a law of `_tyre.py`) carries the deck's reaction F_t; the strut force acts on the
+airframe (up) and on the unsprung mass (down):
+
+    m_u u_ddot = m_u g + F_s - F_t
+
+Top-out: in free flight the pre-charge force p0 A - p_atm A holds the strut against its
+top-out stop, stretched to the equilibrium s_0 < 0 where F_s(s_0) = -lift_ratio m_u g (the
+stop also carries the unsprung weight the wing lifts); the landing starts there.
+
+Units: config keys carry psi and inches, as gear data sheets do; everything is converted to
+ft, lbf, slug, s inside (DESIGN.md). The per-gear arrays have shape (G,).
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from ._aircraft import GRAVITY_FT_S2
+from ._gear import AbstractGear
+from ._tyre import AbstractTyre
+
+ATMOSPHERE_PSI = 14.696
+"""Standard atmosphere (psia)."""
+_PSI = 144.0  # lbf/ft^2 per psi
+_IN2 = 1.0 / 144.0  # ft^2 per in^2
+_IN3 = 1.0 / 1728.0  # ft^3 per in^3
+_IN = 1.0 / 12.0  # ft per in
+OIL_DENSITY_SLUG_FT3 = 1.65
+"""Hydraulic oil (MIL-PRF-5606, ~850 kg/m^3), slug/ft^3."""
+_MIN_VOLUME_FRACTION = 0.02  # air volume floor (V >= 2% V0): the bottoming stop acts first
+
+
+def smooth_ramp(x, width):
+    """C^2 ramp: 0 for x <= -w, x for x >= w; the integral of the quintic smoothstep."""
+    s = jnp.clip((x + width) / (2.0 * width), 0.0, 1.0)
+    inner = 2.0 * width * s**4 * (s * (s - 3.0) + 2.5)
+    return jnp.where(x >= width, x, inner)
+
+
+def smooth_ramp_integral(x, width):
+    """integral_{-inf}^x r(t) dt, closed form (the stops' elastic energy / k_stop)."""
+    s = jnp.clip((x + width) / (2.0 * width), 0.0, 1.0)
+    inner = 4.0 * width**2 * s**5 * (s * (s / 7.0 - 0.5) + 0.5)
+    return jnp.where(x >= width, 4.0 * width**2 / 7.0 + 0.5 * (x * x - width * width), inner)
+
+
+def air_spring_potential_ft_lb(stroke_ft, p0_psi, volume_in3, area_in2, exponent):
+    """Closed-form compression energy of the air spring, integral_0^s F_air ds (ft lbf):
+
+        n != 1:  p0 V0 / (n - 1) [(V0 / V)^(n - 1) - 1] - p_atm A s
+        n == 1:  p0 V0 ln(V0 / V) - p_atm A s,            V = V0 - A s.
+    """
+    p0, v0, a = p0_psi * _PSI, volume_in3 * _IN3, area_in2 * _IN2
+    ratio = v0 / (v0 - a * stroke_ft)
+    m = exponent - 1.0
+    safe_m = jnp.where(jnp.abs(m) < 1e-9, 1.0, m)
+    poly = jnp.where(jnp.abs(m) < 1e-9, jnp.log(ratio), (ratio**safe_m - 1.0) / safe_m)
+    return p0 * v0 * poly - ATMOSPHERE_PSI * _PSI * a * stroke_ft
+
+
+class OleoGear(AbstractGear):
+    """Oleo-pneumatic strut and tyre, per gear (module docstring for the equations).
+
+    **Fields** (each (G,) unless stated):
+
+    - `air_precharge_psi`: p0, absolute pressure of the air at full extension (psia).
+    - `air_volume_in3`: V0, air volume at full extension (in^3).
+    - `piston_area_in2`: A, pneumatic and hydraulic area (in^2).
+    - `orifice_diameter_in`: d_o, compression orifice (in).
+    - `rebound_orifice_diameter_in`: rebound orifice (in).
+    - `discharge_coefficient`: C_d of both orifices.
+    - `polytropic_exponent`: n.
+    - `oil_density_slug_ft3`: rho.
+    - `seal_friction_lb`: F_f, Coulomb friction of the seals (lbf).
+    - `stroke_ft`: S, the stroke available; beyond it the bottoming stop acts (ft).
+    - `unsprung_weight_lb`: weight of the unsprung mass (lbf), > 0.
+    - `tyre`: an [`AbstractTyre`][].
+    - `pin_stroke_ft`, `pin_diameter_in`: metering pin table (G, K), diameter against stroke,
+      linearly interpolated; `None`: no pin.
+    - `stop_stiffness_lb_ft`: k_stop of the top-out and bottoming stops; `stop_width_ft`: w.
+    - `friction_velocity_ft_s`: v_f of the smoothed friction.
+    """
+
+    two_mass: ClassVar[bool] = True
+    DESIGN_PARAMETERS: ClassVar[tuple[str, ...]] = (
+        "air_precharge_psi", "air_volume_in3", "orifice_diameter_in",
+    )  # fmt: skip
+
+    air_precharge_psi: Float[Array, " G"]
+    air_volume_in3: Float[Array, " G"]
+    piston_area_in2: Float[Array, " G"]
+    orifice_diameter_in: Float[Array, " G"]
+    rebound_orifice_diameter_in: Float[Array, " G"]
+    discharge_coefficient: Float[Array, " G"]
+    polytropic_exponent: Float[Array, " G"]
+    oil_density_slug_ft3: Float[Array, " G"]
+    seal_friction_lb: Float[Array, " G"]
+    stroke_ft: Float[Array, " G"]
+    unsprung_weight_lb: Float[Array, " G"]
+    tyre: AbstractTyre
+    pin_stroke_ft: Float[Array, "G K"] | None = None
+    pin_diameter_in: Float[Array, "G K"] | None = None
+    stop_stiffness_lb_ft: Float[Array, " G"] | float = 2.0e6
+    stop_width_ft: float = eqx.field(static=True, default=1e-3)
+    friction_velocity_ft_s: float = eqx.field(static=True, default=0.05)
+    air_spring: str = eqx.field(static=True, default="polytropic")
+
+    def __check_init__(self):
+        if self.air_spring not in ("polytropic", "linear"):
+            raise ValueError(f"OleoGear.air_spring = {self.air_spring!r}: expected "
+                             "'polytropic' or 'linear'")  # fmt: skip
+        if (self.pin_stroke_ft is None) != (self.pin_diameter_in is None):
+            raise ValueError("OleoGear: give both pin_stroke_ft and pin_diameter_in, or neither")
+
+    # -- the strut ----------------------------------------------------------------------------
+
+    def air_stiffness_lb_ft(self):
+        """dF_air/ds at full extension, n p0 A^2 / V0 (lbf/ft)."""
+        a = self.piston_area_in2 * _IN2
+        return self.polytropic_exponent * self.air_precharge_psi * _PSI * a * a / (
+            self.air_volume_in3 * _IN3
+        )
+
+    def air_force_lb(self, stroke_ft):
+        """F_air(s) = p0 A (V0 / (V0 - A s))^n - p_atm A (lbf); `air_spring = "linear"`:
+        (p0 - p_atm) A + (n p0 A^2 / V0) s, its tangent at full extension."""
+        p0, v0 = self.air_precharge_psi * _PSI, self.air_volume_in3 * _IN3
+        a = self.piston_area_in2 * _IN2
+        if self.air_spring == "linear":
+            return (p0 - ATMOSPHERE_PSI * _PSI) * a + self.air_stiffness_lb_ft() * stroke_ft
+        volume = jnp.maximum(v0 - a * stroke_ft, _MIN_VOLUME_FRACTION * v0)
+        return p0 * a * (v0 / volume) ** self.polytropic_exponent - ATMOSPHERE_PSI * _PSI * a
+
+    def compression_orifice_area_ft2(self, stroke_ft):
+        d = self.orifice_diameter_in
+        if self.pin_stroke_ft is not None:
+            pin = jax.vmap(jnp.interp)(stroke_ft, self.pin_stroke_ft, self.pin_diameter_in)
+            return jnp.pi / 4 * (d * d - pin * pin) * _IN**2
+        return jnp.pi / 4 * d * d * _IN**2
+
+    def orifice_coefficients_lb_s2_ft2(self, stroke_ft):
+        """(K_c, K_r) = rho A^3 / (2 (C_d A_o)^2) for compression and rebound (lbf s^2/ft^2)."""
+        a = self.piston_area_in2 * _IN2
+        num = 0.5 * self.oil_density_slug_ft3 * a**3
+        cd = self.discharge_coefficient
+        a_r = jnp.pi / 4 * self.rebound_orifice_diameter_in**2 * _IN**2
+        a_c = self.compression_orifice_area_ft2(stroke_ft)
+        return num / (cd * a_c) ** 2, num / (cd * a_r) ** 2
+
+    def stop_force_lb(self, stroke_ft):
+        """k_stop (r(s - S - w) - r(-s - w)): bottoming pushes, top-out pulls (lbf)."""
+        w = self.stop_width_ft
+        return self.stop_stiffness_lb_ft * (
+            smooth_ramp(stroke_ft - self.stroke_ft - w, w) - smooth_ramp(-stroke_ft - w, w)
+        )
+
+    def static_force_lb(self, stroke_ft):
+        """Rate-independent part F_air + F_stops (lbf)."""
+        return self.air_force_lb(stroke_ft) + self.stop_force_lb(stroke_ft)
+
+    def strut_force_lb(self, stroke_ft, stroke_rate_ft_s):
+        """F_s(s, s_dot) (lbf), positive pushing the airframe up and the wheel down."""
+        k_c, k_r = self.orifice_coefficients_lb_s2_ft2(stroke_ft)
+        v = stroke_rate_ft_s
+        oil = jnp.where(v > 0, k_c, k_r) * v * jnp.abs(v)
+        seal = self.seal_friction_lb * jnp.tanh(v / self.friction_velocity_ft_s)
+        return self.static_force_lb(stroke_ft) + oil + seal
+
+    def strut_potential_ft_lb(self, stroke_ft):
+        """Elastic energy of air spring and stops from s = 0 (ft lbf), closed form."""
+        w = self.stop_width_ft
+        if self.air_spring == "linear":
+            pre = (self.air_precharge_psi - ATMOSPHERE_PSI) * _PSI * self.piston_area_in2 * _IN2
+            air = pre * stroke_ft + 0.5 * self.air_stiffness_lb_ft() * stroke_ft**2
+        else:
+            air = air_spring_potential_ft_lb(
+                stroke_ft, self.air_precharge_psi, self.air_volume_in3, self.piston_area_in2,
+                self.polytropic_exponent,
+            )  # fmt: skip
+        ramps = lambda s: (  # noqa: E731
+            smooth_ramp_integral(s - self.stroke_ft - w, w) + smooth_ramp_integral(-s - w, w)
+        )
+        return air + self.stop_stiffness_lb_ft * (ramps(stroke_ft) - ramps(jnp.zeros_like(stroke_ft)))
+
+    def top_out_stroke_ft(self, tension_lb):
+        """s_0 with F_air(s_0) + F_stops(s_0) = -tension (the free-flight extension), by 30
+        Newton steps from the linear-stop estimate (differentiable, unrolled; F is monotone)."""
+        preload = self.air_force_lb(jnp.zeros_like(self.stroke_ft))
+        s = -(preload + tension_lb) / self.stop_stiffness_lb_ft - 2 * self.stop_width_ft
+        for _ in range(30):
+            f, slope = jax.jvp(self.static_force_lb, (s,), (jnp.ones_like(s),))
+            s = s - (f + tension_lb) / slope
+        return s
+
+    @property
+    def unsprung_mass_slug(self):
+        return self.unsprung_weight_lb / GRAVITY_FT_S2
+
+    # -- the tyre (the deck contact) -------------------------------------------------------------
+
+    def tyre_force_lb(self, deflection_ft):
+        return self.tyre.force_lb(deflection_ft)
+
+    def stiffness_scale_lb_ft(self):
+        """The tyre's stiffness: the contact switch acts on the tyre."""
+        return self.tyre.stiffness_scale_lb_ft()
