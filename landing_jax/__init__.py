@@ -11,6 +11,11 @@ from ._deck import Deck as Deck
 from ._dynamics import Landing as Landing
 from ._gear import AbstractGear as AbstractGear
 from ._gear import LinearGear as LinearGear
+from ._oleo import OleoGear as OleoGear
+from ._oleo import kolar2003_oleo as kolar2003_oleo
+from ._tyre import AbstractTyre as AbstractTyre
+from ._tyre import LinearTyre as LinearTyre
+from ._tyre import TableTyre as TableTyre
 from ._modal import ModalSolution as ModalSolution
 from ._modal import modal_landing as modal_landing
 from ._modal import phase_eigenvalues as phase_eigenvalues

@@ -43,7 +43,7 @@ from jaxtyping import Array, Float
 
 from ._aircraft import GRAVITY_FT_S2
 from ._gear import AbstractGear
-from ._tyre import AbstractTyre
+from ._tyre import AbstractTyre, LinearTyre
 
 ATMOSPHERE_PSI = 14.696
 """Standard atmosphere (psia)."""
@@ -230,3 +230,38 @@ class OleoGear(AbstractGear):
     def stiffness_scale_lb_ft(self):
         """The tyre's stiffness: the contact switch acts on the tyre."""
         return self.tyre.stiffness_scale_lb_ft()
+
+
+KOLAR2003_OLEO = {
+    # main pair, nose: a plausible single-chamber oleo for the paper's 13,700 lb aircraft
+    # (static load ~6,050 lb per main, ~1,590 lb nose); not from the paper, which has none
+    "air_precharge_psi": (250.0, 150.0),
+    "air_volume_in3": (180.0, 80.0),
+    "piston_area_in2": (15.0, 6.0),
+    "orifice_diameter_in": (0.85, 0.5),
+    "rebound_orifice_diameter_in": (0.5, 0.3),
+    "discharge_coefficient": (0.8, 0.8),
+    "polytropic_exponent": (1.1, 1.1),
+    "oil_density_slug_ft3": (OIL_DENSITY_SLUG_FT3, OIL_DENSITY_SLUG_FT3),
+    "seal_friction_lb": (100.0, 50.0),
+    "stroke_ft": (0.8, 0.8),
+    "unsprung_weight_lb": (150.0, 60.0),
+    "tyre_stiffness_lb_ft": (2.0e5, 1.0e5),
+}
+"""The `kolar2003_oleo` preset's gear values, (main, nose)."""
+
+
+def kolar2003_oleo():
+    """The paper's aircraft (Kolar 2003) on oleo-pneumatic struts and linear tyres.
+
+    The paper's gear is a linear spring; these struts are a plausible design for its weight
+    (`KOLAR2003_OLEO`), the starting point of `experiments/gear_sizing_oleo_ss5.toml`.
+    """
+    from ._aircraft import kolar2003
+
+    base = kolar2003()
+    f = lambda v: jnp.asarray(v, dtype=float)  # noqa: E731
+    per_gear = {k: f([m, m, n]) for k, (m, n) in KOLAR2003_OLEO.items()}  # LM, RM, N
+    tyre = LinearTyre(per_gear.pop("tyre_stiffness_lb_ft"))
+    gear = OleoGear(**per_gear, tyre=tyre, stop_stiffness_lb_ft=f([2.0e6] * 3))
+    return eqx.tree_at(lambda a: a.gear, base, gear)
