@@ -21,12 +21,14 @@ import jax.numpy as jnp
 from ._aircraft import TRICYCLE, Aircraft, kolar2003, tricycle_layout
 from ._deck import Deck
 from ._gear import LinearGear
+from ._oleo import ATMOSPHERE_PSI, OIL_DENSITY_SLUG_FT3, OleoGear, kolar2003_oleo
+from ._tyre import LinearTyre, TableTyre
 from ._schema import ConfigError, Key, choice, non_negative, number, positive, validate, where
 from ._spectral import SPECTRAL_DECK_SCHEMA, deck_from_config
 from ._settings import CONTACT_MODES, DEFAULT_CONTACT_WIDTH_FT, KINEMATICS, SolverSettings
 from ._touchdown import Touchdown
 
-PRESETS = {"kolar2003": kolar2003}
+PRESETS = {"kolar2003": kolar2003, "kolar2003_oleo": kolar2003_oleo}
 
 AIRCRAFT_SCHEMA = {
     "preset": Key(str, None, lambda v: v in PRESETS, "one of " + ", ".join(map(repr, PRESETS))),
@@ -41,10 +43,43 @@ AIRCRAFT_SCHEMA = {
     "izz_slug_ft2": positive(unit=" (slug ft^2)"),
     "ixz_slug_ft2": number(expected="a number (slug ft^2, product of inertia, body x fwd z down)"),
 }
-GEAR_SCHEMA = {
-    "model": choice("linear", ("linear",)),
+GEAR_MODELS = ("linear", "oleo")
+_num_list = lambda what: Key(list, None, lambda v: len(v) >= 2 and all(  # noqa: E731
+    isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v),
+    f"a list of at least 2 numbers ({what})")  # fmt: skip
+LINEAR_GEAR_SCHEMA = {
     "stiffness_lb_ft": positive(unit=" (lbf/ft)"),
     "damping_lb_s_ft": non_negative(unit=" (lbf s/ft)"),
+}
+OLEO_GEAR_SCHEMA = {  # model = "oleo" (landing_jax/_oleo.py); the preset kolar2003_oleo fills them
+    "air_precharge_psi": number(None, lambda v: v > ATMOSPHERE_PSI,
+                                f"an absolute pressure above atmospheric, {ATMOSPHERE_PSI} psia"),
+    "air_volume_in3": positive(unit=" (in^3, air at full extension)"),
+    "piston_area_in2": positive(unit=" (in^2)"),
+    "orifice_diameter_in": positive(unit=" (in, compression orifice)"),
+    "rebound_orifice_diameter_in": positive(unit=" (in; default the compression orifice's)"),
+    "discharge_coefficient": number(None, lambda v: 0 < v <= 1, "a coefficient in (0, 1]"),
+    "polytropic_exponent": number(None, lambda v: 1 <= v <= 1.4,
+                                  "an exponent in [1, 1.4] (1 isothermal, 1.4 adiabatic)"),
+    "oil_density_slug_ft3": positive(unit=" (slug/ft^3)"),
+    "seal_friction_lb": non_negative(unit=" (lbf)"),
+    "unsprung_weight_lb": positive(unit=" (lbf; wheel, axle, piston)"),
+    "tyre_stiffness_lb_ft": positive(unit=" (lbf/ft)"),
+    "tyre_deflection_ft": _num_list("ft, from 0, increasing"),
+    "tyre_force_lb": _num_list("lbf, from 0, increasing"),
+    "pin_stroke_ft": _num_list("ft, increasing"),
+    "pin_diameter_in": _num_list("in, metering pin diameter at each stroke"),
+    "stop_stiffness_lb_ft": positive(unit=" (lbf/ft, top-out and bottoming stops)"),
+    "air_spring": choice(None, ("polytropic", "linear")),
+}
+OLEO_DEFAULTS = dict(
+    discharge_coefficient=0.8, polytropic_exponent=1.1, oil_density_slug_ft3=OIL_DENSITY_SLUG_FT3,
+    seal_friction_lb=0.0, stop_stiffness_lb_ft=2.0e6, air_spring="polytropic",
+)  # fmt: skip
+GEAR_SCHEMA = {
+    "model": choice(None, GEAR_MODELS),
+    **LINEAR_GEAR_SCHEMA,
+    **OLEO_GEAR_SCHEMA,
     "x_ft": number(expected="a number (ft forward of the CG)"),
     "y_ft": number(expected="a number (ft to starboard of the CG)"),
     "stroke_ft": positive(unit=" (ft, available stroke)"),
@@ -182,27 +217,42 @@ def _aircraft(raw: dict, source: str) -> tuple[Aircraft, dict, dict]:
     if all(ac[k] is not None for k in ("nose_arm_ft", "main_arm_ft", "track_ft")):
         x3, y3 = tricycle_layout(ac["nose_arm_ft"], ac["main_arm_ft"], ac["track_ft"])
         layout = {n: (float(x), float(y)) for n, x, y in zip(TRICYCLE, x3, y3)}
-    gears = {}
-    for i, name in enumerate(names):
+    preset_model = None if base is None else ("oleo" if base.gear.two_mass else "linear")
+    gears, model, model_from = {}, None, None
+    for name in names:
         section = f"gear.{name}"
-        g = validate(gear_tables.get(name, {}), GEAR_SCHEMA, source, section)
-        if base is not None and name in base.gear_names:
-            j = base.gear_index(name)
-            if g["stiffness_lb_ft"] is None:
-                g["stiffness_lb_ft"] = float(base.gear.stiffness_lb_ft[j])
-            if g["damping_lb_s_ft"] is None:
-                g["damping_lb_s_ft"] = float(base.gear.damping_lb_s_ft[j])
-            if g["height_ft"] is None:
-                g["height_ft"] = float(base.gear_height_ft[j])
-        if g["damping_lb_s_ft"] is None:
-            g["damping_lb_s_ft"] = 0.0
+        table = gear_tables.get(name, {})
+        g = validate(table, GEAR_SCHEMA, source, section)
+        g_model = g["model"] or preset_model or "linear"
+        if model is None:
+            model, model_from = g_model, section
+        elif g_model != model:
+            raise ConfigError(
+                f"{where(source, section, 'model')}: {g_model!r}, but [{model_from}] is "
+                f"{model!r}; every gear of an aircraft has the same model"
+            )
+        own, other = ((LINEAR_GEAR_SCHEMA, OLEO_GEAR_SCHEMA) if g_model == "linear"
+                      else (OLEO_GEAR_SCHEMA, LINEAR_GEAR_SCHEMA))  # fmt: skip
+        for key in other:
+            if key in table:
+                theirs = "oleo" if g_model == "linear" else "linear"
+                raise ConfigError(
+                    f"{where(source, section, key)}: a key of {theirs} gear; this gear's model "
+                    f"is {g_model!r} (set model = \"{theirs}\" to use it)"
+                )
+        g = {k: v for k, v in g.items() if k not in other}
+        g["model"] = g_model
+        in_base = base is not None and name in base.gear_names
+        j = base.gear_index(name) if in_base else None
+        if in_base and g["height_ft"] is None:
+            g["height_ft"] = float(base.gear_height_ft[j])
         if g["height_ft"] is None:
             g["height_ft"] = 0.0
-        if g["stiffness_lb_ft"] is None:
-            raise ConfigError(
-                f"{where(source, section, 'stiffness_lb_ft')}: missing; every gear needs a "
-                "positive stiffness (lbf/ft), from the config or a preset"
-            )
+        if g_model == "linear":
+            _linear_gear_keys(g, base if in_base and preset_model == "linear" else None, j, source, section)
+        else:
+            _oleo_gear_keys(g, table, base if in_base and preset_model == "oleo" else None, j,
+                            source, section)  # fmt: skip
         for axis, idx in (("x_ft", 0), ("y_ft", 1)):
             if g[axis] is None:
                 if layout is None or name not in layout:
@@ -214,6 +264,10 @@ def _aircraft(raw: dict, source: str) -> tuple[Aircraft, dict, dict]:
                 g[axis] = layout[name][idx]
         gears[name] = g
     arr = lambda key: jnp.asarray([gears[n][key] for n in names], float)  # noqa: E731
+    if model == "linear":
+        gear = LinearGear(arr("stiffness_lb_ft"), arr("damping_lb_s_ft"))
+    else:
+        gear = _oleo_gear(gears, names, source)
     aircraft = Aircraft(
         weight_lb=jnp.asarray(ac["weight_lb"]),
         iyy_slug_ft2=jnp.asarray(ac["iyy_slug_ft2"]),
@@ -221,7 +275,7 @@ def _aircraft(raw: dict, source: str) -> tuple[Aircraft, dict, dict]:
         lift_ratio=jnp.asarray(ac["lift_ratio"]),
         gear_x_ft=arr("x_ft"),
         gear_y_ft=arr("y_ft"),
-        gear=LinearGear(arr("stiffness_lb_ft"), arr("damping_lb_s_ft")),
+        gear=gear,
         gear_names=tuple(names),
         gear_height_ft=arr("height_ft"),
         strut_rake_rad=jnp.deg2rad(arr("strut_rake_deg")),
@@ -229,7 +283,159 @@ def _aircraft(raw: dict, source: str) -> tuple[Aircraft, dict, dict]:
         izz_slug_ft2=jnp.asarray(ac["izz_slug_ft2"], float),
         ixz_slug_ft2=jnp.asarray(ac["ixz_slug_ft2"], float),
     )
+    if model == "oleo":
+        weight = sum(g["unsprung_weight_lb"] for g in gears.values())
+        if not weight < ac["weight_lb"]:
+            raise ConfigError(
+                f"{where(source, 'aircraft', 'weight_lb')} = {ac['weight_lb']}: must exceed the "
+                f"gears' unsprung weights, {weight} lbf in all"
+            )
     return aircraft, ac, gears
+
+
+def _linear_gear_keys(g, base, j, source, section):
+    """Fill a linear gear's stiffness and damping from the preset, else defaults."""
+    if base is not None:
+        if g["stiffness_lb_ft"] is None:
+            g["stiffness_lb_ft"] = float(base.gear.stiffness_lb_ft[j])
+        if g["damping_lb_s_ft"] is None:
+            g["damping_lb_s_ft"] = float(base.gear.damping_lb_s_ft[j])
+    if g["damping_lb_s_ft"] is None:
+        g["damping_lb_s_ft"] = 0.0
+    if g["stiffness_lb_ft"] is None:
+        raise ConfigError(
+            f"{where(source, section, 'stiffness_lb_ft')}: missing; every gear needs a "
+            "positive stiffness (lbf/ft), from the config or a preset"
+        )
+
+
+_OLEO_ARRAYS = (
+    "air_precharge_psi", "air_volume_in3", "piston_area_in2", "orifice_diameter_in",
+    "rebound_orifice_diameter_in", "discharge_coefficient", "polytropic_exponent",
+    "oil_density_slug_ft3", "seal_friction_lb", "stroke_ft", "unsprung_weight_lb",
+    "stop_stiffness_lb_ft",
+)  # fmt: skip
+"""The (G,) fields of `OleoGear` that are config keys of the same name."""
+_OLEO_REQUIRED = ("air_precharge_psi", "air_volume_in3", "piston_area_in2",
+                  "orifice_diameter_in", "unsprung_weight_lb", "stroke_ft")  # fmt: skip
+
+
+def _oleo_gear_keys(g, table, base, j, source, section):
+    """Fill an oleo gear's keys (preset, then defaults) and check that they make a strut."""
+    if base is not None:
+        og = base.gear
+        for key in _OLEO_ARRAYS:
+            if g.get(key) is None:
+                g[key] = float(getattr(og, key)[j])
+        has_table = "tyre_deflection_ft" in table or "tyre_force_lb" in table
+        if g["tyre_stiffness_lb_ft"] is None and not has_table:
+            g["tyre_stiffness_lb_ft"] = float(og.tyre.stiffness_scale_lb_ft()[j])
+        g["air_spring"] = g["air_spring"] or og.air_spring
+    for key, value in OLEO_DEFAULTS.items():
+        if g[key] is None:
+            g[key] = value
+    for key in _OLEO_REQUIRED:
+        if g[key] is None:
+            raise ConfigError(f"{where(source, section, key)}: missing; an oleo gear needs "
+                              + ", ".join(_OLEO_REQUIRED))  # fmt: skip
+    if g["rebound_orifice_diameter_in"] is None:
+        g["rebound_orifice_diameter_in"] = g["orifice_diameter_in"]
+    swept = g["piston_area_in2"] * g["stroke_ft"] * 12.0
+    if not g["air_volume_in3"] > swept:
+        raise ConfigError(
+            f"{where(source, section, 'air_volume_in3')} = {g['air_volume_in3']}: must exceed the "
+            f"volume the piston sweeps over the stroke, piston_area_in2 x stroke_ft = {swept:.4g} "
+            "in^3 (the air would be compressed to nothing before bottoming)"
+        )
+    tab = g["tyre_deflection_ft"], g["tyre_force_lb"]
+    if (tab[0] is None) != (tab[1] is None):
+        key = "tyre_force_lb" if tab[1] is None else "tyre_deflection_ft"
+        raise ConfigError(f"{where(source, section, key)}: missing; a tyre table needs both "
+                          "tyre_deflection_ft and tyre_force_lb")  # fmt: skip
+    if tab[0] is not None:
+        if g["tyre_stiffness_lb_ft"] is not None and "tyre_stiffness_lb_ft" in table:
+            raise ConfigError(f"{where(source, section, 'tyre_stiffness_lb_ft')}: give a tyre "
+                              "stiffness or a table (tyre_deflection_ft, tyre_force_lb), not both")  # fmt: skip
+        g["tyre_stiffness_lb_ft"] = None
+        _check_table(source, section, "tyre_deflection_ft", tab[0], "tyre_force_lb", tab[1],
+                     from_zero=True)  # fmt: skip
+    elif g["tyre_stiffness_lb_ft"] is None:
+        raise ConfigError(f"{where(source, section, 'tyre_stiffness_lb_ft')}: missing; an oleo "
+                          "gear needs a tyre: tyre_stiffness_lb_ft, or tyre_deflection_ft and "
+                          "tyre_force_lb")  # fmt: skip
+    pin = g["pin_stroke_ft"], g["pin_diameter_in"]
+    if (pin[0] is None) != (pin[1] is None):
+        key = "pin_diameter_in" if pin[1] is None else "pin_stroke_ft"
+        raise ConfigError(f"{where(source, section, key)}: missing; a metering pin needs both "
+                          "pin_stroke_ft and pin_diameter_in")  # fmt: skip
+    if pin[0] is not None:
+        _check_table(source, section, "pin_stroke_ft", pin[0], "pin_diameter_in", pin[1])
+        if not max(pin[1]) < g["orifice_diameter_in"] or min(pin[1]) < 0:
+            raise ConfigError(
+                f"{where(source, section, 'pin_diameter_in')} = {pin[1]}: every pin diameter must "
+                f"be >= 0 and below orifice_diameter_in = {g['orifice_diameter_in']} (the "
+                "orifice would close)"
+            )
+
+
+def _check_table(source, section, xkey, x, ykey, y, from_zero=False):
+    if len(x) != len(y):
+        raise ConfigError(f"{where(source, section, ykey)}: {len(y)} values for {len(x)} "
+                          f"{xkey} points")  # fmt: skip
+    if any(b <= a for a, b in zip(x, x[1:])):
+        raise ConfigError(f"{where(source, section, xkey)} = {x}: expected increasing values")
+    if from_zero:
+        if x[0] != 0 or y[0] != 0:
+            raise ConfigError(f"{where(source, section, xkey)}: the table must start at "
+                              f"deflection 0 with force 0 (got {x[0]}, {y[0]})")  # fmt: skip
+        if any(b <= a for a, b in zip(y, y[1:])):
+            raise ConfigError(f"{where(source, section, ykey)} = {y}: expected increasing forces")
+
+
+def _oleo_gear(gears: dict, names, source) -> OleoGear:
+    """The `OleoGear` of resolved oleo gear tables (tables padded to a common form)."""
+    f = lambda v: jnp.asarray(v, dtype=float)  # noqa: E731
+    arr = lambda key: f([gears[n][key] for n in names])  # noqa: E731
+    tables = [gears[n]["tyre_deflection_ft"] for n in names]
+    if any(t is not None for t in tables):
+        lengths = {len(t) for t in tables if t is not None}
+        if len(lengths) > 1:
+            first = next(n for n in names if gears[n]["tyre_deflection_ft"] is not None)
+            raise ConfigError(
+                f"{where(source, f'gear.{first}', 'tyre_deflection_ft')}: every gear's tyre "
+                f"table needs the same number of points (got {sorted(lengths)})"
+            )
+        k = lengths.pop()
+        rows = []
+        for n in names:
+            g = gears[n]
+            if g["tyre_deflection_ft"] is None:  # a linear tyre as a k-point table over 1 ft
+                x = [i / (k - 1) for i in range(k)]
+                rows.append((x, [g["tyre_stiffness_lb_ft"] * v for v in x]))
+            else:
+                rows.append((g["tyre_deflection_ft"], g["tyre_force_lb"]))
+        tyre = TableTyre(f([r[0] for r in rows]), f([r[1] for r in rows]))
+    else:
+        tyre = LinearTyre(arr("tyre_stiffness_lb_ft"))
+    pins = [gears[n]["pin_stroke_ft"] for n in names]
+    pin_s = pin_d = None
+    if any(p is not None for p in pins):
+        lengths = {len(p) for p in pins if p is not None}
+        if len(lengths) > 1:
+            raise ConfigError(f"{source}: every gear's metering pin table (pin_stroke_ft) needs "
+                              "the same number of points")  # fmt: skip
+        k = lengths.pop()
+        pin_s = f([gears[n]["pin_stroke_ft"] or [gears[n]["stroke_ft"] * i / (k - 1)
+                                                 for i in range(k)] for n in names])  # fmt: skip
+        pin_d = f([gears[n]["pin_diameter_in"] or [0.0] * k for n in names])
+    kinds = {gears[n]["air_spring"] for n in names}
+    if len(kinds) > 1:
+        raise ConfigError(f"{source}: [gear.*] air_spring: every gear needs the same air spring "
+                          f"law, got {sorted(kinds)}")  # fmt: skip
+    return OleoGear(
+        **{k: arr(k) for k in _OLEO_ARRAYS},
+        tyre=tyre, pin_stroke_ft=pin_s, pin_diameter_in=pin_d, air_spring=kinds.pop(),
+    )  # fmt: skip
 
 
 def _deck(raw: dict, source: str) -> tuple[Deck, dict]:
