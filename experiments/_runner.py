@@ -11,6 +11,7 @@ same sections as the command that kind wraps:
     reproduce_paper   Kolar (2003) phase by phase            [reproduce]
     deck_motion       still vs sinusoidal vs sea states      [deck_motion]
     benchmark         landing_jax vs SciPy / NumPy           [benchmark]
+    drop_test         one oleo gear dropped (FAR 25.723)     [drop_test]
 
 The run folder (default `runs/NAME-HASH/`, HASH the first 10 hex digits of the SHA-256 of the
 resolved config, so an edited config gets a new folder) holds
@@ -154,6 +155,7 @@ KINDS: dict[str, Kind] = {
     "optimize": Kind(_optimize_check, _optimize_run, resumable=True),
     "reproduce_paper": _module_kind("experiments._reproduce"),
     "deck_motion": _module_kind("experiments._deck_motion"),
+    "drop_test": _module_kind("experiments._drop_test"),
     "benchmark": Kind(_benchmark_check, _benchmark_run, deterministic=False),
 }
 
