@@ -65,6 +65,7 @@ OLEO_GEAR_SCHEMA = {  # model = "oleo" (landing_jax/_oleo.py); the preset kolar2
     "seal_friction_lb": non_negative(unit=" (lbf)"),
     "unsprung_weight_lb": positive(unit=" (lbf; wheel, axle, piston)"),
     "tyre_stiffness_lb_ft": positive(unit=" (lbf/ft)"),
+    "tyre_damping_lb_s_ft": non_negative(unit=" (lbf s/ft, the tyre's hysteresis damping)"),
     "tyre_deflection_ft": _num_list("ft, from 0, increasing"),
     "tyre_force_lb": _num_list("lbf, from 0, increasing"),
     "pin_stroke_ft": _num_list("ft, increasing"),
@@ -75,6 +76,7 @@ OLEO_GEAR_SCHEMA = {  # model = "oleo" (landing_jax/_oleo.py); the preset kolar2
 OLEO_DEFAULTS = dict(
     discharge_coefficient=0.8, polytropic_exponent=1.1, oil_density_slug_ft3=OIL_DENSITY_SLUG_FT3,
     seal_friction_lb=0.0, stop_stiffness_lb_ft=2.0e6, air_spring="polytropic",
+    tyre_damping_lb_s_ft=0.0,
 )  # fmt: skip
 GEAR_SCHEMA = {
     "model": choice(None, GEAR_MODELS),
@@ -330,6 +332,8 @@ def _oleo_gear_keys(g, table, base, j, source, section):
         has_table = "tyre_deflection_ft" in table or "tyre_force_lb" in table
         if g["tyre_stiffness_lb_ft"] is None and not has_table:
             g["tyre_stiffness_lb_ft"] = float(og.tyre.stiffness_scale_lb_ft()[j])
+        if g["tyre_damping_lb_s_ft"] is None:
+            g["tyre_damping_lb_s_ft"] = float(jnp.broadcast_to(og.tyre.damping_lb_s_ft, og.stroke_ft.shape)[j])
         g["air_spring"] = g["air_spring"] or og.air_spring
     for key, value in OLEO_DEFAULTS.items():
         if g[key] is None:
@@ -414,9 +418,9 @@ def _oleo_gear(gears: dict, names, source) -> OleoGear:
                 rows.append((x, [g["tyre_stiffness_lb_ft"] * v for v in x]))
             else:
                 rows.append((g["tyre_deflection_ft"], g["tyre_force_lb"]))
-        tyre = TableTyre(f([r[0] for r in rows]), f([r[1] for r in rows]))
+        tyre = TableTyre(f([r[0] for r in rows]), f([r[1] for r in rows]), arr("tyre_damping_lb_s_ft"))
     else:
-        tyre = LinearTyre(arr("tyre_stiffness_lb_ft"))
+        tyre = LinearTyre(arr("tyre_stiffness_lb_ft"), arr("tyre_damping_lb_s_ft"))
     pins = [gears[n]["pin_stroke_ft"] for n in names]
     pin_s = pin_d = None
     if any(p is not None for p in pins):

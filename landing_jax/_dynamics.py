@@ -15,7 +15,11 @@ F, the gated tyre force F_t on the deck, and
 
     m_s z_ddot = ... + g (m_s - lift_ratio m),    m_u u_ddot_i = m_u g + F_s,i - F_t,i
 
-with m_s = m - sum m_u (the wing lifts the whole weight, the struts carry the wheels).
+with m_s = m - sum m_u (the wing lifts the whole weight, the struts carry the wheels). Gear
+positions and inertias are the airframe's (sprung body's); the lift is trimmed: it carries a
+constant moment equal and opposite to that of the wheels' lifted weight hanging on the struts,
+lift_ratio sum_i W_u,i d delta_i/dq at touchdown (pitch lift_ratio sum W_u x_i, roll
+-lift_ratio sum W_u y_i, linear kinematics), so that free flight is an equilibrium.
 
 `kinematics = "rigid"` replaces the strokes, the generalised gear forces, the mass matrix and
 adds the gyroscopic terms by the exact rigid-body ones of `_kinematics.py`; the contact laws,
@@ -65,6 +69,7 @@ class Landing(eqx.Module):
     deck: Deck
     stroke_datum_ft: object  # D0 (ft), scalar
     top_out_stroke_ft: object = None  # s_0 (ft), (G,), two-mass gear only
+    body_force: object = None  # constant generalised force of weight, lift and trim, (3,)
     kinematics: str = eqx.field(static=True, default="linear")
 
     @classmethod
@@ -82,10 +87,20 @@ class Landing(eqx.Module):
             raise ValueError(f"kinematics = {kinematics!r}: expected 'linear' or 'rigid'")
         top_out = None
         gear = aircraft.gear
+        body = aircraft.weight_lb - aircraft.lift_ratio * aircraft.weight_lb
+        zero = jnp.zeros_like(body)
+        force = jnp.stack([body, zero, zero])  # m g (1 - lift_ratio): the paper's model
         if gear.two_mass:
-            lift = aircraft.lift_ratio * gear.unsprung_weight_lb
-            top_out = gear.top_out_stroke_ft(lift)
-        return cls(aircraft, deck, datum, top_out, kinematics)
+            lifted = aircraft.lift_ratio * gear.unsprung_weight_lb  # carried by each strut
+            top_out = gear.top_out_stroke_ft(lifted)
+            if kinematics == "rigid":
+                jac = rigid.stroke_kinematics(aircraft, deck, datum, 0.0, y0)[2]
+            else:
+                jac = aircraft.gear_matrix()
+            trim = -jnp.sum(lifted[:, None] * jac, axis=0)  # cancels the struts' pull, (3,)
+            heave = aircraft.weight_lb - jnp.sum(gear.unsprung_weight_lb) - aircraft.lift_ratio * aircraft.weight_lb
+            force = jnp.stack([heave, trim[1], trim[2]])
+        return cls(aircraft, deck, datum, top_out, force, kinematics)
 
     @property
     def two_mass(self) -> bool:
@@ -144,7 +159,7 @@ class Landing(eqx.Module):
         stroke = delta - tyre + self.top_out_stroke_ft
         rate = delta_dot - tyre_rate
         strut = gear.strut_force_lb(stroke, rate)
-        return GearState(stroke, rate, tyre, tyre_rate, strut, gear.tyre_force_lb(tyre), k, jac)
+        return GearState(stroke, rate, tyre, tyre_rate, strut, gear.tyre_force_lb(tyre, tyre_rate), k, jac)
 
     def strokes(self, t, y):
         """(s_i, s_dot_i): strut strokes (ft) and rates (ft/s); the deck's velocity enters."""
@@ -177,12 +192,6 @@ class Landing(eqx.Module):
         st = self.gear_state(t, y)
         return st.strut_force_lb if self.two_mass else _gate(st, contact, width_ft, active)
 
-    def _gravity_lb(self):
-        """Net weight less lift on the airframe body, g (m_s - lift_ratio m) (lbf)."""
-        ac = self.aircraft
-        body = ac.weight_lb - (jnp.sum(ac.gear.unsprung_weight_lb) if self.two_mass else 0.0)
-        return body - ac.lift_ratio * ac.weight_lb
-
     def _body(self):
         """The airframe body: the aircraft less its unsprung masses."""
         if not self.two_mass:
@@ -191,12 +200,12 @@ class Landing(eqx.Module):
         return eqx.tree_at(lambda a: a.weight_lb, ac, ac.weight_lb - jnp.sum(ac.gear.unsprung_weight_lb))
 
     def acceleration(self, forces_lb):
-        """q_ddot = M^-1 (-G^T F + (g (m_s - lift_ratio m), 0, 0)) (linear kinematics)."""
+        """q_ddot = M^-1 (-G^T F + Q_0) (linear kinematics), Q_0 = `body_force`: weight less
+        lift (g (m - lift_ratio m), 0, 0), and for a two-mass gear the trimmed lift's moment."""
         ac = self.aircraft
-        gravity = self._gravity_lb()
         mass = self._body().mass_slug
         # -sum_i F_i g_i, summed gear by gear in a fixed order (batch-invariant arithmetic)
-        heave, pitch, roll = gravity, jnp.zeros_like(gravity), jnp.zeros_like(gravity)
+        heave, pitch, roll = self.body_force[0], self.body_force[1], self.body_force[2]
         for i in range(ac.n_gears):
             f = forces_lb[..., i]
             heave = heave - f
@@ -207,8 +216,7 @@ class Landing(eqx.Module):
     def _rigid_acceleration(self, y, forces_lb, jacobian):
         """Lagrange's equations with the exact kinetic energy; Q = -sum_i F_i d delta_i/dq."""
         ac = self.aircraft
-        gravity = self._gravity_lb()
-        q_force = [gravity, jnp.zeros_like(gravity), jnp.zeros_like(gravity)]
+        q_force = [self.body_force[0], self.body_force[1], self.body_force[2]]
         for i in range(ac.n_gears):  # fixed order (batch-invariant arithmetic)
             for j in range(3):
                 q_force[j] = q_force[j] - forces_lb[..., i] * jacobian[i, j]
@@ -262,7 +270,7 @@ class Landing(eqx.Module):
         st = self.gear_state(t, y)
         if active is None:
             active = contact_indicator(st.contact_ft, st.contact_force_lb, st.scale_lb_ft) > 0
-        gravity = -self._gravity_lb() * y[0]
+        gravity = -jnp.sum(self.body_force * y[:3])  # potential of the constant forces
         gear = self.aircraft.gear
         if not self.two_mass:
             elastic = jnp.sum(jnp.where(active, 0.5 * gear.stiffness_lb_ft * st.stroke_ft**2, 0.0))

@@ -224,8 +224,9 @@ class OleoGear(AbstractGear):
 
     # -- the tyre (the deck contact) -------------------------------------------------------------
 
-    def tyre_force_lb(self, deflection_ft):
-        return self.tyre.force_lb(deflection_ft)
+    def tyre_force_lb(self, deflection_ft, deflection_rate_ft_s):
+        """Ungated tyre force (lbf): elastic plus the tyre's damping."""
+        return self.tyre.force_lb(deflection_ft, deflection_rate_ft_s)
 
     def stiffness_scale_lb_ft(self):
         """The tyre's stiffness: the contact switch acts on the tyre."""
@@ -238,7 +239,7 @@ KOLAR2003_OLEO = {
     "air_precharge_psi": (250.0, 150.0),
     "air_volume_in3": (180.0, 80.0),
     "piston_area_in2": (15.0, 6.0),
-    "orifice_diameter_in": (0.85, 0.5),
+    "orifice_diameter_in": (0.75, 0.5),  # mains: drop-test efficiency 0.83 at 10 ft/s
     "rebound_orifice_diameter_in": (0.5, 0.3),
     "discharge_coefficient": (0.8, 0.8),
     "polytropic_exponent": (1.1, 1.1),
@@ -247,6 +248,7 @@ KOLAR2003_OLEO = {
     "stroke_ft": (0.8, 0.8),
     "unsprung_weight_lb": (150.0, 60.0),
     "tyre_stiffness_lb_ft": (2.0e5, 1.0e5),
+    "tyre_damping_lb_s_ft": (200.0, 100.0),  # ~10% of critical for the wheel hop
 }
 """The `kolar2003_oleo` preset's gear values, (main, nose)."""
 
@@ -262,6 +264,6 @@ def kolar2003_oleo():
     base = kolar2003()
     f = lambda v: jnp.asarray(v, dtype=float)  # noqa: E731
     per_gear = {k: f([m, m, n]) for k, (m, n) in KOLAR2003_OLEO.items()}  # LM, RM, N
-    tyre = LinearTyre(per_gear.pop("tyre_stiffness_lb_ft"))
+    tyre = LinearTyre(per_gear.pop("tyre_stiffness_lb_ft"), per_gear.pop("tyre_damping_lb_s_ft"))
     gear = OleoGear(**per_gear, tyre=tyre, stop_stiffness_lb_ft=f([2.0e6] * 3))
     return eqx.tree_at(lambda a: a.gear, base, gear)

@@ -277,6 +277,16 @@ def _loads(landing, rows_t, rows, settings, n_steps) -> Loads:
     )
 
 
+def _all_finite(tree, what):
+    """`tree`, with a runtime error if any of its numbers is NaN or infinite."""
+    leaves = [x for x in jax.tree.leaves(tree) if eqx.is_inexact_array(x)]
+    if not leaves:
+        return tree
+    bad = ~jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in leaves]))
+    return eqx.error_if(tree, bad, f"landing_jax.simulate: a non-finite (NaN or inf) {what} "
+                        "parameter")  # fmt: skip
+
+
 def _solve(aircraft, touchdown, deck, settings, grid):
     if not isinstance(settings, SolverSettings):
         raise TypeError(f"settings must be a SolverSettings, got {type(settings).__name__}")
@@ -287,6 +297,10 @@ def _solve(aircraft, touchdown, deck, settings, grid):
             "supported in smooth mode only (peak loads ~2e-5 relative off float64; README)."
         )
     deck = Deck.still() if deck is None else deck
+    aircraft, touchdown, deck = (
+        _all_finite(tree, what) for tree, what in
+        ((aircraft, "aircraft"), (touchdown, "touchdown"), (deck, "deck"))
+    )  # fmt: skip
     landing = Landing.build(aircraft, touchdown, deck, settings.kinematics)
     solve = _smooth_solve if settings.contact == "smooth" else _exact_solve
     (rows_t, rows), grid_y, events, n_steps = solve(landing, touchdown, settings, grid)

@@ -1,10 +1,11 @@
 """Tyre force laws: vertical force of a tyre against its deflection (pushing only).
 
-A tyre law gives the *ungated* force f_t(delta_t) (lbf) for a deflection delta_t (ft, positive
-when the tyre is squashed against the deck); the contact model of `_contact.py` gates it, as it
+A tyre law gives the *ungated* force f_t(delta_t) + c_t delta_t_dot (lbf) for a deflection
+delta_t (ft, positive when the tyre is squashed against the deck) and its rate, c_t a linear
+hysteresis damping (lbf s/ft, default 0: the wheel hop is undamped); the contact model of `_contact.py` gates it, as it
 gates the strut of a single-mass gear: F_t = f_t while delta_t > 0 and f_t > 0, else 0.
 
-- [`LinearTyre`][]: f_t = k_t delta_t.
+- [`LinearTyre`][]: f_t = k_t delta_t (+ c_t delta_t_dot).
 - [`TableTyre`][]: f_t interpolated linearly in a load-deflection table (a manufacturer's
   curve, or a power law tabulated), extended beyond both ends with the end segments' slopes.
 
@@ -24,9 +25,15 @@ from jaxtyping import Array, Float
 class AbstractTyre(eqx.Module):
     """Interface of a tyre law; arrays have one entry per gear, shape (G,)."""
 
+    # subclasses have a field `damping_lb_s_ft` (c_t, lbf s/ft; (G,) or a scalar)
+
     @abc.abstractmethod
-    def force_lb(self, deflection_ft: Float[Array, " G"]) -> Float[Array, " G"]:
-        """Ungated tyre force f_t(delta_t) (lbf); negative for delta_t < 0 (gated off)."""
+    def elastic_force_lb(self, deflection_ft: Float[Array, " G"]) -> Float[Array, " G"]:
+        """Ungated elastic force f_t(delta_t) (lbf); negative for delta_t < 0 (gated off)."""
+
+    def force_lb(self, deflection_ft, deflection_rate_ft_s):
+        """Ungated tyre force f_t(delta_t) + c_t delta_t_dot (lbf)."""
+        return self.elastic_force_lb(deflection_ft) + self.damping_lb_s_ft * deflection_rate_ft_s
 
     @abc.abstractmethod
     def stiffness_scale_lb_ft(self) -> Float[Array, " G"]:
@@ -38,11 +45,13 @@ class AbstractTyre(eqx.Module):
 
 
 class LinearTyre(AbstractTyre):
-    """f_t = k_t delta_t. **Fields:** `stiffness_lb_ft` (k_t, lbf/ft), shape (G,)."""
+    """f_t = k_t delta_t. **Fields:** `stiffness_lb_ft` (k_t, lbf/ft), shape (G,);
+    `damping_lb_s_ft` (c_t, default 0)."""
 
     stiffness_lb_ft: Float[Array, " G"]
+    damping_lb_s_ft: Float[Array, " G"] | float = 0.0
 
-    def force_lb(self, deflection_ft):
+    def elastic_force_lb(self, deflection_ft):
         return self.stiffness_lb_ft * deflection_ft
 
     def stiffness_scale_lb_ft(self):
@@ -57,11 +66,12 @@ class TableTyre(AbstractTyre):
 
     **Fields:** `deflection_ft` (G, K), increasing, starting at 0; `force_lb` (G, K), starting at
     0 and increasing. Beyond the last point the last segment's slope continues (a bottomed tyre
-    stiffens in reality: give the table far enough).
+    stiffens in reality: give the table far enough). `damping_lb_s_ft` (c_t, default 0).
     """
 
     deflection_ft: Float[Array, "G K"]
     force_lb_table: Float[Array, "G K"]
+    damping_lb_s_ft: Float[Array, " G"] | float = 0.0
 
     def __check_init__(self):
         d, f = jnp.shape(self.deflection_ft), jnp.shape(self.force_lb_table)
@@ -73,7 +83,7 @@ class TableTyre(AbstractTyre):
         x, f = self.deflection_ft, self.force_lb_table
         return x, f, (f[..., 1:] - f[..., :-1]) / (x[..., 1:] - x[..., :-1])
 
-    def force_lb(self, deflection_ft):
+    def elastic_force_lb(self, deflection_ft):
         x, f, slope = self._segments()
 
         def one(d, xp, fp, sp):

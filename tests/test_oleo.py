@@ -1,0 +1,229 @@
+"""Oleo-pneumatic gear (landing_jax/_oleo.py) against independent truth: the closed-form
+compression energy of the air spring, the linear gear it reduces to, exact contact, finite
+differences, and the single-landing solver under vmap."""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import landing_jax as lj
+from landing_jax._dynamics import Landing
+from landing_jax._oleo import ATMOSPHERE_PSI
+
+f64 = lambda v: jnp.asarray(v, dtype=float)  # noqa: E731
+G = 32.174
+SETTINGS = lj.SolverSettings(duration_s=0.3, max_steps=4096, rtol=1e-9, atol=1e-11)
+TOUCHDOWN = lj.Touchdown.from_degrees(12.0, pitch_deg=3.0, roll_deg=1.0)
+
+
+def drop_rig(exponent, weight_lb=6050.0, unsprung_lb=150.0, orifice_in=50.0, tyre=2.0e5, oil=0.0):
+    """One oleo gear under the CG (heave only): p0 250 psia, V0 180 in^3, A 15 in^2; `oil`
+    is the oil density (0: no orifice force)."""
+    gear = lj.OleoGear(
+        air_precharge_psi=f64([250.0]), air_volume_in3=f64([180.0]), piston_area_in2=f64([15.0]),
+        orifice_diameter_in=f64([orifice_in]), rebound_orifice_diameter_in=f64([orifice_in]),
+        discharge_coefficient=f64([0.8]), polytropic_exponent=f64([exponent]),
+        oil_density_slug_ft3=f64([oil]), seal_friction_lb=f64([0.0]), stroke_ft=f64([0.8]),
+        unsprung_weight_lb=f64([unsprung_lb]), tyre=lj.LinearTyre(f64([tyre])),
+        stop_stiffness_lb_ft=f64([2.0e6]),
+    )  # fmt: skip
+    return lj.Aircraft(f64(weight_lb), f64(1.0), f64(1.0), f64(1.0), f64([0.0]), f64([0.0]), gear,
+                       ("main",))  # fmt: skip
+
+
+@pytest.mark.parametrize("exponent", [1.0, 1.4], ids=["isothermal", "adiabatic"])
+def test_open_orifice_strut_conserves_the_closed_form_air_spring_energy(exponent):
+    """No orifice damping (oil density 0), no friction, linear tyre: the strut is its air
+    spring, so T + the analytic compression energy of the gas + tyre energy - gravity work is
+    constant through the compression (written here from the textbook integral, not the
+    library's): n = 1: p0 V0 ln(V0/V); n != 1: p0 V0/(n-1) [(V0/V)^(n-1) - 1]; minus p_atm A s."""
+    ac = drop_rig(exponent)
+    td = lj.Touchdown(sink_rate_ft_s=7.0)  # 4,600 ft lbf: the gas alone stops it before 0.8 ft
+    settings = SETTINGS.replace(duration_s=0.16, n_output=321)
+    traj = lj.simulate(ac, td, None, settings)
+    s = np.asarray(traj.stroke_ft)[:, 0]
+    assert 0.3 < s.max() < 0.75  # a real compression, short of bottoming
+    p0, v0, a = 250.0 * 144, 180.0 / 1728, 15.0 / 144
+    vol = v0 - a * s
+    if exponent == 1.0:
+        gas = p0 * v0 * np.log(v0 / vol)
+    else:
+        gas = p0 * v0 / (exponent - 1) * ((v0 / vol) ** (exponent - 1) - 1)
+    gas = gas - ATMOSPHERE_PSI * 144 * a * s
+    # heave and tyre from the state: u (unsprung, down) is y[6], its rate y[7]
+    landing = Landing.build(ac, td, lj.Deck.still())
+    m_u = 150.0 / G
+    m_s = (6050.0 - 150.0) / G
+    tyre = np.asarray(traj.tyre_deflection_ft)[:, 0]
+    z_dot = np.asarray(traj.q_dot)[:, 0]
+    z = np.asarray(traj.q)[:, 0]
+    u = z - s + float(landing.top_out_stroke_ft[0]) - float(landing.stroke_datum_ft)
+    u_dot = np.gradient(u, np.asarray(traj.time_s))  # only for the (small) unsprung KE
+    kinetic = 0.5 * m_s * z_dot**2 + 0.5 * m_u * u_dot**2
+    # lift = weight on the airframe: net -m_u g on the body (down positive), +m_u g on the wheel
+    gravity = m_u * G * z - m_u * G * u
+    energy = kinetic + gas + 0.5 * 2.0e5 * np.maximum(tyre, 0.0) ** 2 + gravity
+    window = (s > 0.01) & (np.asarray(traj.time_s) < np.asarray(traj.time_s)[np.argmax(s)])
+    assert window.sum() > 40
+    e = energy[window]
+    scale = 0.5 * (6050.0 / G) * 7.0**2
+    # 2e-4 of the drop energy: the finite-difference unsprung KE and the integration
+    assert np.ptp(e) / scale < 2e-4, np.ptp(e) / scale
+
+
+def test_energy_method_matches_conservation_on_the_paper_aircraft():
+    """Landing.energy_ft_lb (the library's own closed forms) is conserved to solver accuracy
+    with no oil force, friction or tyre damping, on the three-gear aircraft and a still deck."""
+    ac = lj.kolar2003_oleo()
+    big = f64([50.0, 50.0, 50.0])
+    zero = f64([0.0] * 3)  # no oil force at all (rho = 0), no friction, no tyre damping
+    ac = eqx.tree_at(lambda a: (a.gear.orifice_diameter_in, a.gear.rebound_orifice_diameter_in,
+                                a.gear.seal_friction_lb, a.gear.oil_density_slug_ft3,
+                                a.gear.tyre.damping_lb_s_ft), ac,
+                     (big, big, zero, zero, zero))  # fmt: skip
+    settings = SETTINGS.replace(duration_s=0.2, n_output=101, contact="exact")
+    traj = lj.simulate(ac, TOUCHDOWN, None, settings)
+    landing = Landing.build(ac, TOUCHDOWN, lj.Deck.still())
+    # rebuild the full state on the grid by re-solving is not exposed; use the events' states
+    states = np.asarray(traj.contact_change_state)[np.isfinite(np.asarray(traj.contact_change_s))]
+    times = np.asarray(traj.contact_change_s)[np.isfinite(np.asarray(traj.contact_change_s))]
+    assert len(times) >= 3  # right main, left main, nose at least
+    e0 = float(landing.energy_ft_lb(0.0, landing.initial_state(TOUCHDOWN)))
+    e = [float(landing.energy_ft_lb(t, jnp.asarray(y))) for t, y in zip(times, states)]
+    assert np.max(np.abs(np.asarray(e) - e0)) / e0 < 1e-7
+
+
+def test_linearised_air_spring_on_a_stiff_tyre_reproduces_the_linear_gear():
+    """air_spring = "linear", p0 = p_atm (no preload), no oil force, a 5 lb unsprung mass on a
+    3e6 lbf/ft tyre damped at its critical value (no wheel hop): the airframe sees the paper's
+    undamped landing with the series stiffness k k_t / (k + k_t), k = n p0 A^2 / V0 =
+    300,000 lbf/ft. Compared: strut force on the airframe, airframe motion and strokes; the
+    deck reaction differs by the unsprung impact (a ~30 us spike of c_t v at touchdown)."""
+    k, k_t, n, area, w_u = 300_000.0, 3.0e6, 1.4, 20.0, 5.0
+    c_t = 2 * np.sqrt(k_t * w_u / G)
+    volume = n * ATMOSPHERE_PSI * 144 * (area / 144) ** 2 / k * 1728  # in^3
+    three = lambda v: f64([v] * 3)  # noqa: E731
+    gear = lj.OleoGear(
+        air_precharge_psi=three(ATMOSPHERE_PSI), air_volume_in3=three(volume),
+        piston_area_in2=three(area), orifice_diameter_in=three(50.0),
+        rebound_orifice_diameter_in=three(50.0), discharge_coefficient=three(0.8),
+        polytropic_exponent=three(n), oil_density_slug_ft3=three(0.0),
+        seal_friction_lb=three(0.0), stroke_ft=three(2.0), unsprung_weight_lb=three(w_u),
+        tyre=lj.LinearTyre(three(k_t), three(c_t)), stop_stiffness_lb_ft=three(2.0e6),
+        air_spring="linear", stop_width_ft=1e-5,
+    )  # fmt: skip
+    paper = lj.kolar2003()
+    oleo = eqx.tree_at(lambda a: a.gear, paper, gear)
+    np.testing.assert_allclose(np.asarray(gear.air_stiffness_lb_ft()), k, rtol=1e-12)
+    series = eqx.tree_at(lambda a: a.gear.stiffness_lb_ft, paper, three(k * k_t / (k + k_t)))
+    td = lj.Touchdown.from_degrees(24.6, pitch_deg=3.0, roll_deg=1.0)
+    settings = SETTINGS.replace(rtol=1e-7, atol=1e-9, max_steps=8192, duration_s=0.2,
+                                n_output=2001)  # fmt: skip
+    a = lj.simulate(oleo, td, None, settings)
+    b = lj.simulate(series, td, None, settings)
+    peak_a = np.max(np.asarray(a.strut_force_lb), axis=0)
+    peak_b = np.max(np.asarray(b.force_lb), axis=0)
+    # O(m_u / m): 5 lb against the nose's ~1,590 lb share is 3e-3 (measured 1.9e-3, 1.2e-3,
+    # 3.8e-3); the tyre's series compliance alone is 9%, so this tells the two apart
+    np.testing.assert_allclose(peak_a, peak_b, rtol=5e-3)
+    np.testing.assert_allclose(a.q, b.q, atol=5e-3 * float(np.max(np.abs(b.q))))
+    # later gears touch up to 2e-5 s late: their wheels hang on the (2e6 lbf/ft) top-out stops
+    # and lag the accelerating airframe by a / omega^2 ~ 1e-4 ft
+    np.testing.assert_allclose(a.loads.first_contact_s, b.loads.first_contact_s, atol=5e-5)
+    np.testing.assert_allclose(a.loads.peak_stroke_ft, b.loads.peak_stroke_ft * k_t / (k + k_t),
+                               rtol=5e-3)  # fmt: skip
+
+
+def test_smooth_contact_matches_exact_for_oleo_gear():
+    ac = lj.kolar2003_oleo()
+    smooth = lj.landing_loads(ac, TOUCHDOWN, None, SETTINGS.replace(rtol=1e-8, atol=1e-10))
+    exact = lj.landing_loads(ac, TOUCHDOWN, None, SETTINGS.replace(contact="exact", rtol=1e-9))
+    np.testing.assert_allclose(smooth.peak_force_lb, exact.peak_force_lb, rtol=1e-4)
+    np.testing.assert_allclose(smooth.peak_stroke_ft, exact.peak_stroke_ft, rtol=1e-4)
+    # the nose touches after the mains' wheels have hopped on their damped tyres; the smooth
+    # switch (eps = 1e-3 ft) shifts that by ~2e-5 s (5e-4 of the time; the peaks by < 1e-4)
+    np.testing.assert_allclose(smooth.first_contact_s, exact.first_contact_s, atol=5e-5)
+
+
+def test_gradients_wrt_precharge_and_orifice_match_finite_differences():
+    """d(peak main load)/d(p0, d_o) by reverse mode through the smooth solve vs central
+    differences of the same solve."""
+    ac = lj.kolar2003_oleo()
+    settings = SETTINGS.replace(rtol=1e-10, atol=1e-12, duration_s=0.2)
+
+    def load(theta):
+        a = eqx.tree_at(lambda a: (a.gear.air_precharge_psi, a.gear.orifice_diameter_in), ac,
+                        (ac.gear.air_precharge_psi.at[:2].set(theta[0]),
+                         ac.gear.orifice_diameter_in.at[:2].set(theta[1])))  # fmt: skip
+        return lj.landing_loads(a, TOUCHDOWN, None, settings).peak_force_lb[1]  # right main
+
+    theta = f64([250.0, 0.85])
+    grad = np.asarray(jax.jit(jax.grad(load))(theta))
+    fd = []
+    for i, h in enumerate((0.5, 2e-4)):
+        e = np.zeros(2)
+        e[i] = h
+        fd.append((float(load(theta + e)) - float(load(theta - e))) / (2 * h))
+    np.testing.assert_allclose(grad, fd, rtol=2e-3)
+    assert np.all(np.abs(grad) > 0)
+
+
+def test_batch_of_oleo_landings_matches_single_solves():
+    ac = lj.kolar2003_oleo()
+    sink = f64([8.0, 12.0, 16.0])
+    tds = jax.vmap(lambda v: lj.Touchdown.from_degrees(v, pitch_deg=3.0, roll_deg=1.0))(sink)
+    settings = SETTINGS.replace(rtol=1e-8, atol=1e-10)
+    batch = jax.vmap(lambda td: lj.landing_loads(ac, td, None, settings))(tds)
+    for i, v in enumerate(np.asarray(sink)):
+        one = lj.landing_loads(ac, lj.Touchdown.from_degrees(float(v), 3.0, 1.0), None, settings)
+        np.testing.assert_allclose(batch.peak_force_lb[i], one.peak_force_lb, rtol=1e-6)
+    assert np.all(np.diff(np.asarray(batch.peak_force_lb)[:, 1]) > 0)  # harder landing, more load
+
+
+def test_top_out_equilibrium_and_free_flight():
+    """In free flight the strut sits at top-out with F_s(s0) = -lift_ratio m_u g, and stays
+    there until its tyre touches (gap 0.2 ft: ~15 ms of free fall at 12 ft/s)."""
+    ac = lj.kolar2003_oleo()
+    gear = ac.gear
+    tension = np.asarray(gear.unsprung_weight_lb)
+    s0 = gear.top_out_stroke_ft(f64(tension))
+    np.testing.assert_allclose(gear.static_force_lb(s0), -tension, atol=1e-6)
+    assert np.all(np.asarray(s0) < 0) and np.all(np.asarray(s0) > -0.01)
+    td = lj.Touchdown.from_degrees(12.0, pitch_deg=3.0, roll_deg=1.0, gap_ft=0.2)
+    traj = lj.simulate(ac, td, None, SETTINGS.replace(n_output=301))
+    before = np.asarray(traj.time_s) < float(np.min(traj.loads.first_contact_s)) - 1e-3
+    assert before.sum() > 5
+    np.testing.assert_allclose(np.asarray(traj.stroke_ft)[before], np.broadcast_to(s0, (before.sum(), 3)), atol=1e-7)
+    np.testing.assert_allclose(np.asarray(traj.force_lb)[before], 0.0, atol=1e-9)
+
+
+def test_tyre_tables_and_metering_pin():
+    """A linear table tyre is the linear tyre (force and energy); a metering pin narrows the
+    orifice by pi/4 d_pin^2 at its stroke (linear interpolation)."""
+    k = f64([2.0e5, 1.0e5])
+    lin = lj.LinearTyre(k)
+    x = jnp.stack([jnp.linspace(0.0, 0.5, 5)] * 2)
+    table = lj.TableTyre(x, x * k[:, None])
+    d = f64([0.13, -0.02])
+    np.testing.assert_allclose(table.force_lb(d, d), lin.force_lb(d, d), rtol=1e-12)
+    np.testing.assert_allclose(table.potential_ft_lb(f64([0.13, 0.31])),
+                               lin.potential_ft_lb(f64([0.13, 0.31])), rtol=1e-12)  # fmt: skip
+    # a stiffening tyre: energy is the trapezoid of the table (exact for piecewise linear)
+    curve = lj.TableTyre(f64([[0.0, 0.1, 0.2]]), f64([[0.0, 1e4, 3e4]]))
+    np.testing.assert_allclose(curve.potential_ft_lb(f64([0.2])), 0.5 * 0.1 * 1e4 + 0.5 * 0.1 * 4e4)
+    ac = lj.kolar2003_oleo()
+    pin = eqx.tree_at(lambda g: (g.pin_stroke_ft, g.pin_diameter_in), ac.gear,
+                      (f64([[0.0, 0.8]] * 3), f64([[0.2, 0.6]] * 3)),
+                      is_leaf=lambda v: v is None)  # fmt: skip
+    area = np.asarray(pin.compression_orifice_area_ft2(f64([0.4] * 3)))
+    d_o = np.asarray(ac.gear.orifice_diameter_in)
+    np.testing.assert_allclose(area, np.pi / 4 * (d_o**2 - 0.4**2) / 144, rtol=1e-12)
+
+
+def test_non_finite_oleo_parameter_fails_loudly():
+    ac = lj.kolar2003_oleo()
+    bad = eqx.tree_at(lambda a: a.gear.air_precharge_psi, ac, f64([jnp.nan, 250.0, 150.0]))
+    with pytest.raises(Exception, match="non-finite.*aircraft"):
+        jax.block_until_ready(lj.landing_loads(bad, TOUCHDOWN, None, SETTINGS))
