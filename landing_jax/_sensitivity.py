@@ -1,7 +1,9 @@
 """Sensitivities of each gear's peak load and peak stroke to the design, for every case.
 
-The design vector p (P = 2 G + 3) is every gear's stiffness k_i (lbf/ft), every gear's damping
-c_i (lbf s/ft), and the mass properties W (lbf), I_xx, I_yy (slug ft^2). For each case,
+The design vector p (P = D G + 3) is each of the gear law's D design parameters for every gear
+(`DESIGN_PARAMETERS`: for the linear gear the stiffness k_i, lbf/ft, and damping c_i, lbf s/ft;
+for the oleo gear the pre-charge p0, psia, the air volume V0, in^3, and the orifice diameter
+d_o, in), then the mass properties W (lbf), I_xx, I_yy (slug ft^2). For each case,
 
     J_F[i, j] = d F_peak,i / d p_j,     J_S[i, j] = d S_peak,i / d p_j,
 
@@ -24,46 +26,46 @@ from jaxtyping import Array, Float
 
 from ._aircraft import Aircraft
 from ._batch import CaseBatch, map_chunks, strong_floats
-from ._gear import LinearGear
 from ._settings import SolverSettings
 from ._simulate import landing_loads
 
 
+def _gear_parameters(aircraft: Aircraft) -> tuple[str, ...]:
+    names = type(aircraft.gear).DESIGN_PARAMETERS
+    if not names:
+        raise TypeError(f"{type(aircraft.gear).__name__} declares no DESIGN_PARAMETERS")
+    return names
+
+
 def parameter_names(aircraft: Aircraft) -> tuple[str, ...]:
-    """`stiffness_lb_ft.<gear>` x G, `damping_lb_s_ft.<gear>` x G, `weight_lb`,
+    """`<parameter>.<gear>` for each design parameter and gear (linear gear:
+    `stiffness_lb_ft.<gear>` x G, `damping_lb_s_ft.<gear>` x G), then `weight_lb`,
     `ixx_slug_ft2`, `iyy_slug_ft2`."""
     g = aircraft.gear_names
-    return (
-        tuple(f"stiffness_lb_ft.{n}" for n in g)
-        + tuple(f"damping_lb_s_ft.{n}" for n in g)
-        + ("weight_lb", "ixx_slug_ft2", "iyy_slug_ft2")
-    )
+    per_gear = tuple(f"{p}.{n}" for p in _gear_parameters(aircraft) for n in g)
+    return per_gear + ("weight_lb", "ixx_slug_ft2", "iyy_slug_ft2")
 
 
 def design_vector(aircraft: Aircraft) -> Float[Array, " P"]:
-    """p = (k_1..k_G, c_1..c_G, W, I_xx, I_yy)."""
-    if not isinstance(aircraft.gear, LinearGear):
-        raise TypeError(
-            f"sensitivities are defined for LinearGear; got {type(aircraft.gear).__name__}"
-        )
+    """p = (each design parameter of every gear, W, I_xx, I_yy)."""
+    gear = aircraft.gear
     return jnp.concatenate(
-        [
-            aircraft.gear.stiffness_lb_ft,
-            aircraft.gear.damping_lb_s_ft,
-            jnp.stack([aircraft.weight_lb, aircraft.ixx_slug_ft2, aircraft.iyy_slug_ft2]),
-        ]
+        [getattr(gear, p) for p in _gear_parameters(aircraft)]
+        + [jnp.stack([aircraft.weight_lb, aircraft.ixx_slug_ft2, aircraft.iyy_slug_ft2])]
     )
 
 
 def with_design(aircraft: Aircraft, p) -> Aircraft:
     """`aircraft` with the design vector `p` (inverse of `design_vector`)."""
-    g = aircraft.n_gears
+    g, names = aircraft.n_gears, _gear_parameters(aircraft)
+    d = len(names)
+    values = tuple(p[i * g : (i + 1) * g] for i in range(d)) + (p[d * g], p[d * g + 1], p[d * g + 2])
     return eqx.tree_at(
-        lambda a: (a.gear.stiffness_lb_ft, a.gear.damping_lb_s_ft, a.weight_lb,
-                   a.ixx_slug_ft2, a.iyy_slug_ft2),
+        lambda a: tuple(getattr(a.gear, n) for n in names)
+        + (a.weight_lb, a.ixx_slug_ft2, a.iyy_slug_ft2),
         aircraft,
-        (p[:g], p[g : 2 * g], p[2 * g], p[2 * g + 1], p[2 * g + 2]),
-    )  # fmt: skip
+        values,
+    )
 
 
 class Sensitivities(eqx.Module):

@@ -227,3 +227,15 @@ def test_non_finite_oleo_parameter_fails_loudly():
     bad = eqx.tree_at(lambda a: a.gear.air_precharge_psi, ac, f64([jnp.nan, 250.0, 150.0]))
     with pytest.raises(Exception, match="non-finite.*aircraft"):
         jax.block_until_ready(lj.landing_loads(bad, TOUCHDOWN, None, SETTINGS))
+
+
+def test_rigid_kinematics_take_the_oleo_gear():
+    """Heights zero, struts vertical: rigid and linear kinematics differ only by the small-angle
+    terms, which shrink faster than the touchdown (measured 1.2-3.6e-3 at 12 ft/s, 3 deg, 1 deg;
+    2.6e-5-1.0e-4 at a quarter of that, checked here)."""
+    ac = lj.kolar2003_oleo()
+    settings = SETTINGS.replace(rtol=1e-8, atol=1e-10)
+    td = lj.Touchdown.from_degrees(3.0, pitch_deg=0.75, roll_deg=0.25)
+    lin = lj.landing_loads(ac, td, None, settings)
+    rig = lj.landing_loads(ac, td, None, settings.replace(kinematics="rigid"))
+    np.testing.assert_allclose(rig.peak_force_lb, lin.peak_force_lb, rtol=2e-4)
