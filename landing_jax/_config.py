@@ -122,6 +122,8 @@ SOLVER_SCHEMA = {
     "n_output": Key(int, 501, lambda v: v >= 2, "an integer >= 2"),
     "smooth_peak_temperature": positive(1e-3),
     "kinematics": choice("linear", KINEMATICS),
+    "checkpoints": Key(int, None, lambda v: v >= 1, "an integer >= 1 (reverse-mode checkpoints; "
+                       "max_steps: fastest gradients)"),
 }
 
 TOP_LEVEL = {"extends", "kind", "name", "description", "seed", "gear"}

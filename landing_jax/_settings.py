@@ -31,6 +31,10 @@ class SolverSettings:
     - `smooth_peak_temperature`: relative temperature of the differentiable peak.
     - `kinematics`: `"linear"` (the paper's small-angle kinematics, the default) or `"rigid"`
       (exact rotations, gear heights, strut axes and gyroscopic terms; `_kinematics.py`).
+    - `checkpoints`: how many states reverse mode keeps of the step loop (diffrax
+      `RecursiveCheckpointAdjoint`): `None`, diffrax's default (~log2 `max_steps`: least memory,
+      recomputes); `max_steps`: every step kept, no recomputation (gradients measured 1.3x (linear)
+      to 1.5-1.9x (oleo) faster; ~100 floats per step and case more memory). Forward unchanged.
     """
 
     duration_s: float = 1.0
@@ -43,6 +47,7 @@ class SolverSettings:
     n_output: int = 501
     smooth_peak_temperature: float = 1e-3
     kinematics: str = "linear"
+    checkpoints: int | None = None
 
     def __post_init__(self):
         def bad(key, value, expected):
@@ -66,6 +71,8 @@ class SolverSettings:
             bad("max_contact_changes", self.max_contact_changes, "an integer >= 1")
         if int(self.n_output) < 2:
             bad("n_output", self.n_output, "an integer >= 2")
+        if self.checkpoints is not None and int(self.checkpoints) < 1:
+            bad("checkpoints", self.checkpoints, "an integer >= 1, or None")
         if not self.smooth_peak_temperature > 0:
             bad("smooth_peak_temperature", self.smooth_peak_temperature, "a positive number")
 

@@ -151,6 +151,7 @@ def _smooth_solve(landing, touchdown, settings, grid):
         _term(settings), diffrax.Tsit5(), -tau, settings.duration_s, None, y_start,
         args=(landing, None), saveat=diffrax.SaveAt(subs=subs),
         stepsize_controller=_controller(settings), max_steps=settings.max_steps,
+        adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=settings.checkpoints),
     )  # fmt: skip
     rows = (sol.ts[0], sol.ys[0])
     grid_y = sol.ys[1] if grid is not None else None
@@ -195,6 +196,7 @@ def _exact_solve(landing, touchdown, settings, grid):
             _term(settings), diffrax.Tsit5(), t_start, duration, None, y_start,
             args=(landing, active), saveat=diffrax.SaveAt(subs=subs), event=event,
             stepsize_controller=_controller(settings), max_steps=settings.max_steps,
+        adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=settings.checkpoints),
         )  # fmt: skip
         t_end, y_end = sol.ts[1][0], sol.ys[1][0]
         # guard: a gear on the wrong side of the deck by more than the tolerance means a
