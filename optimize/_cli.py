@@ -3,7 +3,8 @@ experiment runner's entry point).
 
 DIR receives `design.json` (the selected design with units, bounds and the baseline),
 `history.csv` (one row per step), `metrics.json` (`baseline` and `optimized`, each on `train`
-and `heldout` cases), `convergence.png`, `peak_distributions.png`, `worst_case_history.png`,
+and `heldout` cases, and `design`: the gear model and each gear's design parameters, baseline
+and optimized), `convergence.png`, `peak_distributions.png`, `worst_case_history.png`,
 `resolved.json` and `checkpoint.npz` (for `--resume`).
 """
 
@@ -26,13 +27,14 @@ from landing_jax._batch import map_chunks
 from landing_jax._schema import ConfigError, where
 
 from . import _config as _cfg
+from ._design import UNIT_LABELS, gear_model, split_parameter
 from ._evaluate import efficiencies, linear_drop_optimum, summarize
 from ._loop import Problem, batch_trajectories, run
 from ._objective import static_load_lb
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("optimize", help="size gear stiffness and damping (optax)")
+    p = subparsers.add_parser("optimize", help="size the gear's design parameters (optax)")
     p.add_argument("config", type=Path)
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.npz")
@@ -87,8 +89,10 @@ def build_problem(raw: dict, source: str):
     aircraft = sim.aircraft
     names = aircraft.gear_names
     stroke = []
-    for n in names:
-        s = sim.gear_extra[n]["stroke_ft"]
+    for i, n in enumerate(names):
+        s = sim.gear_extra.get(n, {}).get("stroke_ft")
+        if s is None and hasattr(aircraft.gear, "stroke_ft"):  # an oleo's own stroke
+            s = float(np.asarray(aircraft.gear.stroke_ft)[i])
         if s is None:
             raise ConfigError(f"{where(source, f'gear.{n}', 'stroke_ft')}: missing; optimize "
                               "needs every gear's available stroke (ft)")  # fmt: skip
@@ -160,7 +164,7 @@ def _evaluate_all(problem, extras, designs: dict) -> tuple[dict, dict]:
             }
             m = summarize(names, peaks, problem.reference_lb, problem.stroke_ft,
                           extras["loop"].constraint_tol)  # fmt: skip
-            eff = efficiencies(tr, problem.stroke_ft)
+            eff = efficiencies(tr, problem.stroke_ft, two_mass=type(ac.gear).two_mass)
             worst = peaks["peak_force_lb"].argmax(axis=0)  # each gear's design case
             cols = np.arange(g)
             m["efficiency"] = _per_gear(names, eff["efficiency"][worst, cols])
@@ -211,12 +215,21 @@ def run_optimize(raw: dict, source: str, out_dir, resume: bool = False, progress
     bm, om = metrics["baseline"], metrics["optimized"]
     change = lambda b: (om[b]["worst_peak_force_lb_overall"] / bm[b]["worst_peak_force_lb_overall"]  # noqa: E731
                         - 1.0)  # fmt: skip
-    lin = linear_drop_optimum()
+    model = gear_model(baseline.gear)
     metrics["improvement"] = {
         "train_worst_peak_change": change("train"),
         "heldout_worst_peak_change": change("heldout"),
     }
-    metrics["linear_spring_damper_optimum"] = lin
+    if model == "linear":
+        metrics["linear_spring_damper_optimum"] = linear_drop_optimum()
+    metrics["design"] = {
+        "gear_model": model,
+        "parameters": list(space.parameters),
+        "optimized": {n: {p: float(getattr(optimized.gear, p)[i]) for p in space.parameters}
+                      for i, n in enumerate(names)},
+        "baseline": {n: {p: float(getattr(baseline.gear, p)[i]) for p in space.parameters}
+                     for i, n in enumerate(names)},
+    }  # fmt: skip
     metrics["optimization"] = {
         "steps": result.n_steps, "selected_step": result.best_step,
         "feasible_on_train": result.feasible, "converged": result.converged,
@@ -230,30 +243,27 @@ def run_optimize(raw: dict, source: str, out_dir, resume: bool = False, progress
     }  # fmt: skip
     _io.write_json(out / "metrics.json", metrics)
 
-    units = {"stiffness": "lb_ft", "damping": "lb_s_ft"}
+    units = {split_parameter(p)[0]: UNIT_LABELS.get(split_parameter(p)[1], split_parameter(p)[1])
+             for p in space.parameters}  # fmt: skip
+    gears = {}
+    for i, n in enumerate(names):
+        entry = {p: float(getattr(optimized.gear, p)[i]) for p in space.parameters}
+        entry.update({f"baseline_{p}": float(getattr(baseline.gear, p)[i]) for p in space.parameters})
+        entry["stroke_ft"] = float(problem.stroke_ft[i])
+        entry["reference_load_lb"] = float(problem.reference_lb[i])
+        if model == "linear":
+            k, c = float(optimized.gear.stiffness_lb_ft[i]), float(optimized.gear.damping_lb_s_ft[i])
+            ref = float(problem.reference_lb[i])
+            entry["damping_ratio_vs_static_mass"] = float(c / (2 * np.sqrt(k * ref / 32.174)))
+        gears[n] = entry
     design_json = {
-        "units": {"stiffness": "lbf/ft", "damping": "lbf s/ft", "stroke": "ft", "load": "lbf"},
+        "units": dict(units, stroke="ft", load="lbf"),
+        "gear_model": model,
         "groups": space.as_dict(result.design),
-        "gears": {
-            n: {
-                "stiffness_lb_ft": float(optimized.gear.stiffness_lb_ft[i]),
-                "damping_lb_s_ft": float(optimized.gear.damping_lb_s_ft[i]),
-                "baseline_stiffness_lb_ft": float(baseline.gear.stiffness_lb_ft[i]),
-                "baseline_damping_lb_s_ft": float(baseline.gear.damping_lb_s_ft[i]),
-                "stroke_ft": float(problem.stroke_ft[i]),
-                "reference_load_lb": float(problem.reference_lb[i]),
-                "damping_ratio_vs_static_mass": float(
-                    optimized.gear.damping_lb_s_ft[i]
-                    / (2 * np.sqrt(float(optimized.gear.stiffness_lb_ft[i])
-                                   * float(problem.reference_lb[i]) / 32.174))
-                ),  # fmt: skip
-            }
-            for i, n in enumerate(names)
-        },
+        "gears": gears,
         "selected_step": result.best_step,
         "feasible_on_train": result.feasible,
     }
-    del units
     _io.write_json(out / "design.json", design_json)
 
     cols: dict[str, list] = {"step": list(range(len(result.history)))}
@@ -262,10 +272,10 @@ def run_optimize(raw: dict, source: str, out_dir, resume: bool = False, progress
             continue
         v0 = result.history[0][k]
         if isinstance(v0, list):
-            labels = space.group_names if k in ("stiffness_lb_ft", "damping_lb_s_ft") else names
+            param = k in space.parameters  # per group: "<group>_<field>"
+            labels = space.group_names if param else names
             for j, lab in enumerate(labels):
-                cols[f"{k}_{lab}" if k not in ("stiffness_lb_ft", "damping_lb_s_ft")
-                     else f"{lab}_{k}"] = [r[k][j] for r in result.history]  # fmt: skip
+                cols[f"{lab}_{k}" if param else f"{k}_{lab}"] = [r[k][j] for r in result.history]
         else:
             cols[k] = [r[k] for r in result.history]
     _io.write_csv(out / "history.csv", {k: np.asarray(v) for k, v in cols.items()})

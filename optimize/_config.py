@@ -13,6 +13,13 @@ SECTIONS`) and their translation into the static specs and the design space.
     main = ["left_main", "right_main"]
     [design.group.nose]
     damping = "fixed"                # "free" (default) | "fixed"
+
+The parameters are the gear's `DESIGN_PARAMETERS`; a parameter field `<base>_<unit>` has the
+keys `<base>_min_<unit>`, `<base>_max_<unit>` (bounds; in [design] for every group, in
+[design.group.NAME] for one), `<base> = "free" | "fixed"` and the start `<base>_<unit>` (per
+group). Linear gear: `stiffness_*_lb_ft`, `damping_*_lb_s_ft`; oleo gear: `air_precharge_*_psi`
+(absolute, above 14.696), `air_volume_*_in3`, `orifice_diameter_*_in`. A key of the other gear
+model is an error.
 """
 
 from __future__ import annotations
@@ -21,7 +28,8 @@ from landing_jax._config import SECTIONS
 from landing_jax._schema import ConfigError, Key, choice, number, positive, validate, where
 
 from ._constraints import ConstraintSpec
-from ._design import default_groups, design_space
+from ._design import (DEFAULT_BOUNDS, FLOORS, GEAR_MODELS, UNIT_LABELS, default_groups,
+                      design_space, gear_model, split_parameter)
 from ._loop import OPTIMIZERS, SCHEDULES, LoopSpec
 from ._objective import OBJECTIVES, PEAKS, ObjectiveSpec
 
@@ -63,26 +71,62 @@ OPTIMIZE_SCHEMA: dict[str, Key] = {
 """`[optimize]`: objective, constraints, loop and held-out evaluation."""
 
 _PARAM = choice("free", ("free", "fixed"))
+
+CONFIG_DEFAULT_BOUNDS: dict[str, tuple[float, float]] = dict(
+    DEFAULT_BOUNDS, stiffness_lb_ft=(1e4, 1e7), damping_lb_s_ft=(10.0, 1e6)
+)
+"""`[design]` default bounds (lo, hi) of each parameter when the config gives none."""
+
+_START_MAY_BE_ZERO = ("damping_lb_s_ft",)  # a fixed undamped gear
+
+
+def bound_keys(field: str) -> tuple[str, str]:
+    """The `[design]` keys of a parameter's bounds: `stiffness_lb_ft` -> (`stiffness_min_lb_ft`,
+    `stiffness_max_lb_ft`)."""
+    base, unit = split_parameter(field)
+    return f"{base}_min_{unit}", f"{base}_max_{unit}"
+
+
+def _label(field):
+    return f" ({UNIT_LABELS.get(split_parameter(field)[1], split_parameter(field)[1])})"
+
+
+def _top_schema(fields) -> dict[str, Key]:
+    out = {}
+    for f in fields:
+        lo, hi = bound_keys(f)
+        out[lo] = positive(None, _label(f))
+        out[hi] = positive(None, _label(f))
+    return out
+
+
+def _group_schema(fields) -> dict[str, Key]:
+    out = {split_parameter(f)[0]: _PARAM for f in fields}
+    out.update(_top_schema(fields))
+    for f in fields:
+        unit = _label(f)[2:-1]
+        out[f] = (number(None, lambda v: v >= 0, f"a number >= 0 ({unit}, start)")
+                  if f in _START_MAY_BE_ZERO
+                  else positive(None, f" ({unit}, start; default the gear's)"))  # fmt: skip
+    return out
+
+
+def _model_fields() -> dict[str, tuple[str, ...]]:
+    return {m: tuple(cls.DESIGN_PARAMETERS) for m, cls in GEAR_MODELS.items()}
+
+
+_ALL_FIELDS = tuple(dict.fromkeys(f for fs in _model_fields().values() for f in fs))
+
 DESIGN_SCHEMA: dict[str, Key] = {
     "groups": Key(dict, None, None, "a table of group name = [gear names]"),
     "group": Key(dict, {}, None, "a table of [design.group.NAME] tables"),
-    "stiffness_min_lb_ft": positive(1e4, " (lbf/ft)"),
-    "stiffness_max_lb_ft": positive(1e7, " (lbf/ft)"),
-    "damping_min_lb_s_ft": positive(10.0, " (lbf s/ft)"),
-    "damping_max_lb_s_ft": positive(1e6, " (lbf s/ft)"),
+    **_top_schema(_ALL_FIELDS),
 }
-"""`[design]`: groups (tying) and default bounds; `[design.group.NAME]` per group."""
+"""`[design]`: groups (tying) and default bounds of every gear model's parameters (a model's
+keys only for an aircraft on that gear); `[design.group.NAME]` per group."""
 
-GROUP_SCHEMA: dict[str, Key] = {
-    "stiffness": _PARAM,
-    "damping": _PARAM,
-    "stiffness_min_lb_ft": positive(None, " (lbf/ft)"),
-    "stiffness_max_lb_ft": positive(None, " (lbf/ft)"),
-    "damping_min_lb_s_ft": positive(None, " (lbf s/ft)"),
-    "damping_max_lb_s_ft": positive(None, " (lbf s/ft)"),
-    "stiffness_lb_ft": positive(None, " (lbf/ft, start; default the gear's)"),
-    "damping_lb_s_ft": number(None, lambda v: v >= 0, "a number >= 0 (lbf s/ft, start)"),
-}
+GROUP_SCHEMA: dict[str, Key] = _group_schema(_ALL_FIELDS)
+"""`[design.group.NAME]`: per parameter `<base> = "free" | "fixed"`, bounds and start value."""
 
 SECTIONS.setdefault("optimize", OPTIMIZE_SCHEMA)
 SECTIONS.setdefault("design", DESIGN_SCHEMA)
@@ -110,9 +154,50 @@ def specs_from_options(o: dict, source: str):
     return obj, cons, loop
 
 
+def _foreign_key(key, fields, source, section, model):
+    """A ConfigError if `key` belongs to another gear model's parameters, else None."""
+    for other, ofields in _model_fields().items():
+        if other == model:
+            continue
+        for f in ofields:
+            if f in fields:
+                continue
+            if key in (*bound_keys(f), split_parameter(f)[0], f):
+                return ConfigError(
+                    f"{where(source, section, key)}: a key of {other} gear; this aircraft's "
+                    f"gear is {model} (model = \"{model}\")"
+                )  # fmt: skip
+    return None
+
+
 def design_from_config(raw: dict, source: str, aircraft):
-    """The `DesignSpace` of `[design]` for `aircraft`, and the resolved table."""
-    d = validate(raw.get("design", {}), DESIGN_SCHEMA, source, "design")
+    """The `DesignSpace` of `[design]` for `aircraft`, and the resolved table.
+
+    The parameters are the aircraft's gear's `DESIGN_PARAMETERS`; a key of another gear
+    model's parameters is an error naming it. The resolved table lists, at the top, the
+    default bounds used and, per group, its table with the bounds used (`<base>_bounds_<unit>`).
+    """
+    fields = tuple(type(aircraft.gear).DESIGN_PARAMETERS)
+    model = gear_model(aircraft.gear)
+    extra = tuple(f for f in fields if f not in _ALL_FIELDS)  # a law outside GEAR_MODELS
+    top_schema = dict(DESIGN_SCHEMA, **_top_schema(extra))
+    group_schema = dict(GROUP_SCHEMA, **_group_schema(extra))
+    table = raw.get("design", {})
+    d = validate(table, top_schema, source, "design")
+    for key in table:
+        err = _foreign_key(key, fields, source, "design", model)
+        if err is not None:
+            raise err
+    defaults = {}
+    for f in fields:
+        lo_key, hi_key = bound_keys(f)
+        dlo, dhi = CONFIG_DEFAULT_BOUNDS.get(f, (None, None))
+        lo = d[lo_key] if d[lo_key] is not None else dlo
+        hi = d[hi_key] if d[hi_key] is not None else dhi
+        if lo is None or hi is None:
+            raise ConfigError(f"{where(source, 'design', lo_key if lo is None else hi_key)}: "
+                              f"missing; {f} has no default bounds")  # fmt: skip
+        defaults[lo_key], defaults[hi_key] = lo, hi
     names = aircraft.gear_names
     groups = d["groups"]
     if groups is None:
@@ -140,22 +225,41 @@ def design_from_config(raw: dict, source: str, aircraft):
             from landing_jax._schema import unknown_key_error
 
             raise unknown_key_error(source, "design.group", g, groups)
-        tables[g] = validate(t, GROUP_SCHEMA, source, f"design.group.{g}")
-    kb, cb, free, start = {}, {}, {}, {}
+        section = f"design.group.{g}"
+        tables[g] = validate(t, group_schema, source, section)
+        for key in t:
+            err = _foreign_key(key, fields, source, section, model)
+            if err is not None:
+                raise err
+    own = set(_group_schema(fields))
+    bounds = {f: {} for f in fields}
+    free, start = {}, {}
     resolved_groups = {}
     for g in groups:
-        t = tables.get(g) or validate({}, GROUP_SCHEMA, source, f"design.group.{g}")
-        pick = lambda k: t[k] if t[k] is not None else d[k]  # noqa: E731
-        kb[g] = (pick("stiffness_min_lb_ft"), pick("stiffness_max_lb_ft"))
-        cb[g] = (pick("damping_min_lb_s_ft"), pick("damping_max_lb_s_ft"))
-        for what, (lo, hi) in (("stiffness", kb[g]), ("damping", cb[g])):
+        section = f"design.group.{g}"
+        t = tables.get(g) or validate({}, group_schema, source, section)
+        t = {k: v for k, v in t.items() if k in own}
+        free[g], start[g], used = {}, {}, {}
+        for f in fields:
+            base, unit = split_parameter(f)
+            lo_key, hi_key = bound_keys(f)
+            lo = t[lo_key] if t[lo_key] is not None else defaults[lo_key]
+            hi = t[hi_key] if t[hi_key] is not None else defaults[hi_key]
             if not lo < hi:
-                unit = "lb_ft" if what == "stiffness" else "lb_s_ft"
-                raise ConfigError(f"{where(source, f'design.group.{g}', f'{what}_min_{unit}')}: "
-                                  f"min {lo} must be below max {hi}")  # fmt: skip
-        free[g] = {"stiffness": t["stiffness"] == "free", "damping": t["damping"] == "free"}
-        start[g] = {"stiffness_lb_ft": t["stiffness_lb_ft"], "damping_lb_s_ft": t["damping_lb_s_ft"]}
-        resolved_groups[g] = dict(t, members=list(groups[g]), stiffness_bounds_lb_ft=list(kb[g]),
-                                  damping_bounds_lb_s_ft=list(cb[g]))  # fmt: skip
-    space = design_space(aircraft, dict(groups), kb, cb, free, start)
-    return space, {"groups": {g: list(m) for g, m in groups.items()}, "group": resolved_groups}
+                raise ConfigError(f"{where(source, section, lo_key)}: min {lo} must be below "
+                                  f"max {hi}")  # fmt: skip
+            floor = FLOORS.get(f)
+            if floor is not None and not lo > floor[0]:
+                sec = section if t[lo_key] is not None else "design"
+                raise ConfigError(f"{where(source, sec, lo_key)} = {lo}: must be {floor[1]}")
+            bounds[f][g] = (lo, hi)
+            free[g][f] = t[base] == "free"
+            start[g][f] = t[f]
+            used[f"{base}_bounds_{unit}"] = [lo, hi]
+        resolved_groups[g] = dict(t, members=list(groups[g]), **used)
+    try:
+        space = design_space(aircraft, dict(groups), bounds, free, start)
+    except ValueError as e:
+        raise ConfigError(f"{where(source, 'design')}: {e}") from None
+    resolved = dict(defaults, groups={g: list(m) for g, m in groups.items()}, group=resolved_groups)
+    return space, resolved

@@ -1,36 +1,119 @@
-"""Design variables: gear stiffness and damping per group, bounded, optimised unconstrained.
+"""Design variables: the gear's design parameters per group, bounded, optimised unconstrained.
 
-Gears are gathered into groups (by default the paper's tricycle has two: the main pair, tied,
-and the nose); each group has one stiffness k (lbf/ft) and one damping c (lbf s/ft), each
-`free` (optimised) or `fixed`. A free parameter p in [lo, hi] (lo > 0) is reached from an
-unconstrained u by a log-sigmoid map
+The parameters are those the gear law declares in `DESIGN_PARAMETERS`, in its order:
+[`LinearGear`][] sizes stiffness k (lbf/ft) and damping c (lbf s/ft); [`OleoGear`][] sizes the
+air pre-charge p0 (psia), the air volume V0 (in^3) and the compression orifice diameter d_o
+(in). Gears are gathered into groups (by default the paper's tricycle has two: the main pair,
+tied, and the nose); each group has one value of each parameter, `free` (optimised) or
+`fixed`. A free parameter p in [lo, hi] (lo > 0) is reached from an unconstrained u by a
+log-sigmoid map
 
     log p = log lo + (log hi - log lo) * sigmoid(u),
 
-so every iterate is physical (positive, within its bounds) and steps in u are relative steps
-in p. `DesignSpace` holds the bounds and the tying (structure); `Design` holds u (the leaves
-optax updates).
+the same for every parameter, so every iterate is physical (positive, within its bounds) and
+steps in u are relative steps in p. `DesignSpace` holds the parameter names, bounds and tying
+(structure); `Design` holds u (the leaves optax updates), one (P,) array per parameter.
+
+A parameter is named by its gear field, `<base>_<unit>` (`stiffness_lb_ft`: base `stiffness`,
+unit `lb_ft`; `air_precharge_psi`: base `air_precharge`, unit `psi`); functions that take a
+parameter name accept either the field or the base.
 """
 
 from __future__ import annotations
+
+from collections.abc import Mapping
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jaxtyping import Array, Float
+from jaxtyping import Array, ArrayLike, Float
 
-from landing_jax import Aircraft
+from landing_jax import Aircraft, LinearGear, OleoGear
+from landing_jax._oleo import ATMOSPHERE_PSI
 
-PARAMETERS = ("stiffness", "damping")
-UNITS = {"stiffness": "lb_ft", "damping": "lb_s_ft"}
+GEAR_MODELS: dict[str, type] = {"linear": LinearGear, "oleo": OleoGear}
+"""Config name (`[gear.X] model`) of each gear law that can be sized."""
+
+DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
+    "stiffness_lb_ft": (1e3, 1e7),
+    "damping_lb_s_ft": (1.0, 1e6),
+    "air_precharge_psi": (20.0, 3000.0),  # absolute: must stay above the atmosphere
+    "air_volume_in3": (10.0, 2000.0),
+    "orifice_diameter_in": (0.05, 3.0),
+}
+"""Bounds (lo, hi) of `design_space` when none are given (the `[design]` defaults are in
+`_config.py`)."""
+
+FLOORS: dict[str, tuple[float, str]] = {
+    "air_precharge_psi": (ATMOSPHERE_PSI, "above the atmosphere, 14.696 psia"),
+}
+"""Parameters whose lower bound must exceed a physical floor (value, words)."""
+
+UNIT_LABELS = {"lb_ft": "lbf/ft", "lb_s_ft": "lbf s/ft", "psi": "psia", "in3": "in^3",
+               "in": "in", "in2": "in^2", "ft": "ft", "lb": "lbf"}  # fmt: skip
+_UNIT_TOKENS = ("lb", "ft", "s", "psi", "in", "in2", "in3", "slug")
+
+
+def split_parameter(field: str) -> tuple[str, str]:
+    """(base, unit) of a parameter field: trailing unit words are the unit,
+    `"damping_lb_s_ft"` -> `("damping", "lb_s_ft")`."""
+    words = field.split("_")
+    i = len(words)
+    while i > 1 and words[i - 1] in _UNIT_TOKENS:
+        i -= 1
+    if i == len(words):
+        raise ValueError(f"design parameter {field!r} carries no unit in its name")
+    return "_".join(words[:i]), "_".join(words[i:])
+
+
+def gear_model(gear) -> str:
+    """The config name of a gear law (`"linear"`, `"oleo"`; else the class name)."""
+    for name, cls in GEAR_MODELS.items():
+        if type(gear) is cls:
+            return name
+    return type(gear).__name__
+
+
+def model_of_parameter(name: str) -> str | None:
+    """The gear model one of whose parameters (field or base) is `name`, or None."""
+    for model, cls in GEAR_MODELS.items():
+        for f in cls.DESIGN_PARAMETERS:
+            if name in (f, split_parameter(f)[0]):
+                return model
+    return None
+
+
+def _resolve(name: str, fields: tuple[str, ...], what: str = "design parameter") -> str:
+    """The field of `fields` that `name` (field or base) names; a clear error otherwise."""
+    for f in fields:
+        if name in (f, split_parameter(f)[0]):
+            return f
+    other = model_of_parameter(name)
+    hint = f" (a parameter of {other} gear)" if other else ""
+    raise ValueError(f"unknown {what} {name!r}{hint}; this gear's are {', '.join(fields)}")
 
 
 class Design(eqx.Module):
-    """Unconstrained design u, one entry per group (shape (P,)) for each parameter."""
+    """Unconstrained design u: one (P,) array (P = groups) per parameter, in the space's order.
 
-    stiffness_u: Float[Array, " P"]
-    damping_u: Float[Array, " P"]
+    `Design({"stiffness_lb_ft": u_k, "damping_lb_s_ft": u_c})`; `design["stiffness"]` or
+    `design["stiffness_lb_ft"]` reads one. The leaves are the u arrays in `names` order.
+    """
+
+    u: tuple[Array, ...]
+    names: tuple[str, ...] = eqx.field(static=True)
+
+    def __init__(self, u: Mapping[str, ArrayLike]):
+        self.names = tuple(u)
+        self.u = tuple(jnp.asarray(v) for v in u.values())
+
+    def __getitem__(self, name: str) -> Array:
+        return self.u[self.names.index(_resolve(name, self.names))]
+
+    def as_mapping(self) -> dict[str, Array]:
+        """field -> u."""
+        return dict(zip(self.names, self.u))
 
 
 def _logit(x):
@@ -38,31 +121,39 @@ def _logit(x):
 
 
 class DesignSpace(eqx.Module):
-    """Groups, bounds and free/fixed flags of the gear design.
+    """Parameters, groups, bounds and free/fixed flags of the gear design.
 
-    **Fields:** `group_names` (static, P names), `gear_group` (static, the group index of each
-    of the aircraft's G gears), `stiffness_lb_ft_bounds` / `damping_lb_s_ft_bounds` (P, 2) of
-    (lo, hi), `stiffness_free` / `damping_free` (P,) bool, and `start` values (P,) used for
-    fixed parameters and as the starting point of free ones.
+    **Fields:** `parameters` (static, the gear fields sized, in the gear's `DESIGN_PARAMETERS`
+    order), `group_names` (static, P names), `gear_group` (static, the group index of each of
+    the aircraft's G gears), and per parameter (tuples in `parameters` order): `bounds` (P, 2)
+    of (lo, hi), `free` (P,) bool, and `start` (P,) values used for fixed parameters and as the
+    starting point of free ones.
     """
 
-    stiffness_bounds_lb_ft: Float[Array, "P 2"]
-    damping_bounds_lb_s_ft: Float[Array, "P 2"]
-    stiffness_free: Array
-    damping_free: Array
-    stiffness_start_lb_ft: Float[Array, " P"]
-    damping_start_lb_s_ft: Float[Array, " P"]
+    bounds: tuple[Float[Array, "P 2"], ...]
+    free: tuple[Array, ...]
+    start: tuple[Float[Array, " P"], ...]
+    parameters: tuple[str, ...] = eqx.field(static=True)
     group_names: tuple[str, ...] = eqx.field(static=True)
     gear_group: tuple[int, ...] = eqx.field(static=True)
 
     def __check_init__(self):
         p = len(self.group_names)
-        for name in ("stiffness_bounds_lb_ft", "damping_bounds_lb_s_ft"):
-            b = np.asarray(getattr(self, name))
+        n = len(self.parameters)
+        if not (len(self.bounds) == len(self.free) == len(self.start) == n):
+            raise ValueError(f"DesignSpace: bounds, free and start need one entry per parameter "
+                             f"{self.parameters}")  # fmt: skip
+        for name, b in zip(self.parameters, self.bounds):
+            b = np.asarray(b)
             if b.shape != (p, 2):
-                raise ValueError(f"DesignSpace.{name} has shape {b.shape}; expected ({p}, 2)")
+                raise ValueError(f"DesignSpace bounds of {name} have shape {b.shape}; "
+                                 f"expected ({p}, 2)")  # fmt: skip
             if not (np.all(b[:, 0] > 0) and np.all(b[:, 1] > b[:, 0])):
-                raise ValueError(f"DesignSpace.{name}: need 0 < lo < hi, got {b.tolist()}")
+                raise ValueError(f"DesignSpace bounds of {name}: need 0 < lo < hi, got {b.tolist()}")
+            floor = FLOORS.get(name)
+            if floor is not None and not np.all(b[:, 0] > floor[0]):
+                raise ValueError(f"DesignSpace bounds of {name}: the lower bound must be "
+                                 f"{floor[1]}, got {b[:, 0].tolist()}")  # fmt: skip
         if any(not 0 <= g < p for g in self.gear_group):
             raise ValueError(f"DesignSpace.gear_group {self.gear_group} out of range for {p} groups")
 
@@ -70,70 +161,92 @@ class DesignSpace(eqx.Module):
     def n_groups(self) -> int:
         return len(self.group_names)
 
-    def _bounds(self, which):
-        b = self.stiffness_bounds_lb_ft if which == "stiffness" else self.damping_bounds_lb_s_ft
-        return jnp.log(b[:, 0]), jnp.log(b[:, 1])
+    def index(self, name: str) -> int:
+        """Position of a parameter (field or base) in `parameters`."""
+        return self.parameters.index(_resolve(name, self.parameters))
+
+    def bounds_of(self, name: str) -> Float[Array, "P 2"]:
+        return self.bounds[self.index(name)]
+
+    def free_of(self, name: str) -> Array:
+        return self.free[self.index(name)]
+
+    def start_of(self, name: str) -> Float[Array, " P"]:
+        return self.start[self.index(name)]
+
+    def design(self, u: Mapping[str, ArrayLike]) -> Design:
+        """A `Design` of u given per parameter (field or base names, every parameter once)."""
+        given = {self.parameters[self.index(k)]: v for k, v in u.items()}
+        missing = [p for p in self.parameters if p not in given]
+        if missing or len(given) != len(u):
+            raise ValueError(f"design u: need each of {self.parameters} once, got {list(u)}")
+        return Design({p: given[p] for p in self.parameters})
 
     def init(self) -> Design:
         """u of the start values (clipped a hair inside the bounds)."""
         out = {}
-        for which, start in (
-            ("stiffness", self.stiffness_start_lb_ft),
-            ("damping", self.damping_start_lb_s_ft),
-        ):
-            b = np.asarray(
-                self.stiffness_bounds_lb_ft if which == "stiffness" else self.damping_bounds_lb_s_ft
-            )
+        for name, b, start in zip(self.parameters, self.bounds, self.start):
+            b = np.asarray(b)
             lo, hi = np.log(b[:, 0]), np.log(b[:, 1])
             start = np.clip(np.asarray(start, float), b[:, 0], b[:, 1])  # fixed: u unused
             s = (np.log(start) - lo) / (hi - lo)
-            out[which] = jnp.asarray(_logit(np.clip(s, 1e-6, 1 - 1e-6)))
-        return Design(out["stiffness"], out["damping"])
+            out[name] = jnp.asarray(_logit(np.clip(s, 1e-6, 1 - 1e-6)))
+        return Design(out)
 
-    def group_values(self, design: Design) -> tuple[Float[Array, " P"], Float[Array, " P"]]:
-        """(k, c) per group in lbf/ft and lbf s/ft; fixed entries are their start values."""
-        vals = []
-        for which, u, free, start in (
-            ("stiffness", design.stiffness_u, self.stiffness_free, self.stiffness_start_lb_ft),
-            ("damping", design.damping_u, self.damping_free, self.damping_start_lb_s_ft),
-        ):
-            lo, hi = self._bounds(which)
+    def _check(self, design: Design):
+        if design.names != self.parameters:
+            raise ValueError(f"design has parameters {design.names}; the space has "
+                             f"{self.parameters}")  # fmt: skip
+
+    def group_values(self, design: Design) -> dict[str, Float[Array, " P"]]:
+        """Parameter field -> values per group (P,) in the field's unit; fixed entries are
+        their start values."""
+        self._check(design)
+        vals = {}
+        for name, u, b, free, start in zip(self.parameters, design.u, self.bounds, self.free,
+                                           self.start):  # fmt: skip
+            lo, hi = jnp.log(b[:, 0]), jnp.log(b[:, 1])
             p = jnp.exp(lo + (hi - lo) * jax.nn.sigmoid(u))
-            vals.append(jnp.where(free, p, start))
-        return vals[0], vals[1]
+            vals[name] = jnp.where(free, p, start)
+        return vals
 
-    def gear_values(self, design: Design) -> tuple[Float[Array, " G"], Float[Array, " G"]]:
-        """(k, c) per gear (G,), groups broadcast to their member gears."""
-        k, c = self.group_values(design)
+    def gear_values(self, design: Design) -> dict[str, Float[Array, " G"]]:
+        """Parameter field -> values per gear (G,), groups broadcast to their member gears."""
         idx = np.asarray(self.gear_group)
-        return k[idx], c[idx]
+        return {k: v[idx] for k, v in self.group_values(design).items()}
 
     def apply(self, aircraft: Aircraft, design: Design) -> Aircraft:
-        """The aircraft with its gear stiffness and damping set from `design`."""
+        """The aircraft with its gear's design parameters set from `design`."""
         if aircraft.n_gears != len(self.gear_group):
             raise ValueError(
                 f"design has {len(self.gear_group)} gears, aircraft has {aircraft.n_gears}"
             )
-        k, c = self.gear_values(design)
+        have = type(aircraft.gear).DESIGN_PARAMETERS
+        if any(p not in have for p in self.parameters):
+            raise ValueError(f"design of {self.parameters}; the aircraft's "
+                             f"{gear_model(aircraft.gear)} gear has {have}")  # fmt: skip
+        vals = self.gear_values(design)
         return eqx.tree_at(
-            lambda a: (a.gear.stiffness_lb_ft, a.gear.damping_lb_s_ft), aircraft, (k, c)
+            lambda a: tuple(getattr(a.gear, p) for p in self.parameters),
+            aircraft,
+            tuple(vals[p] for p in self.parameters),
         )
 
     def as_dict(self, design: Design) -> dict:
         """Per-group values with units, bounds and flags (for design.json)."""
-        k, c = (np.asarray(v) for v in self.group_values(design))
+        vals = {k: np.asarray(v) for k, v in self.group_values(design).items()}
         groups = {}
-        for i, name in enumerate(self.group_names):
+        for i, gname in enumerate(self.group_names):
             members = [j for j, g in enumerate(self.gear_group) if g == i]
-            groups[name] = {
-                "gear_indices": members,
-                "stiffness_lb_ft": float(k[i]),
-                "damping_lb_s_ft": float(c[i]),
-                "stiffness": "free" if bool(np.asarray(self.stiffness_free)[i]) else "fixed",
-                "damping": "free" if bool(np.asarray(self.damping_free)[i]) else "fixed",
-                "stiffness_bounds_lb_ft": np.asarray(self.stiffness_bounds_lb_ft)[i].tolist(),
-                "damping_bounds_lb_s_ft": np.asarray(self.damping_bounds_lb_s_ft)[i].tolist(),
-            }
+            entry: dict = {"gear_indices": members}
+            for p in self.parameters:
+                entry[p] = float(vals[p][i])
+            for p, free in zip(self.parameters, self.free):
+                entry[split_parameter(p)[0]] = "free" if bool(np.asarray(free)[i]) else "fixed"
+            for p, b in zip(self.parameters, self.bounds):
+                base, unit = split_parameter(p)
+                entry[f"{base}_bounds_{unit}"] = np.asarray(b)[i].tolist()
+            groups[gname] = entry
         return groups
 
 
@@ -148,19 +261,22 @@ def default_groups(gear_names) -> dict[str, list[str]]:
 def design_space(
     aircraft: Aircraft,
     groups: dict[str, list[str]] | None = None,
-    stiffness_bounds_lb_ft: dict | tuple = (1e3, 1e7),
-    damping_bounds_lb_s_ft: dict | tuple = (1.0, 1e6),
+    bounds: dict | None = None,
     free: dict | None = None,
     start: dict | None = None,
 ) -> DesignSpace:
-    """Build a [`DesignSpace`][] for `aircraft`.
+    """Build a [`DesignSpace`][] for `aircraft`, over its gear's `DESIGN_PARAMETERS`.
 
-    **Arguments:** `groups` (name -> gear names; default [`default_groups`][]), bounds either
-    one (lo, hi) pair or a dict group -> pair, `free` a dict group -> {"stiffness": bool,
-    "damping": bool} (default all free), `start` a dict group -> {"stiffness_lb_ft": v,
-    "damping_lb_s_ft": v} (default: the aircraft's values, the mean over the group's gears,
-    clipped into the bounds).
+    **Arguments:** `groups` (name -> gear names; default [`default_groups`][]); `bounds` a dict
+    parameter -> one (lo, hi) pair or a dict group -> pair (parameters left out get
+    `DEFAULT_BOUNDS`); `free` a dict group -> {parameter: bool} (default all free); `start` a
+    dict group -> {parameter: value} (default: the aircraft's values, the mean over the group's
+    gears; a free one is clipped into its bounds, a fixed one is kept exactly). Parameters are
+    named by field (`"stiffness_lb_ft"`) or base (`"stiffness"`).
     """
+    params = tuple(type(aircraft.gear).DESIGN_PARAMETERS)
+    if not params:
+        raise ValueError(f"{type(aircraft.gear).__name__} declares no DESIGN_PARAMETERS")
     names = aircraft.gear_names
     groups = default_groups(names) if groups is None else groups
     gear_group = [-1] * len(names)
@@ -180,32 +296,51 @@ def design_space(
             return np.asarray([spec[g] for g in gnames], float)
         return np.tile(np.asarray(spec, float), (len(gnames), 1))
 
-    kb, cb = per_group(stiffness_bounds_lb_ft), per_group(damping_bounds_lb_s_ft)
-    free = free or {}
-    start = start or {}
-    k0 = np.asarray(aircraft.gear.stiffness_lb_ft, float)
-    c0 = np.asarray(aircraft.gear.damping_lb_s_ft, float)
-    ks, cs, kf, cf = [], [], [], []
-    for gi, g in enumerate(gnames):
-        members = [j for j, x in enumerate(gear_group) if x == gi]
-        s = start.get(g, {})
-        kv = s.get("stiffness_lb_ft")
-        cv = s.get("damping_lb_s_ft")
-        kv = float(np.mean(k0[members])) if kv is None else float(kv)
-        cv = float(np.mean(c0[members])) if cv is None else float(cv)
-        f = free.get(g, {})
-        kf.append(bool(f.get("stiffness", True)))
-        cf.append(bool(f.get("damping", True)))
-        # a free parameter starts inside its bounds; a fixed one keeps its value exactly
-        ks.append(float(np.clip(kv, kb[gi, 0], kb[gi, 1])) if kf[-1] else kv)
-        cs.append(float(np.clip(cv, cb[gi, 0], cb[gi, 1])) if cf[-1] else cv)
+    given = {_resolve(k, params): v for k, v in (bounds or {}).items()}
+    for p in params:
+        if p not in given and p not in DEFAULT_BOUNDS:
+            raise ValueError(f"design parameter {p!r} has no default bounds; give bounds")
+    bnd = [per_group(given.get(p, DEFAULT_BOUNDS.get(p))) for p in params]
+    free_in = {g: {_resolve(k, params): bool(v) for k, v in f.items()}
+               for g, f in (free or {}).items()}  # fmt: skip
+    start_in = {g: {_resolve(k, params): v for k, v in s.items()}
+                for g, s in (start or {}).items()}  # fmt: skip
+    for what, table in (("free", free_in), ("start", start_in)):
+        for g in table:
+            if g not in gnames:
+                raise ValueError(f"design {what}: no group {g!r}; groups are {', '.join(gnames)}")
+    starts, frees = [], []
+    for p, b in zip(params, bnd):
+        now = np.asarray(getattr(aircraft.gear, p), float)
+        ss, ff = [], []
+        for gi, g in enumerate(gnames):
+            members = [j for j, x in enumerate(gear_group) if x == gi]
+            v = start_in.get(g, {}).get(p)
+            v = float(np.mean(now[members])) if v is None else float(v)
+            ff.append(free_in.get(g, {}).get(p, True))
+            # a free parameter starts inside its bounds; a fixed one keeps its value exactly
+            ss.append(float(np.clip(v, b[gi, 0], b[gi, 1])) if ff[-1] else v)
+        starts.append(jnp.asarray(ss))
+        frees.append(jnp.asarray(ff))
+    _check_pin(aircraft, params, bnd, gear_group)
     return DesignSpace(
-        stiffness_bounds_lb_ft=jnp.asarray(kb),
-        damping_bounds_lb_s_ft=jnp.asarray(cb),
-        stiffness_free=jnp.asarray(kf),
-        damping_free=jnp.asarray(cf),
-        stiffness_start_lb_ft=jnp.asarray(ks),
-        damping_start_lb_s_ft=jnp.asarray(cs),
+        bounds=tuple(jnp.asarray(b) for b in bnd),
+        free=tuple(frees),
+        start=tuple(starts),
+        parameters=params,
         group_names=gnames,
         gear_group=tuple(gear_group),
     )
+
+
+def _check_pin(aircraft, params, bnd, gear_group):
+    """An oleo's orifice must stay wider than its metering pin over the whole bound."""
+    gear = aircraft.gear
+    if "orifice_diameter_in" not in params or getattr(gear, "pin_diameter_in", None) is None:
+        return
+    pin = np.max(np.asarray(gear.pin_diameter_in), axis=-1)  # (G,)
+    lo = bnd[params.index("orifice_diameter_in")][np.asarray(gear_group), 0]
+    bad = [n for n, p, l in zip(aircraft.gear_names, pin, lo) if not l > p]
+    if bad:
+        raise ValueError(f"orifice_diameter_in lower bound must exceed the metering pin's "
+                         f"largest diameter for gears {bad}")  # fmt: skip

@@ -11,9 +11,12 @@ peak, so eta <= 1. `eta_available` uses the available stroke `stroke_ft` instead
 A gear's efficiency is reported in its design case: the case of the batch where its peak load is
 largest.
 
+For an oleo-pneumatic gear (two masses) the efficiency is the strut's: F_i is the strut force
+on the airframe and delta_i the strut stroke (`efficiencies(..., two_mass=True)`).
+
 The best a linear spring-damper can do, for a mass dropped at sink speed v onto it (lift =
 weight), follows from the one-DOF solution (see `linear_drop_optimum`): eta* = 0.9604 at damping
-ratio zeta* = 0.4040.
+ratio zeta* = 0.4040. It is reported for linear gear only.
 """
 
 from __future__ import annotations
@@ -80,13 +83,17 @@ def batch_peaks(aircraft, cases: CaseBatch, settings: SolverSettings, chunk_size
     }
 
 
-def efficiencies(traj, stroke_ft) -> dict:
+def efficiencies(traj, stroke_ft, two_mass: bool = False) -> dict:
     """eta (used stroke) and eta_available per (case, gear) of a batch of trajectories, and E.
 
     E_i by the trapezoidal rule on the output grid up to the sample of maximum stroke.
+    Single-mass (linear) gear: F is the deck's force and F_peak its exact peak. Two-mass
+    (`two_mass`, oleo) gear: the strut's, F = `strut_force_lb` (the force on the airframe) over
+    the strut stroke `stroke_ft`, F_peak its largest value on the output grid (a hair below
+    the continuous peak); the tyre's deflection is not part of the stroke.
     """
     t = np.asarray(traj.time_s)  # (K, n)
-    f = np.asarray(traj.force_lb)  # (K, n, G)
+    f = np.asarray(traj.strut_force_lb if two_mass else traj.force_lb)  # (K, n, G)
     d = np.asarray(traj.stroke_ft)
     v = np.asarray(traj.stroke_rate_ft_s)
     power = f * v
@@ -96,7 +103,7 @@ def efficiencies(traj, stroke_ft) -> dict:
     n = seg.shape[1]
     mask = np.arange(n)[None, :, None] < imax[:, None, :]
     energy = np.sum(np.where(mask, seg, 0.0), axis=1)
-    fpk = np.asarray(traj.loads.peak_force_lb)
+    fpk = np.max(f, axis=1) if two_mass else np.asarray(traj.loads.peak_force_lb)
     dmax = np.asarray(traj.loads.peak_stroke_ft)
     with np.errstate(divide="ignore", invalid="ignore"):
         eta = energy / (fpk * dmax)

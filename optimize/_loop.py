@@ -37,7 +37,7 @@ from landing_jax._io import write_atomic
 
 from . import _constraints, _objective
 from ._constraints import ConstraintSpec
-from ._design import Design, DesignSpace
+from ._design import Design, DesignSpace, split_parameter
 from ._objective import ObjectiveSpec
 
 OPTIMIZERS = ("adam", "adamw", "sgd", "rmsprop", "adabelief")
@@ -162,7 +162,6 @@ def evaluate_terms(problem: Problem, design: Design) -> dict:
         loads, problem.stroke_ft, problem.constraints, aircraft.weight_lb,
         problem.sink_ref_ft_s, traj,
     )  # fmt: skip
-    k, c = problem.space.group_values(design)
     return dict(
         objective=_objective.objective(loads, ref, problem.objective),
         exact_objective=_objective.exact_objective(loads, ref, problem.objective),
@@ -170,8 +169,7 @@ def evaluate_terms(problem: Problem, design: Design) -> dict:
         violation=_constraints.worst_violation(cons),
         worst_peak_force_lb=jnp.max(loads.peak_force_lb, axis=0),
         max_stroke_ft=jnp.max(loads.peak_stroke_ft, axis=0),
-        stiffness_lb_ft=k,
-        damping_lb_s_ft=c,
+        **problem.space.group_values(design),  # each design parameter per group
     )
 
 
@@ -224,7 +222,7 @@ def step(problem: Problem, loop: LoopSpec, state: OptState) -> tuple[OptState, d
     report["lagrangian"] = value
     report["grad_norm"] = optax.tree.norm(grad)
     report["penalty"] = state.penalty
-    report["u"] = {"stiffness": state.design.stiffness_u, "damping": state.design.damping_u}
+    report["u"] = {split_parameter(p)[0]: u for p, u in zip(state.design.names, state.design.u)}
     new = OptState(design, opt_state, mult, mu, state.step + 1)
     return new, report
 
@@ -357,5 +355,7 @@ def run(
         save_checkpoint(checkpoint_path, state, history, fingerprint)
     best, feasible = _best(history, loop.constraint_tol)
     row = history[best]
-    best_design = Design(jnp.asarray(row["u_stiffness"]), jnp.asarray(row["u_damping"]))
+    best_design = problem.space.design(
+        {p: jnp.asarray(row[f"u_{split_parameter(p)[0]}"]) for p in problem.space.parameters}
+    )
     return Result(best_design, best, feasible, converged, len(history), history, state)

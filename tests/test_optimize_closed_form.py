@@ -95,7 +95,7 @@ def test_optimizer_reaches_closed_form_optimum(truth):
         gear=lj.LinearGear(jnp.asarray([3e5]), jnp.asarray([3000.0])), gear_names=("gear",),
     )  # fmt: skip
     cases = lj.CaseBatch.stack([(lj.Touchdown(SINK_FT_S), lj.Deck.still())])
-    space = opt.design_space(ac, stiffness_bounds_lb_ft=(1e4, 1e7), damping_bounds_lb_s_ft=(10.0, 1e6))
+    space = opt.design_space(ac, bounds={"stiffness_lb_ft": (1e4, 1e7), "damping_lb_s_ft": (10.0, 1e6)})
     problem = opt.Problem(
         ac, space, cases, reference_lb=jnp.asarray([WEIGHT_LB]), stroke_ft=jnp.asarray([STROKE_FT]),
         sink_ref_ft_s=jnp.asarray(SINK_FT_S), settings=lj.SolverSettings(duration_s=0.3),
@@ -106,7 +106,8 @@ def test_optimizer_reaches_closed_form_optimum(truth):
                         checkpoint_every=0)  # fmt: skip
     res = opt.run(problem, loop, progress=False)
     assert res.feasible
-    k, c = (float(v[0]) for v in space.group_values(res.design))
+    v = space.group_values(res.design)
+    k, c = float(v["stiffness_lb_ft"][0]), float(v["damping_lb_s_ft"][0])
     zeta = c / (2 * math.sqrt(k * truth["m"]))
     row = res.history[res.best_step]
     # the start is far off: zeta 0.155, 25% over the optimal peak force, stroke violated

@@ -94,10 +94,13 @@ def test_history_is_consistent(built, uninterrupted):
         # exact objective = hard worst case of the normalised peaks
         assert row["exact_objective"] == pytest.approx(max(np.asarray(row["worst_peak_force_lb"]) / ref))
         assert row["violation_stroke"] == pytest.approx(max(np.asarray(row["max_stroke_ft"]) / s - 1))
-        # smooth worst case bounds: max - T_p/2 <= J <= max + T log(N G), T_p the relative
-        # smooth_peak_temperature (1e-3): each smooth peak is within [-T_p/2, +O(T_p^2)] of its peak
+        # smooth worst case bounds: max - T_p <= J <= max + T log(N G), T_p the relative
+        # smooth_peak_temperature (1e-3): each smooth peak is within [-T_p/2, +O(T_p^2)] of its
+        # peak at an interior maximum, and was measured at -0.98 T_p where the peak is on the
+        # damper's force jump at touchdown (step 4 here: c v at first contact, ramped over the
+        # contact width within ~5e-5 s)
         t = problem.objective.temperature
-        lo = row["exact_objective"] * (1 - 0.5e-3) - 1e-3
+        lo = row["exact_objective"] * (1 - 1e-3) - 1e-3
         assert lo <= row["objective"] <= row["exact_objective"] + t * np.log(12) + 1e-3
     # the design moved, within its bounds, main pair tied
     k0, k5 = np.asarray(res.history[0]["stiffness_lb_ft"]), np.asarray(res.history[-1]["stiffness_lb_ft"])
@@ -160,10 +163,32 @@ def test_command_line(built, uninterrupted, tmp_path):
         res.history[0]["worst_peak_force_lb"], rtol=1e-5,  # solver rtol 1e-6: jit vs grad graphs
     )  # fmt: skip
     d = json.loads((out / "design.json").read_text())
-    assert d["units"]["stiffness"] == "lbf/ft"
+    assert d["units"]["stiffness"] == "lbf/ft" and d["units"]["damping"] == "lbf s/ft"
+    assert d["gear_model"] == "linear"
     assert d["gears"]["left_main"]["stiffness_lb_ft"] == d["gears"]["right_main"]["stiffness_lb_ft"]
+    assert d["gears"]["nose"]["baseline_damping_lb_s_ft"] == 1500.0  # the config's gear
+    assert d["groups"]["main"]["stiffness_bounds_lb_ft"] == [1e4, 1e7]  # [design] defaults
+    assert d["groups"]["nose"]["damping_bounds_lb_s_ft"] == [10.0, 1e6]
+    # zeta = c / (2 sqrt(k m)), m the gear's static-load (here: allowable) share of the mass
+    lm = d["gears"]["left_main"]
+    zeta = lm["damping_lb_s_ft"] / (2 * np.sqrt(lm["stiffness_lb_ft"] * 1e5 / 32.174))
+    assert lm["damping_ratio_vs_static_mass"] == pytest.approx(zeta, rel=1e-12)
+    # metrics.json: each gear's design, baseline and optimized, the linear drop optimum
+    assert m["design"]["gear_model"] == "linear"
+    assert m["design"]["parameters"] == ["stiffness_lb_ft", "damping_lb_s_ft"]
+    assert m["design"]["optimized"]["nose"]["stiffness_lb_ft"] == d["gears"]["nose"]["stiffness_lb_ft"]
+    assert m["design"]["baseline"]["left_main"] == {"stiffness_lb_ft": 300_000.0, "damping_lb_s_ft": 3000.0}
+    assert m["linear_spring_damper_optimum"]["damping_ratio"] == pytest.approx(0.40397, abs=2e-5)
     rows = (out / "history.csv").read_text().splitlines()
     assert len(rows) == 1 + 6 and "exact_objective" in rows[0]
+    header = rows[0].split(",")
+    for col in ("main_stiffness_lb_ft", "nose_damping_lb_s_ft", "worst_peak_force_lb_left_main"):
+        assert col in header, col
+    assert not any(c.startswith("u_") for c in header)
+    # the resolved config lists the default bounds used
+    r = json.loads((out / "resolved.json").read_text())["design"]
+    assert (r["stiffness_min_lb_ft"], r["stiffness_max_lb_ft"]) == (1e4, 1e7)
+    assert (r["damping_min_lb_s_ft"], r["damping_max_lb_s_ft"]) == (10.0, 1e6)
 
 
 @pytest.mark.parametrize(
@@ -172,6 +197,8 @@ def test_command_line(built, uninterrupted, tmp_path):
         (("optimize", "learning_rat", 0.1), "learning_rat"),
         (("optimize", "objective", "worst"), "objective"),
         (("design", "stiffnes_min_lb_ft", 1.0), "stiffnes_min_lb_ft"),
+        (("design", "orifice_diameter_min_in", 0.1),
+         r"\[design\] orifice_diameter_min_in: a key of oleo gear; this aircraft's gear is linear"),
     ],
 )
 def test_config_errors_name_the_key(edit, words):

@@ -25,32 +25,43 @@ def _loads(peak, smooth=None, stroke=None, nz=None):
 
 def test_design_bounds_tying_and_fixed(kolar):
     space = opt.design_space(
-        kolar, stiffness_bounds_lb_ft=(2e4, 1e6), damping_bounds_lb_s_ft={"main": (100.0, 1e5),
-        "nose": (50.0, 5e4)}, free={"nose": {"damping": False}},
+        kolar, bounds={"stiffness_lb_ft": (2e4, 1e6), "damping": {"main": (100.0, 1e5),
+        "nose": (50.0, 5e4)}}, free={"nose": {"damping": False}},
         start={"nose": {"damping_lb_s_ft": 0.0}},
     )  # fmt: skip
+    assert space.parameters == ("stiffness_lb_ft", "damping_lb_s_ft")  # LinearGear's order
     assert space.group_names == ("main", "nose") and space.gear_group == (0, 0, 1)
+    np.testing.assert_array_equal(space.bounds_of("damping"), [[100.0, 1e5], [50.0, 5e4]])
     d0 = space.init()
-    k, c = space.group_values(d0)
+    assert d0.names == space.parameters
+    v = space.group_values(d0)
+    k, c = v["stiffness_lb_ft"], v["damping_lb_s_ft"]
     np.testing.assert_allclose(k, [3e5, 3e5], rtol=1e-12)  # the aircraft's values
     assert float(c[1]) == 0.0  # fixed: kept exactly, even outside the bounds
     assert float(c[0]) == pytest.approx(100.0, rel=1e-5)  # free: 0 clipped into [100, 1e5]
     for u in (-50.0, 50.0):  # any unconstrained iterate is physical
-        d = opt.Design(jnp.full(2, u), jnp.full(2, u))
-        k, c = space.group_values(d)
-        assert np.all((np.asarray(k) >= 2e4 * (1 - 1e-12)) & (np.asarray(k) <= 1e6 * (1 + 1e-12)))
+        d = space.design({"stiffness": jnp.full(2, u), "damping": jnp.full(2, u)})
+        v = space.group_values(d)
+        k, c = np.asarray(v["stiffness_lb_ft"]), v["damping_lb_s_ft"]
+        assert np.all((k >= 2e4 * (1 - 1e-12)) & (k <= 1e6 * (1 + 1e-12)))
         assert 100.0 * (1 - 1e-12) <= float(c[0]) <= 1e5 * (1 + 1e-12) and float(c[1]) == 0.0
-    ac = space.apply(kolar, opt.Design(jnp.asarray([0.3, -0.2]), jnp.asarray([0.1, 0.0])))
+    design = opt.Design({"stiffness_lb_ft": jnp.asarray([0.3, -0.2]),
+                         "damping_lb_s_ft": jnp.asarray([0.1, 0.0])})  # fmt: skip
+    ac = space.apply(kolar, design)
     kg = np.asarray(ac.gear.stiffness_lb_ft)
     assert kg[0] == kg[1] != kg[2]  # the main pair tied
+    np.testing.assert_array_equal(kg, np.asarray(space.gear_values(design)["stiffness_lb_ft"]))
     # the map is log-sigmoid: d log k / du = (log hi - log lo) s (1 - s)
-    f = lambda u: jnp.log(space.group_values(opt.Design(u, jnp.zeros(2)))[0][0])  # noqa: E731
+    f = lambda u: jnp.log(space.group_values(space.design({"stiffness": u, "damping": jnp.zeros(2)}))["stiffness_lb_ft"][0])  # noqa: E731
     u0 = jnp.asarray([0.3, 0.0])
     s = jax.nn.sigmoid(0.3)
     assert float(jax.grad(f)(u0)[0]) == pytest.approx(np.log(1e6 / 2e4) * s * (1 - s), rel=1e-12)
     # a fixed parameter gets no gradient
-    g = jax.grad(lambda dc: jnp.sum(space.group_values(opt.Design(u0, dc))[1]))(jnp.zeros(2))
+    g = jax.grad(lambda dc: jnp.sum(space.group_values(space.design({"stiffness": u0, "damping": dc}))["damping_lb_s_ft"]))(jnp.zeros(2))
     assert float(g[1]) == 0.0 and float(g[0]) > 0
+    # parameters of another gear law are refused by name
+    with pytest.raises(ValueError, match=r"air_precharge_psi.*a parameter of oleo gear"):
+        opt.design_space(kolar, bounds={"air_precharge_psi": (20.0, 300.0)})
 
 
 def test_static_load_share(kolar):
