@@ -248,11 +248,13 @@ def run_optimize(raw: dict, source: str, out_dir, resume: bool = False, progress
     gears = {}
     for i, n in enumerate(names):
         entry = {p: float(getattr(optimized.gear, p)[i]) for p in space.parameters}
-        entry.update({f"baseline_{p}": float(getattr(baseline.gear, p)[i]) for p in space.parameters})
+        entry.update({f"baseline_{p}": float(getattr(baseline.gear, p)[i])
+                      for p in space.parameters})  # fmt: skip
         entry["stroke_ft"] = float(problem.stroke_ft[i])
         entry["reference_load_lb"] = float(problem.reference_lb[i])
         if model == "linear":
-            k, c = float(optimized.gear.stiffness_lb_ft[i]), float(optimized.gear.damping_lb_s_ft[i])
+            k = float(optimized.gear.stiffness_lb_ft[i])
+            c = float(optimized.gear.damping_lb_s_ft[i])
             ref = float(problem.reference_lb[i])
             entry["damping_ratio_vs_static_mass"] = float(c / (2 * np.sqrt(k * ref / 32.174)))
         gears[n] = entry

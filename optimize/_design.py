@@ -149,7 +149,8 @@ class DesignSpace(eqx.Module):
                 raise ValueError(f"DesignSpace bounds of {name} have shape {b.shape}; "
                                  f"expected ({p}, 2)")  # fmt: skip
             if not (np.all(b[:, 0] > 0) and np.all(b[:, 1] > b[:, 0])):
-                raise ValueError(f"DesignSpace bounds of {name}: need 0 < lo < hi, got {b.tolist()}")
+                raise ValueError(f"DesignSpace bounds of {name}: need 0 < lo < hi, got "
+                                 f"{b.tolist()}")  # fmt: skip
             floor = FLOORS.get(name)
             if floor is not None and not np.all(b[:, 0] > floor[0]):
                 raise ValueError(f"DesignSpace bounds of {name}: the lower bound must be "

@@ -196,3 +196,84 @@ def test_oleo_design_config_keys(oleo):
     with pytest.raises(ConfigError, match=r"\[design.group.main\] air_volume_min_in3: min 600.0 must be below max 500.0"):
         opt.design_from_config({"design": {"air_volume_max_in3": 500.0, "group": {"main": {"air_volume_min_in3": 600.0}}}},
                                "oleo.toml", oleo)  # fmt: skip
+
+
+CONFIG = """
+kind = "optimize"
+seed = 3
+[aircraft]
+preset = "kolar2003_oleo"
+[cases]
+count = 2
+generator = "latin_hypercube"
+[cases.ranges]
+sink_rate_ft_s = [8.0, 10.0]
+pitch_deg = [2.0, 4.0]
+[solver]
+duration_s = 0.2
+max_steps = 2048
+rtol = 1e-6
+atol = 1e-8
+[design]
+air_precharge_min_psi = 50.0
+[design.group.nose]
+orifice_diameter = "fixed"
+[optimize]
+max_iter = 3
+checkpoint_every = 1
+learning_rate = 0.1
+heldout_seed = 4
+heldout_count = 2
+eval_samples = 101
+"""
+
+
+def test_oleo_optimize_run_outputs_and_resume(tmp_path):
+    """run_optimize on an oleo config (2 cases, 3 steps): design.json, metrics.json and
+    history.csv name the oleo parameters per gear and group, with the config's bounds; a run
+    interrupted after its step-2 checkpoint and resumed writes the same bytes as the
+    uninterrupted one (the design rebuilt from the history's `u_<base>`)."""
+    import json
+    import tomllib
+
+    from optimize import _cli
+
+    raw = tomllib.loads(CONFIG)
+    m = _cli.run_optimize(raw, "oleo_tiny.toml", tmp_path / "a", progress=False)
+
+    def interrupt(i, row):
+        if i == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        _cli.run_optimize(raw, "oleo_tiny.toml", tmp_path / "b", progress=False, _callback=interrupt)
+    _cli.run_optimize(raw, "oleo_tiny.toml", tmp_path / "b", resume=True, progress=False)
+    for f in ("design.json", "metrics.json", "history.csv"):
+        assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
+    d = json.loads((tmp_path / "a" / "design.json").read_text())
+    assert d["gear_model"] == "oleo"
+    assert d["units"] == {"air_precharge": "psia", "air_volume": "in^3", "orifice_diameter": "in",
+                          "stroke": "ft", "load": "lbf"}  # fmt: skip
+    lm, nose = d["gears"]["left_main"], d["gears"]["nose"]
+    assert "damping_ratio_vs_static_mass" not in lm and lm["stroke_ft"] == 0.8  # the strut's
+    for p, b in zip(OLEO, BASES):
+        assert lm[f"baseline_{p}"] == KOLAR2003_OLEO[p][0]
+        assert nose[f"baseline_{p}"] == KOLAR2003_OLEO[p][1]
+        assert lm[p] == d["gears"]["right_main"][p]  # tied
+        lo, hi = d["groups"]["main"][f"{b}_bounds_{p[len(b) + 1:]}"]
+        assert lo <= lm[p] <= hi
+    assert d["groups"]["main"]["air_precharge_bounds_psi"] == [50.0, 3000.0]
+    assert nose["orifice_diameter_in"] == KOLAR2003_OLEO["orifice_diameter_in"][1]  # fixed
+    assert lm["air_precharge_psi"] != KOLAR2003_OLEO["air_precharge_psi"][0]  # it moved
+    assert m["design"]["gear_model"] == "oleo" and m["design"]["parameters"] == list(OLEO)
+    assert m["design"]["optimized"]["left_main"] == {p: lm[p] for p in OLEO}
+    assert "linear_spring_damper_optimum" not in m  # a linear spring-damper's bound
+    for b in ("train", "heldout"):
+        for g in ("left_main", "nose"):
+            eta = m["optimized"][b]["efficiency"][g]  # the strut's: E / (F_strut S_used)
+            assert 0.5 < eta <= 1.01, (b, g, eta)
+    header = (tmp_path / "a" / "history.csv").read_text().splitlines()[0].split(",")
+    for col in ("main_air_precharge_psi", "nose_air_volume_in3", "main_orifice_diameter_in",
+                "worst_peak_force_lb_nose"):  # fmt: skip
+        assert col in header, col
+    assert not any(c.startswith("u_") for c in header)
