@@ -27,6 +27,7 @@ from landing_jax._batch import map_chunks
 from landing_jax._schema import ConfigError, where
 
 from . import _config as _cfg
+from ._compare import compare_from_config
 from ._design import UNIT_LABELS, gear_model, split_parameter
 from ._evaluate import efficiencies, linear_drop_optimum, summarize
 from ._loop import Problem, batch_trajectories, run
@@ -80,7 +81,7 @@ def build_problem(raw: dict, source: str):
     """Validate the config and build (Problem, LoopSpec, extras) without running anything."""
     from landing_jax._config import simulation_from_config
 
-    sim = simulation_from_config(raw, source, sections={"cases", "optimize", "design"})
+    sim = simulation_from_config(raw, source, sections={"cases", "optimize", "design", "compare"})
     o = _cfg.optimize_options(raw, source)
     obj, cons, loop = _cfg.specs_from_options(o, source)
     if sim.settings.contact != "smooth":
@@ -128,7 +129,11 @@ def build_problem(raw: dict, source: str):
         objective=obj, constraints=cons,
     )  # fmt: skip
     resolved = dict(sim.resolved, optimize=o, design=design_resolved, cases=raw.get("cases", {}))
-    return problem, loop, dict(sim=sim, options=o, heldout=heldout, resolved=resolved)
+    compare = compare_from_config(raw, source, names)
+    if compare is not None:
+        resolved["compare"] = compare[2]
+    return problem, loop, dict(sim=sim, options=o, heldout=heldout, resolved=resolved,
+                               compare=compare)  # fmt: skip
 
 
 _trajectories_jit = eqx.filter_jit(batch_trajectories)
@@ -209,7 +214,11 @@ def run_optimize(raw: dict, source: str, out_dir, resume: bool = False, progress
     baseline = problem.aircraft
     optimized = space.apply(baseline, result.design)
     designs = {"baseline": baseline, "optimized": optimized}
+    if extras["compare"] is not None:
+        designs["compare"] = extras["compare"][1]
     metrics, data = _evaluate_all(problem, extras, designs)
+    if "compare" in metrics:
+        metrics["compare"] = dict(label=extras["compare"][0], **metrics["compare"])
     best = result.history[result.best_step]
 
     bm, om = metrics["baseline"], metrics["optimized"]
@@ -220,6 +229,12 @@ def run_optimize(raw: dict, source: str, out_dir, resume: bool = False, progress
         "train_worst_peak_change": change("train"),
         "heldout_worst_peak_change": change("heldout"),
     }
+    if "compare" in metrics:
+        cm = metrics["compare"]
+        for b in ("train", "heldout"):
+            metrics["improvement"][f"{b}_worst_peak_vs_compare"] = (
+                om[b]["worst_peak_force_lb_overall"] / cm[b]["worst_peak_force_lb_overall"] - 1.0
+            )
     if model == "linear":
         metrics["linear_spring_damper_optimum"] = linear_drop_optimum()
     metrics["design"] = {
@@ -290,6 +305,15 @@ def run_optimize(raw: dict, source: str, out_dir, resume: bool = False, progress
                                    f"held-out peak loads ({bm['heldout']['n_cases']} cases)"),
         out / "peak_distributions.png",
     )  # fmt: skip
+    if "compare" in ph:
+        _io.save_figure(
+            _plots.distribution_figure(
+                names, ph["compare"], ph["optimized"],
+                f"held-out peak loads ({bm['heldout']['n_cases']} cases)",
+                labels=(extras["compare"][0], "optimized"),
+            ),
+            out / "peak_distributions_vs_compare.png",
+        )  # fmt: skip
     panels = []
     for d in ("baseline", "optimized"):
         case, gear = np.unravel_index(np.argmax(ph[d]), ph[d].shape)

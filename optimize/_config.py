@@ -27,6 +27,7 @@ from __future__ import annotations
 from landing_jax._config import SECTIONS
 from landing_jax._schema import ConfigError, Key, choice, number, positive, validate, where
 
+from ._compare import COMPARE_SCHEMA
 from ._constraints import ConstraintSpec
 from ._design import (DEFAULT_BOUNDS, FLOORS, GEAR_MODELS, UNIT_LABELS, default_groups,
                       design_space, gear_model, split_parameter)
@@ -130,6 +131,7 @@ GROUP_SCHEMA: dict[str, Key] = _group_schema(_ALL_FIELDS)
 
 SECTIONS.setdefault("optimize", OPTIMIZE_SCHEMA)
 SECTIONS.setdefault("design", DESIGN_SCHEMA)
+SECTIONS.setdefault("compare", COMPARE_SCHEMA)  # optimize/_compare.py
 
 
 def optimize_options(raw: dict, source: str) -> dict:

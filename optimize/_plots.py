@@ -38,7 +38,8 @@ def convergence_figure(history: list[dict], constraint_tol: float, best_step: in
     return fig
 
 
-def distribution_figure(names, before: np.ndarray, after: np.ndarray, title: str):
+def distribution_figure(names, before: np.ndarray, after: np.ndarray, title: str,
+                        labels=("baseline", "optimized")):  # fmt: skip
     """Histograms of per-case peak load per gear (N, G), before and after."""
     plt = _plt()
     g = len(names)
@@ -48,8 +49,8 @@ def distribution_figure(names, before: np.ndarray, after: np.ndarray, title: str
         lo = min(before[:, i].min(), after[:, i].min()) / 1000
         hi = max(before[:, i].max(), after[:, i].max()) / 1000
         bins = np.linspace(lo, hi, 31)
-        a.hist(before[:, i] / 1000, bins, alpha=0.55, label="baseline")
-        a.hist(after[:, i] / 1000, bins, alpha=0.55, label="optimized")
+        a.hist(before[:, i] / 1000, bins, alpha=0.55, label=labels[0])
+        a.hist(after[:, i] / 1000, bins, alpha=0.55, label=labels[1])
         a.axvline(before[:, i].max() / 1000, color="C0", lw=1)
         a.axvline(after[:, i].max() / 1000, color="C1", lw=1)
         a.set_title(n, fontsize=9)
