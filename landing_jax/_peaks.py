@@ -105,7 +105,9 @@ def smooth_peak(t, v, dv, valid, temperature):
     (v* the exact peak, held constant under differentiation). Its gradient is the weighted mean
     of dv/dp over the neighbourhood of the peak, so it varies smoothly even where the argmax
     jumps between two local maxima. Gap to the exact peak: O(T^2) at an interior (quadratic)
-    peak, -T/2 at a peak on a force jump (a damper touching down); `temperature` is relative.
+    peak, -T/2 at a peak on an ideal force jump (a damper touching down), and down to -T
+    measured where the peak sits on the smooth contact switch's steep rise
+    (`test_history_is_consistent`); `temperature` is relative.
 
     The integrals are of each step's Hermite cubic (the continuous solution, not a sum over
     samples). The weight window is narrow -- its width sqrt(2 T / |v''|) is ~1 ms for a gear

@@ -36,7 +36,7 @@ class Loads(eqx.Module):
 
     - `peak_force_lb`: max_t F_i(t), the true maximum of the continuous solution.
     - `time_of_peak_force_s`.
-    - `smooth_peak_force_lb`: differentiable Boltzmann-weighted peak, within -T/2 .. +O(T^2) of
+    - `smooth_peak_force_lb`: differentiable Boltzmann-weighted peak, within -T .. +O(T^2) of
       the exact one (T = `smooth_peak_temperature` x peak; see `_peaks.smooth_peak`).
     - `peak_stroke_ft`: max_t delta_i(t) (negative if the gear never touches).
     - `first_contact_s`: first time delta_i crosses 0 (+inf: never; the paper's tau1, tau2).
