@@ -34,12 +34,15 @@ _LOOKAHEAD_S = 1e-8  # decides the contact state of a gear sitting exactly at c 
 class Loads(eqx.Module):
     """Peak loads of one landing (arrays of shape (G,) unless stated).
 
-    - `peak_force_lb`: max_t F_i(t), the true maximum of the continuous solution.
+    - `peak_force_lb`: max_t F_i(t) of the deck's reaction, the true maximum of the continuous
+      solution (a two-mass gear's tyre force, which includes the wheel's inertia).
     - `time_of_peak_force_s`.
     - `smooth_peak_force_lb`: differentiable Boltzmann-weighted peak, within -T .. +O(T^2) of
       the exact one (T = `smooth_peak_temperature` x peak; see `_peaks.smooth_peak`).
-    - `peak_stroke_ft`: max_t delta_i(t) (negative if the gear never touches).
-    - `first_contact_s`: first time delta_i crosses 0 (+inf: never; the paper's tau1, tau2).
+    - `peak_stroke_ft`: max_t of the strut's stroke (negative if the gear never touches; a
+      two-mass gear's strut sits at its slightly negative top-out stroke until then).
+    - `first_contact_s`: first time the deck-contact deflection (the strut's, or a two-mass
+      gear's tyre's) crosses 0 (+inf: never; the paper's tau1, tau2).
     - `peak_load_factor`: max_t sum_i F_i / W, scalar.
     - `n_steps`: accepted solver steps, scalar.
     """
