@@ -80,7 +80,8 @@ def _simulate_run(raw, source, out_dir, progress=True, resume=False):
 
     sim = simulation_from_config(raw, source)
     traj = simulate(sim.aircraft, sim.touchdown, sim.deck, sim.settings)
-    metrics = write_landing(out_dir, traj, sim.settings, title=raw.get("name", Path(source).stem))
+    metrics = write_landing(out_dir, traj, sim.settings, title=raw.get("name", Path(source).stem),
+                            stroke_ft=sim.stroke_ft, two_mass=sim.aircraft.gear.two_mass)
     print(f"peak forces (lbf): {metrics['peak_force_lb']}")
     return metrics
 

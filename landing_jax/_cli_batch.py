@@ -118,7 +118,10 @@ def _spearman(x, y):
     return float(np.corrcoef(rx, ry)[0, 1])
 
 
-def sweep_metrics(cols, loads, gear_names) -> dict:
+def sweep_metrics(cols, loads, gear_names, stroke_ft=None) -> dict:
+    """Percentiles per gear, the worst case, rank correlations; with `stroke_ft` (G,; None
+    entries allowed) also the count of cases that reach each gear's full stroke (an oleo
+    strut on its bottoming stop, or a linear gear beyond the stroke it has)."""
     force = np.asarray(loads.peak_force_lb)
     stroke = np.asarray(loads.peak_stroke_ft)
     first = np.asarray(loads.first_contact_s)
@@ -142,7 +145,10 @@ def sweep_metrics(cols, loads, gear_names) -> dict:
         },
         "spearman_worst_load_vs_parameter": influence,
         "max_solver_steps": int(np.max(np.asarray(loads.n_steps))),
-    }
+        **({} if stroke_ft is None else {"cases_at_full_stroke": {
+            n: None if stroke_ft[i] is None else int(np.sum(stroke[:, i] >= stroke_ft[i]))
+            for i, n in enumerate(gear_names)}}),
+    }  # fmt: skip
 
 
 def loads_columns(loads, gear_names) -> dict[str, np.ndarray]:
@@ -180,7 +186,7 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     jax.block_until_ready(loads.peak_force_lb)
     elapsed = time.perf_counter() - t0
     cols = case_columns(cases)
-    metrics = sweep_metrics(cols, loads, names)
+    metrics = sweep_metrics(cols, loads, names, sim.stroke_ft)
     _io.write_csv(out / "cases.csv", {**cols, **loads_columns(loads, names)})
     title = f"{Path(source).stem}: {cases.n_cases} cases"
     if sw["figures"]:

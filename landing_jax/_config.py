@@ -189,6 +189,12 @@ class Simulation:
     resolved: dict[str, Any]
     gear_extra: dict[str, dict]  # per-gear keys the model does not use (stroke_ft, ...)
 
+    @property
+    def stroke_ft(self) -> list:
+        """Each gear's available stroke (ft): `[gear.X] stroke_ft` (an oleo strut's own), or
+        None where the config gives none."""
+        return [self.gear_extra.get(n, {}).get("stroke_ft") for n in self.aircraft.gear_names]
+
 
 def _aircraft(raw: dict, source: str) -> tuple[Aircraft, dict, dict]:
     ac = validate(raw.get("aircraft", {}), AIRCRAFT_SCHEMA, source, "aircraft")

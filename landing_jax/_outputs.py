@@ -18,8 +18,11 @@ def _by_gear(names, values, touched=None):
     return out
 
 
-def landing_metrics(traj, settings) -> dict:
-    """metrics.json of a landing. A gear that never touches has null peak, stroke and contact."""
+def landing_metrics(traj, settings, stroke_ft=None, two_mass=False) -> dict:
+    """metrics.json of a landing. A gear that never touches has null peak, stroke and contact.
+    With `stroke_ft` (G,; None entries allowed): whether each gear reached its full stroke
+    (`bottomed`) and, for a two-mass (oleo) gear, whether having compressed it came back to
+    top-out (`topped_out`, the strut at s <= 0 on the output grid)."""
     L = traj.loads
     names = traj.gear_names
     touched = np.isfinite(np.asarray(L.first_contact_s))
@@ -38,7 +41,18 @@ def landing_metrics(traj, settings) -> dict:
                                        "theta_dot_rad_s", "phi_dot_rad_s"), map(float, y))),  # fmt: skip
                 }
             )
+    extra = {}
+    if stroke_ft is not None:
+        s, peak = np.asarray(traj.stroke_ft), np.asarray(L.peak_stroke_ft)
+        extra["bottomed"] = {n: None if stroke_ft[i] is None or not touched[i]
+                             else bool(peak[i] >= stroke_ft[i]) for i, n in enumerate(names)}
+    if stroke_ft is not None and two_mass:
+        # back at (or beyond) top-out after having compressed by more than 0.01 ft
+        compressed = np.cumsum(s > 0.01, axis=0) > 0
+        extra["topped_out"] = {n: bool(np.any(s[compressed[:, i], i] <= 0))
+                               for i, n in enumerate(names)}  # fmt: skip
     return {
+        **extra,
         "contact": settings.contact,
         "peak_force_lb": _by_gear(names, L.peak_force_lb, touched),
         "max_stroke_ft": _by_gear(names, L.peak_stroke_ft, touched),
@@ -57,7 +71,7 @@ def landing_metrics(traj, settings) -> dict:
     }
 
 
-def history_columns(traj) -> dict[str, np.ndarray]:
+def history_columns(traj, two_mass=False) -> dict[str, np.ndarray]:
     q, qd = np.asarray(traj.q), np.asarray(traj.q_dot)
     cols = {
         "time_s": np.asarray(traj.time_s),
@@ -68,17 +82,22 @@ def history_columns(traj) -> dict[str, np.ndarray]:
         cols[f"{n}_stroke_ft"] = np.asarray(traj.stroke_ft)[:, i]
         cols[f"{n}_stroke_rate_ft_s"] = np.asarray(traj.stroke_rate_ft_s)[:, i]
         cols[f"{n}_force_lb"] = np.asarray(traj.force_lb)[:, i]
+        if two_mass:
+            cols[f"{n}_strut_force_lb"] = np.asarray(traj.strut_force_lb)[:, i]
+            cols[f"{n}_tyre_deflection_ft"] = np.asarray(traj.tyre_deflection_ft)[:, i]
     cols["load_factor"] = np.asarray(traj.load_factor)
     return cols
 
 
-def write_landing(out_dir, traj, settings, title: str = "") -> dict:
-    """Write metrics.json, history.csv and landing.png into `out_dir`; return the metrics."""
+def write_landing(out_dir, traj, settings, title: str = "", stroke_ft=None,
+                  two_mass=False) -> dict:  # fmt: skip
+    """Write metrics.json, history.csv and landing.png into `out_dir`; return the metrics.
+    A two-mass gear's history adds each strut's force and tyre's deflection."""
     from ._plots import landing_figure
 
     out = Path(out_dir)
-    metrics = landing_metrics(traj, settings)
+    metrics = landing_metrics(traj, settings, stroke_ft, two_mass)
     _io.write_json(out / "metrics.json", metrics)
-    _io.write_csv(out / "history.csv", history_columns(traj))
+    _io.write_csv(out / "history.csv", history_columns(traj, two_mass))
     _io.save_figure(landing_figure(traj, title), out / "landing.png")
     return metrics

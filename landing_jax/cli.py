@@ -28,7 +28,8 @@ def _cmd_simulate(args) -> int:
     traj = simulate(sim.aircraft, sim.touchdown, sim.deck, sim.settings)
     out = Path(args.out)
     _io.write_json(out / "resolved.json", sim.resolved)
-    metrics = write_landing(out, traj, sim.settings, title=Path(args.config).stem)
+    metrics = write_landing(out, traj, sim.settings, title=Path(args.config).stem,
+                            stroke_ft=sim.stroke_ft, two_mass=sim.aircraft.gear.two_mass)
     _print_summary(metrics)
     print(f"wrote {out}/metrics.json, history.csv, landing.png")
     return 0

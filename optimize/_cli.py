@@ -89,15 +89,11 @@ def build_problem(raw: dict, source: str):
                           "contact for gradients (use [optimize] eval_contact for evaluation)")  # fmt: skip
     aircraft = sim.aircraft
     names = aircraft.gear_names
-    stroke = []
-    for i, n in enumerate(names):
-        s = sim.gear_extra.get(n, {}).get("stroke_ft")
-        if s is None and hasattr(aircraft.gear, "stroke_ft"):  # an oleo's own stroke
-            s = float(np.asarray(aircraft.gear.stroke_ft)[i])
+    stroke = sim.stroke_ft  # an oleo strut's own stroke, or the linear gear's [gear.X] stroke_ft
+    for n, s in zip(names, stroke):
         if s is None:
             raise ConfigError(f"{where(source, f'gear.{n}', 'stroke_ft')}: missing; optimize "
                               "needs every gear's available stroke (ft)")  # fmt: skip
-        stroke.append(s)
     if o["reference"] == "static":
         ref = static_load_lb(aircraft)
     else:

@@ -197,6 +197,15 @@ def test_top_out_equilibrium_and_free_flight():
     assert before.sum() > 5
     np.testing.assert_allclose(np.asarray(traj.stroke_ft)[before], np.broadcast_to(s0, (before.sum(), 3)), atol=1e-7)
     np.testing.assert_allclose(np.asarray(traj.force_lb)[before], 0.0, atol=1e-9)
+    # reported: full stroke (bottoming) and the return to top-out, per gear
+    from landing_jax._outputs import history_columns, landing_metrics
+
+    m = landing_metrics(traj, SETTINGS, [0.8] * 3, two_mass=True)
+    peak = np.asarray(traj.loads.peak_stroke_ft)
+    assert m["bottomed"] == {n: bool(p >= 0.8) for n, p in zip(ac.gear_names, peak)}
+    assert set(m["topped_out"]) == set(ac.gear_names)
+    cols = history_columns(traj, two_mass=True)
+    np.testing.assert_array_equal(cols["nose_strut_force_lb"], np.asarray(traj.strut_force_lb)[:, 2])
 
 
 def test_tyre_tables_and_metering_pin():
