@@ -359,11 +359,7 @@ def _oleo_gear_keys(g, table, base, j, source, section):
             f"volume the piston sweeps over the stroke, piston_area_in2 x stroke_ft = {swept:.4g} "
             "in^3 (the air would be compressed to nothing before bottoming)"
         )
-    tab = g["tyre_deflection_ft"], g["tyre_force_lb"]
-    if (tab[0] is None) != (tab[1] is None):
-        key = "tyre_force_lb" if tab[1] is None else "tyre_deflection_ft"
-        raise ConfigError(f"{where(source, section, key)}: missing; a tyre table needs both "
-                          "tyre_deflection_ft and tyre_force_lb")  # fmt: skip
+    tab = _both(g, source, section, "tyre_deflection_ft", "tyre_force_lb", "a tyre table")
     if tab[0] is not None:
         if g["tyre_stiffness_lb_ft"] is not None and "tyre_stiffness_lb_ft" in table:
             raise ConfigError(f"{where(source, section, 'tyre_stiffness_lb_ft')}: give a tyre "
@@ -375,11 +371,7 @@ def _oleo_gear_keys(g, table, base, j, source, section):
         raise ConfigError(f"{where(source, section, 'tyre_stiffness_lb_ft')}: missing; an oleo "
                           "gear needs a tyre: tyre_stiffness_lb_ft, or tyre_deflection_ft and "
                           "tyre_force_lb")  # fmt: skip
-    pin = g["pin_stroke_ft"], g["pin_diameter_in"]
-    if (pin[0] is None) != (pin[1] is None):
-        key = "pin_diameter_in" if pin[1] is None else "pin_stroke_ft"
-        raise ConfigError(f"{where(source, section, key)}: missing; a metering pin needs both "
-                          "pin_stroke_ft and pin_diameter_in")  # fmt: skip
+    pin = _both(g, source, section, "pin_stroke_ft", "pin_diameter_in", "a metering pin")
     if pin[0] is not None:
         _check_table(source, section, "pin_stroke_ft", pin[0], "pin_diameter_in", pin[1])
         if not max(pin[1]) < g["orifice_diameter_in"] or min(pin[1]) < 0:
@@ -388,6 +380,15 @@ def _oleo_gear_keys(g, table, base, j, source, section):
                 f"be >= 0 and below orifice_diameter_in = {g['orifice_diameter_in']} (the "
                 "orifice would close)"
             )
+
+
+def _both(g, source, section, xkey, ykey, what):
+    """(g[xkey], g[ykey]), both given or both None, else a ConfigError naming the missing one."""
+    x, y = g[xkey], g[ykey]
+    if (x is None) != (y is None):
+        raise ConfigError(f"{where(source, section, ykey if y is None else xkey)}: missing; "
+                          f"{what} needs both {xkey} and {ykey}")  # fmt: skip
+    return x, y
 
 
 def _check_table(source, section, xkey, x, ykey, y, from_zero=False):
