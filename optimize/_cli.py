@@ -15,6 +15,7 @@ import dataclasses
 import hashlib
 import json
 import time
+import warnings
 from pathlib import Path
 
 import jax.numpy as jnp
@@ -173,7 +174,10 @@ def _evaluate_all(problem, extras, designs: dict) -> tuple[dict, dict]:
                 names, eff["efficiency_available"][worst, cols]
             )
             m["energy_ft_lb"] = _per_gear(names, eff["energy_ft_lb"][worst, cols])
-            m["efficiency_median"] = _per_gear(names, np.nanmedian(eff["efficiency"], axis=0))
+            with warnings.catch_warnings():  # a gear that never touches: null, not a warning
+                warnings.simplefilter("ignore", RuntimeWarning)
+                median = np.nanmedian(eff["efficiency"], axis=0)
+            m["efficiency_median"] = _per_gear(names, median)
             metrics[d][b] = m
             data[(d, b)] = dict(peaks=peaks, time_s=np.asarray(tr.time_s),
                                 force_lb=np.asarray(tr.force_lb))  # fmt: skip

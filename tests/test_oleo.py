@@ -1,6 +1,7 @@
 """Oleo-pneumatic gear (landing_jax/_oleo.py) against independent truth: the closed-form
-compression energy of the air spring, the linear gear it reduces to, exact contact, finite
-differences, and the single-landing solver under vmap."""
+compression energy of the air spring, the linear gear it reduces to, exact contact and the
+single-landing solver under vmap. Gradients against finite differences (pre-charge, air volume,
+orifice): tests/test_optimize_oleo.py::test_loop_gradient_on_oleo_gear_matches_finite_differences."""
 
 import equinox as eqx
 import jax
@@ -145,29 +146,6 @@ def test_smooth_contact_matches_exact_for_oleo_gear():
     # the nose touches after the mains' wheels have hopped on their damped tyres; the smooth
     # switch (eps = 1e-3 ft) shifts that by ~2e-5 s (5e-4 of the time; the peaks by < 1e-4)
     np.testing.assert_allclose(smooth.first_contact_s, exact.first_contact_s, atol=5e-5)
-
-
-def test_gradients_wrt_precharge_and_orifice_match_finite_differences():
-    """d(peak main load)/d(p0, d_o) by reverse mode through the smooth solve vs central
-    differences of the same solve."""
-    ac = lj.kolar2003_oleo()
-    settings = SETTINGS.replace(rtol=1e-10, atol=1e-12, duration_s=0.2)
-
-    def load(theta):
-        a = eqx.tree_at(lambda a: (a.gear.air_precharge_psi, a.gear.orifice_diameter_in), ac,
-                        (ac.gear.air_precharge_psi.at[:2].set(theta[0]),
-                         ac.gear.orifice_diameter_in.at[:2].set(theta[1])))  # fmt: skip
-        return lj.landing_loads(a, TOUCHDOWN, None, settings).peak_force_lb[1]  # right main
-
-    theta = f64([250.0, 0.85])
-    grad = np.asarray(jax.jit(jax.grad(load))(theta))
-    fd = []
-    for i, h in enumerate((0.5, 2e-4)):
-        e = np.zeros(2)
-        e[i] = h
-        fd.append((float(load(theta + e)) - float(load(theta - e))) / (2 * h))
-    np.testing.assert_allclose(grad, fd, rtol=2e-3)
-    assert np.all(np.abs(grad) > 0)
 
 
 def test_batch_of_oleo_landings_matches_single_solves():

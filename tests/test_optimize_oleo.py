@@ -225,6 +225,10 @@ learning_rate = 0.1
 heldout_seed = 4
 heldout_count = 2
 eval_samples = 101
+[compare]
+label = "linear"
+[compare.aircraft]
+preset = "kolar2003"
 """
 
 
@@ -277,3 +281,27 @@ def test_oleo_optimize_run_outputs_and_resume(tmp_path):
                 "worst_peak_force_lb_nose"):  # fmt: skip
         assert col in header, col
     assert not any(c.startswith("u_") for c in header)
+    # [compare]: the paper's linear gear on the same cases, beside baseline and optimised
+    assert m["compare"]["label"] == "linear"
+    for b in ("train", "heldout"):
+        assert m["compare"][b]["n_cases"] == m["optimized"][b]["n_cases"] == 2
+        ratio = (m["optimized"][b]["worst_peak_force_lb_overall"]
+                 / m["compare"][b]["worst_peak_force_lb_overall"] - 1.0)  # fmt: skip
+        assert m["improvement"][f"{b}_worst_peak_vs_compare"] == pytest.approx(ratio, rel=1e-12)
+    assert (tmp_path / "a" / "peak_distributions_vs_compare.png").stat().st_size > 0
+
+
+def test_compare_section_is_validated():
+    import tomllib
+
+    from optimize import _cli
+
+    for extra, match in (
+        ('[compare]\nlabel = "x"\n', r"\[compare\]: give \[compare.aircraft\]"),
+        ('[compare.gear.nose]\nstiffness_lb_ft = -1.0\n', r"\[compare.gear.nose\] stiffness_lb_ft"),
+        ('[compare.gear.tail]\nx_ft = 0.0\ny_ft = 0.0\nstiffness_lb_ft = 1e5\n[compare.aircraft]\n'
+         'weight_lb = 1e4\nixx_slug_ft2 = 1.0\niyy_slug_ft2 = 1.0\n', r"needs the same gears"),
+    ):
+        raw = tomllib.loads(CONFIG.split("[compare]")[0] + extra)
+        with pytest.raises(ConfigError, match=match):
+            _cli.build_problem(raw, "oleo_tiny.toml")
