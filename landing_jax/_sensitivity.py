@@ -105,8 +105,23 @@ def _peaks(p, aircraft, touchdown, deck, settings):
     return out, out
 
 
+def _rows_by_vjp(p, aircraft, touchdown, deck, settings):
+    """(jacobian, value) as `jacrev(_peaks, has_aux=True)`, one reverse pass per output row in
+    a `lax.map`: the two-mass gear's solve compiles in ~20 s this way, while XLA took over 10
+    minutes on `vmap(jacrev)`."""
+    value, vjp = jax.vjp(lambda q: _peaks(q, aircraft, touchdown, deck, settings)[0], p)
+    eye = jnp.eye(value.size, dtype=value.dtype).reshape((value.size,) + value.shape)
+    rows = jax.lax.map(lambda c: vjp(c)[0], eye)  # (outputs, P)
+    return rows.reshape(value.shape + p.shape), value
+
+
 def _jacobians(aircraft, cases, settings):
     p = design_vector(aircraft)
+    if aircraft.gear.two_mass:  # cases in sequence too: XLA stalls on the vmapped version
+        jac, val = jax.lax.map(
+            lambda c: _rows_by_vjp(p, aircraft, c[0], c[1], settings), (cases.touchdown, cases.deck)
+        )
+        return dict(jac=jac, val=val)
     jac, val = jax.vmap(
         jax.jacrev(_peaks, has_aux=True), in_axes=(None, None, 0, 0, None)
     )(p, aircraft, cases.touchdown, cases.deck, settings)  # (n, 2, G, P), (n, 2, G)
