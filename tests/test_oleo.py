@@ -226,3 +226,24 @@ def test_rigid_kinematics_take_the_oleo_gear():
     lin = lj.landing_loads(ac, td, None, settings)
     rig = lj.landing_loads(ac, td, None, settings.replace(kinematics="rigid"))
     np.testing.assert_allclose(rig.peak_force_lb, lin.peak_force_lb, rtol=2e-4)
+
+
+def test_oleo_sensitivities_match_finite_differences():
+    """batch_sensitivities on the oleo gear (one reverse pass per output, lax.map) against
+    central differences of the peak loads in the right main's pre-charge."""
+    from landing_jax._batch import CaseBatch
+    from landing_jax._sensitivity import batch_sensitivities, parameter_names
+
+    ac = lj.kolar2003_oleo()
+    td = jax.tree.map(lambda x: x[None], lj.Touchdown.from_degrees(9.0, pitch_deg=3.0))
+    deck = jax.tree.map(lambda x: jnp.asarray(x)[None], lj.Deck.still())
+    settings = lj.SolverSettings(duration_s=0.3, max_steps=2048, rtol=1e-8, atol=1e-10)
+    sens = batch_sensitivities(ac, CaseBatch(td, deck), settings)
+    j = parameter_names(ac).index("air_precharge_psi.right_main")
+    h = 0.5
+    peak = lambda p: np.asarray(lj.landing_loads(  # noqa: E731
+        eqx.tree_at(lambda a: a.gear.air_precharge_psi, ac, ac.gear.air_precharge_psi.at[1].set(p)),
+        lj.Touchdown.from_degrees(9.0, pitch_deg=3.0), None, settings).peak_force_lb)
+    fd = (peak(250.0 + h) - peak(250.0 - h)) / (2 * h)
+    np.testing.assert_allclose(np.asarray(sens.d_force_d_param)[0, :, j], fd, rtol=2e-3, atol=1e-3)
+    assert abs(fd[1]) > 1.0  # the right main's load depends on its own pre-charge
