@@ -1,7 +1,9 @@
 """Shared builders for the tests (small, fixed shapes so compiled functions are reused)."""
 
+import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 import landing_jax as lj
 
@@ -48,3 +50,35 @@ def moving_deck():
 
 def rel(a, b):
     return np.max(np.abs(np.asarray(a) / np.asarray(b) - 1.0))
+
+
+def to_numpy(x):
+    """`x` with every JAX array (also inside dicts, lists and tuples) as a NumPy array."""
+    if isinstance(x, jax.Array):
+        return np.asarray(x)
+    if isinstance(x, dict):
+        return {k: to_numpy(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return type(x)(to_numpy(v) for v in x)
+    return x
+
+
+class approx:
+    """`pytest.approx` over NumPy values on both sides of `==`.
+
+    How pytest's `approx` treats array-likes changes between releases (pytest 9.2 reads `.flat`,
+    which JAX arrays refuse), so the suite never hands it a JAX array: use
+    `actual == approx(expected, rel=..., abs=...)` with either side a JAX or NumPy value.
+    """
+
+    __array_ufunc__ = None  # NumPy (and so JAX) defer `==` to __eq__ below, as with pytest.approx
+    __array_priority__ = 100
+
+    def __init__(self, expected, **tolerances):
+        self._approx = pytest.approx(to_numpy(expected), **tolerances)
+
+    def __eq__(self, actual):
+        return self._approx == to_numpy(actual)
+
+    def __repr__(self):
+        return repr(self._approx)

@@ -15,6 +15,7 @@ import landing_jax as lj
 from experiments import _baselines as B
 from experiments import benchmark as bm
 from landing_jax._config import read_config
+from helpers import approx
 
 CONFIG = Path(__file__).resolve().parents[1] / "experiments" / "benchmark.toml"
 DURATION_S = 0.3  # the peaks of these cases occur in the first ~0.2 s
@@ -94,9 +95,9 @@ def test_preroll_centres_the_switch(setup):
 
 def test_relative_error_definition():
     ref = np.array([[100.0, 200.0, 0.0]])
-    assert B.relative_error(ref * (1 + 1e-5), ref) == pytest.approx(1e-5)
+    assert B.relative_error(ref * (1 + 1e-5), ref) == approx(1e-5)
     # a gear that does not touch: the error is scaled by 1% of the case's largest load
-    assert B.relative_error(np.array([[100.0, 200.0, 1.0]]), ref) == pytest.approx(0.5)
+    assert B.relative_error(np.array([[100.0, 200.0, 1.0]]), ref) == approx(0.5)
 
 
 def test_numpy_objective_matches_definition():
@@ -133,5 +134,5 @@ def test_chunked_gradient_equals_one_pass(setup):
     theta = bm.design_of(sim.aircraft)
     args = (sim.aircraft, cases, settings, 0.01, 1e5)
     value, grad = bm.chunked_robust_gradient(theta, *args, 3)  # 8 cases: chunks of 3, 3, 2 (+1 pad)
-    assert float(value) == pytest.approx(float(bm.robust_objective(theta, *args)), rel=1e-14)
+    assert float(value) == approx(float(bm.robust_objective(theta, *args)), rel=1e-14)
     np.testing.assert_allclose(grad, jax.grad(bm.robust_objective)(theta, *args), rtol=1e-12)

@@ -8,6 +8,7 @@ import pytest
 import landing_jax as lj
 from landing_jax._config import read_config, simulation_from_config
 from landing_jax.cli import main
+from helpers import approx
 
 BASE = """
 [aircraft]
@@ -33,9 +34,9 @@ def test_preset_config_builds_paper_aircraft(tmp_path):
     assert sim.aircraft.gear_names == ref.gear_names
     np.testing.assert_allclose(sim.aircraft.gear_x_ft, ref.gear_x_ft)
     np.testing.assert_allclose(sim.aircraft.gear.stiffness_lb_ft, 300_000.0)
-    assert sim.touchdown.pitch_rad == pytest.approx(np.deg2rad(3.0))
+    assert sim.touchdown.pitch_rad == approx(np.deg2rad(3.0))
     assert sim.resolved["solver"]["contact"] == "smooth"
-    assert sim.resolved["gear"]["nose"]["x_ft"] == pytest.approx(12.2867)
+    assert sim.resolved["gear"]["nose"]["x_ft"] == approx(12.2867)
 
 
 @pytest.mark.parametrize(
@@ -88,7 +89,7 @@ def test_extends_merges_and_reports_missing_parent(tmp_path):
     (tmp_path / "base.toml").write_text(BASE)
     sim = _load(tmp_path, 'extends = "base.toml"\n[touchdown]\nsink_rate_ft_s = 12.0\n', "child.toml")
     assert float(sim.touchdown.sink_rate_ft_s) == 12.0
-    assert float(sim.touchdown.pitch_rad) == pytest.approx(np.deg2rad(3.0))
+    assert float(sim.touchdown.pitch_rad) == approx(np.deg2rad(3.0))
     with pytest.raises(lj.ConfigError, match=r"orphan.toml: extends = 'nope.toml': no such file"):
         _load(tmp_path, 'extends = "nope.toml"\n', "orphan.toml")
 

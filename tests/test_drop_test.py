@@ -18,6 +18,7 @@ from landing_jax._aircraft import GRAVITY_FT_S2
 from landing_jax._config import _merge, read_config
 from landing_jax._modal import bisect_root
 from landing_jax._schema import ConfigError
+from helpers import approx
 
 CONFIG = Path(__file__).resolve().parents[1] / "experiments" / "drop_test_oleo.toml"
 SOURCE = str(CONFIG)
@@ -112,10 +113,10 @@ def test_efficiency_of_the_tuned_gear_is_in_the_textbook_band(tiny_run):
     # it does not bottom at the limit sink rate, and the (early) peak is the orifice's
     assert not m["bottomed"] and m["max_stroke_ft"] < 0.8
     assert m["peak_stroke_fraction"] < 0.5 and m["damping_share_at_peak"] > 0.5
-    assert m["load_factor"] == pytest.approx(m["peak_ground_force_lb"] / 6050.0, rel=1e-14)
+    assert m["load_factor"] == approx(m["peak_ground_force_lb"] / 6050.0, rel=1e-14)
     # the grid's peaks against the solver's (located between output points)
-    assert m["peak_ground_force_lb"] == pytest.approx(m["solver_peak_ground_force_lb"], rel=1e-4)
-    assert m["max_stroke_ft"] == pytest.approx(m["solver_peak_stroke_ft"], rel=1e-5)
+    assert m["peak_ground_force_lb"] == approx(m["solver_peak_ground_force_lb"], rel=1e-4)
+    assert m["max_stroke_ft"] == approx(m["solver_peak_stroke_ft"], rel=1e-5)
     # with lift = weight, the air spring pushes the strut back to top-out on the rebound
     assert m["topped_out_on_rebound"] and m["time_of_top_out_s"] > m["time_of_max_stroke_s"]
 
@@ -124,10 +125,10 @@ def test_energy_balance_at_max_stroke(tiny_run):
     """1/2 m v^2 + work of weight less lift = strut work + tyre work + kinetic energy left."""
     m = tiny_run[2]["design"]
     e = m["energy_ft_lb"]
-    assert e["kinetic_at_contact"] == pytest.approx(0.5 * 6050.0 / GRAVITY_FT_S2 * 100.0, rel=1e-14)
+    assert e["kinetic_at_contact"] == approx(0.5 * 6050.0 / GRAVITY_FT_S2 * 100.0, rel=1e-14)
     assert abs(e["residual_relative"]) < ENERGY_RTOL
     # lift = weight: the net force of weight less lift is the unsprung weight, over the stroke
-    assert e["work_of_weight_less_lift"] == pytest.approx(
+    assert e["work_of_weight_less_lift"] == approx(
         -150.0 * (m["max_stroke_ft"] - m["top_out_stroke_ft"]), rel=1e-9)  # fmt: skip
     assert e["strut_dissipated"] > 0 and e["kinetic_at_max_stroke"] < 1e-3 * e["kinetic_at_contact"]
 
@@ -168,13 +169,13 @@ def test_open_orifice_conserves_energy_with_the_closed_form_air_spring(open_drop
         tyre = cols["ground_force_lb"][i] ** 2 / (2.0 * g["tyre_stiffness_lb_ft"])
         lhs = energy(sm) - energy(s0) + tyre + kinetic + wu * (sm - s0) - stop
         # measured 3.0e-6 (rtol 1e-7 solve; the 801-point grid's max-stroke sample)
-        assert lhs == pytest.approx(0.5 * 6050.0 / GRAVITY_FT_S2 * v * v, rel=1e-5), wu
+        assert lhs == approx(0.5 * 6050.0 / GRAVITY_FT_S2 * v * v, rel=1e-5), wu
         assert not m["bottomed"]
-        assert m["energy_ft_lb"]["strut_dissipated"] == pytest.approx(0.0, abs=1e-4 * energy(sm))
+        assert m["energy_ft_lb"]["strut_dissipated"] == approx(0.0, abs=1e-4 * energy(sm))
         # the efficiency of a pure air spring: integral F ds / (F(s_m) s_m), closed form
         force, _ = air_closed_form(g)
         eta = (energy(sm) - energy(s0) - stop) / (force(sm) * (sm - s0))
-        assert m["strut_efficiency"] == pytest.approx(eta, rel=5e-5), wu  # measured <= 6.1e-6
+        assert m["strut_efficiency"] == approx(eta, rel=5e-5), wu  # measured <= 6.1e-6
 
 
 def test_open_orifice_max_stroke_matches_the_quasi_static_closed_form(open_drops):

@@ -36,6 +36,7 @@ from scipy.optimize import minimize_scalar
 
 import landing_jax as lj
 import optimize as opt
+from helpers import approx
 
 WEIGHT_LB = 10_000.0
 SINK_FT_S = 10.0
@@ -68,11 +69,11 @@ def truth():
 
 def test_closed_form_optimum_values(truth):
     # the closed form itself, and the library's copy of it used in reports
-    assert truth["zeta"] == pytest.approx(0.40397, abs=2e-5)
-    assert 1 / (2 * truth["gh"]) == pytest.approx(0.96043, abs=2e-5)
+    assert truth["zeta"] == approx(0.40397, abs=2e-5)
+    assert 1 / (2 * truth["gh"]) == approx(0.96043, abs=2e-5)
     lin = opt.linear_drop_optimum()
-    assert lin["damping_ratio"] == pytest.approx(truth["zeta"], rel=1e-6)
-    assert lin["efficiency"] == pytest.approx(1 / (2 * truth["gh"]), rel=1e-9)
+    assert lin["damping_ratio"] == approx(truth["zeta"], rel=1e-6)
+    assert lin["efficiency"] == approx(1 / (2 * truth["gh"]), rel=1e-9)
 
 
 def test_closed_form_matches_ode(truth):
@@ -83,8 +84,8 @@ def test_closed_form_matches_ode(truth):
                         max_step=1e-3, rtol=1e-11, atol=1e-12)  # fmt: skip
         force = sol.y[0] + 2 * z * sol.y[1]  # omega = v = m = 1
         g, h = _g_h(z)
-        assert sol.y[0].max() == pytest.approx(g, rel=1e-6)
-        assert force.max() == pytest.approx(h, rel=1e-6)
+        assert sol.y[0].max() == approx(g, rel=1e-6)
+        assert force.max() == approx(h, rel=1e-6)
 
 
 def test_optimizer_reaches_closed_form_optimum(truth):
@@ -113,11 +114,11 @@ def test_optimizer_reaches_closed_form_optimum(truth):
     # the start is far off: zeta 0.155, 25% over the optimal peak force, stroke violated
     first = res.history[0]
     assert first["worst_peak_force_lb"][0] > 1.2 * truth["force"]
-    assert zeta == pytest.approx(truth["zeta"], rel=0.01)
-    assert row["worst_peak_force_lb"][0] == pytest.approx(truth["force"], rel=0.01)
+    assert zeta == approx(truth["zeta"], rel=0.01)
+    assert row["worst_peak_force_lb"][0] == approx(truth["force"], rel=0.01)
     assert row["max_stroke_ft"][0] <= STROKE_FT * (1 + 1e-4)
-    assert k == pytest.approx(truth["k"], rel=0.03)
+    assert k == approx(truth["k"], rel=0.03)
     # efficiency of the reached design, from its own peak force and stroke
     eta = 0.5 * truth["m"] * SINK_FT_S**2 / (row["worst_peak_force_lb"][0] * row["max_stroke_ft"][0])
-    assert eta == pytest.approx(1 / (2 * truth["gh"]), rel=0.01)
+    assert eta == approx(1 / (2 * truth["gh"]), rel=0.01)
     assert np.isfinite(row["grad_norm"])

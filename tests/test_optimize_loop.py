@@ -14,6 +14,7 @@ import pytest
 import optimize as opt
 from landing_jax._schema import ConfigError
 from optimize import _cli, _loop
+from helpers import approx
 
 CONFIG = """
 kind = "optimize"
@@ -92,8 +93,8 @@ def test_history_is_consistent(built, uninterrupted):
     s = np.asarray(problem.stroke_ft)
     for row in res.history:
         # exact objective = hard worst case of the normalised peaks
-        assert row["exact_objective"] == pytest.approx(max(np.asarray(row["worst_peak_force_lb"]) / ref))
-        assert row["violation_stroke"] == pytest.approx(max(np.asarray(row["max_stroke_ft"]) / s - 1))
+        assert row["exact_objective"] == approx(max(np.asarray(row["worst_peak_force_lb"]) / ref))
+        assert row["violation_stroke"] == approx(max(np.asarray(row["max_stroke_ft"]) / s - 1))
         # smooth worst case bounds: max - T_p <= J <= max + T log(N G), T_p the relative
         # smooth_peak_temperature (1e-3): each smooth peak is within [-T_p/2, +O(T_p^2)] of its
         # peak at an interior maximum, and was measured at -0.98 T_p where the peak is on the
@@ -172,13 +173,13 @@ def test_command_line(built, uninterrupted, tmp_path):
     # zeta = c / (2 sqrt(k m)), m the gear's static-load (here: allowable) share of the mass
     lm = d["gears"]["left_main"]
     zeta = lm["damping_lb_s_ft"] / (2 * np.sqrt(lm["stiffness_lb_ft"] * 1e5 / 32.174))
-    assert lm["damping_ratio_vs_static_mass"] == pytest.approx(zeta, rel=1e-12)
+    assert lm["damping_ratio_vs_static_mass"] == approx(zeta, rel=1e-12)
     # metrics.json: each gear's design, baseline and optimized, the linear drop optimum
     assert m["design"]["gear_model"] == "linear"
     assert m["design"]["parameters"] == ["stiffness_lb_ft", "damping_lb_s_ft"]
     assert m["design"]["optimized"]["nose"]["stiffness_lb_ft"] == d["gears"]["nose"]["stiffness_lb_ft"]
     assert m["design"]["baseline"]["left_main"] == {"stiffness_lb_ft": 300_000.0, "damping_lb_s_ft": 3000.0}
-    assert m["linear_spring_damper_optimum"]["damping_ratio"] == pytest.approx(0.40397, abs=2e-5)
+    assert m["linear_spring_damper_optimum"]["damping_ratio"] == approx(0.40397, abs=2e-5)
     rows = (out / "history.csv").read_text().splitlines()
     assert len(rows) == 1 + 6 and "exact_objective" in rows[0]
     header = rows[0].split(",")

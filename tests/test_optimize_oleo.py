@@ -15,6 +15,7 @@ import landing_jax as lj
 import optimize as opt
 from landing_jax._oleo import KOLAR2003_OLEO
 from landing_jax._schema import ConfigError
+from helpers import approx
 
 OLEO = ("air_precharge_psi", "air_volume_in3", "orifice_diameter_in")
 BASES = ("air_precharge", "air_volume", "orifice_diameter")
@@ -287,7 +288,7 @@ def test_oleo_optimize_run_outputs_and_resume(tmp_path):
         assert m["compare"][b]["n_cases"] == m["optimized"][b]["n_cases"] == 2
         ratio = (m["optimized"][b]["worst_peak_force_lb_overall"]
                  / m["compare"][b]["worst_peak_force_lb_overall"] - 1.0)  # fmt: skip
-        assert m["improvement"][f"{b}_worst_peak_vs_compare"] == pytest.approx(ratio, rel=1e-12)
+        assert m["improvement"][f"{b}_worst_peak_vs_compare"] == approx(ratio, rel=1e-12)
     assert (tmp_path / "a" / "peak_distributions_vs_compare.png").stat().st_size > 0
 
 

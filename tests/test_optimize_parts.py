@@ -8,6 +8,7 @@ import pytest
 import landing_jax as lj
 import optimize as opt
 from optimize import _constraints, _objective
+from helpers import approx
 
 
 def _loads(peak, smooth=None, stroke=None, nz=None):
@@ -38,7 +39,7 @@ def test_design_bounds_tying_and_fixed(kolar):
     k, c = v["stiffness_lb_ft"], v["damping_lb_s_ft"]
     np.testing.assert_allclose(k, [3e5, 3e5], rtol=1e-12)  # the aircraft's values
     assert float(c[1]) == 0.0  # fixed: kept exactly, even outside the bounds
-    assert float(c[0]) == pytest.approx(100.0, rel=1e-5)  # free: 0 clipped into [100, 1e5]
+    assert float(c[0]) == approx(100.0, rel=1e-5)  # free: 0 clipped into [100, 1e5]
     for u in (-50.0, 50.0):  # any unconstrained iterate is physical
         d = space.design({"stiffness": jnp.full(2, u), "damping": jnp.full(2, u)})
         v = space.group_values(d)
@@ -55,7 +56,7 @@ def test_design_bounds_tying_and_fixed(kolar):
     f = lambda u: jnp.log(space.group_values(space.design({"stiffness": u, "damping": jnp.zeros(2)}))["stiffness_lb_ft"][0])  # noqa: E731
     u0 = jnp.asarray([0.3, 0.0])
     s = jax.nn.sigmoid(0.3)
-    assert float(jax.grad(f)(u0)[0]) == pytest.approx(np.log(1e6 / 2e4) * s * (1 - s), rel=1e-12)
+    assert float(jax.grad(f)(u0)[0]) == approx(np.log(1e6 / 2e4) * s * (1 - s), rel=1e-12)
     # a fixed parameter gets no gradient
     g = jax.grad(lambda dc: jnp.sum(space.group_values(space.design({"stiffness": u0, "damping": dc}))["damping_lb_s_ft"]))(jnp.zeros(2))
     assert float(g[1]) == 0.0 and float(g[0]) > 0
@@ -80,15 +81,15 @@ def test_objectives():
     j = float(_objective.objective(loads, ref, opt.ObjectiveSpec("max", t)))
     assert r.max() <= j <= r.max() + t * np.log(r.size)
     per_case = t * np.log(np.sum(np.exp(r / t), axis=1))
-    assert float(_objective.objective(loads, ref, opt.ObjectiveSpec("mean", t))) == pytest.approx(per_case.mean())
+    assert float(_objective.objective(loads, ref, opt.ObjectiveSpec("mean", t))) == approx(per_case.mean())
     top4 = np.sort(per_case)[-4:].mean()  # alpha = 0.75 of 16 cases: the 4 worst
     cvar = float(_objective.objective(loads, ref, opt.ObjectiveSpec("cvar", t, 0.75)))
-    assert cvar == pytest.approx(top4, rel=1e-12)
+    assert cvar == approx(top4, rel=1e-12)
     ex = float(_objective.exact_objective(loads, ref, opt.ObjectiveSpec("cvar", t, 0.75)))
-    assert ex == pytest.approx(np.sort(r.max(axis=1))[-4:].mean(), rel=1e-12)
+    assert ex == approx(np.sort(r.max(axis=1))[-4:].mean(), rel=1e-12)
     # temperature -> 0 gives the hard worst case
     j0 = float(_objective.objective(loads, ref, opt.ObjectiveSpec("max", 1e-6)))
-    assert j0 == pytest.approx(r.max(), abs=1e-5)
+    assert j0 == approx(r.max(), abs=1e-5)
     # the smooth worst case's gradient is a softmax: weights sum to 1 / ref
     g = jax.grad(lambda p: _objective.objective(_loads(p), ref, opt.ObjectiveSpec("max", t)))(jnp.asarray(peak))
     np.testing.assert_allclose(float(jnp.sum(g * ref)), 1.0, rtol=1e-12)
@@ -107,14 +108,14 @@ def test_augmented_lagrangian_terms():
     mu = 10.0
     # lam = 0: psi = mu/2 * max(0, g)^2
     p = float(_constraints.penalty(vals, lam, mu))
-    assert p == pytest.approx(mu / 2 * (0.1**2 + 0.2**2))
+    assert p == approx(mu / 2 * (0.1**2 + 0.2**2))
     lam = _constraints.update_multipliers(vals, lam, mu)
     np.testing.assert_allclose(lam["stroke"], [[0, 0], [1.0, 0]])
     np.testing.assert_allclose(lam["load_factor"], [0, 2.0])
     # d psi / d g = max(0, lam + mu g): the multiplier estimate
     grad = jax.grad(lambda v: _constraints.penalty(v, lam, mu))(vals)
     np.testing.assert_allclose(grad["stroke"], np.maximum(0, np.asarray(lam["stroke"]) + mu * np.asarray(vals["stroke"])))
-    assert {k: float(v) for k, v in _constraints.worst_violation(vals).items()} == pytest.approx({"stroke": 0.1, "load_factor": 0.2})
+    assert {k: float(v) for k, v in _constraints.worst_violation(vals).items()} == approx({"stroke": 0.1, "load_factor": 0.2})
 
 
 def test_rebound_speed():

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import landing_jax as lj
-from helpers import DURATION_S, EXACT, rm_lm_n_touchdown
+from helpers import approx, DURATION_S, EXACT, rm_lm_n_touchdown
 
 
 @pytest.fixture(scope="module")
@@ -60,5 +60,5 @@ def test_energy_conserved_undamped(kolar, paper):
         ]
     )
     e0 = 0.5 * float(kolar.mass_slug) * 24.6**2
-    assert energy[0] == pytest.approx(e0, rel=1e-12)
+    assert energy[0] == approx(e0, rel=1e-12)
     assert np.max(np.abs(energy / e0 - 1)) < 1e-6

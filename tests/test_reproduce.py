@@ -16,7 +16,7 @@ from scipy.optimize import brentq
 
 import landing_jax as lj
 from experiments import _reproduce as rp
-from helpers import EXACT
+from helpers import approx, EXACT
 from landing_jax._config import read_config
 
 CONFIG = Path(__file__).resolve().parents[1] / "experiments" / "kolar2003_reproduction.toml"
@@ -64,8 +64,8 @@ def test_eigenvalue_matches_the_paper(result):
     lam = m["eigenvalues_rad2_s2"]["right_main"]
     closed = K * (1 / M + B**2 / IYY + (C / 2) ** 2 / IXX)
     assert lam[:2] == [0.0, 0.0]
-    assert lam[2] == pytest.approx(closed, rel=1e-12)
-    assert lam[2] == pytest.approx(3106.4131, abs=1e-4)
+    assert lam[2] == approx(closed, rel=1e-12)
+    assert lam[2] == approx(3106.4131, abs=1e-4)
     assert abs(lam[2] - 3106) <= 0.5  # the paper's "3106", to its rounding
     row = m["comparison"][0]
     assert row["paper"] == 3106.0 and row["matches"] is True
@@ -77,11 +77,11 @@ def test_eigenvalue_matches_the_paper(result):
 def test_taus_exact_vs_modal_vs_closed_form(result):
     _, m = result
     assert m["contact_order"] == ["right_main", "left_main", "nose"]
-    assert m["tau1_s"] == pytest.approx(m["tau1_modal_s"], rel=1e-6, abs=0)
-    assert m["tau2_s"] == pytest.approx(m["tau2_modal_s"], rel=1e-6, abs=0)
-    assert m["tau1_s"] == pytest.approx(_phase_one_tau1(math.radians(1.0)), rel=1e-9)
-    assert m["tau1_s"] == pytest.approx(0.0088899, abs=1e-7)
-    assert m["tau2_s"] == pytest.approx(0.0393507, abs=1e-7)
+    assert m["tau1_s"] == approx(m["tau1_modal_s"], rel=1e-6, abs=0)
+    assert m["tau2_s"] == approx(m["tau2_modal_s"], rel=1e-6, abs=0)
+    assert m["tau1_s"] == approx(_phase_one_tau1(math.radians(1.0)), rel=1e-9)
+    assert m["tau1_s"] == approx(0.0088899, abs=1e-7)
+    assert m["tau2_s"] == approx(0.0393507, abs=1e-7)
     cc = m["modal_cross_check"]
     assert cc["phase_sets_agree"] and cc["same_gears_touch"]
     assert cc["max_abs_phase_change_time_difference_s"] < 1e-9
@@ -94,9 +94,9 @@ def test_attitude_study(result):
     _, m = result
     s = m["attitude_study"]
     roll = math.radians(s["roll_deg_for_paper_tau1"])
-    assert _phase_one_tau1(roll) == pytest.approx(0.008, rel=1e-9)
-    assert s["tau1_exact_s"] == pytest.approx(0.008, rel=1e-9)
-    assert s["tau1_modal_s"] == pytest.approx(0.008, rel=1e-9)
+    assert _phase_one_tau1(roll) == approx(0.008, rel=1e-9)
+    assert s["tau1_exact_s"] == approx(0.008, rel=1e-9)
+    assert s["tau1_modal_s"] == approx(0.008, rel=1e-9)
     pmax = s["pitch_max_for_nose_contact_deg"]
     assert 3.9 < pmax < 4.0 and 0.07 < s["tau2_latest_s"] < 0.08
     nose = lj.kolar2003().gear_index("nose")
@@ -110,7 +110,7 @@ def test_attitude_study(result):
     # the right main's phase-I impulse at tau1: m_eff v (1 - cos w tau1), m_eff = k / w^2
     lam = K * (1 / M + B**2 / IYY + (C / 2) ** 2 / IXX)
     j = K / lam * V * (1 - math.cos(math.sqrt(lam) * 0.008))
-    assert m["paper_state_10_impulse"]["landing_jax_lb_s"] == pytest.approx(j, rel=1e-7)
+    assert m["paper_state_10_impulse"]["landing_jax_lb_s"] == approx(j, rel=1e-7)
 
 
 def test_comparison_is_honest(result):
@@ -120,7 +120,7 @@ def test_comparison_is_honest(result):
     assert all(keys <= set(r) and r["note"] for r in m["comparison"])
     tau1 = rows["tau1: left main touchdown"]
     assert tau1["paper"] == 0.008 and not tau1["matches"]
-    assert tau1["relative_difference"] == pytest.approx(m["tau1_s"] / 0.008 - 1, rel=1e-12)
+    assert tau1["relative_difference"] == approx(m["tau1_s"] / 0.008 - 1, rel=1e-12)
     assert not rows["tau2: nose touchdown"]["matches"]
     assert m["attitude_study"]["tau2_latest_s"] < 0.186
     # a row matches exactly when within half a unit of the paper's last digit
@@ -143,9 +143,9 @@ def test_files_and_phase_table(result):
         "right_main", "left_main+right_main", "left_main+right_main+nose"
     ]
     # the event is located 1e-10 ft past the crossing (the event hysteresis): ~4e-12 s after tau1
-    assert float(rows[1]["t_start_s"]) == pytest.approx(m["tau1_s"], abs=1e-10)
+    assert float(rows[1]["t_start_s"]) == approx(m["tau1_s"], abs=1e-10)
     for r in rows:
-        assert float(r["t_end_s"]) == pytest.approx(float(r["t_end_modal_s"]), abs=1e-9)
+        assert float(r["t_end_s"]) == approx(float(r["t_end_modal_s"]), abs=1e-9)
     hist = list(csv.DictReader((out / "history.csv").open()))
     assert len(hist) == EXACT.n_output
     assert {int(h["phase"]) for h in hist} == set(range(len(rows)))

@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import DURATION_S, damped, moving_deck, rel
+from helpers import approx, damped, DURATION_S, moving_deck, rel
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
@@ -88,8 +88,8 @@ def test_rigid_landing_matches_linear_to_second_order(kolar):
         e = {s: np.max(np.abs(out[s][j + 1] / out[s][j] - 1)) / s**2 for s in out}
         # measured: 0.0167 (forces, nose), 0.0173 (strokes) at every scale, to 0.3 %
         assert e[0.25] > 1e-3, (j, e)
-        assert e[0.5] / e[0.25] == pytest.approx(1.0, abs=0.01), (j, e)
-        assert e[1.0] / e[0.25] == pytest.approx(1.0, abs=0.02), (j, e)
+        assert e[0.5] / e[0.25] == approx(1.0, abs=0.01), (j, e)
+        assert e[1.0] / e[0.25] == approx(1.0, abs=0.02), (j, e)
 
 
 # --- 2. energy -------------------------------------------------------------------------------
@@ -272,7 +272,7 @@ def test_rigid_smooth_batch_moving_deck_and_gradient(kolar):
     step = 1e-3
     fd = (objective(5.0 + step) - objective(5.0 - step)) / (2 * step)
     assert np.isfinite(grad) and abs(float(fd)) > 10.0
-    assert float(grad) == pytest.approx(float(fd), rel=1e-4)
+    assert float(grad) == approx(float(fd), rel=1e-4)
 
 
 def test_rigid_config_keys():

@@ -21,6 +21,7 @@ import landing_jax as lj
 from experiments._runner import KINDS, config_hash, plan, run_experiment
 from landing_jax._config import read_config
 from landing_jax.cli import main
+from helpers import approx
 
 ROOT = Path(__file__).resolve().parents[1]
 EXPERIMENTS = sorted((ROOT / "experiments").glob("*.toml"))
@@ -100,7 +101,7 @@ def test_run_folder_holds_what_produced_it(simulate_runs):
     assert env["started"] <= env["finished"] and env["wall_s"] > 0
     assert "landing-jax run" in (a / "log.txt").read_text()
     on_disk = json.loads((a / "metrics.json").read_text())
-    assert on_disk["peak_force_lb"]["right_main"] == pytest.approx(metrics["peak_force_lb"]["right_main"])
+    assert on_disk["peak_force_lb"]["right_main"] == approx(metrics["peak_force_lb"]["right_main"])
 
 
 def test_rerun_is_byte_identical(simulate_runs):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import landing_jax as lj
-from helpers import EXACT, SMOOTH, damped, moving_deck, rel
+from helpers import approx, damped, EXACT, moving_deck, rel, SMOOTH
 
 TD = lj.Touchdown.from_degrees(20.0, pitch_deg=4.0, roll_deg=-1.5)
 
@@ -88,4 +88,4 @@ def test_grad_peak_vs_finite_differences(case):
             args_p = (k0 + e, c0) if which == 0 else (k0, c0 + e)
             args_m = (k0 - e, c0) if which == 0 else (k0, c0 - e)
             fd = (objective(*args_p) - objective(*args_m)) / (2 * step)
-            assert float(g[i]) == pytest.approx(float(fd), rel=1e-4, abs=1e-8)
+            assert float(g[i]) == approx(float(fd), rel=1e-4, abs=1e-8)

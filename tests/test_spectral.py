@@ -8,6 +8,7 @@ from scipy import integrate
 
 import landing_jax as lj
 from landing_jax import _spectral as sp
+from helpers import approx
 
 LONG_S = 4 * 3600.0  # a four-hour record
 DT_S = 0.5
@@ -30,7 +31,7 @@ def test_spectrum_area_is_hs_squared_over_16():
     hs, tp = 10.0, 9.7
     spectrum = lambda w: float(sp.wave_spectrum(np.float64(w), hs, tp))  # noqa: E731
     m0, _ = integrate.quad(spectrum, 1e-3, 50.0, limit=200)
-    assert m0 == pytest.approx(hs**2 / 16, rel=1e-6)
+    assert m0 == approx(hs**2 / 16, rel=1e-6)
 
 
 @pytest.mark.parametrize("sea_state", [3, 5, 6])
@@ -49,17 +50,17 @@ def test_realised_significant_amplitudes_match_spectrum(sea_state):
     raos = sp.response_operators(jnp.asarray(w), ship)
     for axis in range(3):
         m0 = integrate.simpson(np.abs(np.asarray(raos[axis])) ** 2 * spectrum, x=w)
-        assert realised[axis] == pytest.approx(2 * np.sqrt(m0), rel=0.05), axis
+        assert realised[axis] == approx(2 * np.sqrt(m0), rel=0.05), axis
     # the wave elevation itself: 4 std = H_s
     omega, a, psi = sp.wave_components(jax.random.key(0), hs, tp)
     eta = np.sin(np.outer(t, np.asarray(omega)) + np.asarray(psi)) @ np.asarray(a)
-    assert 4 * np.std(eta) == pytest.approx(hs, rel=0.05)
+    assert 4 * np.std(eta) == approx(hs, rel=0.05)
 
 
 def test_sea_state_presets_in_feet():
-    assert lj.SEA_STATES[3].hs_range_ft == pytest.approx((0.5 / 0.3048, 1.25 / 0.3048))
-    assert lj.SEA_STATES[5].hs_range_ft == pytest.approx((2.5 / 0.3048, 4.0 / 0.3048))
-    assert lj.SEA_STATES[6].hs_range_ft == pytest.approx((4.0 / 0.3048, 6.0 / 0.3048))
+    assert lj.SEA_STATES[3].hs_range_ft == approx((0.5 / 0.3048, 1.25 / 0.3048))
+    assert lj.SEA_STATES[5].hs_range_ft == approx((2.5 / 0.3048, 4.0 / 0.3048))
+    assert lj.SEA_STATES[6].hs_range_ft == approx((4.0 / 0.3048, 6.0 / 0.3048))
     with pytest.raises(ValueError, match="sea_state"):
         lj.sea_state_deck(jax.random.key(0), 7)
 
@@ -81,9 +82,9 @@ def test_long_wave_limit_ship_follows_the_surface():
     w = 1e-4
     k = w**2 / lj.GRAVITY_FT_S2
     heave, pitch, roll = (complex(x) for x in sp.response_operators(jnp.asarray(w), ship))
-    assert heave == pytest.approx(-1j, abs=1e-4)  # damping phase lag 2 zeta w / w_n ~ 6e-5
-    assert pitch / k == pytest.approx(np.cos(np.radians(135.0)), rel=1e-4)
-    assert roll / k == pytest.approx(-np.sin(np.radians(135.0)), rel=1e-4)
+    assert heave == approx(-1j, abs=1e-4)  # damping phase lag 2 zeta w / w_n ~ 6e-5
+    assert pitch / k == approx(np.cos(np.radians(135.0)), rel=1e-4)
+    assert roll / k == approx(-np.sin(np.radians(135.0)), rel=1e-4)
 
 
 def test_resonance_and_encounter_frequency():
@@ -94,11 +95,11 @@ def test_resonance_and_encounter_frequency():
     w = jnp.linspace(0.5 * wn, 1.5 * wn, 20001)
     roll = jnp.abs(sp.response_operators(w, ship)[2]) / (w**2 / lj.GRAVITY_FT_S2)
     zeta = float(ship.roll_damping)
-    assert float(w[jnp.argmax(roll)]) == pytest.approx(wn * np.sqrt(1 - 2 * zeta**2), rel=1e-3)
-    assert float(jnp.max(roll)) == pytest.approx(1 / (2 * zeta * np.sqrt(1 - zeta**2)), rel=1e-4)
+    assert float(w[jnp.argmax(roll)]) == approx(wn * np.sqrt(1 - 2 * zeta**2), rel=1e-3)
+    assert float(jnp.max(roll)) == approx(1 / (2 * zeta * np.sqrt(1 - zeta**2)), rel=1e-4)
     head = lj.ShipRAO(speed_ft_s=20.0, heading_deg=180.0)
     w0 = 0.6
-    assert float(sp.encounter_frequency(w0, head)) == pytest.approx(
+    assert float(sp.encounter_frequency(w0, head)) == approx(
         w0 + w0**2 / lj.GRAVITY_FT_S2 * 20.0
     )
 

@@ -11,6 +11,7 @@ import landing_jax as lj
 from landing_jax._cli_batch import run_sensitivity, run_sweep
 from landing_jax._config import read_config
 from landing_jax.cli import main
+from helpers import approx
 
 CONFIG = """
 kind = "sweep"
@@ -87,7 +88,7 @@ def test_sweep_writes_tables_metrics_and_figures(sweep):
     for gear in lj.TRICYCLE:
         f = np.array([float(r[f"{gear}_peak_force_lb"]) for r in rows])
         for q in (50, 95, 99):
-            assert metrics["peak_force_lb"][gear][f"p{q}"] == pytest.approx(np.percentile(f, q))
+            assert metrics["peak_force_lb"][gear][f"p{q}"] == approx(np.percentile(f, q))
         assert metrics["peak_force_lb"][gear]["max"] == f.max()
     worst = metrics["worst_case"]
     row = rows[worst["case"]]
@@ -118,7 +119,7 @@ def test_sensitivity_command(config, tmp_path):
     assert len(rows) == 3 * 3 and metrics["count"] == 3
     assert (tmp_path / "elasticity_heatmap.png").stat().st_size > 0
     e = [float(r["elasticity_force.weight_lb"]) for r in rows if r["gear"] == "nose"]
-    assert metrics["mean_force_elasticity"]["nose"]["weight_lb"] == pytest.approx(np.mean(e))
+    assert metrics["mean_force_elasticity"]["nose"]["weight_lb"] == approx(np.mean(e))
     mean = _rows(tmp_path / "elasticity_mean.csv")
     assert [r["gear"] for r in mean] == list(lj.TRICYCLE)
 
@@ -139,5 +140,5 @@ def test_spearman_matches_scipy_and_is_null_for_constant_parameters():
     rng = np.random.default_rng(3)
     x = np.round(rng.uniform(0, 5, 40))  # ties
     y = x**2 + rng.normal(0, 3, 40)
-    assert _spearman(x, y) == pytest.approx(spearmanr(x, y).statistic, rel=1e-12)
+    assert _spearman(x, y) == approx(spearmanr(x, y).statistic, rel=1e-12)
     assert _spearman(np.zeros(40), y) is None
