@@ -11,10 +11,14 @@ import sys
 from pathlib import Path
 
 
-def _enable_x64():
+def _configure_jax():
+    """float64 everywhere, and the persistent compilation cache (see `_cache`)."""
     import jax
 
+    from ._cache import enable_compilation_cache
+
     jax.config.update("jax_enable_x64", True)
+    enable_compilation_cache()
 
 
 def _cmd_simulate(args) -> int:
@@ -78,7 +82,7 @@ def main(argv=None) -> int:
     from ._schema import ConfigError
 
     args = build_parser().parse_args(argv)
-    _enable_x64()
+    _configure_jax()
     try:
         return args.func(args) if hasattr(args, "func") else COMMANDS[args.command][0](args)
     except ConfigError as e:
