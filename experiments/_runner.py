@@ -19,15 +19,22 @@ resolved config, so an edited config gets a new folder) holds
     config.toml      the file as given (byte for byte; its `extends` parents are in resolved.json)
     resolved.json    {"kind", "name", "config_hash", "source", "config": every default filled in}
     env.json         package versions, jax backend/devices/x64, platform, git commit and dirty
-                     flag, start and end time, wall time, the command line
+                     flag, start and end time, wall time, the command line, and `status`:
+                     "running" until the run ends, then "finished" (with `finished`, the end
+                     time), "interrupted" or "failed" (`finished` null, `error` says what)
+    .landing_jax_run the marker that makes the folder a run folder: status and the list of every
+                     file the run wrote (`landing_jax._runs`)
     metrics.json     the numbers (no timestamps, paths or timings: byte-identical on a re-run,
                      except `benchmark`, whose numbers are timings)
     *.csv, *.png     the kind's tables and figures
     log.txt          everything the run printed
 
-Every file is written atomically (temp file + rename). An existing run folder is refused
-unless `--force` (clears it first) or, for `optimize`, `--resume` (continues from its
-checkpoint.npz and gives the design the uninterrupted run gives).
+Every file is written atomically (temp file + rename). The folder rules are those of every
+command (`landing_jax._runs.claim`): a non-empty folder without the marker is never written to;
+a run folder is refused unless `--force` (deletes the files the marker lists, nothing else: a
+user's files in the folder survive) or, for `optimize`, `--resume` (continues from its
+checkpoint.npz and gives the design the uninterrupted run gives); the refusal of an interrupted,
+killed or failed run says it is incomplete. The run `name` must be folder-safe (`NAME_RULE`).
 """
 
 from __future__ import annotations
@@ -41,19 +48,20 @@ import io
 import json
 import os
 import platform
-import shutil
+import re
 import subprocess
 import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
 
-from landing_jax import _io
+from landing_jax import _io, _runs
 from landing_jax._schema import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
-RUN_MARKERS = ("config.toml", "resolved.json", "env.json")
-"""Files the runner writes first: a folder holding any of them is a run folder."""
+NAME_RULE = "letters, digits, '.', '_', '-', starting with a letter or digit, at most 100 of them"
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
+"""A run `name`: it becomes the folder runs/NAME-HASH on any file system."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -202,8 +210,13 @@ def plan(config: str | Path, out: str | Path | None = None, runs_dir: str | Path
     raw = read_config(source)
     kind = experiment_kind(raw, str(source))
     name = raw.get("name", source.stem)
-    if not isinstance(name, str) or not name or any(c in name for c in "/\\ "):
-        raise ConfigError(f"{source}: name = {name!r}: expected a folder-safe string")
+    if not isinstance(name, str) or not _NAME.fullmatch(name):
+        shown = repr(name)
+        if len(shown) > 60:
+            shown = f"{shown[:40]}... ({len(name)} characters)"
+        origin = "" if "name" in raw else " (from the file name; set name = \"...\")"
+        raise ConfigError(f"{source}: name = {shown}{origin}: expected a folder-safe string: "
+                          f"{NAME_RULE}")  # fmt: skip
     resolved = KINDS[kind].check(raw, str(source))
     full = dict(resolved)
     full.setdefault("kind", kind)
@@ -298,10 +311,6 @@ def _logging_to(path: Path):
                     log.write(t._line + "\n")
 
 
-def _is_run_folder(path: Path) -> bool:
-    return any((path / f).exists() for f in RUN_MARKERS)
-
-
 def _now() -> str:
     return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
 
@@ -310,49 +319,55 @@ def run_experiment(config, out=None, force: bool = False, resume: bool = False,
                    progress: bool = True, runs_dir="runs") -> tuple[Path, dict]:  # fmt: skip
     """Validate, then run the experiment `config` into its run folder; return (folder, metrics).
 
-    Raises `ConfigError` (bad config; before anything runs or is written) or `FileExistsError`
-    (the folder holds a run and neither `force` nor `resume` was given).
+    Raises `ConfigError` (bad config; before anything runs or is written), `OutPathError`
+    (the folder cannot be written; before anything runs) or `FileExistsError` (the folder holds
+    a run and neither `force` nor `resume` was given, or holds files of no run). An exception
+    of the run itself (Ctrl-C, a solver failure) is recorded in env.json and the folder's
+    marker (`status`: interrupted or failed, `error`) and raised on.
     """
     p = plan(config, out, runs_dir)
     kind = KINDS[p.kind]
     out_dir = p.out_dir
     if resume and not kind.resumable:
         raise ConfigError(f"{p.source}: kind = {p.kind!r}: --resume is for optimize runs only")
-    if resume and force:
-        raise ConfigError("--resume and --force exclude each other")
-    if out_dir.exists() and any(out_dir.iterdir()):
-        if resume:
-            old = out_dir / "env.json"  # written before the run starts, with the hash
-            if not old.exists() or json.loads(old.read_text()).get("config_hash") != p.config_hash:
-                raise ConfigError(f"{out_dir}: holds a run of another config; --resume needs "
-                                  "the same config (or drop --resume and use --force)")  # fmt: skip
-        elif force:
-            if not _is_run_folder(out_dir):
-                raise FileExistsError(f"{out_dir}: not empty and not a run folder; "
-                                      "refusing to clear it even with --force")  # fmt: skip
-            shutil.rmtree(out_dir)
-        else:
-            raise FileExistsError(f"{out_dir}: already holds a run; use --force to replace it"
-                                  + (" or --resume to continue it" if kind.resumable else ""))
-    out_dir.mkdir(parents=True, exist_ok=True)
-    _io.write_atomic(out_dir / "config.toml", p.source.read_bytes())
-    resolved = {"kind": p.kind, "name": p.name, "config_hash": p.config_hash,
-                "source": str(p.source), "config": p.resolved}  # fmt: skip
-    env = environment()
-    env.update(command=sys.argv, started=_now(), finished=None, wall_s=None, resumed=resume,
-               config_hash=p.config_hash)  # fmt: skip
-    _io.write_json(out_dir / "env.json", env)
-    t0 = time.perf_counter()
-    with _logging_to(out_dir / "log.txt"):
-        print(f"[{_now()}] landing-jax run {p.source} -> {out_dir} (kind {p.kind}, "
-              f"config {p.config_hash[:10]}{', resumed' if resume else ''})")  # fmt: skip
-        metrics = kind.run(p.raw, str(p.source), out_dir, progress=progress, resume=resume)
-        wall = time.perf_counter() - t0
-        print(f"[{_now()}] done in {wall:.1f} s")
-    # the kind's own resolved.json (if it wrote one) is replaced by the runner's canonical one
-    _io.write_json(out_dir / "resolved.json", resolved)
-    env.update(finished=_now(), wall_s=wall)
-    _io.write_json(out_dir / "env.json", env)
-    if not (out_dir / "metrics.json").exists():
-        _io.write_json(out_dir / "metrics.json", metrics)
+    if resume and _runs.read_marker(out_dir) is not None:
+        old = out_dir / "env.json"  # written before the run starts, with the hash
+        if not old.exists() or json.loads(old.read_text()).get("config_hash") != p.config_hash:
+            raise ConfigError(f"{out_dir}: holds a run of another config; --resume needs "
+                              "the same config (or drop --resume and use --force)")  # fmt: skip
+    with _runs.run_folder(out_dir, "run", force=force, resume=resume,
+                          resumable=kind.resumable) as folder:  # fmt: skip
+        _io.write_atomic(out_dir / "config.toml", p.source.read_bytes())
+        resolved = {"kind": p.kind, "name": p.name, "config_hash": p.config_hash,
+                    "source": str(p.source), "config": p.resolved}  # fmt: skip
+        env = environment()
+        env.update(command=sys.argv, started=_now(), finished=None, status="running", error=None,
+                   wall_s=None, resumed=resume, config_hash=p.config_hash)  # fmt: skip
+        _io.write_json(out_dir / "env.json", env)
+        t0 = time.perf_counter()
+
+        def on_end(status, error):  # env.json says how the run ended, also after Ctrl-C
+            env.update(status=status, error=error, wall_s=time.perf_counter() - t0,
+                       finished=_now() if status == "finished" else None)  # fmt: skip
+            _io.write_json(out_dir / "env.json", env)
+
+        folder.on_end = on_end
+        folder.record(out_dir / "log.txt")
+        with _logging_to(out_dir / "log.txt"):
+            print(f"[{_now()}] landing-jax run {p.source} -> {out_dir} (kind {p.kind}, "
+                  f"config {p.config_hash[:10]}{', resumed' if resume else ''})")  # fmt: skip
+            try:
+                metrics = kind.run(p.raw, str(p.source), out_dir, progress=progress,
+                                   resume=resume)  # fmt: skip
+            except KeyboardInterrupt:
+                print(f"[{_now()}] interrupted")
+                raise
+            except Exception as e:
+                print(f"[{_now()}] failed: {_runs.describe_error(e)}")
+                raise
+            print(f"[{_now()}] done in {time.perf_counter() - t0:.1f} s")
+        # the kind's own resolved.json (if it wrote one) is replaced by the runner's canonical one
+        _io.write_json(out_dir / "resolved.json", resolved)
+        if not (out_dir / "metrics.json").exists():
+            _io.write_json(out_dir / "metrics.json", metrics)
     return out_dir, metrics

@@ -302,9 +302,11 @@ def run_sensitivity(raw: dict, source: str, out_dir, progress: bool = True) -> d
 def _cmd(run):
     def cmd(args) -> int:
         from ._config import read_config
+        from ._runs import run_folder
 
         raw = read_config(args.config)
-        run(raw, str(args.config), args.out, progress=not args.quiet)
+        with run_folder(args.out, args.command, force=args.force):  # --out checked: nothing ran
+            run(raw, str(args.config), args.out, progress=not args.quiet)
         print(f"wrote {args.out}")
         return 0
 
@@ -321,4 +323,5 @@ def register(subparsers) -> None:
         p.add_argument("config", type=Path)
         p.add_argument("--out", type=Path, required=True, help="output folder")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
+        p.add_argument("--force", action="store_true", help="replace an earlier run in --out")
         p.set_defaults(func=_cmd(run))

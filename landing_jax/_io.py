@@ -39,10 +39,16 @@ def _umask() -> int:
 
 _UMASK = _umask()
 
+WRITE_HOOKS: list = []
+"""Called with each path before `write_atomic` writes it (a claimed run folder records the
+files its run writes: `_runs.RunFolder.record`)."""
+
 
 def write_atomic(path: str | Path, text: str | bytes) -> Path:
     """Write via a temp file in the same folder and rename, so readers never see half a file."""
     path = Path(path)
+    for hook in tuple(WRITE_HOOKS):
+        hook(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     mode = "wb" if isinstance(text, bytes) else "w"
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")

@@ -1,6 +1,12 @@
 """`landing-jax`: the command line.
 
-    landing-jax simulate CONFIG.toml --out DIR     one landing: metrics.json, history.csv, landing.png
+    landing-jax simulate CONFIG.toml --out DIR [--force]
+        one landing: metrics.json, history.csv, landing.png, resolved.json
+
+Every command that writes an `--out` folder owns it through `_runs` (a marker file; `--force`
+replaces only what a run wrote). Exit codes: 0 done, 1 the solver failed at run time (the
+message names the config key to change), 2 bad config or unusable `--out`, 3 the folder holds
+something else, 130 interrupted (Ctrl-C).
 """
 
 from __future__ import annotations
@@ -21,15 +27,17 @@ def _cmd_simulate(args) -> int:
     from . import _io
     from ._config import read_config, simulation_from_config
     from ._outputs import write_landing
+    from ._runs import run_folder
     from ._simulate import simulate
 
     raw = read_config(args.config)
     sim = simulation_from_config(raw, source=str(args.config))
-    traj = simulate(sim.aircraft, sim.touchdown, sim.deck, sim.settings)
     out = Path(args.out)
-    _io.write_json(out / "resolved.json", sim.resolved)
-    metrics = write_landing(out, traj, sim.settings, title=Path(args.config).stem,
-                            stroke_ft=sim.stroke_ft, two_mass=sim.aircraft.gear.two_mass)
+    with run_folder(out, "simulate", force=args.force):
+        traj = simulate(sim.aircraft, sim.touchdown, sim.deck, sim.settings)
+        _io.write_json(out / "resolved.json", sim.resolved)
+        metrics = write_landing(out, traj, sim.settings, title=Path(args.config).stem,
+                                stroke_ft=sim.stroke_ft, two_mass=sim.aircraft.gear.two_mass)
     _print_summary(metrics)
     print(f"wrote {out}/metrics.json, history.csv, landing.png")
     return 0
@@ -55,6 +63,8 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help=COMMANDS["simulate"][1])
     s.add_argument("config", type=Path)
     s.add_argument("--out", type=Path, required=True, help="output folder")
+    s.add_argument("--force", action="store_true",
+                   help="replace an earlier run in --out (only the files it wrote)")
     for module in _COMMAND_MODULES:
         try:
             mod = importlib.import_module(module)
@@ -75,6 +85,14 @@ _COMMAND_MODULES = (
 
 
 def main(argv=None) -> int:
+    from . import _runs
+
+    with _runs.exit_on_interrupt():
+        return _main(argv)
+
+
+def _main(argv) -> int:
+    from ._runs import INTERRUPTED_EXIT, OutPathError, describe_error, solver_failure
     from ._schema import ConfigError
 
     args = build_parser().parse_args(argv)
@@ -84,6 +102,20 @@ def main(argv=None) -> int:
     except ConfigError as e:
         print(f"landing-jax: config error: {e}", file=sys.stderr)
         return 2
+    except OutPathError as e:
+        print(f"landing-jax: {e}", file=sys.stderr)
+        return 2
+    except FileExistsError as e:
+        print(f"landing-jax {args.command}: {e}", file=sys.stderr)
+        return 3
+    except KeyboardInterrupt:  # outside exit_on_interrupt (not the main thread)
+        print("landing-jax: interrupted", file=sys.stderr)
+        return INTERRUPTED_EXIT
+    except Exception as e:
+        if not solver_failure(e):
+            raise
+        print(f"landing-jax: {args.config}: {describe_error(e)}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

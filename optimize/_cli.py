@@ -40,6 +40,7 @@ def register(subparsers) -> None:
     p.add_argument("config", type=Path)
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.npz")
+    p.add_argument("--force", action="store_true", help="replace an earlier run in --out")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--max-iter", type=int, default=None,
                    help="stop after this many steps in all (the schedule keeps the config's "
@@ -49,10 +50,12 @@ def register(subparsers) -> None:
 
 def _cmd_optimize(args) -> int:
     from landing_jax._config import read_config
+    from landing_jax._runs import run_folder
 
     raw = read_config(args.config)
-    m = run_optimize(raw, str(args.config), args.out, resume=args.resume,
-                     progress=not args.no_progress, max_iter=args.max_iter)  # fmt: skip
+    with run_folder(args.out, "optimize", force=args.force, resume=args.resume, resumable=True):
+        m = run_optimize(raw, str(args.config), args.out, resume=args.resume,
+                         progress=not args.no_progress, max_iter=args.max_iter)  # fmt: skip
     b, o = m["baseline"]["heldout"], m["optimized"]["heldout"]
     print(f"held-out worst peak load: baseline {b['worst_peak_force_lb_overall']:.0f} lbf, "
           f"optimized {o['worst_peak_force_lb_overall']:.0f} lbf "

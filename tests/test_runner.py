@@ -1,5 +1,6 @@
 """`landing-jax run`: every experiment config validates, run folders hold what produced them,
-re-runs are byte-identical, an existing folder is refused, a killed optimize run resumes to the
+re-runs are byte-identical, an existing folder is refused (tests/test_run_folders.py: what
+--force removes, interrupts, unusable --out), a killed optimize run resumes to the
 uninterrupted design. Tiny configs reuse the shapes of test_optimize_loop / test_sweep_cli so
 that almost nothing compiles anew."""
 
@@ -117,9 +118,9 @@ def test_existing_run_folder_is_refused_unless_forced(simulate_runs, tmp_path, c
     assert main(["run", str(cfg), "--out", str(a)]) == 3
     with pytest.raises(lj.ConfigError, match="--resume is for optimize runs only"):
         run_experiment(cfg, out=a, resume=True, progress=False)
-    (a / "stale.csv").write_text("x\n")
+    (a / "notes.txt").write_text("x\n")  # a user's file: --force replaces only the run's own
     run_experiment(cfg, out=a, force=True, progress=False)
-    assert (a / "metrics.json").read_bytes() == before and not (a / "stale.csv").exists()
+    assert (a / "metrics.json").read_bytes() == before and (a / "notes.txt").read_text() == "x\n"
     # --force never clears a folder that is not a run folder
     other = tmp_path / "precious"
     other.mkdir()
