@@ -22,7 +22,8 @@ the folder is recorded before it happens, so a file a killed run was writing is 
   nothing else: a user's notes or data in the folder survive) or `resume` (keeps them); the
   refusal of an unfinished run says so and offers `--resume` (where it applies) or `--force`.
 
-A run that raises before it wrote any file (a bad config) gives the folder back as it was.
+A run into an empty or missing folder that stops before it wrote a file (a bad config, a solve
+that fails) gives the folder back as it was.
 `exit_on_interrupt()` makes Ctrl-C end the process at once (exit code 130, the folder marked
 interrupted) wherever the main thread is: compiling, in an XLA callback, between chunks.
 """
@@ -111,12 +112,14 @@ def _occupied(path: Path, state: dict, resumable: bool) -> str:
 
 @dataclasses.dataclass(eq=False)
 class RunFolder:
-    """A claimed output folder. `on_end(status, error)` (optional) runs when the run ends, under
-    the same lock as the marker update (the experiment runner mirrors the status in env.json)."""
+    """A claimed output folder. `fresh`: it was empty or missing at the claim. `on_end(status,
+    error)` (optional) runs when the run ends, under the same lock as the marker update (the
+    experiment runner mirrors the status in env.json)."""
 
     path: Path
     state: dict
     created: list[Path]
+    fresh: bool = True
     on_end: Callable[[str, str | None], None] | None = None
 
     def _write(self) -> None:
@@ -135,15 +138,24 @@ class RunFolder:
                 self._write()
 
     def end(self, status: str, error: str | None = None) -> None:
-        """Mark the run ended (`finished`, `interrupted` or `failed`), once."""
+        """Mark the run ended (`finished`, `interrupted` or `failed`), once. A run that stops
+        before it wrote a file into a folder that was empty or missing gives the folder back
+        as it was (no marker, none of the folders the claim created)."""
         with _LOCK:
             if self.state["status"] != "running":
+                return
+            self._release_hook()
+            if status != "finished" and self.fresh and not self.state["files"]:
+                self.state["status"] = "given back"
+                (self.path / MARKER).unlink(missing_ok=True)
+                for d in reversed(self.created):
+                    with contextlib.suppress(OSError):
+                        d.rmdir()
                 return
             self.state.update(status=status, ended=_now(), error=error)
             if self.on_end is not None:
                 self.on_end(status, error)
             self._write()
-            self._release_hook()
 
     def _release_hook(self) -> None:
         if self in _ACTIVE:
@@ -151,22 +163,13 @@ class RunFolder:
             _io.WRITE_HOOKS.remove(self.record)
 
     def close(self, exc: BaseException | None = None) -> None:
-        """End the run: finished, or interrupted/failed by `exc`; a run that wrote nothing is
-        undone (marker removed, folders it created removed again)."""
+        """End the run: finished, or interrupted/failed by `exc`."""
         if exc is None:
-            return self.end("finished")
-        if isinstance(exc, KeyboardInterrupt):
-            return self.end("interrupted", "interrupted (Ctrl-C)")
-        if not self.state["files"] and self.state["status"] == "running":
-            with _LOCK:
-                self.state["status"] = "released"
-                self._release_hook()
-                (self.path / MARKER).unlink(missing_ok=True)
-                for d in reversed(self.created):
-                    with contextlib.suppress(OSError):
-                        d.rmdir()
-            return None
-        return self.end("failed", describe_error(exc))
+            self.end("finished")
+        elif isinstance(exc, KeyboardInterrupt):
+            self.end("interrupted", "interrupted (Ctrl-C)")
+        else:
+            self.end("failed", describe_error(exc))
 
 
 def _remove_listed(path: Path, files: list[str]) -> None:
@@ -196,6 +199,7 @@ def claim(out: str | Path, command: str, *, force: bool = False, resume: bool = 
     path = Path(out)
     created = _check_out_path(path)
     files: list[str] = []
+    old = None
     if path.is_dir() and any(path.iterdir()):
         old = read_marker(path)
         if old is None:
@@ -212,7 +216,7 @@ def claim(out: str | Path, command: str, *, force: bool = False, resume: bool = 
             raise FileExistsError(_occupied(path, old, resumable))
     state = dict(landing_jax_run=1, command=command, status="running", started=_now(),
                  ended=None, error=None, files=files)  # fmt: skip
-    folder = RunFolder(path, state, created)
+    folder = RunFolder(path, state, created, fresh=old is None)
     try:
         path.mkdir(parents=True, exist_ok=True)
         folder._write()

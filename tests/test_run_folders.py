@@ -71,6 +71,16 @@ def test_force_removes_only_the_files_the_run_wrote(tmp_path):
         assert sorted(p.name for p in out.iterdir()) == [_runs.MARKER, "data", "notes.txt"]
     assert (out / "notes.txt").read_text() == "mine" and (out / "data" / "raw.bin").exists()
     assert _marker(out)["files"] == []
+    # a forced run that fails before writing still leaves a run folder (a later --force works)
+    with pytest.raises(RuntimeError), _runs.run_folder(out, "test", force=True):
+        raise RuntimeError("solver gave up")
+    assert _marker(out)["status"] == "failed" and "solver gave up" in _marker(out)["error"]
+    _runs.claim(out, "test", force=True).close()
+    # into an empty or missing folder, a run that fails before writing leaves nothing behind
+    fresh = tmp_path / "fresh" / "run"
+    with pytest.raises(RuntimeError), _runs.run_folder(fresh, "test"):
+        raise RuntimeError("bad config")
+    assert not (tmp_path / "fresh").exists()
 
 
 def test_a_folder_without_marker_is_never_written(tmp_path, no_solve, capsys):
