@@ -70,7 +70,7 @@ TINY = {
 
 
 def _schemas():
-    from landing_jax._schema import Key, choice, non_negative, number, positive
+    from landing_jax._schema import Key, choice, non_negative, number, positive, seed
 
     def sea_states_ok(v):
         return (
@@ -98,8 +98,7 @@ def _schemas():
         "time_offset_range_s": Key(list, [0.0, 600.0], range_ok,
                                    "[lo, hi] in s with lo <= hi (touchdown time in the ship's "
                                    "motion)"),
-        "seed": Key(int, None, lambda v: v >= 0, "an integer >= 0 (default: the top-level seed, "
-                                                 "or 0)"),
+        "seed": seed(None, " (default: the top-level seed, or 0)"),
         "chunk_size": Key(int, 256, lambda v: v >= 1, "a positive number of cases per chunk"),
         "sweep_period_s": positive(None, " (s; default: the common period of the moving axes)"),
         "spot_heave_sweep": Key(bool, True, None, "true or false (also sweep the landing spot's "
@@ -157,10 +156,9 @@ def _resolve(raw: dict, source: str):
             )
         dm["sweep_period_s"] = float(periods[0])
     if dm["seed"] is None:
-        seed = raw.get("seed", 0)
-        if not (isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0):
-            raise ConfigError(f"{source}: seed = {seed!r}: expected an integer >= 0")
-        dm["seed"] = seed
+        from landing_jax._config import config_seed
+
+        dm["seed"] = config_seed(raw, source)
     dm["time_offset_range_s"] = [float(x) for x in dm["time_offset_range_s"]]
     if dm["spot_heave_sweep"] and dk["n_components"] < 3:
         raise ConfigError(

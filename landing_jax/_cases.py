@@ -32,7 +32,7 @@ import numpy as np
 
 from ._batch import CaseBatch
 from ._deck import Deck
-from ._schema import ConfigError, Key, choice, validate, where
+from ._schema import ConfigError, Key, choice, seed, validate, where
 from ._spectral import DEFAULT_COMPONENTS, ShipRAO, sea_state_preset, spectral_deck
 from ._touchdown import Touchdown
 
@@ -259,7 +259,7 @@ def sea_state_cases(
 CASES_SCHEMA: dict[str, Key] = {
     "generator": choice("monte_carlo", GENERATORS),
     "count": Key(int, None, lambda v: v >= 1, "a positive number of cases"),
-    "seed": Key(int, None, lambda v: v >= 0, "an integer >= 0 (default: the top-level seed, or 0)"),
+    "seed": seed(None, " (default: the top-level seed, or 0)"),
     "sea_state": Key(int, None, lambda v: 3 <= v <= 6, "a sea state 3, 4, 5 or 6"),
     "chunk_size": Key(int, 256, lambda v: v >= 1, "a positive number of cases per chunk"),
     "ranges": Key(dict, {}, None, "a table of name = [lo, hi] or name = value"),
@@ -353,10 +353,9 @@ def case_study_from_config(raw: dict, source: str = "<config>", sections=()) -> 
         raise ConfigError(f"{where(source, 'cases', 'sea_state')}: needs [deck] model = \"spectral\"")
     ranges = _ranges_from_config(c, td, dk, source)
     if c["seed"] is None:
-        seed = raw.get("seed", 0)
-        if not (isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0):
-            raise ConfigError(f"{source}: seed = {seed!r}: expected an integer >= 0")
-        c["seed"] = seed
+        from ._config import config_seed
+
+        c["seed"] = config_seed(raw, source)
     if c["generator"] != "grid" and c["count"] is None:
         raise ConfigError(f"{where(source, 'cases', 'count')}: missing; expected a positive "
                           "number of cases")  # fmt: skip

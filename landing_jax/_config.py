@@ -23,7 +23,8 @@ from ._deck import Deck
 from ._gear import LinearGear
 from ._oleo import ATMOSPHERE_PSI, OIL_DENSITY_SLUG_FT3, OleoGear, kolar2003_oleo
 from ._tyre import LinearTyre, TableTyre
-from ._schema import ConfigError, Key, choice, non_negative, number, positive, validate, where
+from ._schema import (ConfigError, Key, check_value, choice, non_negative, number, positive, seed,
+                      validate, where)
 from ._spectral import SPECTRAL_DECK_SCHEMA, deck_from_config
 from ._settings import CONTACT_MODES, DEFAULT_CONTACT_WIDTH_FT, KINEMATICS, SolverSettings
 from ._touchdown import Touchdown
@@ -127,6 +128,10 @@ SOLVER_SCHEMA = {
 }
 
 TOP_LEVEL = {"extends", "kind", "name", "description", "seed", "gear"}
+TOP_LEVEL_SCHEMA = {  # kind and name: checked by the experiment runner
+    "seed": seed(0, " (the cases' draws, a spectral deck's phases)"),
+    "description": Key(str, None, None, "a string"),
+}
 SECTIONS: dict[str, dict[str, Key]] = {
     "aircraft": AIRCRAFT_SCHEMA,
     "touchdown": TOUCHDOWN_SCHEMA,
@@ -146,26 +151,92 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
-def read_config(path: str | Path, _seen: tuple = ()) -> dict:
-    """Read a TOML config; `extends = "other.toml"` (relative to this file) is merged under it."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{path}: config file not found")
+MAX_CONFIG_BYTES = 1 << 20
+"""Largest config file read (1 MiB; the experiments' are below 10 kB)."""
+MAX_EXTENDS = 32
+"""Longest `extends` chain (a file, its parent, ...)."""
+
+
+def _shown(path) -> str:
+    """A path as text, escaped if it holds control characters."""
+    text = str(path)
+    return text if text.isprintable() else repr(text)
+
+
+def _read_toml(path: Path) -> dict:
+    """One TOML file as a dict; every way it can fail is a ConfigError naming the file."""
     try:
-        raw = tomllib.loads(path.read_text())
+        if path.is_dir():
+            raise ConfigError(f"{path}: a directory, not a config file")
+        if not path.is_file():
+            raise ConfigError(f"{path}: config file not found")
+        size = path.stat().st_size
+        if size > MAX_CONFIG_BYTES:
+            raise ConfigError(f"{path}: {size} bytes; a config is a small text file (at most "
+                              f"{MAX_CONFIG_BYTES} bytes)")  # fmt: skip
+        data = path.read_bytes()
+    except ConfigError:
+        raise
+    except (OSError, ValueError) as e:  # ValueError: a NUL byte in the path
+        raise ConfigError(f"{_shown(path)}: cannot be read ({getattr(e, 'strerror', None) or e})") from None
+    if b"\0" in data:
+        raise ConfigError(f"{path}: a binary file (it holds NUL bytes), not TOML text")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{path}: not UTF-8 text (byte 0x{data[e.start]:02x} at offset "
+                          f"{e.start}); TOML files are UTF-8: save it as UTF-8") from None  # fmt: skip
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: not valid TOML: {e}") from None
-    parent = raw.pop("extends", None)
-    if parent is None:
-        return raw
-    if not isinstance(parent, str):
-        raise ConfigError(f"{path}: extends = {parent!r}: expected a file name (string)")
-    target = (path.parent / parent).resolve()
-    if target in _seen:
-        raise ConfigError(f"{path}: extends = {parent!r} makes a cycle")
-    if not target.is_file():
-        raise ConfigError(f"{path}: extends = {parent!r}: no such file {target}")
-    return _merge(read_config(target, _seen + (target,)), raw)
+    except RecursionError:
+        raise ConfigError(f"{path}: not valid TOML: arrays or tables nested too deeply") from None
+
+
+def read_config(path: str | Path) -> dict:
+    """Read a TOML config; `extends = "other.toml"` (relative to this file) is merged under it,
+    and so on up a chain of at most `MAX_EXTENDS` files (no cycles)."""
+    path = Path(path)
+    chain = [_read_toml(path)]
+    seen, here = [path.resolve()], path  # resolves: _read_toml read it
+    while True:
+        parent = chain[-1].pop("extends", None)
+        if parent is None:
+            break
+        at = f"{here}: extends = {parent!r}" if len(repr(parent)) < 200 else f"{here}: extends"
+        if not isinstance(parent, str) or not parent or not parent.isprintable():
+            raise ConfigError(f"{at}: expected a file name (string)")
+        try:
+            target = (here.parent / parent).resolve()
+            exists = target.exists()
+        except (OSError, ValueError, RuntimeError) as e:
+            raise ConfigError(f"{at}: not a usable path ({e})") from None
+        if target in seen:
+            raise ConfigError(f"{at} makes a cycle ({' -> '.join(p.name for p in seen)} -> "
+                              f"{target.name})")  # fmt: skip
+        if len(seen) >= MAX_EXTENDS:
+            raise ConfigError(f"{at}: the extends chain is longer than {MAX_EXTENDS} files")
+        if not exists:
+            raise ConfigError(f"{at}: no such file {target}")
+        try:
+            chain.append(_read_toml(target))
+        except ConfigError as e:
+            raise ConfigError(f"{at}: {e}") from None
+        seen.append(target)
+        here = target
+    raw = chain.pop()
+    try:
+        while chain:
+            raw = _merge(raw, chain.pop())
+    except RecursionError:
+        raise ConfigError(f"{path}: tables nested too deeply to merge with extends") from None
+    return raw
+
+
+def config_seed(raw: dict, source: str) -> int:
+    """The config's top-level `seed` (default 0), checked."""
+    return check_value(TOP_LEVEL_SCHEMA["seed"], raw.get("seed", 0), source, None, "seed")
 
 
 def check_sections(raw: dict, source: str, allowed: set[str]) -> None:
@@ -464,7 +535,7 @@ def _deck(raw: dict, source: str) -> tuple[Deck, dict]:
             )
     d = {k: v for k, v in d.items() if k not in other or k in own}
     if d["model"] == "spectral":
-        return deck_from_config(d, raw.get("seed", 0), source), d
+        return deck_from_config(d, config_seed(raw, source), source), d
     if d["model"] == "still":
         for axis, unit in _DECK_AXES:
             key = f"{axis}_amplitude_{unit}"
@@ -508,6 +579,9 @@ def simulation_from_config(raw: dict, source: str = "<config>", sections=None) -
     """
     allowed = TOP_LEVEL | set(SECTIONS) if sections is None else TOP_LEVEL | set(SECTIONS) | set(sections)
     check_sections(raw, source, allowed)
+    for key, spec in TOP_LEVEL_SCHEMA.items():
+        if key in raw:
+            check_value(spec, raw[key], source, None, key)
     aircraft, ac, gears = _aircraft(raw, source)
     td = validate(raw.get("touchdown", {}), TOUCHDOWN_SCHEMA, source, "touchdown")
     touchdown = Touchdown.from_degrees(

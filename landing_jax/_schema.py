@@ -16,7 +16,17 @@ class ConfigError(ValueError):
     """A configuration mistake; the message names the file, the key and what was expected."""
 
 
+class ConfigWarning(UserWarning):
+    """A config value that runs but that the model cannot vouch for; the message names the key
+    and says why."""
+
+
 _NUMBER = "number"
+MAX_SEED = 2**32 - 1
+"""Largest seed: JAX keeps 32 bits of a seed when float64 is off, so larger seeds would give
+the same keys as smaller ones there."""
+MAX_INT = 2**63 - 1
+"""Largest integer any key takes (int64; XLA and NumPy take no more)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -29,10 +39,11 @@ class Key:
     check: Callable[[Any], bool] | None = None
     expected: str = ""
     required: bool = False
+    why: str = ""  # the reason for the check's limits, added to the error message
 
 
-def number(default=None, check=None, expected="a number", required=False) -> Key:
-    return Key(_NUMBER, default, check, expected, required)
+def number(default=None, check=None, expected="a number", required=False, why="") -> Key:
+    return Key(_NUMBER, default, check, expected, required, why)
 
 
 def positive(default=None, unit="", required=False) -> Key:
@@ -45,6 +56,20 @@ def non_negative(default=None, unit="") -> Key:
 
 def choice(default, options) -> Key:
     return Key(str, default, lambda v: v in options, "one of " + ", ".join(map(repr, options)))
+
+
+def seed(default=None, what="", required=False) -> Key:
+    """An integer seed in [0, MAX_SEED]."""
+    return Key(int, default, lambda v: 0 <= v <= MAX_SEED,
+               f"an integer seed in [0, 2**32 - 1 = {MAX_SEED}]{what}", required)  # fmt: skip
+
+
+def bounded(default, lo, hi, unit="", why="", lo_open=False) -> Key:
+    """A number in [lo, hi] (or (lo, hi] with `lo_open`), `why` saying where the limits come
+    from."""
+    ok = (lambda v: lo < v <= hi) if lo_open else (lambda v: lo <= v <= hi)
+    return number(default, ok, f"a number in {'(' if lo_open else '['}{lo:g}, {hi:g}]{unit}",
+                  why=why)  # fmt: skip
 
 
 def _type_ok(kind, value) -> bool:
@@ -60,7 +85,10 @@ def _type_words(kind) -> str:
             list: "a list", dict: "a table"}.get(kind, str(kind))  # fmt: skip
 
 
-def where(source: str, section: str, key: str | None = None) -> str:
+def where(source: str, section: str | None, key: str | None = None) -> str:
+    """`source: [section] key`; a top-level key (section None) is `source: key`."""
+    if not section:
+        return f"{source}: {key}" if key else source
     return f"{source}: [{section}]" + (f" {key}" if key else "")
 
 
@@ -72,10 +100,44 @@ def unknown_key_error(source, section, key, known) -> ConfigError:
     )
 
 
+def _show(value) -> str:
+    """repr of a value, cut to 80 characters (configs may hold anything)."""
+    try:
+        r = repr(value)
+    except RecursionError:
+        return "<a value nested too deeply>"
+    return r if len(r) <= 80 else r[:60] + f"... ({len(r)} characters)"
+
+
+def check_value(spec: Key, value: Any, source: str, section: str, key: str):
+    """`value` checked against `spec` (type, finiteness, range); returns it (numbers as float).
+    The one rule for a key, whether it comes as a scalar or as a range endpoint."""
+    at = where(source, section, key)
+    if not _type_ok(spec.kind, value):
+        hint = ""
+        if spec.kind is int and isinstance(value, float) and value.is_integer():
+            hint = f"; TOML reads {value!r} as a float: write it as an integer (1_000_000)"
+        raise ConfigError(
+            f"{at} = {_show(value)}: expected {_type_words(spec.kind)}"
+            + (f" ({spec.expected})" if spec.expected else "") + hint
+        )
+    if spec.kind == _NUMBER:
+        if not math.isfinite(value):
+            raise ConfigError(f"{at} = {_show(value)}: expected a finite number")
+        value = float(value)
+    if spec.kind is int and not -MAX_INT - 1 <= value <= MAX_INT:
+        raise ConfigError(f"{at} = {_show(value)}: expected {spec.expected or 'an integer'}; "
+                          "larger than any 64-bit integer")  # fmt: skip
+    if spec.check is not None and not spec.check(value):
+        why = f": {spec.why}" if spec.why else ""
+        raise ConfigError(f"{at} = {_show(value)}: expected {spec.expected}{why}")
+    return value
+
+
 def validate(table: Any, schema: dict[str, Key], source: str, section: str) -> dict:
     """Check `table` against `schema`; return a new dict with defaults filled in."""
     if not isinstance(table, dict):
-        raise ConfigError(f"{where(source, section)}: expected a table, got {table!r}")
+        raise ConfigError(f"{where(source, section)}: expected a table, got {_show(table)}")
     for key in table:
         if key not in schema:
             raise unknown_key_error(source, section, key, schema)
@@ -86,17 +148,5 @@ def validate(table: Any, schema: dict[str, Key], source: str, section: str) -> d
                 raise ConfigError(f"{where(source, section, key)}: missing; expected {spec.expected or _type_words(spec.kind)}")
             out[key] = spec.default
             continue
-        value = table[key]
-        if not _type_ok(spec.kind, value):
-            raise ConfigError(
-                f"{where(source, section, key)} = {value!r}: expected {_type_words(spec.kind)}"
-                + (f" ({spec.expected})" if spec.expected else "")
-            )
-        if spec.kind == _NUMBER:
-            if not math.isfinite(value):
-                raise ConfigError(f"{where(source, section, key)} = {value!r}: expected a finite number")
-            value = float(value)
-        if spec.check is not None and not spec.check(value):
-            raise ConfigError(f"{where(source, section, key)} = {value!r}: expected {spec.expected}")
-        out[key] = value
+        out[key] = check_value(spec, table[key], source, section, key)
     return out

@@ -255,7 +255,7 @@ def deck_significant_amplitudes(deck: Deck):
 # --- config: [deck] model = "spectral" --------------------------------------------------------
 
 def _spectral_schema():
-    from ._schema import Key, non_negative, number, positive
+    from ._schema import Key, non_negative, number, positive, seed
 
     d = ShipRAO()
     return {
@@ -263,7 +263,7 @@ def _spectral_schema():
         "hs_ft": positive(None, " (ft, significant wave height)"),
         "modal_period_s": positive(None, " (s, modal period of the wave spectrum)"),
         "n_components": Key(int, DEFAULT_COMPONENTS, lambda v: v >= 1, "a positive integer"),
-        "phase_seed": Key(int, None, lambda v: v >= 0, "an integer >= 0 (default: the seed)"),
+        "phase_seed": seed(None, " (default: the top-level seed)"),
         "heading_deg": number(d.heading_deg, expected="a wave heading in deg (180 = head seas)"),
         "ship_speed_kn": non_negative(10.0, " (knots)"),
         "ship_length_ft": positive(d.length_ft, " (ft)"),

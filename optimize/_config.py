@@ -25,7 +25,7 @@ model is an error.
 from __future__ import annotations
 
 from landing_jax._config import SECTIONS
-from landing_jax._schema import ConfigError, Key, choice, number, positive, validate, where
+from landing_jax._schema import ConfigError, Key, choice, number, positive, seed, validate, where
 
 from ._compare import COMPARE_SCHEMA
 from ._constraints import ConstraintSpec
@@ -64,7 +64,7 @@ OPTIMIZE_SCHEMA: dict[str, Key] = {
     "multiplier_every": _pos_int(5),
     "checkpoint_every": Key(int, 10, lambda v: v >= 0, "an integer >= 0 (0: never)"),
     # evaluation
-    "heldout_seed": Key(int, None, lambda v: v >= 0, "an integer >= 0", required=True),
+    "heldout_seed": seed(None, required=True),
     "heldout_count": _pos_int(None),
     "eval_contact": choice("smooth", ("smooth", "exact")),
     "eval_samples": Key(int, 2001, lambda v: v >= 11, "an integer >= 11 (output points)"),
