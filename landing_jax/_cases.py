@@ -32,7 +32,7 @@ import numpy as np
 
 from ._batch import CaseBatch
 from ._deck import Deck
-from ._schema import ConfigError, Key, choice, seed, validate, where
+from ._schema import ConfigError, Key, check_value, choice, seed, validate, where
 from ._spectral import DEFAULT_COMPONENTS, ShipRAO, sea_state_preset, spectral_deck
 from ._touchdown import Touchdown
 
@@ -270,6 +270,14 @@ chunk_size, and the tables `[cases.ranges]` (name = [lo, hi] or a fixed number) 
 `[cases.levels]` (grid only: name = levels)."""
 
 
+def _parameter_schema(name: str) -> Key:
+    """The `[touchdown]` or `[deck]` key of a case parameter's name, so that a range's
+    endpoints pass the scalar key's checks."""
+    from ._config import DECK_SCHEMA, TOUCHDOWN_SCHEMA
+
+    return TOUCHDOWN_SCHEMA[name] if name in TOUCHDOWN_SCHEMA else DECK_SCHEMA[name]
+
+
 def _ranges_from_config(c, td, dk, source):
     model = dk["model"]
     allowed = TOUCHDOWN_PARAMETERS + DECK_PARAMETERS[model]
@@ -298,17 +306,20 @@ def _ranges_from_config(c, td, dk, source):
             from ._schema import unknown_key_error
 
             raise unknown_key_error(source, "cases.ranges", name, allowed)
+        number = lambda x: isinstance(x, int | float) and not isinstance(x, bool)  # noqa: E731
         ok_pair = (
-            isinstance(spec, list) and len(spec) == 2
-            and all(isinstance(x, int | float) and not isinstance(x, bool) for x in spec)
+            isinstance(spec, list) and len(spec) == 2 and all(number(x) for x in spec)
             and all(math.isfinite(x) for x in spec) and spec[0] <= spec[1]
         )  # fmt: skip
-        ok_num = isinstance(spec, int | float) and not isinstance(spec, bool) and math.isfinite(spec)
+        ok_num = number(spec) and math.isfinite(spec)
         if not (ok_pair or ok_num):
+            shown = repr(spec) if len(repr(spec)) <= 80 else repr(spec)[:60] + "..."
             raise ConfigError(
-                f"{where(source, 'cases', key)} = {spec!r}: expected [lo, hi] with lo <= hi, "
+                f"{where(source, 'cases', key)} = {shown}: expected [lo, hi] with lo <= hi, "
                 "or a number"
             )
+        for x in spec if ok_pair else (spec,):  # the scalar key's rule, on each endpoint
+            check_value(_parameter_schema(name), x, source, "cases", key)
         ranges[name] = tuple(float(x) for x in spec) if ok_pair else float(spec)
     for name in ("hs_ft", "modal_period_s") if model == "spectral" else ():
         if ranges.get(name) is None:
@@ -344,7 +355,7 @@ class CaseStudy:
 def case_study_from_config(raw: dict, source: str = "<config>", sections=()) -> CaseStudy:
     """Validate `[cases]` with the model sections and build the batch (`sections`: other
     top-level sections the caller allows)."""
-    from ._config import simulation_from_config
+    from ._config import check_attitude, simulation_from_config
 
     sim = simulation_from_config(raw, source, sections={"cases", *sections})
     c = validate(raw.get("cases", {}), CASES_SCHEMA, source, "cases")
@@ -364,6 +375,12 @@ def case_study_from_config(raw: dict, source: str = "<config>", sections=()) -> 
         from ._spectral import ship_from_config
 
         ship, n_comp = ship_from_config(dk), dk["n_components"]
+    kinematics = sim.settings.kinematics
+    for name in ("pitch_deg", "roll_deg"):
+        if name in c["ranges"]:
+            check_attitude(max(ranges[name], key=abs) if isinstance(ranges[name], tuple)
+                           else ranges[name], kinematics, source, "cases", f"ranges.{name}")  # fmt: skip
+    check_case_count(sim, ranges, c, source)
     try:
         cases = generate_cases(
             ranges, c["count"], c["seed"], c["generator"], dk["model"], c["levels"], ship, n_comp
@@ -373,6 +390,33 @@ def case_study_from_config(raw: dict, source: str = "<config>", sections=()) -> 
     resolved = dict(c, count=cases.n_cases, ranges={k: list(v) if isinstance(v, tuple) else v
                                                     for k, v in ranges.items()})  # fmt: skip
     return CaseStudy(sim, cases, c["chunk_size"], resolved)
+
+
+def case_floats(sim, n_components: int) -> int:
+    """Floats a case holds in a batch besides its solve: its deck (9 per component), touchdown
+    and parameters (~20), and its outputs (~8 per gear)."""
+    return 9 * n_components + 20 + 8 * sim.aircraft.n_gears
+
+
+def check_case_count(sim, ranges: dict, c: dict, source: str, count_at=("cases", "count")):
+    """Refuse a `[cases]` batch too large for memory (`MEMORY_LIMIT_BYTES`), before it is drawn:
+    all its cases (count, or the grid's product of levels) and one chunk of solves."""
+    from ._config import check_memory, landing_floats
+
+    ac = sim.aircraft
+    dk = sim.resolved["deck"]
+    n_comp = dk["n_components"] if dk["model"] == "spectral" else 1
+    if c["generator"] == "grid":
+        n = math.prod(int(c["levels"].get(k, 5)) for k, v in ranges.items() if isinstance(v, tuple))
+        at = ("cases", "levels", c["levels"])
+    else:
+        n = c["count"]
+        at = (*count_at, n)
+    check_memory({"cases": case_floats(sim, n_comp)}, n, source, at)
+    floats = landing_floats(sim.settings, ac.n_gears, ac.gear.two_mass, n_comp, grid=False)
+    chunk = min(c["chunk_size"], n)
+    check_memory(floats, chunk, source, ("cases", "chunk_size", c["chunk_size"]),
+                 dict(sim.resolved["solver"], n_components=n_comp))  # fmt: skip
 
 
 def cases_from_config(raw: dict, source: str = "<config>") -> CaseBatch:

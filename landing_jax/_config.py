@@ -23,8 +23,8 @@ from ._deck import Deck
 from ._gear import LinearGear
 from ._oleo import ATMOSPHERE_PSI, OIL_DENSITY_SLUG_FT3, OleoGear, kolar2003_oleo
 from ._tyre import LinearTyre, TableTyre
-from ._schema import (ConfigError, Key, check_value, choice, non_negative, number, positive, seed,
-                      validate, where)
+from ._schema import (ConfigError, ConfigWarning, Key, bounded, check_value, choice, non_negative,
+                      number, period, positive, seed, validate, where)
 from ._spectral import SPECTRAL_DECK_SCHEMA, deck_from_config
 from ._settings import CONTACT_MODES, DEFAULT_CONTACT_WIDTH_FT, KINEMATICS, SolverSettings
 from ._touchdown import Touchdown
@@ -91,37 +91,55 @@ GEAR_SCHEMA = {
     "strut_rake_deg": number(0.0, lambda v: abs(v) < 60, "an angle in degrees, |rake| < 60"),
     "strut_cant_deg": number(0.0, lambda v: abs(v) < 60, "an angle in degrees, |cant| < 60"),
 }
+MAX_SINK_RATE_FT_S = 50.0
+SMALL_ANGLE_DEG = 15.0
+"""Largest touchdown |pitch|, |roll| the linear (small-angle) kinematics is trusted with: there
+1 - cos 15 deg = 3.4% and 1 - sin(15 deg)/(15 deg) = 1.1%."""
+_RATE = dict(check=lambda v: abs(v) <= 90, expected="a rate in deg/s, |rate| <= 90",
+             why="an aircraft touches down rotating at a few deg/s")  # fmt: skip
 TOUCHDOWN_SCHEMA = {
-    "sink_rate_ft_s": non_negative(24.6, " (ft/s, down)"),
+    "sink_rate_ft_s": bounded(24.6, 0.0, MAX_SINK_RATE_FT_S, " (ft/s, down)",
+                              why="beyond any aircraft: carrier landings reach ~25 ft/s, the "
+                                  "crash-impact case of MIL-STD-1290 is 42 ft/s"),
     "pitch_deg": number(0.0, lambda v: abs(v) < 45, "a pitch in degrees, |pitch| < 45"),
     "roll_deg": number(0.0, lambda v: abs(v) < 45, "a roll in degrees, |roll| < 45"),
-    "pitch_rate_deg_s": number(0.0),
-    "roll_rate_deg_s": number(0.0),
+    "pitch_rate_deg_s": number(0.0, **_RATE),
+    "roll_rate_deg_s": number(0.0, **_RATE),
     "gap_ft": non_negative(0.0, " (ft)"),
 }
 _DECK_AXES = (("heave", "ft"), ("pitch", "deg"), ("roll", "deg"))
 DECK_SCHEMA: dict[str, Key] = {"model": choice("still", ("still", "sinusoidal", "spectral"))}
 for _axis, _unit in _DECK_AXES:
     DECK_SCHEMA[f"{_axis}_amplitude_{_unit}"] = non_negative(0.0, f" ({_unit})")
-    DECK_SCHEMA[f"{_axis}_period_s"] = positive(10.0, " (s)")
+    DECK_SCHEMA[f"{_axis}_period_s"] = period(10.0)
     DECK_SCHEMA[f"{_axis}_phase_deg"] = number(0.0)
 DECK_SCHEMA.update(
     touchdown_aft_ft=number(0.0, expected="a number (ft aft of the ship's motion centre)"),
     touchdown_starboard_ft=number(0.0),
-    time_offset_s=number(0.0, expected="a number (s into the ship's motion at touchdown)"),
+    time_offset_s=number(0.0, lambda v: abs(v) <= 1e6, "a time in s into the ship's motion at "
+                         "touchdown, |time| <= 1e6",
+                         why="beyond it float64 time is coarser than the solver's steps"),
 )
 _SINUSOIDAL_KEYS = tuple(k for k in DECK_SCHEMA if k.startswith(("heave_", "pitch_", "roll_")))
 DECK_SCHEMA.update(SPECTRAL_DECK_SCHEMA)  # model = "spectral" (landing_jax/_spectral.py)
+_LOOSE = ("looser tolerances make the answer meaningless (rtol = atol = 0.9 gave a 2.77 Mlbf "
+          "peak against 172,631 lbf)")
 SOLVER_SCHEMA = {
-    "duration_s": positive(1.0, " (s)"),
+    "duration_s": bounded(1.0, 1e-3, 60.0, " (s)",
+                          why="a gear's first compression lasts 10-200 ms and a landing is over "
+                              "within seconds; the model has no rollout (no friction or lateral "
+                              "tyre forces)"),
     "contact": choice("smooth", CONTACT_MODES),
     "contact_width_ft": positive(DEFAULT_CONTACT_WIDTH_FT, " (ft)"),
-    "rtol": number(None, lambda v: 0 < v < 1, "a tolerance in (0, 1)"),
-    "atol": number(None, lambda v: 0 < v < 1, "a tolerance in (0, 1)"),
+    "rtol": number(None, lambda v: 1e-14 <= v <= 1e-3, "a tolerance in [1e-14, 1e-3]",
+                   why=_LOOSE + "; tighter than 1e-14 is below float64 round-off"),
+    "atol": bounded(None, 0.0, 1e-3, lo_open=True, why=_LOOSE),
     "max_steps": Key(int, 2048, lambda v: v >= 16, "an integer >= 16"),
     "max_contact_changes": Key(int, 8, lambda v: v >= 1, "an integer >= 1"),
     "n_output": Key(int, 501, lambda v: v >= 2, "an integer >= 2"),
-    "smooth_peak_temperature": positive(1e-3),
+    "smooth_peak_temperature": bounded(1e-3, 0.0, 0.1, lo_open=True,
+                                       why="the smooth peak lies within T/2 of the peak: a larger "
+                                           "T averages the load curve instead"),
     "kinematics": choice("linear", KINEMATICS),
     "checkpoints": Key(int, None, lambda v: v >= 1, "an integer >= 1 (reverse-mode checkpoints; "
                        "max_steps: fastest gradients)"),
@@ -566,10 +584,109 @@ def sinusoidal_deck_from_table(d: dict, time_offset_s=None) -> Deck:
 
 def settings_from_config(raw: dict, source: str) -> tuple[SolverSettings, dict]:
     s = validate(raw.get("solver", {}), SOLVER_SCHEMA, source, "solver")
+    if s["checkpoints"] is not None and s["checkpoints"] > s["max_steps"]:
+        raise ConfigError(f"{where(source, 'solver', 'checkpoints')} = {s['checkpoints']}: "
+                          f"expected at most max_steps = {s['max_steps']} (more checkpoints "
+                          "than steps only cost memory)")  # fmt: skip
     try:
         return SolverSettings(**s), s
     except ValueError as e:
         raise ConfigError(f"{source}: {e}") from None
+
+
+MEMORY_LIMIT_BYTES = 8 * 2**30
+"""Most memory (bytes) a config may ask one landing, or one chunk of cases, to hold (8 GiB)."""
+
+
+def _gib(n_bytes: float) -> str:
+    """A size in bytes as text (B, KiB, MiB or GiB)."""
+    for unit, scale in (("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if n_bytes >= scale:
+            return f"{n_bytes / scale:.3g} {unit}"
+    return f"{n_bytes:.0f} B"
+
+
+def landing_floats(settings: SolverSettings, n_gears: int, two_mass: bool, n_components: int,
+                   grid: bool = True) -> dict[str, int]:  # fmt: skip
+    """Floats one landing holds on the device, by the key that sets them (an estimate): the
+    rows kept for peak finding, (max_steps + 1) x (t + 4 channels per gear, 6 for two-mass
+    gear) per contact phase (max_contact_changes + 1 in exact mode); with `grid` (`simulate`),
+    the state at n_output points per phase, and the trajectory, n_output x (t, state, load
+    factor, 6 outputs per gear); the reverse-mode checkpoints, 8 states each (Tsit5's stages);
+    the deck, 9 per component."""
+    phases = settings.max_contact_changes + 1 if settings.contact == "exact" else 1
+    state = 6 + (2 * n_gears if two_mass else 0)
+    return {
+        "max_steps": phases * (settings.max_steps + 1) * (1 + (6 if two_mass else 4) * n_gears),
+        "n_output": settings.n_output * (phases * state + 2 + state + 6 * n_gears) if grid else 0,
+        "checkpoints": 8 * state * (settings.checkpoints or 0),
+        "n_components": 9 * n_components,
+    }
+
+
+def check_memory(floats: dict[str, int], n_cases: int, source: str, cases_at: tuple | None = None,
+                 values: dict | None = None):  # fmt: skip
+    """Refuse a config whose landings (`floats` per case, from `landing_floats`, times
+    `n_cases`) would need more than `MEMORY_LIMIT_BYTES`. The error names the key that asks for
+    the most (its value from `values`): `cases_at` = (section, key, value) when it is the
+    number of cases."""
+    per_case = 8 * sum(floats.values())
+    if per_case * n_cases <= MEMORY_LIMIT_BYTES:
+        return
+    if cases_at is not None and per_case * 8 <= MEMORY_LIMIT_BYTES:
+        section, key, value = cases_at
+        raise ConfigError(
+            f"{where(source, section, key)} = {value}: {n_cases} cases x {_gib(per_case)} per "
+            f"case would need ~{_gib(per_case * n_cases)} of memory, above the "
+            f"{_gib(MEMORY_LIMIT_BYTES)} limit; use fewer cases"
+        )  # fmt: skip
+    key = max(floats, key=floats.get)
+    section = "deck" if key == "n_components" else "solver"
+    at = where(source, section, key) + (f" = {values[key]}" if key in (values or {}) else "")
+    cases = f"; {_gib(per_case * n_cases)} for {n_cases} cases" if n_cases > 1 else ""
+    raise ConfigError(
+        f"{at}: one landing would hold ~{_gib(8 * floats[key])} "
+        f"({floats[key]:.3g} floats of 8 bytes{cases}), above the {_gib(MEMORY_LIMIT_BYTES)} "
+        f"limit; lower {key}"
+    )  # fmt: skip
+
+
+def static_deflection_ft(aircraft: Aircraft) -> float:
+    """A typical static deflection of the contact (ft): the weight over the sum of the contact
+    stiffnesses (the gear's, or an oleo gear's tyres')."""
+    gear = aircraft.gear
+    k = gear.tyre.stiffness_scale_lb_ft() if gear.two_mass else gear.stiffness_lb_ft
+    return float(aircraft.weight_lb) / float(jnp.sum(k))
+
+
+def _check_contact_width(sim_settings, aircraft, strokes, source):
+    """Refuse a smooth switch wider than half the static deflection or a tenth of a stroke."""
+    width = sim_settings.contact_width_ft
+    deflection = static_deflection_ft(aircraft)
+    given = [s for s in strokes if s is not None]
+    limit = min([0.5 * deflection] + [0.1 * s for s in given])
+    if sim_settings.contact == "smooth" and width > limit:
+        stroke = " and a tenth of the smallest stroke_ft" if given else ""
+        raise ConfigError(
+            f"{where(source, 'solver', 'contact_width_ft')} = {width!r}: expected at most "
+            f"{limit:.3g} ft, half the static deflection ({deflection:.3g} ft: weight / contact "
+            f"stiffnesses){stroke}: the smooth switch's peak-load error grows as width^2 "
+            "(1.7e-3 at 0.01 ft on the paper's gear, -48% at 100 ft)"
+        )  # fmt: skip
+
+
+def check_attitude(value_deg: float, kinematics: str, source: str, section: str, key: str):
+    """Warn (`ConfigWarning`) of a touchdown pitch or roll beyond `SMALL_ANGLE_DEG` under the
+    linear kinematics."""
+    if kinematics == "linear" and abs(value_deg) > SMALL_ANGLE_DEG:
+        import warnings
+
+        warnings.warn(
+            f"{where(source, section, key)} = {value_deg!r}: beyond the {SMALL_ANGLE_DEG:g} deg the "
+            "small-angle (linear) kinematics can claim (its error is 1 - cos: 3.4% at 15 deg, "
+            f"{100 * (1 - math.cos(math.radians(value_deg))):.2g}% here); set [solver] "
+            "kinematics = \"rigid\"", ConfigWarning, stacklevel=3,
+        )  # fmt: skip
 
 
 def simulation_from_config(raw: dict, source: str = "<config>", sections=None) -> Simulation:
@@ -590,6 +707,13 @@ def simulation_from_config(raw: dict, source: str = "<config>", sections=None) -
     )  # fmt: skip
     deck, dk = _deck(raw, source)
     settings, sv = settings_from_config(raw, source)
+    for key in ("pitch_deg", "roll_deg"):
+        check_attitude(td[key], settings.kinematics, source, "touchdown", key)
+    strokes = [g["stroke_ft"] for g in gears.values()]
+    _check_contact_width(settings, aircraft, strokes, source)
+    n_comp = dk["n_components"] if dk["model"] == "spectral" else 1
+    check_memory(landing_floats(settings, aircraft.n_gears, aircraft.gear.two_mass, n_comp), 1,
+                 source, values=dict(sv, n_components=n_comp))  # fmt: skip
     resolved = {k: raw[k] for k in ("kind", "name", "description", "seed") if k in raw}
     resolved.update(aircraft=ac, gear=gears, touchdown=td, deck=dk, solver=sv)
     extra = {n: {"stroke_ft": g["stroke_ft"]} for n, g in gears.items()}

@@ -58,6 +58,18 @@ def choice(default, options) -> Key:
     return Key(str, default, lambda v: v in options, "one of " + ", ".join(map(repr, options)))
 
 
+MIN_PERIOD_S = 1.0
+"""Shortest period (s) of any deck or sea motion a config may give."""
+
+
+def period(default=None, unit="") -> Key:
+    """A period of ship or sea motion (s), at least `MIN_PERIOD_S`."""
+    return number(default, lambda v: v >= MIN_PERIOD_S, f"a period >= {MIN_PERIOD_S:g} s{unit}",
+                  why="ships heave, pitch and roll with periods of 3-30 s; a shorter period is "
+                      "not ship motion, and near the solver's step the deck moves through the "
+                      "gear within one step (a 1e-6 s period let the aircraft tunnel through it)")  # fmt: skip
+
+
 def seed(default=None, what="", required=False) -> Key:
     """An integer seed in [0, MAX_SEED]."""
     return Key(int, default, lambda v: 0 <= v <= MAX_SEED,

@@ -58,6 +58,8 @@ KNOT_FT_S = 1852.0 / 3600.0 * FT_PER_M
 BAND = (0.5, 4.0)
 """Discretised frequency band, in units of the modal frequency w_p."""
 DEFAULT_COMPONENTS = 64
+MAX_HS_FT = 65.0
+"""Largest significant wave height a config may give (ft)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -255,13 +257,15 @@ def deck_significant_amplitudes(deck: Deck):
 # --- config: [deck] model = "spectral" --------------------------------------------------------
 
 def _spectral_schema():
-    from ._schema import Key, non_negative, number, positive, seed
+    from ._schema import Key, bounded, non_negative, number, period, positive, seed
 
     d = ShipRAO()
     return {
         "sea_state": Key(int, None, lambda v: v in SEA_STATES, "a sea state 3, 4, 5 or 6"),
-        "hs_ft": positive(None, " (ft, significant wave height)"),
-        "modal_period_s": positive(None, " (s, modal period of the wave spectrum)"),
+        "hs_ft": bounded(None, 0.0, MAX_HS_FT, " (ft, significant wave height)", lo_open=True,
+                         why="the highest significant wave heights measured at sea are ~19 m "
+                             "(62 ft); sea state 9 begins at 14 m"),
+        "modal_period_s": period(None, " (s, modal period of the wave spectrum)"),
         "n_components": Key(int, DEFAULT_COMPONENTS, lambda v: v >= 1, "a positive integer"),
         "phase_seed": seed(None, " (default: the top-level seed)"),
         "heading_deg": number(d.heading_deg, expected="a wave heading in deg (180 = head seas)"),
@@ -269,9 +273,9 @@ def _spectral_schema():
         "ship_length_ft": positive(d.length_ft, " (ft)"),
         "ship_beam_ft": positive(d.beam_ft, " (ft)"),
         "ship_draft_ft": non_negative(d.draft_ft, " (ft)"),
-        "heave_natural_period_s": positive(d.heave_period_s, " (s)"),
-        "pitch_natural_period_s": positive(d.pitch_period_s, " (s)"),
-        "roll_natural_period_s": positive(d.roll_period_s, " (s)"),
+        "heave_natural_period_s": period(d.heave_period_s),
+        "pitch_natural_period_s": period(d.pitch_period_s),
+        "roll_natural_period_s": period(d.roll_period_s),
         "heave_damping_ratio": positive(d.heave_damping),
         "pitch_damping_ratio": positive(d.pitch_damping),
         "roll_damping_ratio": positive(d.roll_damping),

@@ -83,7 +83,7 @@ def build_problem(raw: dict, source: str):
     from landing_jax._config import simulation_from_config
 
     sim = simulation_from_config(raw, source, sections={"cases", "optimize", "design", "compare"})
-    o = _cfg.optimize_options(raw, source)
+    o = _cfg.optimize_options(raw, source, sim)
     obj, cons, loop = _cfg.specs_from_options(o, source)
     if sim.settings.contact != "smooth":
         raise ConfigError(f"{where(source, 'solver', 'contact')}: optimize needs \"smooth\" "

@@ -134,8 +134,19 @@ SECTIONS.setdefault("design", DESIGN_SCHEMA)
 SECTIONS.setdefault("compare", COMPARE_SCHEMA)  # optimize/_compare.py
 
 
-def optimize_options(raw: dict, source: str) -> dict:
-    return validate(raw.get("optimize", {}), OPTIMIZE_SCHEMA, source, "optimize")
+def optimize_options(raw: dict, source: str, sim=None) -> dict:
+    """The validated `[optimize]` table; with `sim` (the config's `Simulation`) the held-out
+    batch's size is checked against the memory limit too."""
+    o = validate(raw.get("optimize", {}), OPTIMIZE_SCHEMA, source, "optimize")
+    if sim is not None and o["heldout_count"] is not None:
+        from landing_jax._cases import case_floats
+        from landing_jax._config import check_memory
+
+        dk = sim.resolved["deck"]
+        n_comp = dk["n_components"] if dk["model"] == "spectral" else 1
+        check_memory({"cases": case_floats(sim, n_comp)}, o["heldout_count"], source,
+                     ("optimize", "heldout_count", o["heldout_count"]))  # fmt: skip
+    return o
 
 
 def specs_from_options(o: dict, source: str):
