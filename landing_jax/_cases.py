@@ -407,8 +407,12 @@ def check_case_count(sim, ranges: dict, c: dict, source: str, count_at=("cases",
     dk = sim.resolved["deck"]
     n_comp = dk["n_components"] if dk["model"] == "spectral" else 1
     if c["generator"] == "grid":
-        n = math.prod(int(c["levels"].get(k, 5)) for k, v in ranges.items() if isinstance(v, tuple))
+        levels = tuple(int(c["levels"].get(k, 5)) for k, v in ranges.items() if isinstance(v, tuple))
+        n = math.prod(levels)
         at = ("cases", "levels", c["levels"])
+        if c["count"] is not None and c["count"] != n:
+            raise ConfigError(f"{where(source, 'cases', 'count')} = {c['count']}: a grid of "
+                              f"{levels} levels has {n} cases, not count = {c['count']}")  # fmt: skip
     else:
         n = c["count"]
         at = (*count_at, n)

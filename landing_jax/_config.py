@@ -387,7 +387,7 @@ def _aircraft(raw: dict, source: str) -> tuple[Aircraft, dict, dict]:
         if not weight < ac["weight_lb"]:
             raise ConfigError(
                 f"{where(source, 'aircraft', 'weight_lb')} = {ac['weight_lb']}: must exceed the "
-                f"gears' unsprung weights, {weight} lbf in all"
+                f"gears' unsprung weights ([gear.*] unsprung_weight_lb), {weight} lbf in all"
             )
     return aircraft, ac, gears
 
@@ -625,11 +625,11 @@ def landing_floats(settings: SolverSettings, n_gears: int, two_mass: bool, n_com
 
 
 def check_memory(floats: dict[str, int], n_cases: int, source: str, cases_at: tuple | None = None,
-                 values: dict | None = None):  # fmt: skip
+                 values: dict | None = None, blame: tuple | None = None):  # fmt: skip
     """Refuse a config whose landings (`floats` per case, from `landing_floats`, times
     `n_cases`) would need more than `MEMORY_LIMIT_BYTES`. The error names the key that asks for
-    the most (its value from `values`): `cases_at` = (section, key, value) when it is the
-    number of cases."""
+    the most (its value from `values`), or `blame` = (section, key, value); `cases_at` =
+    (section, key, value) when it is the number of cases."""
     per_case = 8 * sum(floats.values())
     if per_case * n_cases <= MEMORY_LIMIT_BYTES:
         return
@@ -640,14 +640,16 @@ def check_memory(floats: dict[str, int], n_cases: int, source: str, cases_at: tu
             f"case would need ~{_gib(per_case * n_cases)} of memory, above the "
             f"{_gib(MEMORY_LIMIT_BYTES)} limit; use fewer cases"
         )  # fmt: skip
-    key = max(floats, key=floats.get)
-    section = "deck" if key == "n_components" else "solver"
+    term = max(floats, key=floats.get)  # the key that asks for the most
+    section, key = ("deck" if term == "n_components" else "solver"), term
     at = where(source, section, key) + (f" = {values[key]}" if key in (values or {}) else "")
+    if blame is not None:
+        section, key, value = blame
+        at = f"{where(source, section, key)} = {value}"
     cases = f"; {_gib(per_case * n_cases)} for {n_cases} cases" if n_cases > 1 else ""
     raise ConfigError(
-        f"{at}: one landing would hold ~{_gib(8 * floats[key])} "
-        f"({floats[key]:.3g} floats of 8 bytes{cases}), above the {_gib(MEMORY_LIMIT_BYTES)} "
-        f"limit; lower {key}"
+        f"{at}: one landing would hold ~{_gib(per_case)} (of which {term}: {floats[term]:.3g} "
+        f"floats of 8 bytes){cases}, above the {_gib(MEMORY_LIMIT_BYTES)} limit; lower {key}"
     )  # fmt: skip
 
 
@@ -667,10 +669,13 @@ def _check_contact_width(sim_settings, aircraft, strokes, source):
     limit = min([0.5 * deflection] + [0.1 * s for s in given])
     if sim_settings.contact == "smooth" and width > limit:
         stroke = " and a tenth of the smallest stroke_ft" if given else ""
+        stiffness = ("tyre_stiffness_lb_ft (or tyre table) sum" if aircraft.gear.two_mass
+                     else "stiffness_lb_ft sum")
         raise ConfigError(
             f"{where(source, 'solver', 'contact_width_ft')} = {width!r}: expected at most "
-            f"{limit:.3g} ft, half the static deflection ({deflection:.3g} ft: weight / contact "
-            f"stiffnesses){stroke}: the smooth switch's peak-load error grows as width^2 "
+            f"{limit:.3g} ft, half the static deflection ({deflection:.3g} ft: [aircraft] "
+            f"weight_lb / the gears' {stiffness}){stroke}: the smooth switch's peak-load error "
+            "grows as width^2 "
             "(1.7e-3 at 0.01 ft on the paper's gear, -48% at 100 ft)"
         )  # fmt: skip
 

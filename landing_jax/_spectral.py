@@ -58,6 +58,8 @@ KNOT_FT_S = 1852.0 / 3600.0 * FT_PER_M
 BAND = (0.5, 4.0)
 """Discretised frequency band, in units of the modal frequency w_p."""
 DEFAULT_COMPONENTS = 64
+MAX_COMPONENTS = 4096
+"""Most sinusoids per axis of a config's spectral deck."""
 MAX_HS_FT = 65.0
 """Largest significant wave height a config may give (ft)."""
 
@@ -266,7 +268,10 @@ def _spectral_schema():
                          why="the highest significant wave heights measured at sea are ~19 m "
                              "(62 ft); sea state 9 begins at 14 m"),
         "modal_period_s": period(None, " (s, modal period of the wave spectrum)"),
-        "n_components": Key(int, DEFAULT_COMPONENTS, lambda v: v >= 1, "a positive integer"),
+        "n_components": Key(int, DEFAULT_COMPONENTS, lambda v: 1 <= v <= MAX_COMPONENTS,
+                            f"an integer in [1, {MAX_COMPONENTS}]",
+                            why=f"{MAX_COMPONENTS} bins split the band [0.5, 4] w_p finer than "
+                                "1e-3 w_p; more only cost every solver step (3 sines each)"),
         "phase_seed": seed(None, " (default: the top-level seed)"),
         "heading_deg": number(d.heading_deg, expected="a wave heading in deg (180 = head seas)"),
         "ship_speed_kn": non_negative(10.0, " (knots)"),

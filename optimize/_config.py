@@ -138,14 +138,26 @@ def optimize_options(raw: dict, source: str, sim=None) -> dict:
     """The validated `[optimize]` table; with `sim` (the config's `Simulation`) the held-out
     batch's size is checked against the memory limit too."""
     o = validate(raw.get("optimize", {}), OPTIMIZE_SCHEMA, source, "optimize")
-    if sim is not None and o["heldout_count"] is not None:
-        from landing_jax._cases import case_floats
-        from landing_jax._config import check_memory
+    if sim is None:
+        return o
+    from landing_jax._cases import case_floats
+    from landing_jax._config import check_memory, landing_floats
 
-        dk = sim.resolved["deck"]
-        n_comp = dk["n_components"] if dk["model"] == "spectral" else 1
+    dk = sim.resolved["deck"]
+    n_comp = dk["n_components"] if dk["model"] == "spectral" else 1
+    if o["heldout_count"] is not None:
         check_memory({"cases": case_floats(sim, n_comp)}, o["heldout_count"], source,
                      ("optimize", "heldout_count", o["heldout_count"]))  # fmt: skip
+    cases = raw.get("cases", {})
+    chunk = cases.get("chunk_size", 256) if isinstance(cases, dict) else 1
+    count = cases.get("count") if isinstance(cases, dict) else None
+    chunk = chunk if isinstance(chunk, int) and chunk >= 1 else 1  # checked with [cases]
+    chunk = min(chunk, count) if isinstance(count, int) and count >= 1 else chunk
+    ac = sim.aircraft
+    for key, contact in (("eval_samples", o["eval_contact"]), ("rebound_samples", None)):
+        settings = sim.settings.replace(n_output=o[key], contact=contact or sim.settings.contact)
+        floats = landing_floats(settings, ac.n_gears, ac.gear.two_mass, n_comp)
+        check_memory(floats, chunk, source, blame=("optimize", key, o[key]))
     return o
 
 
