@@ -209,6 +209,8 @@ def test_optimize_sizes_are_refused():
     from optimize._cli import build_problem
 
     raw = read_config(ROOT / "experiments" / "gear_sizing_ss5.toml")
+    raw["deck"] = {"model": "still"}  # the sizes are refused before any deck matters
+    del raw["cases"]["sea_state"]
     for key, value in (("heldout_count", 10**9), ("eval_samples", 10**8),
                        ("rebound_samples", 10**8)):  # fmt: skip
         with pytest.raises(lj.ConfigError, match=rf"\[optimize\] {key} = {value}: .*8 GiB limit"):
