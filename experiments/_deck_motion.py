@@ -165,8 +165,24 @@ def _resolve(raw: dict, source: str):
             f"{where(source, 'deck', 'n_components')} = {dk['n_components']}: the spot-heave sweep "
             f"([{SECTION}] spot_heave_sweep = true) needs n_components >= 3"
         )
+    _check_sizes(sim, dm, source)
     dm["sinusoid"] = sin
     return sim, dm
+
+
+def _check_sizes(sim, dm, source):
+    """The batch's cases and one chunk of solves within the config memory limit."""
+    from landing_jax._cases import case_floats
+    from landing_jax._config import check_memory, landing_floats
+
+    ac, n_comp = sim.aircraft, sim.resolved["deck"]["n_components"]
+    phases, seas = 2 * dm["n_phases"], len(dm["sea_states"]) * dm["cases_per_sea_state"]
+    n = 1 + phases + seas
+    key = "n_phases" if phases > seas else "cases_per_sea_state"
+    check_memory({"cases": case_floats(sim, n_comp)}, n, source, (SECTION, key, dm[key]))
+    floats = landing_floats(sim.settings, ac.n_gears, ac.gear.two_mass, n_comp, grid=False)
+    check_memory(floats, min(dm["chunk_size"], n), source,
+                 (SECTION, "chunk_size", dm["chunk_size"]))  # fmt: skip
 
 
 def check(raw: dict, source: str) -> dict:

@@ -272,7 +272,7 @@ def design_from_config(raw: dict, source: str, aircraft):
             hi = t[hi_key] if t[hi_key] is not None else defaults[hi_key]
             if not lo < hi:
                 raise ConfigError(f"{where(source, section, lo_key)}: min {lo} must be below "
-                                  f"max {hi}")  # fmt: skip
+                                  f"max {hi} ({hi_key})")  # fmt: skip
             floor = FLOORS.get(f)
             if floor is not None and not lo > floor[0]:
                 sec = section if t[lo_key] is not None else "design"
