@@ -375,11 +375,11 @@ def case_study_from_config(raw: dict, source: str = "<config>", sections=()) -> 
         from ._spectral import ship_from_config
 
         ship, n_comp = ship_from_config(dk), dk["n_components"]
-    kinematics = sim.settings.kinematics
     for name in ("pitch_deg", "roll_deg"):
         if name in c["ranges"]:
-            check_attitude(max(ranges[name], key=abs) if isinstance(ranges[name], tuple)
-                           else ranges[name], kinematics, source, "cases", f"ranges.{name}")  # fmt: skip
+            r = ranges[name]
+            worst = max(r, key=abs) if isinstance(r, tuple) else r
+            check_attitude(worst, sim.settings.kinematics, source, "cases", f"ranges.{name}")
     check_case_count(sim, ranges, c, source)
     try:
         cases = generate_cases(
@@ -407,12 +407,13 @@ def check_case_count(sim, ranges: dict, c: dict, source: str, count_at=("cases",
     dk = sim.resolved["deck"]
     n_comp = dk["n_components"] if dk["model"] == "spectral" else 1
     if c["generator"] == "grid":
-        levels = tuple(int(c["levels"].get(k, 5)) for k, v in ranges.items() if isinstance(v, tuple))
+        ranged = [k for k, v in ranges.items() if isinstance(v, tuple)]
+        levels = tuple(int(c["levels"].get(k, 5)) for k in ranged)
         n = math.prod(levels)
         at = ("cases", "levels", c["levels"])
         if c["count"] is not None and c["count"] != n:
             raise ConfigError(f"{where(source, 'cases', 'count')} = {c['count']}: a grid of "
-                              f"{levels} levels has {n} cases, not count = {c['count']}")  # fmt: skip
+                              f"{levels} levels has {n} cases, not count = {c['count']}")
     else:
         n = c["count"]
         at = (*count_at, n)

@@ -196,14 +196,15 @@ def _read_toml(path: Path) -> dict:
     except ConfigError:
         raise
     except (OSError, ValueError) as e:  # ValueError: a NUL byte in the path
-        raise ConfigError(f"{_shown(path)}: cannot be read ({getattr(e, 'strerror', None) or e})") from None
+        why = getattr(e, "strerror", None) or e
+        raise ConfigError(f"{_shown(path)}: cannot be read ({why})") from None
     if b"\0" in data:
         raise ConfigError(f"{path}: a binary file (it holds NUL bytes), not TOML text")
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as e:
         raise ConfigError(f"{path}: not UTF-8 text (byte 0x{data[e.start]:02x} at offset "
-                          f"{e.start}); TOML files are UTF-8: save it as UTF-8") from None  # fmt: skip
+                          f"{e.start}); TOML files are UTF-8: save it as UTF-8") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
@@ -675,8 +676,7 @@ def _check_contact_width(sim_settings, aircraft, strokes, source):
             f"{where(source, 'solver', 'contact_width_ft')} = {width!r}: expected at most "
             f"{limit:.3g} ft, half the static deflection ({deflection:.3g} ft: [aircraft] "
             f"weight_lb / the gears' {stiffness}){stroke}: the smooth switch's peak-load error "
-            "grows as width^2 "
-            "(1.7e-3 at 0.01 ft on the paper's gear, -48% at 100 ft)"
+            "grows as width^2 (1.7e-3 at 0.01 ft on the paper's gear, -48% at 100 ft)"
         )  # fmt: skip
 
 
@@ -687,8 +687,8 @@ def check_attitude(value_deg: float, kinematics: str, source: str, section: str,
         import warnings
 
         warnings.warn(
-            f"{where(source, section, key)} = {value_deg!r}: beyond the {SMALL_ANGLE_DEG:g} deg the "
-            "small-angle (linear) kinematics can claim (its error is 1 - cos: 3.4% at 15 deg, "
+            f"{where(source, section, key)} = {value_deg!r}: beyond the {SMALL_ANGLE_DEG:g} deg "
+            "the small-angle (linear) kinematics can claim (its error is 1 - cos: 3.4% at 15 deg, "
             f"{100 * (1 - math.cos(math.radians(value_deg))):.2g}% here); set [solver] "
             "kinematics = \"rigid\"", ConfigWarning, stacklevel=3,
         )  # fmt: skip

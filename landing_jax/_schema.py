@@ -64,10 +64,11 @@ MIN_PERIOD_S = 1.0
 
 def period(default=None, unit="") -> Key:
     """A period of ship or sea motion (s), at least `MIN_PERIOD_S`."""
+    why = ("ships heave, pitch and roll with periods of 3-30 s; a shorter period is not ship "
+           "motion, and near the solver's step the deck moves through the gear within one step "
+           "(a 1e-6 s period let the aircraft tunnel through it)")
     return number(default, lambda v: v >= MIN_PERIOD_S, f"a period >= {MIN_PERIOD_S:g} s{unit}",
-                  why="ships heave, pitch and roll with periods of 3-30 s; a shorter period is "
-                      "not ship motion, and near the solver's step the deck moves through the "
-                      "gear within one step (a 1e-6 s period let the aircraft tunnel through it)")  # fmt: skip
+                  why=why)
 
 
 def seed(default=None, what="", required=False) -> Key:

@@ -139,7 +139,7 @@ def test_extends_chains_cycles_and_bad_parents(tmp_path):
     (tmp_path / "sub").mkdir()
     for text, words in (('extends = "sub"\n', "extends = 'sub': .*sub: a directory"),
                         ("extends = 3\n", "extends = 3: expected a file name"),
-                        ('extends = "a\\u0000b"\n', r"extends = 'a\\x00b': expected a file name")):  # fmt: skip
+                        ('extends = "a\\u0000b"\n', r"extends = 'a\\x00b': expected a file")):
         (tmp_path / "p.toml").write_text(text)
         with pytest.raises(lj.ConfigError, match=r"p\.toml: " + words):
             read_config(tmp_path / "p.toml")
@@ -331,7 +331,8 @@ TOML_LIKE = st.one_of(
     st.booleans(),
     st.text(max_size=12),
     st.dates(),
-    st.lists(st.one_of(st.floats(-1e3, 1e3), st.integers(-10, 10), st.text(max_size=3)), max_size=4),
+    st.lists(st.one_of(st.floats(-1e3, 1e3), st.integers(-10, 10), st.text(max_size=3)),
+             max_size=4),
     st.dictionaries(st.text(max_size=6), st.integers(0, 3), max_size=2),
 )
 """Values a TOML file can hold (TOML has no null)."""
