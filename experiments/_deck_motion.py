@@ -70,7 +70,7 @@ TINY = {
 
 
 def _schemas():
-    from landing_jax._schema import Key, choice, non_negative, number, positive, seed
+    from landing_jax._schema import Key, choice, non_negative, number, period, positive, seed
 
     def sea_states_ok(v):
         return (
@@ -111,7 +111,7 @@ def _schemas():
         sinusoid[f"{axis}_amplitude_{unit}"] = non_negative(
             _SINUSOID_DEFAULTS[f"{axis}_amplitude_{unit}"], f" ({unit})"
         )
-        sinusoid[f"{axis}_period_s"] = positive(_SINUSOID_DEFAULTS[f"{axis}_period_s"], " (s)")
+        sinusoid[f"{axis}_period_s"] = period(_SINUSOID_DEFAULTS[f"{axis}_period_s"])
         sinusoid[f"{axis}_phase_deg"] = number(_SINUSOID_DEFAULTS[f"{axis}_phase_deg"])
     sinusoid["touchdown_aft_ft"] = number(None, expected="a number (ft aft of the ship's motion "
                                                          "centre; default: [deck]'s)")  # fmt: skip

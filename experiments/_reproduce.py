@@ -45,10 +45,13 @@ SCHEMA = {
     "damping_main_lb_s_ft": non_negative(3000.0, " (lbf s/ft, each main gear, damped run)"),
     "damping_nose_lb_s_ft": non_negative(1500.0, " (lbf s/ft, nose gear, damped run)"),
     "modal_scan_step_s": positive(2e-5, " (s, grid on which the modal solution seeks events)"),
-    "phase_plot_points": Key(int, 400, lambda v: v >= 10, "an integer >= 10"),
+    "phase_plot_points": Key(int, 400, lambda v: 10 <= v <= 100_000, "an integer in [10, 1e5]"),
     "figures": Key(bool, True, None, "true or false"),
 }
 """`[reproduce]`: what to add to the paper's undamped landing, and how finely to resolve it."""
+
+MAX_SCAN_POINTS = 10_000_000
+"""Most grid points of the modal solution's event scan (duration_s / modal_scan_step_s)."""
 
 SEQUENCE = ("right_main", "left_main", "nose")
 """The paper's contact order (its section 3)."""
@@ -131,10 +134,12 @@ def check(raw: dict, source: str) -> dict:
         raise ConfigError(f"{source}: kind = {raw.get('kind')!r}: this module runs {KIND!r}")
     sim = _sim(raw, source)
     r = validate(raw.get("reproduce", {}), SCHEMA, source, "reproduce")
-    if not r["modal_scan_step_s"] < sim.settings.duration_s:
+    step, duration = r["modal_scan_step_s"], sim.settings.duration_s
+    if not (step < duration and duration / step <= MAX_SCAN_POINTS):
         raise ConfigError(
-            f"{where(source, 'reproduce', 'modal_scan_step_s')} = {r['modal_scan_step_s']!r}: "
-            f"expected a step shorter than [solver] duration_s = {sim.settings.duration_s!r}"
+            f"{where(source, 'reproduce', 'modal_scan_step_s')} = {step!r}: expected a step "
+            f"shorter than [solver] duration_s = {duration!r} and at least duration_s / "
+            f"{MAX_SCAN_POINTS:.0e} (a scan of at most {MAX_SCAN_POINTS:.0e} points)"
         )
     _check_model(sim, source)
     return dict(sim.resolved, reproduce=r)

@@ -218,6 +218,17 @@ def test_optimize_sizes_are_refused():
                 build_problem(_with(raw, ("optimize", key), value), SRC)
 
 
+def test_other_kinds_sizes_are_refused():
+    raw = read_config(ROOT / "experiments" / "deck_motion_effect.toml")
+    for key, value in (("cases_per_sea_state", 2**40), ("n_phases", 2**40)):
+        _raises(_with(raw, ("deck_motion", key), value), f"[deck_motion] {key} = {value}",
+                "8 GiB limit")  # fmt: skip
+    raw = read_config(ROOT / "experiments" / "kolar2003_reproduction.toml")
+    _raises(_with(raw, ("reproduce", "modal_scan_step_s"), 1e-300),
+            "[reproduce] modal_scan_step_s = 1e-300", "at most 1e+07 points")
+    _raises(_with(raw, ("reproduce", "phase_plot_points"), 10**9), "[reproduce] phase_plot_points")
+
+
 # --- physics ----------------------------------------------------------------------------------
 
 
