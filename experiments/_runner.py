@@ -165,7 +165,7 @@ def experiment_kind(raw: dict, source: str) -> str:
     kind = raw.get("kind")
     if kind is None:
         raise ConfigError(f"{source}: kind: missing; expected one of {', '.join(map(repr, KINDS))}")
-    if kind not in KINDS:
+    if not isinstance(kind, str) or kind not in KINDS:
         import difflib
 
         close = difflib.get_close_matches(str(kind), list(KINDS), n=1)

@@ -10,6 +10,8 @@ JAX work done after every check; `_no_drawing` replaces it, so no test compiles 
 
 import contextlib
 import copy
+import json
+import math
 import re
 import warnings
 from pathlib import Path
@@ -369,7 +371,7 @@ def malformed(draw):
     """(raw, op, path): a valid base config with one thing wrong (or right by chance)."""
     base = draw(st.sampled_from(BASES))
     raw = copy.deepcopy(base)
-    paths = [p for p, _ in _paths(raw) if p[0] not in ("kind", "name")]
+    paths = [p for p, _ in _paths(raw) if p[0] != "name"]  # names: the runner's plan()
     tables = [()] + [p for p, v in _paths(raw) if isinstance(v, dict)]
     lists = [p for p, v in _paths(raw) if isinstance(v, list) and v]
     op = draw(st.sampled_from(["replace", "replace", "replace", "add", "delete", "swap"]
@@ -409,7 +411,35 @@ def test_malformed_configs_fail_with_a_config_error_naming_the_key(case):
                 assert key in msg or repr(key) in msg, (path, msg)
 
 
-@settings(max_examples=60, deadline=None, derandomize=True,
+def _toml_value(v) -> str:
+    """A TOML literal of a str, bool, int, float or list of them."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return "nan" if math.isnan(v) else ("inf" if v == math.inf else "-inf" if v == -math.inf
+                                            else repr(v))  # fmt: skip
+    if isinstance(v, list):
+        return "[" + ", ".join(map(_toml_value, v)) + "]"
+    if isinstance(v, str):
+        return json.dumps(v)  # a TOML basic string
+    return str(v)
+
+
+_KEYS = sorted({p[-1] for base in BASES for p, v in _paths(base) if not isinstance(v, dict)})
+_SCALAR = st.one_of(st.integers(-(2**70), 2**70), st.floats(), st.booleans(), st.text(max_size=8),
+                    st.sampled_from([0, 1, 1e-300, 0.9, 44.9, 1e9, 2**40]))  # fmt: skip
+TOML_FILES = st.dictionaries(  # section -> key -> value, written as TOML text
+    st.sampled_from(sorted({p[0] for base in BASES for p, _ in _paths(base)}) + ["cases.ranges"]),
+    st.dictionaries(st.sampled_from(_KEYS), st.one_of(_SCALAR, st.lists(_SCALAR, max_size=3)),
+                    max_size=4),
+    max_size=5,
+).map(lambda secs: "\n".join(f"[{sec}]\n" + "".join(f"{k} = {_toml_value(v)}\n"
+                                                      for k, v in t.items())
+                              for sec, t in secs.items()).encode())  # fmt: skip
+"""Valid TOML (mostly) with real section and key names and any values."""
+
+
+@settings(max_examples=100, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.function_scoped_fixture])  # fmt: skip
 @given(st.one_of(st.binary(max_size=200),
                  st.text(max_size=200).map(str.encode),
@@ -418,7 +448,8 @@ def test_malformed_configs_fail_with_a_config_error_naming_the_key(case):
                      "seed = 1979-05-27", "duration_s = inf", "n_output = 1e9", "a = [[[1]]]",
                      "pitch_deg = [80, 89]", "extends = \"fuzz.toml\"", "x = {y = 1}", "= 1",
                      "preset = \"kolar2003\"", "[aircraft]", "sink_rate_ft_s = -1", "\ufeff",
-                 ]), max_size=8).map(lambda lines: "\n".join(lines).encode())))  # fmt: skip
+                 ]), max_size=8).map(lambda lines: "\n".join(lines).encode()),
+                 TOML_FILES))  # fmt: skip
 def test_random_files_fail_with_a_config_error_naming_the_file(tmp_path, data):
     path = tmp_path / SRC
     path.write_bytes(data)
@@ -427,11 +458,10 @@ def test_random_files_fail_with_a_config_error_naming_the_file(tmp_path, data):
     except lj.ConfigError as e:
         assert str(path) in str(e), str(e)
         return
+    raw.setdefault("aircraft", {}).setdefault("preset", "kolar2003")  # else few get far
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConfigWarning)
         try:
             check(dict(raw, kind=raw.get("kind", "simulate")), str(path))
         except lj.ConfigError as e:
             assert str(path) in str(e), str(e)
-
-
