@@ -20,6 +20,7 @@ from ._modal import ModalSolution as ModalSolution
 from ._modal import modal_landing as modal_landing
 from ._modal import phase_eigenvalues as phase_eigenvalues
 from ._schema import ConfigError as ConfigError
+from ._schema import ConfigWarning as ConfigWarning
 from ._settings import SolverSettings as SolverSettings
 from ._simulate import Loads as Loads
 from ._simulate import Trajectory as Trajectory

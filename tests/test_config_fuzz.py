@@ -27,7 +27,7 @@ import landing_jax as lj
 from experiments._runner import KINDS, experiment_kind
 from landing_jax import _cases
 from landing_jax._config import MEMORY_LIMIT_BYTES, read_config, simulation_from_config
-from landing_jax._schema import ConfigWarning
+from landing_jax import ConfigWarning
 
 ROOT = Path(__file__).resolve().parents[1]
 SRC = "fuzz.toml"
