@@ -70,7 +70,7 @@ TINY = {
 
 
 def _schemas():
-    from landing_jax._schema import Key, choice, non_negative, number, positive
+    from landing_jax._schema import Key, choice, non_negative, number, period, positive, seed
 
     def sea_states_ok(v):
         return (
@@ -98,8 +98,7 @@ def _schemas():
         "time_offset_range_s": Key(list, [0.0, 600.0], range_ok,
                                    "[lo, hi] in s with lo <= hi (touchdown time in the ship's "
                                    "motion)"),
-        "seed": Key(int, None, lambda v: v >= 0, "an integer >= 0 (default: the top-level seed, "
-                                                 "or 0)"),
+        "seed": seed(None, " (default: the top-level seed, or 0)"),
         "chunk_size": Key(int, 256, lambda v: v >= 1, "a positive number of cases per chunk"),
         "sweep_period_s": positive(None, " (s; default: the common period of the moving axes)"),
         "spot_heave_sweep": Key(bool, True, None, "true or false (also sweep the landing spot's "
@@ -112,7 +111,7 @@ def _schemas():
         sinusoid[f"{axis}_amplitude_{unit}"] = non_negative(
             _SINUSOID_DEFAULTS[f"{axis}_amplitude_{unit}"], f" ({unit})"
         )
-        sinusoid[f"{axis}_period_s"] = positive(_SINUSOID_DEFAULTS[f"{axis}_period_s"], " (s)")
+        sinusoid[f"{axis}_period_s"] = period(_SINUSOID_DEFAULTS[f"{axis}_period_s"])
         sinusoid[f"{axis}_phase_deg"] = number(_SINUSOID_DEFAULTS[f"{axis}_phase_deg"])
     sinusoid["touchdown_aft_ft"] = number(None, expected="a number (ft aft of the ship's motion "
                                                          "centre; default: [deck]'s)")  # fmt: skip
@@ -157,18 +156,33 @@ def _resolve(raw: dict, source: str):
             )
         dm["sweep_period_s"] = float(periods[0])
     if dm["seed"] is None:
-        seed = raw.get("seed", 0)
-        if not (isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0):
-            raise ConfigError(f"{source}: seed = {seed!r}: expected an integer >= 0")
-        dm["seed"] = seed
+        from landing_jax._config import config_seed
+
+        dm["seed"] = config_seed(raw, source)
     dm["time_offset_range_s"] = [float(x) for x in dm["time_offset_range_s"]]
     if dm["spot_heave_sweep"] and dk["n_components"] < 3:
         raise ConfigError(
             f"{where(source, 'deck', 'n_components')} = {dk['n_components']}: the spot-heave sweep "
             f"([{SECTION}] spot_heave_sweep = true) needs n_components >= 3"
         )
+    _check_sizes(sim, dm, source)
     dm["sinusoid"] = sin
     return sim, dm
+
+
+def _check_sizes(sim, dm, source):
+    """The batch's cases and one chunk of solves within the config memory limit."""
+    from landing_jax._cases import case_floats
+    from landing_jax._config import check_memory, landing_floats
+
+    ac, n_comp = sim.aircraft, sim.resolved["deck"]["n_components"]
+    phases, seas = 2 * dm["n_phases"], len(dm["sea_states"]) * dm["cases_per_sea_state"]
+    n = 1 + phases + seas
+    key = "n_phases" if phases > seas else "cases_per_sea_state"
+    check_memory({"cases": case_floats(sim, n_comp)}, n, source, (SECTION, key, dm[key]))
+    floats = landing_floats(sim.settings, ac.n_gears, ac.gear.two_mass, n_comp, grid=False)
+    check_memory(floats, min(dm["chunk_size"], n), source,
+                 (SECTION, "chunk_size", dm["chunk_size"]))  # fmt: skip
 
 
 def check(raw: dict, source: str) -> dict:

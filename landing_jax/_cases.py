@@ -32,7 +32,7 @@ import numpy as np
 
 from ._batch import CaseBatch
 from ._deck import Deck
-from ._schema import ConfigError, Key, choice, validate, where
+from ._schema import ConfigError, Key, check_value, choice, seed, validate, where
 from ._spectral import DEFAULT_COMPONENTS, ShipRAO, sea_state_preset, spectral_deck
 from ._touchdown import Touchdown
 
@@ -259,7 +259,7 @@ def sea_state_cases(
 CASES_SCHEMA: dict[str, Key] = {
     "generator": choice("monte_carlo", GENERATORS),
     "count": Key(int, None, lambda v: v >= 1, "a positive number of cases"),
-    "seed": Key(int, None, lambda v: v >= 0, "an integer >= 0 (default: the top-level seed, or 0)"),
+    "seed": seed(None, " (default: the top-level seed, or 0)"),
     "sea_state": Key(int, None, lambda v: 3 <= v <= 6, "a sea state 3, 4, 5 or 6"),
     "chunk_size": Key(int, 256, lambda v: v >= 1, "a positive number of cases per chunk"),
     "ranges": Key(dict, {}, None, "a table of name = [lo, hi] or name = value"),
@@ -268,6 +268,14 @@ CASES_SCHEMA: dict[str, Key] = {
 """`[cases]`: generator, count, seed, sea_state (spectral decks: default H_s/T_p ranges),
 chunk_size, and the tables `[cases.ranges]` (name = [lo, hi] or a fixed number) and
 `[cases.levels]` (grid only: name = levels)."""
+
+
+def _parameter_schema(name: str) -> Key:
+    """The `[touchdown]` or `[deck]` key of a case parameter's name, so that a range's
+    endpoints pass the scalar key's checks."""
+    from ._config import DECK_SCHEMA, TOUCHDOWN_SCHEMA
+
+    return TOUCHDOWN_SCHEMA[name] if name in TOUCHDOWN_SCHEMA else DECK_SCHEMA[name]
 
 
 def _ranges_from_config(c, td, dk, source):
@@ -298,17 +306,20 @@ def _ranges_from_config(c, td, dk, source):
             from ._schema import unknown_key_error
 
             raise unknown_key_error(source, "cases.ranges", name, allowed)
+        number = lambda x: isinstance(x, int | float) and not isinstance(x, bool)  # noqa: E731
         ok_pair = (
-            isinstance(spec, list) and len(spec) == 2
-            and all(isinstance(x, int | float) and not isinstance(x, bool) for x in spec)
+            isinstance(spec, list) and len(spec) == 2 and all(number(x) for x in spec)
             and all(math.isfinite(x) for x in spec) and spec[0] <= spec[1]
         )  # fmt: skip
-        ok_num = isinstance(spec, int | float) and not isinstance(spec, bool) and math.isfinite(spec)
+        ok_num = number(spec) and math.isfinite(spec)
         if not (ok_pair or ok_num):
+            shown = repr(spec) if len(repr(spec)) <= 80 else repr(spec)[:60] + "..."
             raise ConfigError(
-                f"{where(source, 'cases', key)} = {spec!r}: expected [lo, hi] with lo <= hi, "
+                f"{where(source, 'cases', key)} = {shown}: expected [lo, hi] with lo <= hi, "
                 "or a number"
             )
+        for x in spec if ok_pair else (spec,):  # the scalar key's rule, on each endpoint
+            check_value(_parameter_schema(name), x, source, "cases", key)
         ranges[name] = tuple(float(x) for x in spec) if ok_pair else float(spec)
     for name in ("hs_ft", "modal_period_s") if model == "spectral" else ():
         if ranges.get(name) is None:
@@ -344,7 +355,7 @@ class CaseStudy:
 def case_study_from_config(raw: dict, source: str = "<config>", sections=()) -> CaseStudy:
     """Validate `[cases]` with the model sections and build the batch (`sections`: other
     top-level sections the caller allows)."""
-    from ._config import simulation_from_config
+    from ._config import check_attitude, simulation_from_config
 
     sim = simulation_from_config(raw, source, sections={"cases", *sections})
     c = validate(raw.get("cases", {}), CASES_SCHEMA, source, "cases")
@@ -353,10 +364,9 @@ def case_study_from_config(raw: dict, source: str = "<config>", sections=()) -> 
         raise ConfigError(f"{where(source, 'cases', 'sea_state')}: needs [deck] model = \"spectral\"")
     ranges = _ranges_from_config(c, td, dk, source)
     if c["seed"] is None:
-        seed = raw.get("seed", 0)
-        if not (isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0):
-            raise ConfigError(f"{source}: seed = {seed!r}: expected an integer >= 0")
-        c["seed"] = seed
+        from ._config import config_seed
+
+        c["seed"] = config_seed(raw, source)
     if c["generator"] != "grid" and c["count"] is None:
         raise ConfigError(f"{where(source, 'cases', 'count')}: missing; expected a positive "
                           "number of cases")  # fmt: skip
@@ -365,6 +375,12 @@ def case_study_from_config(raw: dict, source: str = "<config>", sections=()) -> 
         from ._spectral import ship_from_config
 
         ship, n_comp = ship_from_config(dk), dk["n_components"]
+    for name in ("pitch_deg", "roll_deg"):
+        if name in c["ranges"]:
+            r = ranges[name]
+            worst = max(r, key=abs) if isinstance(r, tuple) else r
+            check_attitude(worst, sim.settings.kinematics, source, "cases", f"ranges.{name}")
+    check_case_count(sim, ranges, c, source)
     try:
         cases = generate_cases(
             ranges, c["count"], c["seed"], c["generator"], dk["model"], c["levels"], ship, n_comp
@@ -374,6 +390,38 @@ def case_study_from_config(raw: dict, source: str = "<config>", sections=()) -> 
     resolved = dict(c, count=cases.n_cases, ranges={k: list(v) if isinstance(v, tuple) else v
                                                     for k, v in ranges.items()})  # fmt: skip
     return CaseStudy(sim, cases, c["chunk_size"], resolved)
+
+
+def case_floats(sim, n_components: int) -> int:
+    """Floats a case holds in a batch besides its solve: its deck (9 per component), touchdown
+    and parameters (~20), and its outputs (~8 per gear)."""
+    return 9 * n_components + 20 + 8 * sim.aircraft.n_gears
+
+
+def check_case_count(sim, ranges: dict, c: dict, source: str, count_at=("cases", "count")):
+    """Refuse a `[cases]` batch too large for memory (`MEMORY_LIMIT_BYTES`), before it is drawn:
+    all its cases (count, or the grid's product of levels) and one chunk of solves."""
+    from ._config import check_memory, landing_floats
+
+    ac = sim.aircraft
+    dk = sim.resolved["deck"]
+    n_comp = dk["n_components"] if dk["model"] == "spectral" else 1
+    if c["generator"] == "grid":
+        ranged = [k for k, v in ranges.items() if isinstance(v, tuple)]
+        levels = tuple(int(c["levels"].get(k, 5)) for k in ranged)
+        n = math.prod(levels)
+        at = ("cases", "levels", c["levels"])
+        if c["count"] is not None and c["count"] != n:
+            raise ConfigError(f"{where(source, 'cases', 'count')} = {c['count']}: a grid of "
+                              f"{levels} levels has {n} cases, not count = {c['count']}")
+    else:
+        n = c["count"]
+        at = (*count_at, n)
+    check_memory({"cases": case_floats(sim, n_comp)}, n, source, at)
+    floats = landing_floats(sim.settings, ac.n_gears, ac.gear.two_mass, n_comp, grid=False)
+    chunk = min(c["chunk_size"], n)
+    check_memory(floats, chunk, source, ("cases", "chunk_size", c["chunk_size"]),
+                 dict(sim.resolved["solver"], n_components=n_comp))  # fmt: skip
 
 
 def cases_from_config(raw: dict, source: str = "<config>") -> CaseBatch:

@@ -23,7 +23,8 @@ from ._deck import Deck
 from ._gear import LinearGear
 from ._oleo import ATMOSPHERE_PSI, OIL_DENSITY_SLUG_FT3, OleoGear, kolar2003_oleo
 from ._tyre import LinearTyre, TableTyre
-from ._schema import ConfigError, Key, choice, non_negative, number, positive, validate, where
+from ._schema import (ConfigError, ConfigWarning, Key, bounded, check_value, choice, non_negative,
+                      number, period, positive, seed, validate, where)
 from ._spectral import SPECTRAL_DECK_SCHEMA, deck_from_config
 from ._settings import CONTACT_MODES, DEFAULT_CONTACT_WIDTH_FT, KINEMATICS, SolverSettings
 from ._touchdown import Touchdown
@@ -90,43 +91,65 @@ GEAR_SCHEMA = {
     "strut_rake_deg": number(0.0, lambda v: abs(v) < 60, "an angle in degrees, |rake| < 60"),
     "strut_cant_deg": number(0.0, lambda v: abs(v) < 60, "an angle in degrees, |cant| < 60"),
 }
+MAX_SINK_RATE_FT_S = 50.0
+SMALL_ANGLE_DEG = 15.0
+"""Largest touchdown |pitch|, |roll| the linear (small-angle) kinematics is trusted with: there
+1 - cos 15 deg = 3.4% and 1 - sin(15 deg)/(15 deg) = 1.1%."""
+_RATE = dict(check=lambda v: abs(v) <= 90, expected="a rate in deg/s, |rate| <= 90",
+             why="an aircraft touches down rotating at a few deg/s")  # fmt: skip
 TOUCHDOWN_SCHEMA = {
-    "sink_rate_ft_s": non_negative(24.6, " (ft/s, down)"),
+    "sink_rate_ft_s": bounded(24.6, 0.0, MAX_SINK_RATE_FT_S, " (ft/s, down)",
+                              why="beyond any aircraft: carrier landings reach ~25 ft/s, the "
+                                  "crash-impact case of MIL-STD-1290 is 42 ft/s"),
     "pitch_deg": number(0.0, lambda v: abs(v) < 45, "a pitch in degrees, |pitch| < 45"),
     "roll_deg": number(0.0, lambda v: abs(v) < 45, "a roll in degrees, |roll| < 45"),
-    "pitch_rate_deg_s": number(0.0),
-    "roll_rate_deg_s": number(0.0),
+    "pitch_rate_deg_s": number(0.0, **_RATE),
+    "roll_rate_deg_s": number(0.0, **_RATE),
     "gap_ft": non_negative(0.0, " (ft)"),
 }
 _DECK_AXES = (("heave", "ft"), ("pitch", "deg"), ("roll", "deg"))
 DECK_SCHEMA: dict[str, Key] = {"model": choice("still", ("still", "sinusoidal", "spectral"))}
 for _axis, _unit in _DECK_AXES:
     DECK_SCHEMA[f"{_axis}_amplitude_{_unit}"] = non_negative(0.0, f" ({_unit})")
-    DECK_SCHEMA[f"{_axis}_period_s"] = positive(10.0, " (s)")
+    DECK_SCHEMA[f"{_axis}_period_s"] = period(10.0)
     DECK_SCHEMA[f"{_axis}_phase_deg"] = number(0.0)
 DECK_SCHEMA.update(
     touchdown_aft_ft=number(0.0, expected="a number (ft aft of the ship's motion centre)"),
     touchdown_starboard_ft=number(0.0),
-    time_offset_s=number(0.0, expected="a number (s into the ship's motion at touchdown)"),
+    time_offset_s=number(0.0, lambda v: abs(v) <= 1e6, "a time in s into the ship's motion at "
+                         "touchdown, |time| <= 1e6",
+                         why="beyond it float64 time is coarser than the solver's steps"),
 )
 _SINUSOIDAL_KEYS = tuple(k for k in DECK_SCHEMA if k.startswith(("heave_", "pitch_", "roll_")))
 DECK_SCHEMA.update(SPECTRAL_DECK_SCHEMA)  # model = "spectral" (landing_jax/_spectral.py)
+_LOOSE = ("looser tolerances make the answer meaningless (rtol = atol = 0.9 gave a 2.77 Mlbf "
+          "peak against 172,631 lbf)")
 SOLVER_SCHEMA = {
-    "duration_s": positive(1.0, " (s)"),
+    "duration_s": bounded(1.0, 1e-3, 60.0, " (s)",
+                          why="a gear's first compression lasts 10-200 ms and a landing is over "
+                              "within seconds; the model has no rollout (no friction or lateral "
+                              "tyre forces)"),
     "contact": choice("smooth", CONTACT_MODES),
     "contact_width_ft": positive(DEFAULT_CONTACT_WIDTH_FT, " (ft)"),
-    "rtol": number(None, lambda v: 0 < v < 1, "a tolerance in (0, 1)"),
-    "atol": number(None, lambda v: 0 < v < 1, "a tolerance in (0, 1)"),
+    "rtol": number(None, lambda v: 1e-14 <= v <= 1e-3, "a tolerance in [1e-14, 1e-3]",
+                   why=_LOOSE + "; tighter than 1e-14 is below float64 round-off"),
+    "atol": bounded(None, 0.0, 1e-3, lo_open=True, why=_LOOSE),
     "max_steps": Key(int, 2048, lambda v: v >= 16, "an integer >= 16"),
     "max_contact_changes": Key(int, 8, lambda v: v >= 1, "an integer >= 1"),
     "n_output": Key(int, 501, lambda v: v >= 2, "an integer >= 2"),
-    "smooth_peak_temperature": positive(1e-3),
+    "smooth_peak_temperature": bounded(1e-3, 0.0, 0.1, lo_open=True,
+                                       why="the smooth peak lies within T/2 of the peak: a larger "
+                                           "T averages the load curve instead"),
     "kinematics": choice("linear", KINEMATICS),
     "checkpoints": Key(int, None, lambda v: v >= 1, "an integer >= 1 (reverse-mode checkpoints; "
                        "max_steps: fastest gradients)"),
 }
 
 TOP_LEVEL = {"extends", "kind", "name", "description", "seed", "gear"}
+TOP_LEVEL_SCHEMA = {  # kind and name: checked by the experiment runner
+    "seed": seed(0, " (the cases' draws, a spectral deck's phases)"),
+    "description": Key(str, None, None, "a string"),
+}
 SECTIONS: dict[str, dict[str, Key]] = {
     "aircraft": AIRCRAFT_SCHEMA,
     "touchdown": TOUCHDOWN_SCHEMA,
@@ -146,26 +169,93 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
-def read_config(path: str | Path, _seen: tuple = ()) -> dict:
-    """Read a TOML config; `extends = "other.toml"` (relative to this file) is merged under it."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{path}: config file not found")
+MAX_CONFIG_BYTES = 1 << 20
+"""Largest config file read (1 MiB; the experiments' are below 10 kB)."""
+MAX_EXTENDS = 32
+"""Longest `extends` chain (a file, its parent, ...)."""
+
+
+def _shown(path) -> str:
+    """A path as text, escaped if it holds control characters."""
+    text = str(path)
+    return text if text.isprintable() else repr(text)
+
+
+def _read_toml(path: Path) -> dict:
+    """One TOML file as a dict; every way it can fail is a ConfigError naming the file."""
     try:
-        raw = tomllib.loads(path.read_text())
+        if path.is_dir():
+            raise ConfigError(f"{path}: a directory, not a config file")
+        if not path.is_file():
+            raise ConfigError(f"{path}: config file not found")
+        size = path.stat().st_size
+        if size > MAX_CONFIG_BYTES:
+            raise ConfigError(f"{path}: {size} bytes; a config is a small text file (at most "
+                              f"{MAX_CONFIG_BYTES} bytes)")  # fmt: skip
+        data = path.read_bytes()
+    except ConfigError:
+        raise
+    except (OSError, ValueError) as e:  # ValueError: a NUL byte in the path
+        why = getattr(e, "strerror", None) or e
+        raise ConfigError(f"{_shown(path)}: cannot be read ({why})") from None
+    if b"\0" in data:
+        raise ConfigError(f"{path}: a binary file (it holds NUL bytes), not TOML text")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{path}: not UTF-8 text (byte 0x{data[e.start]:02x} at offset "
+                          f"{e.start}); TOML files are UTF-8: save it as UTF-8") from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: not valid TOML: {e}") from None
-    parent = raw.pop("extends", None)
-    if parent is None:
-        return raw
-    if not isinstance(parent, str):
-        raise ConfigError(f"{path}: extends = {parent!r}: expected a file name (string)")
-    target = (path.parent / parent).resolve()
-    if target in _seen:
-        raise ConfigError(f"{path}: extends = {parent!r} makes a cycle")
-    if not target.is_file():
-        raise ConfigError(f"{path}: extends = {parent!r}: no such file {target}")
-    return _merge(read_config(target, _seen + (target,)), raw)
+    except RecursionError:
+        raise ConfigError(f"{path}: not valid TOML: arrays or tables nested too deeply") from None
+
+
+def read_config(path: str | Path) -> dict:
+    """Read a TOML config; `extends = "other.toml"` (relative to this file) is merged under it,
+    and so on up a chain of at most `MAX_EXTENDS` files (no cycles)."""
+    path = Path(path)
+    chain = [_read_toml(path)]
+    seen, here = [path.resolve()], path  # resolves: _read_toml read it
+    while True:
+        parent = chain[-1].pop("extends", None)
+        if parent is None:
+            break
+        at = f"{here}: extends = {parent!r}" if len(repr(parent)) < 200 else f"{here}: extends"
+        if not isinstance(parent, str) or not parent or not parent.isprintable():
+            raise ConfigError(f"{at}: expected a file name (string)")
+        try:
+            target = (here.parent / parent).resolve()
+            exists = target.exists()
+        except (OSError, ValueError, RuntimeError) as e:
+            raise ConfigError(f"{at}: not a usable path ({e})") from None
+        if target in seen:
+            raise ConfigError(f"{at} makes a cycle ({' -> '.join(p.name for p in seen)} -> "
+                              f"{target.name})")  # fmt: skip
+        if len(seen) >= MAX_EXTENDS:
+            raise ConfigError(f"{at}: the extends chain is longer than {MAX_EXTENDS} files")
+        if not exists:
+            raise ConfigError(f"{at}: no such file {target}")
+        try:
+            chain.append(_read_toml(target))
+        except ConfigError as e:
+            raise ConfigError(f"{at}: {e}") from None
+        seen.append(target)
+        here = target
+    raw = chain.pop()
+    try:
+        while chain:
+            raw = _merge(raw, chain.pop())
+    except RecursionError:
+        raise ConfigError(f"{path}: tables nested too deeply to merge with extends") from None
+    return raw
+
+
+def config_seed(raw: dict, source: str) -> int:
+    """The config's top-level `seed` (default 0), checked."""
+    return check_value(TOP_LEVEL_SCHEMA["seed"], raw.get("seed", 0), source, None, "seed")
 
 
 def check_sections(raw: dict, source: str, allowed: set[str]) -> None:
@@ -298,7 +388,7 @@ def _aircraft(raw: dict, source: str) -> tuple[Aircraft, dict, dict]:
         if not weight < ac["weight_lb"]:
             raise ConfigError(
                 f"{where(source, 'aircraft', 'weight_lb')} = {ac['weight_lb']}: must exceed the "
-                f"gears' unsprung weights, {weight} lbf in all"
+                f"gears' unsprung weights ([gear.*] unsprung_weight_lb), {weight} lbf in all"
             )
     return aircraft, ac, gears
 
@@ -464,7 +554,7 @@ def _deck(raw: dict, source: str) -> tuple[Deck, dict]:
             )
     d = {k: v for k, v in d.items() if k not in other or k in own}
     if d["model"] == "spectral":
-        return deck_from_config(d, raw.get("seed", 0), source), d
+        return deck_from_config(d, config_seed(raw, source), source), d
     if d["model"] == "still":
         for axis, unit in _DECK_AXES:
             key = f"{axis}_amplitude_{unit}"
@@ -495,10 +585,113 @@ def sinusoidal_deck_from_table(d: dict, time_offset_s=None) -> Deck:
 
 def settings_from_config(raw: dict, source: str) -> tuple[SolverSettings, dict]:
     s = validate(raw.get("solver", {}), SOLVER_SCHEMA, source, "solver")
+    if s["checkpoints"] is not None and s["checkpoints"] > s["max_steps"]:
+        raise ConfigError(f"{where(source, 'solver', 'checkpoints')} = {s['checkpoints']}: "
+                          f"expected at most max_steps = {s['max_steps']} (more checkpoints "
+                          "than steps only cost memory)")  # fmt: skip
     try:
         return SolverSettings(**s), s
     except ValueError as e:
         raise ConfigError(f"{source}: {e}") from None
+
+
+MEMORY_LIMIT_BYTES = 8 * 2**30
+"""Most memory (bytes) a config may ask one landing, or one chunk of cases, to hold (8 GiB)."""
+
+
+def _gib(n_bytes: float) -> str:
+    """A size in bytes as text (B, KiB, MiB or GiB)."""
+    for unit, scale in (("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if n_bytes >= scale:
+            return f"{n_bytes / scale:.3g} {unit}"
+    return f"{n_bytes:.0f} B"
+
+
+def landing_floats(settings: SolverSettings, n_gears: int, two_mass: bool, n_components: int,
+                   grid: bool = True) -> dict[str, int]:  # fmt: skip
+    """Floats one landing holds on the device, by the key that sets them (an estimate): the
+    rows kept for peak finding, (max_steps + 1) x (t + 4 channels per gear, 6 for two-mass
+    gear) per contact phase (max_contact_changes + 1 in exact mode); with `grid` (`simulate`),
+    the state at n_output points per phase, and the trajectory, n_output x (t, state, load
+    factor, 6 outputs per gear); the reverse-mode checkpoints, 8 states each (Tsit5's stages);
+    the deck, 9 per component."""
+    phases = settings.max_contact_changes + 1 if settings.contact == "exact" else 1
+    state = 6 + (2 * n_gears if two_mass else 0)
+    return {
+        "max_steps": phases * (settings.max_steps + 1) * (1 + (6 if two_mass else 4) * n_gears),
+        "n_output": settings.n_output * (phases * state + 2 + state + 6 * n_gears) if grid else 0,
+        "checkpoints": 8 * state * (settings.checkpoints or 0),
+        "n_components": 9 * n_components,
+    }
+
+
+def check_memory(floats: dict[str, int], n_cases: int, source: str, cases_at: tuple | None = None,
+                 values: dict | None = None, blame: tuple | None = None):  # fmt: skip
+    """Refuse a config whose landings (`floats` per case, from `landing_floats`, times
+    `n_cases`) would need more than `MEMORY_LIMIT_BYTES`. The error names the key that asks for
+    the most (its value from `values`), or `blame` = (section, key, value); `cases_at` =
+    (section, key, value) when it is the number of cases."""
+    per_case = 8 * sum(floats.values())
+    if per_case * n_cases <= MEMORY_LIMIT_BYTES:
+        return
+    if cases_at is not None and per_case * 8 <= MEMORY_LIMIT_BYTES:
+        section, key, value = cases_at
+        raise ConfigError(
+            f"{where(source, section, key)} = {value}: {n_cases} cases x {_gib(per_case)} per "
+            f"case would need ~{_gib(per_case * n_cases)} of memory, above the "
+            f"{_gib(MEMORY_LIMIT_BYTES)} limit; use fewer cases"
+        )  # fmt: skip
+    term = max(floats, key=floats.get)  # the key that asks for the most
+    section, key = ("deck" if term == "n_components" else "solver"), term
+    at = where(source, section, key) + (f" = {values[key]}" if key in (values or {}) else "")
+    if blame is not None:
+        section, key, value = blame
+        at = f"{where(source, section, key)} = {value}"
+    cases = f"; {_gib(per_case * n_cases)} for {n_cases} cases" if n_cases > 1 else ""
+    raise ConfigError(
+        f"{at}: one landing would hold ~{_gib(per_case)} (of which {term}: {floats[term]:.3g} "
+        f"floats of 8 bytes){cases}, above the {_gib(MEMORY_LIMIT_BYTES)} limit; lower {key}"
+    )  # fmt: skip
+
+
+def static_deflection_ft(aircraft: Aircraft) -> float:
+    """A typical static deflection of the contact (ft): the weight over the sum of the contact
+    stiffnesses (the gear's, or an oleo gear's tyres')."""
+    gear = aircraft.gear
+    k = gear.tyre.stiffness_scale_lb_ft() if gear.two_mass else gear.stiffness_lb_ft
+    return float(aircraft.weight_lb) / float(jnp.sum(k))
+
+
+def _check_contact_width(sim_settings, aircraft, strokes, source):
+    """Refuse a smooth switch wider than half the static deflection or a tenth of a stroke."""
+    width = sim_settings.contact_width_ft
+    deflection = static_deflection_ft(aircraft)
+    given = [s for s in strokes if s is not None]
+    limit = min([0.5 * deflection] + [0.1 * s for s in given])
+    if sim_settings.contact == "smooth" and width > limit:
+        stroke = " and a tenth of the smallest stroke_ft" if given else ""
+        stiffness = ("tyre_stiffness_lb_ft (or tyre table) sum" if aircraft.gear.two_mass
+                     else "stiffness_lb_ft sum")
+        raise ConfigError(
+            f"{where(source, 'solver', 'contact_width_ft')} = {width!r}: expected at most "
+            f"{limit:.3g} ft, half the static deflection ({deflection:.3g} ft: [aircraft] "
+            f"weight_lb / the gears' {stiffness}){stroke}: the smooth switch's peak-load error "
+            "grows as width^2 (1.7e-3 at 0.01 ft on the paper's gear, -48% at 100 ft)"
+        )  # fmt: skip
+
+
+def check_attitude(value_deg: float, kinematics: str, source: str, section: str, key: str):
+    """Warn (`ConfigWarning`) of a touchdown pitch or roll beyond `SMALL_ANGLE_DEG` under the
+    linear kinematics."""
+    if kinematics == "linear" and abs(value_deg) > SMALL_ANGLE_DEG:
+        import warnings
+
+        warnings.warn(
+            f"{where(source, section, key)} = {value_deg!r}: beyond the {SMALL_ANGLE_DEG:g} deg "
+            "the small-angle (linear) kinematics can claim (its error is 1 - cos: 3.4% at 15 deg, "
+            f"{100 * (1 - math.cos(math.radians(value_deg))):.2g}% here); set [solver] "
+            "kinematics = \"rigid\"", ConfigWarning, stacklevel=3,
+        )  # fmt: skip
 
 
 def simulation_from_config(raw: dict, source: str = "<config>", sections=None) -> Simulation:
@@ -508,6 +701,9 @@ def simulation_from_config(raw: dict, source: str = "<config>", sections=None) -
     """
     allowed = TOP_LEVEL | set(SECTIONS) if sections is None else TOP_LEVEL | set(SECTIONS) | set(sections)
     check_sections(raw, source, allowed)
+    for key, spec in TOP_LEVEL_SCHEMA.items():
+        if key in raw:
+            check_value(spec, raw[key], source, None, key)
     aircraft, ac, gears = _aircraft(raw, source)
     td = validate(raw.get("touchdown", {}), TOUCHDOWN_SCHEMA, source, "touchdown")
     touchdown = Touchdown.from_degrees(
@@ -516,6 +712,13 @@ def simulation_from_config(raw: dict, source: str = "<config>", sections=None) -
     )  # fmt: skip
     deck, dk = _deck(raw, source)
     settings, sv = settings_from_config(raw, source)
+    for key in ("pitch_deg", "roll_deg"):
+        check_attitude(td[key], settings.kinematics, source, "touchdown", key)
+    strokes = [g["stroke_ft"] for g in gears.values()]
+    _check_contact_width(settings, aircraft, strokes, source)
+    n_comp = dk["n_components"] if dk["model"] == "spectral" else 1
+    check_memory(landing_floats(settings, aircraft.n_gears, aircraft.gear.two_mass, n_comp), 1,
+                 source, values=dict(sv, n_components=n_comp))  # fmt: skip
     resolved = {k: raw[k] for k in ("kind", "name", "description", "seed") if k in raw}
     resolved.update(aircraft=ac, gear=gears, touchdown=td, deck=dk, solver=sv)
     extra = {n: {"stroke_ft": g["stroke_ft"]} for n, g in gears.items()}

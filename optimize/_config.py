@@ -25,7 +25,7 @@ model is an error.
 from __future__ import annotations
 
 from landing_jax._config import SECTIONS
-from landing_jax._schema import ConfigError, Key, choice, number, positive, validate, where
+from landing_jax._schema import ConfigError, Key, choice, number, positive, seed, validate, where
 
 from ._compare import COMPARE_SCHEMA
 from ._constraints import ConstraintSpec
@@ -64,7 +64,7 @@ OPTIMIZE_SCHEMA: dict[str, Key] = {
     "multiplier_every": _pos_int(5),
     "checkpoint_every": Key(int, 10, lambda v: v >= 0, "an integer >= 0 (0: never)"),
     # evaluation
-    "heldout_seed": Key(int, None, lambda v: v >= 0, "an integer >= 0", required=True),
+    "heldout_seed": seed(None, required=True),
     "heldout_count": _pos_int(None),
     "eval_contact": choice("smooth", ("smooth", "exact")),
     "eval_samples": Key(int, 2001, lambda v: v >= 11, "an integer >= 11 (output points)"),
@@ -134,8 +134,31 @@ SECTIONS.setdefault("design", DESIGN_SCHEMA)
 SECTIONS.setdefault("compare", COMPARE_SCHEMA)  # optimize/_compare.py
 
 
-def optimize_options(raw: dict, source: str) -> dict:
-    return validate(raw.get("optimize", {}), OPTIMIZE_SCHEMA, source, "optimize")
+def optimize_options(raw: dict, source: str, sim=None) -> dict:
+    """The validated `[optimize]` table; with `sim` (the config's `Simulation`) the held-out
+    batch's size is checked against the memory limit too."""
+    o = validate(raw.get("optimize", {}), OPTIMIZE_SCHEMA, source, "optimize")
+    if sim is None:
+        return o
+    from landing_jax._cases import case_floats
+    from landing_jax._config import check_memory, landing_floats
+
+    dk = sim.resolved["deck"]
+    n_comp = dk["n_components"] if dk["model"] == "spectral" else 1
+    if o["heldout_count"] is not None:
+        check_memory({"cases": case_floats(sim, n_comp)}, o["heldout_count"], source,
+                     ("optimize", "heldout_count", o["heldout_count"]))  # fmt: skip
+    cases = raw.get("cases", {})
+    chunk = cases.get("chunk_size", 256) if isinstance(cases, dict) else 1
+    count = cases.get("count") if isinstance(cases, dict) else None
+    chunk = chunk if isinstance(chunk, int) and chunk >= 1 else 1  # checked with [cases]
+    chunk = min(chunk, count) if isinstance(count, int) and count >= 1 else chunk
+    ac = sim.aircraft
+    for key, contact in (("eval_samples", o["eval_contact"]), ("rebound_samples", None)):
+        settings = sim.settings.replace(n_output=o[key], contact=contact or sim.settings.contact)
+        floats = landing_floats(settings, ac.n_gears, ac.gear.two_mass, n_comp)
+        check_memory(floats, chunk, source, blame=("optimize", key, o[key]))
+    return o
 
 
 def specs_from_options(o: dict, source: str):
@@ -249,7 +272,7 @@ def design_from_config(raw: dict, source: str, aircraft):
             hi = t[hi_key] if t[hi_key] is not None else defaults[hi_key]
             if not lo < hi:
                 raise ConfigError(f"{where(source, section, lo_key)}: min {lo} must be below "
-                                  f"max {hi}")  # fmt: skip
+                                  f"max {hi} ({hi_key})")  # fmt: skip
             floor = FLOORS.get(f)
             if floor is not None and not lo > floor[0]:
                 sec = section if t[lo_key] is not None else "design"
