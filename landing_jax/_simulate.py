@@ -128,6 +128,28 @@ Each event moves by ~1e-10 ft / |c'|, about 1e-11 s."""
 _MISSED_CONTACT_FT = 1e-6
 
 
+class _EventBisection(optx.Bisection):
+    """Bisection that also stops once its bracket is down to the resolution of time.
+
+    optx.Bisection stops when the bracket is narrower than atol + rtol |t| *and* the margin is
+    within atol (ft) of zero. The margin is only as smooth as its evaluation: a deck's sines are
+    taken at t + time_offset_s, which rounds t to ulp(time_offset_s) (1.1e-13 s at 600 s), so
+    the margin is a staircase whose steps (~2e-13 ft at a few ft/s) jump over the atol band;
+    bisection then stalled on two adjacent floats until its step cap ("max steps in the
+    nonlinear solver"). Here it also stops when the bracket is within a few ulps of t (floor:
+    those of 1 s), where no evaluation can narrow it: at most ~55 halvings of a step, and the
+    event is then located to 1e-15 s, its margin within one stair (1e-12 ft) of zero, far
+    inside `_EVENT_HYSTERESIS_FT`. A margin that does reach the atol band stops exactly as
+    optx.Bisection would (same iterates, same root).
+    """
+
+    def terminate(self, fn, y, args, options, state, tags):
+        done, result = super().terminate(fn, y, args, options, state, tags)
+        width = jnp.abs(state.upper - state.lower)
+        floor = jnp.maximum(jnp.maximum(jnp.abs(state.lower), jnp.abs(state.upper)), 1.0)
+        return done | (width <= 4 * jnp.finfo(width.dtype).eps * floor), result
+
+
 def _pushing_set(landing: Landing, t, y, active_before):
     """Which gears push just after (t, y): c_i + tau c_i' > 0 (tau = 1e-8 s)."""
     y_dot = landing.vector_field(t, y, "exact", 0.0, active_before)
@@ -183,7 +205,7 @@ def _exact_solve(landing, touchdown, settings, grid):
         # fixed (flip=True: margin > 0 at the step's start, <= 0 at its end, the only crossing
         # direction=False reports; diffrax hands non-event batch elements t_next - t, which
         # falls to 0 the same way), so no "detect" check runs and vmap is safe.
-        root_finder=optx.Bisection(rtol=1e-13, atol=1e-13, flip=True),
+        root_finder=_EventBisection(rtol=1e-13, atol=1e-13, flip=True),
         direction=False,
     )
 
