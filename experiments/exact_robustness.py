@@ -6,15 +6,21 @@
 Two case sets, `--n` cases each, every case solved on its own with `landing_loads` (so one
 failure does not hide the others) under `SolverSettings(contact, duration_s)`'s defaults:
 
-- `wide`: sea states 5 and 6 alternately (spectral decks, 64 components), sink 0.5-30 ft/s,
+- `wide`: half on sea state 5, half on 6 (spectral decks, 64 components), sink 0.5-30 ft/s,
   pitch and roll -10..10 deg, pitch and roll rates -5..5 deg/s, touchdown 0-600 s into the
   ship's motion; the paper's aircraft with dampers 3,000 (mains) and 1,500 lb s/ft (nose).
-- `sweep_ss5`: the cases of experiments/sweep_ss5.toml (its aircraft, deck and ranges).
+- `sweep_ss5`: experiments/sweep_ss5.toml's aircraft, deck and case ranges (count and seed from
+  `--n` and `--seed`).
 
 `--finder optimistix` puts back the plain `optimistix.Bisection` event finder that exact mode
 used before, to count the cases it failed (the margin's time-rounding stairs, see
 `landing_jax._simulate._EventBisection`). Prints one line per failure and a summary; the exit
-code is 1 if any case failed. One core: ~35 s to compile, then ~0.1 s per exact case of 1 s.
+code is 1 if any case failed. One core: ~35 s to compile, then ~0.07 s per exact case of 1 s
+(~110 s CPU for the two sets of 1,000).
+
+Measured (seed 0, n 1000, 1 s): exact 0 + 0 failures; with `--finder optimistix` 65 (wide) +
+31 (sweep_ss5), all "maximum number of steps was reached in the nonlinear solver", all at
+touchdown times >= 261 s (ulp >= 5.7e-14 s); smooth 0 + 0 (at most 417 and 237 steps).
 """
 
 from __future__ import annotations
@@ -57,6 +63,13 @@ def case_sets(n: int, seed: int) -> dict:
     return {k: strong_floats(v) for k, v in sets.items()}  # one compiled solve for both
 
 
+def _reason(error: Exception) -> str:
+    """The first sentence of the line of an error's text that names the failure."""
+    lines = str(error).splitlines() or [type(error).__name__]
+    named = [ln.strip() for ln in lines if "maximum number" in ln or "exact contact" in ln]
+    return (named or lines)[0].split(". ")[0]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=1000, help="cases per set")
@@ -87,23 +100,20 @@ def main(argv=None) -> int:
             try:
                 loads = lj.landing_loads(aircraft, *cases.case(i), settings)
                 steps.append(int(loads.n_steps))
-            except Exception as e:  # noqa: BLE001 (every failure is counted, with its reason)
-                text = str(e)
-                why = next((ln.strip() for ln in text.splitlines()
-                            if "maximum number" in ln or "exact contact" in ln), text.splitlines()[0])  # fmt: skip
-                why = why.split(". ")[0]
+            except Exception as e:  # every failure is counted, with its reason
+                why = _reason(e)
                 reasons[why] += 1
-                p = {k: round(float(np.asarray(v)[i]), 6) for k, v in (cases.parameters or {}).items()}
+                p = {k: round(float(np.asarray(v)[i]), 6) for k, v in cases.parameters.items()}
                 print(f"FAIL {name} case {i}: {why} {json.dumps(p)}", flush=True)
         wall = time.perf_counter() - t0
         failed = sum(reasons.values())
         total_failed += failed
         summary[name] = dict(cases=cases.n_cases, failed=failed, reasons=dict(reasons),
-                             wall_s=round(wall, 1), max_steps_used=max(steps, default=0))  # fmt: skip
+                             wall_s=round(wall, 1), max_steps_used=max(steps, default=0))
         print(f"{name}: {failed} of {cases.n_cases} failed ({args.contact}, finder {args.finder}), "
               f"{wall:.1f} s (with compile)", flush=True)  # fmt: skip
-    print(json.dumps(dict(settings=dict(contact=args.contact, duration_s=args.duration,
-                                        finder=args.finder, seed=args.seed), sets=summary)))  # fmt: skip
+    run = dict(contact=args.contact, duration_s=args.duration, finder=args.finder, seed=args.seed)
+    print(json.dumps(dict(settings=run, sets=summary)))
     return 1 if total_failed else 0
 
 

@@ -134,12 +134,13 @@ class _EventBisection(optx.Bisection):
     optx.Bisection stops when the bracket is narrower than atol + rtol |t| *and* the margin is
     within atol (ft) of zero. The margin is only as smooth as its evaluation: a deck's sines are
     taken at t + time_offset_s, which rounds t to ulp(time_offset_s) (1.1e-13 s at 600 s), so
-    the margin is a staircase whose steps (~2e-13 ft at a few ft/s) jump over the atol band;
-    bisection then stalled on two adjacent floats until its step cap ("max steps in the
-    nonlinear solver"). Here it also stops when the bracket is within a few ulps of t (floor:
-    those of 1 s), where no evaluation can narrow it: at most ~55 halvings of a step, and the
-    event is then located to 1e-15 s, its margin within one stair (1e-12 ft) of zero, far
-    inside `_EVENT_HYSTERESIS_FT`. A margin that does reach the atol band stops exactly as
+    the margin is a staircase whose stairs (~2e-13 ft at a few ft/s) can jump over the atol
+    band; bisection then shrank its bracket onto the stair's edge and went on to its step cap
+    ("maximum number of steps ... in the nonlinear solver"). Here it also stops when the bracket
+    is within 4 ulps of t (floor: those of 1 s, 9e-16 s), where no evaluation can narrow it:
+    at most ~50 halvings of a 1 s step; the root is then a sign change of the margin as
+    evaluated, within one stair (1e-13 s, 1e-12 ft) of the exact event, far inside
+    `_EVENT_HYSTERESIS_FT`. A margin that reaches the atol band stops exactly as
     optx.Bisection would (same iterates, same root).
     """
 
