@@ -128,6 +128,29 @@ Each event moves by ~1e-10 ft / |c'|, about 1e-11 s."""
 _MISSED_CONTACT_FT = 1e-6
 
 
+class _EventBisection(optx.Bisection):
+    """Bisection that also stops once its bracket is down to the resolution of time.
+
+    optx.Bisection stops when the bracket is narrower than atol + rtol |t| *and* the margin is
+    within atol (ft) of zero. The margin is only as smooth as its evaluation: a deck's sines are
+    taken at t + time_offset_s, which rounds t to ulp(time_offset_s) (1.1e-13 s at 600 s), so
+    the margin is a staircase whose stairs (~2e-13 ft at a few ft/s) can jump over the atol
+    band; bisection then shrank its bracket onto the stair's edge and went on to its step cap
+    ("maximum number of steps ... in the nonlinear solver"). Here it also stops when the bracket
+    is within 4 ulps of t (floor: those of 1 s, 9e-16 s), where no evaluation can narrow it:
+    at most ~50 halvings of a 1 s step; the root is then a sign change of the margin as
+    evaluated, within one stair (1e-13 s, 1e-12 ft) of the exact event, far inside
+    `_EVENT_HYSTERESIS_FT`. A margin that reaches the atol band stops exactly as
+    optx.Bisection would (same iterates, same root).
+    """
+
+    def terminate(self, fn, y, args, options, state, tags):
+        done, result = super().terminate(fn, y, args, options, state, tags)
+        width = jnp.abs(state.upper - state.lower)
+        floor = jnp.maximum(jnp.maximum(jnp.abs(state.lower), jnp.abs(state.upper)), 1.0)
+        return done | (width <= 4 * jnp.finfo(width.dtype).eps * floor), result
+
+
 def _pushing_set(landing: Landing, t, y, active_before):
     """Which gears push just after (t, y): c_i + tau c_i' > 0 (tau = 1e-8 s)."""
     y_dot = landing.vector_field(t, y, "exact", 0.0, active_before)
@@ -183,7 +206,7 @@ def _exact_solve(landing, touchdown, settings, grid):
         # fixed (flip=True: margin > 0 at the step's start, <= 0 at its end, the only crossing
         # direction=False reports; diffrax hands non-event batch elements t_next - t, which
         # falls to 0 the same way), so no "detect" check runs and vmap is safe.
-        root_finder=optx.Bisection(rtol=1e-13, atol=1e-13, flip=True),
+        root_finder=_EventBisection(rtol=1e-13, atol=1e-13, flip=True),
         direction=False,
     )
 
