@@ -19,8 +19,8 @@ from ._tyre import TableTyre as TableTyre
 from ._modal import ModalSolution as ModalSolution
 from ._modal import modal_landing as modal_landing
 from ._modal import phase_eigenvalues as phase_eigenvalues
-from ._schema import ConfigError as ConfigError
-from ._schema import ConfigWarning as ConfigWarning
+from .io.schema import ConfigError as ConfigError
+from .io.schema import ConfigWarning as ConfigWarning
 from ._settings import SolverSettings as SolverSettings
 from ._simulate import Loads as Loads
 from ._simulate import Trajectory as Trajectory

@@ -32,7 +32,7 @@ import numpy as np
 
 from ._batch import CaseBatch
 from ._deck import Deck
-from ._schema import ConfigError, Key, check_value, choice, seed, validate, where
+from .io.schema import ConfigError, Key, check_value, choice, seed, validate, where
 from ._spectral import DEFAULT_COMPONENTS, ShipRAO, sea_state_preset, spectral_deck
 from ._touchdown import Touchdown
 
@@ -273,7 +273,7 @@ chunk_size, and the tables `[cases.ranges]` (name = [lo, hi] or a fixed number) 
 def _parameter_schema(name: str) -> Key:
     """The `[touchdown]` or `[deck]` key of a case parameter's name, so that a range's
     endpoints pass the scalar key's checks."""
-    from ._config import DECK_SCHEMA, TOUCHDOWN_SCHEMA
+    from .io.config import DECK_SCHEMA, TOUCHDOWN_SCHEMA
 
     return TOUCHDOWN_SCHEMA[name] if name in TOUCHDOWN_SCHEMA else DECK_SCHEMA[name]
 
@@ -303,7 +303,7 @@ def _ranges_from_config(c, td, dk, source):
     for name, spec in c["ranges"].items():
         key = f"ranges.{name}"
         if name not in allowed:
-            from ._schema import unknown_key_error
+            from .io.schema import unknown_key_error
 
             raise unknown_key_error(source, "cases.ranges", name, allowed)
         number = lambda x: isinstance(x, int | float) and not isinstance(x, bool)  # noqa: E731
@@ -329,7 +329,7 @@ def _ranges_from_config(c, td, dk, source):
             )
     for name, lv in c["levels"].items():
         if name not in allowed:
-            from ._schema import unknown_key_error
+            from .io.schema import unknown_key_error
 
             raise unknown_key_error(source, "cases.levels", name, allowed)
         if not (isinstance(lv, int) and not isinstance(lv, bool) and lv >= 1):
@@ -355,7 +355,7 @@ class CaseStudy:
 def case_study_from_config(raw: dict, source: str = "<config>", sections=()) -> CaseStudy:
     """Validate `[cases]` with the model sections and build the batch (`sections`: other
     top-level sections the caller allows)."""
-    from ._config import check_attitude, simulation_from_config
+    from .io.config import check_attitude, simulation_from_config
 
     sim = simulation_from_config(raw, source, sections={"cases", *sections})
     c = validate(raw.get("cases", {}), CASES_SCHEMA, source, "cases")
@@ -364,7 +364,7 @@ def case_study_from_config(raw: dict, source: str = "<config>", sections=()) -> 
         raise ConfigError(f"{where(source, 'cases', 'sea_state')}: needs [deck] model = \"spectral\"")
     ranges = _ranges_from_config(c, td, dk, source)
     if c["seed"] is None:
-        from ._config import config_seed
+        from .io.config import config_seed
 
         c["seed"] = config_seed(raw, source)
     if c["generator"] != "grid" and c["count"] is None:
@@ -401,7 +401,7 @@ def case_floats(sim, n_components: int) -> int:
 def check_case_count(sim, ranges: dict, c: dict, source: str, count_at=("cases", "count")):
     """Refuse a `[cases]` batch too large for memory (`MEMORY_LIMIT_BYTES`), before it is drawn:
     all its cases (count, or the grid's product of levels) and one chunk of solves."""
-    from ._config import check_memory, landing_floats
+    from .io.config import check_memory, landing_floats
 
     ac = sim.aircraft
     dk = sim.resolved["deck"]

@@ -259,7 +259,7 @@ def deck_significant_amplitudes(deck: Deck):
 # --- config: [deck] model = "spectral" --------------------------------------------------------
 
 def _spectral_schema():
-    from ._schema import Key, bounded, non_negative, number, period, positive, seed
+    from .io.schema import Key, bounded, non_negative, number, period, positive, seed
 
     d = ShipRAO()
     return {
@@ -308,7 +308,7 @@ def ship_from_config(d: dict) -> ShipRAO:
 
 def deck_from_config(d: dict, seed: int, source: str) -> Deck:
     """One spectral Deck from a validated [deck] table (model = "spectral")."""
-    from ._schema import ConfigError, where
+    from .io.schema import ConfigError, where
 
     hs, tp = d["hs_ft"], d["modal_period_s"]
     if d["sea_state"] is not None:

@@ -28,4 +28,4 @@ from ._config import DESIGN_SCHEMA as DESIGN_SCHEMA
 from ._config import design_from_config as design_from_config
 from ._config import OPTIMIZE_SCHEMA as OPTIMIZE_SCHEMA
 from ._evaluate import linear_drop_optimum as linear_drop_optimum
-from ._cli import run_optimize as run_optimize
+from .cli import run_optimize as run_optimize

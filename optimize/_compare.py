@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import copy
 
-from landing_jax._schema import ConfigError, Key, validate
+from landing_jax.io.schema import ConfigError, Key, validate
 
 COMPARE_SCHEMA = {
     "label": Key(str, "compare", None, "a name for the compared design"),
@@ -28,7 +28,7 @@ COMPARE_SCHEMA = {
 
 def compare_from_config(raw: dict, source: str, names: tuple[str, ...]):
     """(label, Aircraft, resolved table), or None without a `[compare]` section."""
-    from landing_jax._config import simulation_from_config
+    from landing_jax.io.config import simulation_from_config
 
     if "compare" not in raw:
         return None

@@ -1,4 +1,4 @@
-"""`[optimize]` and `[design]` config sections: schemas (registered in `landing_jax._config.
+"""`[optimize]` and `[design]` config sections: schemas (registered in `landing_jax.io.config.
 SECTIONS`) and their translation into the static specs and the design space.
 
     [optimize]                       # objective, constraints, loop, evaluation
@@ -24,8 +24,8 @@ model is an error.
 
 from __future__ import annotations
 
-from landing_jax._config import SECTIONS
-from landing_jax._schema import ConfigError, Key, choice, number, positive, seed, validate, where
+from landing_jax.io.config import SECTIONS
+from landing_jax.io.schema import ConfigError, Key, choice, number, positive, seed, validate, where
 
 from ._compare import COMPARE_SCHEMA
 from ._constraints import ConstraintSpec
@@ -141,7 +141,7 @@ def optimize_options(raw: dict, source: str, sim=None) -> dict:
     if sim is None:
         return o
     from landing_jax._cases import case_floats
-    from landing_jax._config import check_memory, landing_floats
+    from landing_jax.io.config import check_memory, landing_floats
 
     dk = sim.resolved["deck"]
     n_comp = dk["n_components"] if dk["model"] == "spectral" else 1
@@ -247,7 +247,7 @@ def design_from_config(raw: dict, source: str, aircraft):
     tables = {}
     for g, t in d["group"].items():
         if g not in groups:
-            from landing_jax._schema import unknown_key_error
+            from landing_jax.io.schema import unknown_key_error
 
             raise unknown_key_error(source, "design.group", g, groups)
         section = f"design.group.{g}"

@@ -33,7 +33,7 @@ import optax
 from jaxtyping import Array
 
 from landing_jax import Aircraft, CaseBatch, SolverSettings, batch_loads, simulate
-from landing_jax._io import write_atomic
+from landing_jax.io.files import write_atomic
 
 from . import _constraints, _objective
 from ._constraints import ConstraintSpec

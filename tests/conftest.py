@@ -1,7 +1,7 @@
 import jax
 import pytest
 
-from landing_jax._cache import enable_compilation_cache
+from landing_jax.io.cache import enable_compilation_cache
 
 jax.config.update("jax_enable_x64", True)
 # The command line's persistent compilation cache (landing_jax/_cache.py): pytest-xdist's workers

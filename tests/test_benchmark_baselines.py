@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 import landing_jax as lj
-from experiments import _baselines as B
-from experiments import benchmark as bm
-from landing_jax._config import read_config
+from landing_jax.experiments import baselines as B
+from landing_jax.experiments import benchmark as bm
+from landing_jax.io.config import read_config
 from helpers import approx
 
 CONFIG = Path(__file__).resolve().parents[1] / "experiments" / "benchmark.toml"

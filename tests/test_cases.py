@@ -8,8 +8,8 @@ import pytest
 
 import landing_jax as lj
 from landing_jax._cases import generate_cases, pad_components, sample_parameters
-from landing_jax._cli_batch import check_sensitivity_config, check_sweep_config
-from landing_jax._config import read_config, simulation_from_config
+from landing_jax.io.cli_batch import check_sensitivity_config, check_sweep_config
+from landing_jax.io.config import read_config, simulation_from_config
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
 RANGES = {"sink_rate_ft_s": (10.0, 24.6), "pitch_deg": (0.0, 6.0), "roll_deg": (-3.0, 3.0),

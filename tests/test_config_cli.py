@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import landing_jax as lj
-from landing_jax._config import read_config, simulation_from_config
-from landing_jax.cli import main
+from landing_jax.io.config import read_config, simulation_from_config
+from landing_jax.io.cli import main
 from helpers import approx
 
 BASE = """

@@ -24,9 +24,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import landing_jax as lj
-from experiments._runner import KINDS, experiment_kind
+from landing_jax.experiments.runner import KINDS, experiment_kind
 from landing_jax import _cases
-from landing_jax._config import MEMORY_LIMIT_BYTES, read_config, simulation_from_config
+from landing_jax.io.config import MEMORY_LIMIT_BYTES, read_config, simulation_from_config
 from landing_jax import ConfigWarning
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -208,7 +208,7 @@ def test_memory_estimates_and_their_limit():
 
 
 def test_optimize_sizes_are_refused():
-    from optimize._cli import build_problem
+    from optimize.cli import build_problem
 
     raw = read_config(ROOT / "experiments" / "gear_sizing_ss5.toml")
     raw["deck"] = {"model": "still"}  # the sizes are refused before any deck matters

@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 import landing_jax as lj
-from experiments import _deck_motion as dm
+from landing_jax.experiments import deck_motion as dm
 from landing_jax._cases import pad_components
-from landing_jax._config import _merge, read_config
-from landing_jax._schema import ConfigError
+from landing_jax.io.config import _merge, read_config
+from landing_jax.io.schema import ConfigError
 
 CONFIG = Path(__file__).resolve().parents[1] / "experiments" / "deck_motion_effect.toml"
 SOURCE = str(CONFIG)

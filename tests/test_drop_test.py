@@ -12,12 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from experiments import _drop_test as dt
-from experiments._runner import run_experiment
+from landing_jax.experiments import drop_test as dt
+from landing_jax.experiments.runner import run_experiment
 from landing_jax._aircraft import GRAVITY_FT_S2
-from landing_jax._config import _merge, read_config
+from landing_jax.io.config import _merge, read_config
 from landing_jax._modal import bisect_root
-from landing_jax._schema import ConfigError
+from landing_jax.io.schema import ConfigError
 from helpers import approx
 
 CONFIG = Path(__file__).resolve().parents[1] / "experiments" / "drop_test_oleo.toml"

@@ -176,7 +176,7 @@ def test_top_out_equilibrium_and_free_flight():
     np.testing.assert_allclose(np.asarray(traj.stroke_ft)[before], np.broadcast_to(s0, (before.sum(), 3)), atol=1e-7)
     np.testing.assert_allclose(np.asarray(traj.force_lb)[before], 0.0, atol=1e-9)
     # reported: full stroke (bottoming) and the return to top-out, per gear
-    from landing_jax._outputs import history_columns, landing_metrics
+    from landing_jax.io.outputs import history_columns, landing_metrics
 
     m = landing_metrics(traj, SETTINGS, [0.8] * 3, two_mass=True)
     peak = np.asarray(traj.loads.peak_stroke_ft)

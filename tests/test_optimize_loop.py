@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 
 import optimize as opt
-from landing_jax._schema import ConfigError
-from optimize import _cli, _loop
+from landing_jax.io.schema import ConfigError
+from optimize import _loop
+from optimize import cli as _cli
 from helpers import approx
 
 CONFIG = """
@@ -136,7 +137,7 @@ def test_resume_reproduces_uninterrupted_run(built, uninterrupted, tmp_path):
 
 
 def test_command_line(built, uninterrupted, tmp_path):
-    from landing_jax.cli import main
+    from landing_jax.io.cli import main
 
     cfg = tmp_path / "tiny.toml"
     cfg.write_text(CONFIG)

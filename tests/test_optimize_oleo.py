@@ -14,7 +14,7 @@ import pytest
 import landing_jax as lj
 import optimize as opt
 from landing_jax._oleo import KOLAR2003_OLEO
-from landing_jax._schema import ConfigError
+from landing_jax.io.schema import ConfigError
 from helpers import approx
 
 OLEO = ("air_precharge_psi", "air_volume_in3", "orifice_diameter_in")
@@ -241,7 +241,7 @@ def test_oleo_optimize_run_outputs_and_resume(tmp_path):
     import json
     import tomllib
 
-    from optimize import _cli
+    from optimize import cli as _cli
 
     raw = tomllib.loads(CONFIG)
     m = _cli.run_optimize(raw, "oleo_tiny.toml", tmp_path / "a", progress=False)
@@ -295,7 +295,7 @@ def test_oleo_optimize_run_outputs_and_resume(tmp_path):
 def test_compare_section_is_validated():
     import tomllib
 
-    from optimize import _cli
+    from optimize import cli as _cli
 
     for extra, match in (
         ('[compare]\nlabel = "x"\n', r"\[compare\]: give \[compare.aircraft\]"),

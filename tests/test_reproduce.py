@@ -15,9 +15,9 @@ import pytest
 from scipy.optimize import brentq
 
 import landing_jax as lj
-from experiments import _reproduce as rp
+from landing_jax.experiments import reproduce as rp
 from helpers import approx, EXACT
-from landing_jax._config import read_config
+from landing_jax.io.config import read_config
 
 CONFIG = Path(__file__).resolve().parents[1] / "experiments" / "kolar2003_reproduction.toml"
 FILES = ("metrics.json", "phases.csv", "history.csv", "kolar2003_phases.png",

@@ -20,8 +20,8 @@ from scipy.optimize import minimize_scalar
 
 import landing_jax as lj
 from landing_jax._aircraft import GRAVITY_FT_S2
-from landing_jax._config import simulation_from_config
-from landing_jax._schema import ConfigError
+from landing_jax.io.config import simulation_from_config
+from landing_jax.io.schema import ConfigError
 
 EXACT_LINEAR = lj.SolverSettings(contact="exact", duration_s=DURATION_S)
 EXACT_RIGID = EXACT_LINEAR.replace(kinematics="rigid")

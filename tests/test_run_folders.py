@@ -20,10 +20,11 @@ import test_optimize_loop
 import test_sweep_cli
 
 import landing_jax as lj
-from experiments._runner import plan, run_experiment
+from landing_jax.experiments.runner import plan, run_experiment
 from helpers import SMOOTH
-from landing_jax import _io, _runs
-from landing_jax.cli import main
+from landing_jax.io import files as _io
+from landing_jax.io import runs as _runs
+from landing_jax.io.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 SIMULATE = 'kind = "simulate"\nname = "tiny_simulate"\n' + test_config_cli.BASE
@@ -42,7 +43,7 @@ def _marker(folder):
 @pytest.fixture
 def no_solve(monkeypatch):
     """Every solve entry point the commands reach raises: a command that gets there failed."""
-    import optimize._cli
+    import optimize.cli
 
     def solved(*args, **kwargs):
         raise AssertionError("a solve started")
@@ -51,7 +52,7 @@ def no_solve(monkeypatch):
                          ("landing_jax._batch", "batch_loads"),
                          ("landing_jax._sensitivity", "batch_sensitivities")):  # fmt: skip
         monkeypatch.setattr(sys.modules[module], name, solved)
-    monkeypatch.setattr(optimize._cli, "run_optimize", solved)
+    monkeypatch.setattr(optimize.cli, "run_optimize", solved)
 
 
 def test_force_removes_only_the_files_the_run_wrote(tmp_path):
@@ -176,7 +177,7 @@ def test_sigint_exits_130_with_a_message(tmp_path):
                 except KeyboardInterrupt:
                     pass
         s.simulate = busy
-        from landing_jax.cli import main
+        from landing_jax.io.cli import main
         sys.exit(main(sys.argv[1:]))
     """
     path = os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])

@@ -19,9 +19,9 @@ import test_optimize_loop
 import test_sweep_cli
 
 import landing_jax as lj
-from experiments._runner import KINDS, config_hash, plan, run_experiment
-from landing_jax._config import read_config
-from landing_jax.cli import main
+from landing_jax.experiments.runner import KINDS, config_hash, plan, run_experiment
+from landing_jax.io.config import read_config
+from landing_jax.io.cli import main
 from helpers import approx
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -153,7 +153,7 @@ def test_killed_optimize_run_resumes_to_the_uninterrupted_design(tmp_path):
     cfg = _write(tmp_path, OPTIMIZE, "tiny_optimize")
     killed = tmp_path / "killed"
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
-    proc = subprocess.Popen([sys.executable, "-m", "landing_jax.cli", "run", str(cfg), "--out",
+    proc = subprocess.Popen([sys.executable, "-m", "landing_jax.io.cli", "run", str(cfg), "--out",
                              str(killed), "--quiet"], env=env, cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)  # fmt: skip
     ckpt = killed / "checkpoint.npz"

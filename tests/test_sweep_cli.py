@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import landing_jax as lj
-from landing_jax._cli_batch import run_sensitivity, run_sweep
-from landing_jax._config import read_config
-from landing_jax.cli import main
+from landing_jax.io.cli_batch import run_sensitivity, run_sweep
+from landing_jax.io.config import read_config
+from landing_jax.io.cli import main
 from helpers import approx
 
 CONFIG = """
@@ -135,7 +135,7 @@ def test_bad_config_exits_2(tmp_path, capsys):
 def test_spearman_matches_scipy_and_is_null_for_constant_parameters():
     from scipy.stats import spearmanr
 
-    from landing_jax._cli_batch import _spearman
+    from landing_jax.io.cli_batch import _spearman
 
     rng = np.random.default_rng(3)
     x = np.round(rng.uniform(0, 5, 40))  # ties

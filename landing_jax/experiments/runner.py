@@ -23,14 +23,14 @@ resolved config, so an edited config gets a new folder) holds
                      "running" until the run ends, then "finished" (with `finished`, the end
                      time), "interrupted" or "failed" (`finished` null, `error` says what)
     .landing_jax_run the marker that makes the folder a run folder: status and the list of every
-                     file the run wrote (`landing_jax._runs`)
+                     file the run wrote (`landing_jax.io.runs`)
     metrics.json     the numbers (no timestamps, paths or timings: byte-identical on a re-run,
                      except `benchmark`, whose numbers are timings)
     *.csv, *.png     the kind's tables and figures
     log.txt          everything the run printed
 
 Every file is written atomically (temp file + rename). The folder rules are those of every
-command (`landing_jax._runs.claim`): a non-empty folder without the marker is never written to;
+command (`landing_jax.io.runs.claim`): a non-empty folder without the marker is never written to;
 a run folder is refused unless `--force` (deletes the files the marker lists, nothing else: a
 user's files in the folder survive) or, for `optimize`, `--resume` (continues from its
 checkpoint.npz and gives the design the uninterrupted run gives); the refusal of an interrupted,
@@ -55,10 +55,11 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from landing_jax import _io, _runs
-from landing_jax._schema import ConfigError
+from landing_jax.io import files as _io
+from landing_jax.io import runs as _runs
+from landing_jax.io.schema import ConfigError
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 NAME_RULE = "letters, digits, '.', '_', '-', starting with a letter or digit, at most 100 of them"
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 """A run `name`: it becomes the folder runs/NAME-HASH on any file system."""
@@ -76,14 +77,14 @@ class Kind:
 
 
 def _simulate_check(raw, source):
-    from landing_jax._config import simulation_from_config
+    from landing_jax.io.config import simulation_from_config
 
     return simulation_from_config(raw, source).resolved
 
 
 def _simulate_run(raw, source, out_dir, progress=True, resume=False):
-    from landing_jax._config import simulation_from_config
-    from landing_jax._outputs import write_landing
+    from landing_jax.io.config import simulation_from_config
+    from landing_jax.io.outputs import write_landing
     from landing_jax._simulate import simulate
 
     sim = simulation_from_config(raw, source)
@@ -95,39 +96,39 @@ def _simulate_run(raw, source, out_dir, progress=True, resume=False):
 
 
 def _sweep_check(raw, source):
-    from landing_jax._cli_batch import check_sweep_config
+    from landing_jax.io.cli_batch import check_sweep_config
 
     study, sweep = check_sweep_config(raw, source)
     return dict(study.resolved, sweep=sweep)
 
 
 def _sweep_run(raw, source, out_dir, progress=True, resume=False):
-    from landing_jax._cli_batch import run_sweep
+    from landing_jax.io.cli_batch import run_sweep
 
     return run_sweep(raw, source, out_dir, progress=progress)
 
 
 def _sensitivity_check(raw, source):
-    from landing_jax._cli_batch import check_sensitivity_config
+    from landing_jax.io.cli_batch import check_sensitivity_config
 
     study, sens = check_sensitivity_config(raw, source)
     return dict(study.resolved, sensitivity=sens)
 
 
 def _sensitivity_run(raw, source, out_dir, progress=True, resume=False):
-    from landing_jax._cli_batch import run_sensitivity
+    from landing_jax.io.cli_batch import run_sensitivity
 
     return run_sensitivity(raw, source, out_dir, progress=progress)
 
 
 def _optimize_check(raw, source):
-    from optimize._cli import build_problem
+    from optimize.cli import build_problem
 
     return build_problem(raw, source)[2]["resolved"]
 
 
 def _optimize_run(raw, source, out_dir, progress=True, resume=False):
-    from optimize._cli import run_optimize
+    from optimize.cli import run_optimize
 
     return run_optimize(raw, source, out_dir, resume=resume, progress=progress)
 
@@ -145,14 +146,14 @@ def _module_kind(module: str, **kw) -> Kind:
 
 
 def _benchmark_check(raw, source):
-    from experiments import benchmark
+    from landing_jax.experiments import benchmark
 
     sim, bench = benchmark.resolve(raw, source)
     return dict(sim.resolved, benchmark=bench)
 
 
 def _benchmark_run(raw, source, out_dir, progress=True, resume=False):
-    from experiments import benchmark
+    from landing_jax.experiments import benchmark
 
     return benchmark.run_benchmark(raw, source, out_dir, progress=progress)
 
@@ -162,9 +163,9 @@ KINDS: dict[str, Kind] = {
     "sweep": Kind(_sweep_check, _sweep_run),
     "sensitivity": Kind(_sensitivity_check, _sensitivity_run),
     "optimize": Kind(_optimize_check, _optimize_run, resumable=True),
-    "reproduce_paper": _module_kind("experiments._reproduce"),
-    "deck_motion": _module_kind("experiments._deck_motion"),
-    "drop_test": _module_kind("experiments._drop_test"),
+    "reproduce_paper": _module_kind("landing_jax.experiments.reproduce"),
+    "deck_motion": _module_kind("landing_jax.experiments.deck_motion"),
+    "drop_test": _module_kind("landing_jax.experiments.drop_test"),
     "benchmark": Kind(_benchmark_check, _benchmark_run, deterministic=False),
 }
 
@@ -204,7 +205,7 @@ class Plan:
 
 def plan(config: str | Path, out: str | Path | None = None, runs_dir: str | Path = "runs") -> Plan:
     """Read and validate `config` (raises `ConfigError` naming the key; nothing runs)."""
-    from landing_jax._config import read_config
+    from landing_jax.io.config import read_config
 
     source = Path(config)
     raw = read_config(source)

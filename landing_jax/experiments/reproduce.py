@@ -33,9 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
-from landing_jax import _io
+from landing_jax.io import files as _io
 from landing_jax._modal import bisect_root
-from landing_jax._schema import ConfigError, Key, non_negative, positive, validate, where
+from landing_jax.io.schema import ConfigError, Key, non_negative, positive, validate, where
 
 KIND = "reproduce_paper"
 
@@ -75,7 +75,7 @@ PAPER_STATE_TAU2 = dict(z_in="1.0069", theta_rad="-0.0419", phi_rad="0.000",
 
 
 def _sim(raw: dict, source: str):
-    from landing_jax._config import simulation_from_config
+    from landing_jax.io.config import simulation_from_config
 
     return simulation_from_config(raw, source, sections=("reproduce",))
 
@@ -447,7 +447,7 @@ def run(raw: dict, source: str, out_dir: Path, progress: bool = True) -> dict:
     import equinox as eqx
     import jax.numpy as jnp
     import landing_jax as lj
-    from landing_jax._outputs import history_columns
+    from landing_jax.io.outputs import history_columns
 
     resolved = check(raw, source)
     r = resolved["reproduce"]

@@ -3,7 +3,7 @@
 Paper's aircraft (kolar2003), damping 3000/3000/1500 lbf s/ft (mains/nose), 24.6 ft/s, 3 deg pitch
 nose-up, 2 deg roll right-wing-down, still deck, exact contact, 1.0 s: linear kinematics vs
 rigid with contact points 0 ft and 5 ft below the CG.
-Run from the repository root:  python -m experiments.rigid_vs_linear
+Run from the repository root:  python -m landing_jax.experiments.rigid_vs_linear
 """
 
 import json
@@ -17,8 +17,8 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import landing_jax as lj  # noqa: E402
-from landing_jax._io import save_figure  # noqa: E402
-from landing_jax._plots import _plt  # noqa: E402
+from landing_jax.io.files import save_figure  # noqa: E402
+from landing_jax.io.plots import _plt  # noqa: E402
 
 ac0 = eqx.tree_at(lambda a: a.gear.damping_lb_s_ft, lj.kolar2003(), jnp.asarray([3000.0, 3000.0, 1500.0]))
 td = lj.Touchdown.from_degrees(24.6, 3.0, 2.0)

@@ -23,9 +23,9 @@ import numpy as np
 
 import equinox as eqx
 
-from landing_jax import _io
+from landing_jax.io import files as _io
 from landing_jax._batch import map_chunks
-from landing_jax._schema import ConfigError, where
+from landing_jax.io.schema import ConfigError, where
 
 from . import _config as _cfg
 from ._compare import compare_from_config
@@ -49,8 +49,8 @@ def register(subparsers) -> None:
 
 
 def _cmd_optimize(args) -> int:
-    from landing_jax._config import read_config
-    from landing_jax._runs import run_folder
+    from landing_jax.io.config import read_config
+    from landing_jax.io.runs import run_folder
 
     raw = read_config(args.config)
     with run_folder(args.out, "optimize", force=args.force, resume=args.resume, resumable=True):
@@ -83,7 +83,7 @@ def _fingerprint(raw) -> str:
 
 def build_problem(raw: dict, source: str):
     """Validate the config and build (Problem, LoopSpec, extras) without running anything."""
-    from landing_jax._config import simulation_from_config
+    from landing_jax.io.config import simulation_from_config
 
     sim = simulation_from_config(raw, source, sections={"cases", "optimize", "design", "compare"})
     o = _cfg.optimize_options(raw, source, sim)

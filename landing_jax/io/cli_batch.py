@@ -26,8 +26,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import _io
-from ._schema import Key, validate
+from . import files as _io
+from .schema import Key, validate
 
 SWEEP_SCHEMA = {
     "sensitivity_cases": Key(int, 16, lambda v: v >= 0,
@@ -46,7 +46,7 @@ PERCENTILES = (50, 95, 99)
 
 
 def _study(raw, source):
-    from ._cases import case_study_from_config
+    from .._cases import case_study_from_config
 
     return case_study_from_config(raw, source, sections=_SECTIONS)
 
@@ -59,7 +59,7 @@ def check_sweep_config(raw: dict, source: str = "<config>"):
 
 def check_sensitivity_config(raw: dict, source: str = "<config>"):
     """Validate a sensitivity config (model, [cases], [sensitivity]); runs nothing."""
-    from ._schema import ConfigError
+    from .schema import ConfigError
 
     study = _study(raw, source)
     s = validate(raw.get("sensitivity", {}), SENSITIVITY_SCHEMA, source, "sensitivity")
@@ -170,8 +170,8 @@ def _log(progress, msg):
 
 def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     """Run a `[cases]` batch and write cases.csv, metrics.json, resolved.json and figures."""
-    from ._batch import batch_loads
-    from ._sensitivity import batch_sensitivities
+    from .._batch import batch_loads
+    from .._sensitivity import batch_sensitivities
 
     study, sw = check_sweep_config(raw, source)
     sim, cases = study.simulation, study.cases
@@ -190,7 +190,7 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     _io.write_csv(out / "cases.csv", {**cols, **loads_columns(loads, names)})
     title = f"{Path(source).stem}: {cases.n_cases} cases"
     if sw["figures"]:
-        from ._plots_batch import load_vs_parameters, peak_load_histograms
+        from .plots_batch import load_vs_parameters, peak_load_histograms
 
         _io.save_figure(peak_load_histograms(loads.peak_force_lb, names, title),
                         out / "peak_load_hist.png")  # fmt: skip
@@ -210,7 +210,7 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
         }
         metrics["sensitivity_cases"] = n_sens
         if sw["figures"]:
-            from ._plots_batch import elasticity_heatmap
+            from .plots_batch import elasticity_heatmap
 
             _io.save_figure(
                 elasticity_heatmap(mean_e, names, sens.parameter_names,
@@ -224,8 +224,8 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
 
 
 def _worst_case_figure(sim, cases, i, path):
-    from ._plots import landing_figure
-    from ._simulate import simulate
+    from .plots import landing_figure
+    from .._simulate import simulate
 
     td, dk = cases.case(i)
     traj = simulate(sim.aircraft, td, dk, sim.settings)
@@ -253,8 +253,8 @@ def sensitivity_columns(sens) -> dict[str, np.ndarray]:
 
 def run_sensitivity(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     """Jacobians of peak load and stroke for the config's cases; CSVs, metrics, heat map."""
-    from ._plots_batch import elasticity_heatmap
-    from ._sensitivity import batch_sensitivities
+    from .plots_batch import elasticity_heatmap
+    from .._sensitivity import batch_sensitivities
 
     study, s = check_sensitivity_config(raw, source)
     sim, cases = study.simulation, study.cases
@@ -301,8 +301,8 @@ def run_sensitivity(raw: dict, source: str, out_dir, progress: bool = True) -> d
 
 def _cmd(run):
     def cmd(args) -> int:
-        from ._config import read_config
-        from ._runs import run_folder
+        from .config import read_config
+        from .runs import run_folder
 
         raw = read_config(args.config)
         with run_folder(args.out, args.command, force=args.force):  # --out checked: nothing ran

@@ -49,8 +49,8 @@ from pathlib import Path
 
 import numpy as np
 
-from landing_jax import _io
-from landing_jax._schema import ConfigError, Key, validate, where
+from landing_jax.io import files as _io
+from landing_jax.io.schema import ConfigError, Key, validate, where
 
 KIND = "drop_test"
 SECTION = "drop_test"
@@ -81,7 +81,7 @@ TINY = {"solver": {"n_output": 801}, "drop_test": {"sink_rates_ft_s": []}}
 
 def _resolve(raw: dict, source: str):
     """(Simulation, resolved [drop_test] with `sink_rates_ft_s` the full sorted list of drops)."""
-    from landing_jax._config import simulation_from_config
+    from landing_jax.io.config import simulation_from_config
 
     if raw.get("kind", KIND) != KIND:
         raise ConfigError(f"{source}: kind = {raw.get('kind')!r}: this module runs {KIND!r}")
@@ -297,7 +297,7 @@ def csv_name(sink_rate_ft_s) -> str:
 def load_stroke_figure(sim, drops, title=""):
     """Strut force vs stroke (compression bold, rebound thin; air spring dashed) and ground force
     vs CG travel, one colour per sink rate."""
-    from landing_jax._plots import _plt
+    from landing_jax.io.plots import _plt
 
     plt = _plt()
     gear = sim.aircraft.gear
@@ -345,7 +345,7 @@ def load_stroke_figure(sim, drops, title=""):
 
 def history_figure(sim, drops, title=""):
     """Strut and ground force (top) and stroke and tyre deflection (bottom) against time."""
-    from landing_jax._plots import _plt
+    from landing_jax.io.plots import _plt
 
     plt = _plt()
     stroke = float(sim.aircraft.gear.stroke_ft[0])

@@ -1,6 +1,6 @@
 """Exact contact on random sea-state touchdowns: how many cases fail to solve (should be none).
 
-    python -m experiments.exact_robustness [--n 1000] [--seed 0] [--duration 1.0]
+    python -m landing_jax.experiments.exact_robustness [--n 1000] [--seed 0] [--duration 1.0]
                                            [--contact exact|smooth] [--finder library|optimistix]
 
 Two case sets, `--n` cases each, every case solved on its own with `landing_loads` (so one
@@ -32,7 +32,7 @@ import time
 from collections import Counter
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 WIDE_RANGES = dict(
     sink_rate_ft_s=(0.5, 30.0), pitch_deg=(-10.0, 10.0), roll_deg=(-10.0, 10.0),
     pitch_rate_deg_s=(-5.0, 5.0), roll_rate_deg_s=(-5.0, 5.0),
@@ -48,7 +48,7 @@ def case_sets(n: int, seed: int) -> dict:
     import landing_jax as lj
     from landing_jax._batch import strong_floats
     from landing_jax._cases import case_study_from_config
-    from landing_jax._config import read_config
+    from landing_jax.io.config import read_config
 
     half = (n + 1) // 2
     ss5 = lj.sea_state_cases(half, seed=seed, sea_state=5, **WIDE_RANGES)

@@ -1,6 +1,6 @@
 """Benchmark: landing_jax against what a gear engineer would use instead (issue 6).
 
-    python -m experiments.benchmark [--config experiments/benchmark.toml] [--out DIR] [--quick]
+    python -m landing_jax.experiments.benchmark [--config experiments/benchmark.toml] [--out DIR] [--quick]
     landing-jax run experiments/benchmark.toml            (the experiment runner calls
                                                             `run_benchmark(raw, source, out_dir)`)
 
@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_CONFIG = ROOT / "experiments" / "benchmark.toml"
 GEAR_PARAMETERS = ("stiffness_lb_ft", "damping_lb_s_ft")
 
@@ -52,7 +52,7 @@ GEAR_PARAMETERS = ("stiffness_lb_ft", "damping_lb_s_ft")
 
 
 def _schema():
-    from landing_jax._schema import Key, choice, positive
+    from landing_jax.io.schema import Key, choice, positive
 
     def ints(default, empty=False):
         ok = lambda v: all(isinstance(x, int) and x >= 1 for x in v) and (empty or len(v) > 0)  # noqa: E731
@@ -139,8 +139,8 @@ are not the benchmark's."""
 
 def resolve(raw: dict, source: str, quick: bool | None = None):
     """(Simulation, bench dict): validated model sections and the [benchmark] table."""
-    from landing_jax._config import simulation_from_config
-    from landing_jax._schema import validate
+    from landing_jax.io.config import simulation_from_config
+    from landing_jax.io.schema import validate
 
     sim = simulation_from_config(raw, source, sections={"benchmark"})
     bench = validate(raw.get("benchmark", {}), _schema(), source, "benchmark")
@@ -407,7 +407,7 @@ def measure(raw, source, spec, bench, log=print) -> dict:
                                 f"{spec['devices']}").strip()  # fmt: skip
         payload = json.dumps(dict(raw=raw, source=source, spec=spec, quick=bench["quick"]))
         proc = subprocess.run(
-            [sys.executable, "-m", "experiments.benchmark", "--worker"], input=payload,
+            [sys.executable, "-m", "landing_jax.experiments.benchmark", "--worker"], input=payload,
             capture_output=True, text=True, cwd=ROOT, env=env,
         )  # fmt: skip
         lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
@@ -509,9 +509,9 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
 
     jax.config.update("jax_enable_x64", True)
     import landing_jax as lj
-    from landing_jax import _io
+    from landing_jax.io import files as _io
 
-    from . import _baselines as B
+    from . import baselines as B
 
     t_start = time.perf_counter()
     out_dir = Path(out_dir)
@@ -794,7 +794,7 @@ def _fd_check(sim, bench, cases_all, model, np_cases, n, T, method, sc_kw) -> di
     """SciPy central differences (2 P + 1 solves per case) of the objective, vs jax.grad."""
     import jax
 
-    from . import _baselines as B
+    from . import baselines as B
 
     cases = cases_all.slice(0, n)
     theta = np.asarray(design_of(sim.aircraft))
@@ -832,7 +832,7 @@ def _fd_check(sim, bench, cases_all, model, np_cases, n, T, method, sc_kw) -> di
 
 
 def _floor(metrics, rates, flops, k_target, T) -> dict:
-    from . import _baselines as B
+    from . import baselines as B
 
     rate = rates["elementwise_fma_flop_s"]
     impl = {}
@@ -1010,7 +1010,7 @@ def _summary(metrics) -> str:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m experiments.benchmark", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="python -m landing_jax.experiments.benchmark", description=__doc__.split("\n")[0])
     p.add_argument("--config", type=Path, default=DEFAULT_CONFIG)
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/benchmark[-quick])")
     p.add_argument("--quick", action="store_true", help="smoke run of every stage (< ~60 s)")
@@ -1021,7 +1021,7 @@ def main(argv=None) -> int:
         res = worker(job["raw"], job["source"], job["spec"], job.get("quick", False))
         print(json.dumps(res))
         return 0
-    from landing_jax._config import read_config
+    from landing_jax.io.config import read_config
 
     raw = read_config(args.config)
     out = args.out or ROOT / "runs" / ("benchmark-quick" if args.quick else "benchmark")

@@ -70,7 +70,7 @@ TINY = {
 
 
 def _schemas():
-    from landing_jax._schema import Key, choice, non_negative, number, period, positive, seed
+    from landing_jax.io.schema import Key, choice, non_negative, number, period, positive, seed
 
     def sea_states_ok(v):
         return (
@@ -128,8 +128,8 @@ DECK_MOTION_SCHEMA, SINUSOID_SCHEMA = _schemas()
 
 def _resolve(raw: dict, source: str):
     """(Simulation, resolved [deck_motion] dict); validates everything, runs nothing."""
-    from landing_jax._config import simulation_from_config
-    from landing_jax._schema import ConfigError, validate, where
+    from landing_jax.io.config import simulation_from_config
+    from landing_jax.io.schema import ConfigError, validate, where
 
     sim = simulation_from_config(raw, source, sections=(SECTION,))
     dm = validate(raw.get(SECTION, {}), DECK_MOTION_SCHEMA, source, SECTION)
@@ -156,7 +156,7 @@ def _resolve(raw: dict, source: str):
             )
         dm["sweep_period_s"] = float(periods[0])
     if dm["seed"] is None:
-        from landing_jax._config import config_seed
+        from landing_jax.io.config import config_seed
 
         dm["seed"] = config_seed(raw, source)
     dm["time_offset_range_s"] = [float(x) for x in dm["time_offset_range_s"]]
@@ -173,7 +173,7 @@ def _resolve(raw: dict, source: str):
 def _check_sizes(sim, dm, source):
     """The batch's cases and one chunk of solves within the config memory limit."""
     from landing_jax._cases import case_floats
-    from landing_jax._config import check_memory, landing_floats
+    from landing_jax.io.config import check_memory, landing_floats
 
     ac, n_comp = sim.aircraft, sim.resolved["deck"]["n_components"]
     phases, seas = 2 * dm["n_phases"], len(dm["sea_states"]) * dm["cases_per_sea_state"]
@@ -210,7 +210,7 @@ def _broadcast(tree, n):
 
 def sinusoidal_deck(sin: dict, time_offset_s=0.0):
     """The `Deck` of a resolved `[deck_motion.sinusoid]` table (angles from deg to rad)."""
-    from landing_jax._config import sinusoidal_deck_from_table
+    from landing_jax.io.config import sinusoidal_deck_from_table
 
     return sinusoidal_deck_from_table(sin, time_offset_s)
 
@@ -303,7 +303,7 @@ def touchdown_deck_state(cases, pitch_deg: float, roll_deg: float) -> dict[str, 
     roll - phi_s (the deck's tilt changes the gaps, hence which gear touches first)."""
     import jax
 
-    from landing_jax._cli_batch import deck_velocity_at_spot
+    from landing_jax.io.cli_batch import deck_velocity_at_spot
 
     motion, _ = jax.vmap(lambda d: d.ship_motion(0.0))(cases.deck)  # (n, 3): h, theta_s, phi_s
     theta_s = np.degrees(np.asarray(motion[:, 1], float))
@@ -416,7 +416,7 @@ def phase_figure(names, phase_deg, force, f_still, cols, sink, spot_force=None, 
     spot-heave deck (bottom, if given), still deck dashed, the deck's upward velocity at the spot
     on a second axis. Right: the aircraft's attitude relative to the deck vs phase (top) and
     peak / still vs relative sink / sink (bottom)."""
-    from landing_jax._plots import _plt
+    from landing_jax.io.plots import _plt
 
     plt = _plt()
     k = 1000.0
@@ -464,7 +464,7 @@ def phase_figure(names, phase_deg, force, f_still, cols, sink, spot_force=None, 
 def sea_state_figure(names, sea_states, cols, loads, f_still, sink, title=""):
     """Box plots (box p25-p75, whiskers to the data within p1-p99, median line, p99 diamond)
     of peak load per gear and of relative sink speed per sea state; still deck dashed."""
-    from landing_jax._plots import _plt
+    from landing_jax.io.plots import _plt
 
     plt = _plt()
     f = np.asarray(loads.peak_force_lb, float) / 1000.0
@@ -502,8 +502,8 @@ def run(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     import jax
 
     import landing_jax as lj
-    from landing_jax import _io
-    from landing_jax._cli_batch import loads_columns
+    from landing_jax.io import files as _io
+    from landing_jax.io.cli_batch import loads_columns
 
     sim, dm = _resolve(raw, source)
     out = Path(out_dir)

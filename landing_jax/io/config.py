@@ -18,16 +18,16 @@ from typing import Any
 
 import jax.numpy as jnp
 
-from ._aircraft import TRICYCLE, Aircraft, kolar2003, tricycle_layout
-from ._deck import Deck
-from ._gear import LinearGear
-from ._oleo import ATMOSPHERE_PSI, OIL_DENSITY_SLUG_FT3, OleoGear, kolar2003_oleo
-from ._tyre import LinearTyre, TableTyre
-from ._schema import (ConfigError, ConfigWarning, Key, bounded, check_value, choice, non_negative,
+from .._aircraft import TRICYCLE, Aircraft, kolar2003, tricycle_layout
+from .._deck import Deck
+from .._gear import LinearGear
+from .._oleo import ATMOSPHERE_PSI, OIL_DENSITY_SLUG_FT3, OleoGear, kolar2003_oleo
+from .._tyre import LinearTyre, TableTyre
+from .schema import (ConfigError, ConfigWarning, Key, bounded, check_value, choice, non_negative,
                       number, period, positive, seed, validate, where)
-from ._spectral import SPECTRAL_DECK_SCHEMA, deck_from_config
-from ._settings import CONTACT_MODES, DEFAULT_CONTACT_WIDTH_FT, KINEMATICS, SolverSettings
-from ._touchdown import Touchdown
+from .._spectral import SPECTRAL_DECK_SCHEMA, deck_from_config
+from .._settings import CONTACT_MODES, DEFAULT_CONTACT_WIDTH_FT, KINEMATICS, SolverSettings
+from .._touchdown import Touchdown
 
 PRESETS = {"kolar2003": kolar2003, "kolar2003_oleo": kolar2003_oleo}
 
@@ -262,7 +262,7 @@ def check_sections(raw: dict, source: str, allowed: set[str]) -> None:
     """Reject unknown top-level keys or sections."""
     for key in raw:
         if key not in allowed:
-            from ._schema import unknown_key_error
+            from .schema import unknown_key_error
 
             err = unknown_key_error(source, "top level", key, allowed)
             raise ConfigError(str(err).replace(f"{source}: [top level]: ", f"{source}: "))

@@ -42,8 +42,8 @@ import threading
 from collections.abc import Callable
 from pathlib import Path
 
-from . import _io
-from ._schema import ConfigError
+from . import files as _io
+from .schema import ConfigError
 
 MARKER = ".landing_jax_run"
 """The file that makes a folder a landing-jax run folder (JSON: status and files written)."""

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _io
+from . import files as _io
 
 
 def _by_gear(names, values, touched=None):
@@ -93,7 +93,7 @@ def write_landing(out_dir, traj, settings, title: str = "", stroke_ft=None,
                   two_mass=False) -> dict:  # fmt: skip
     """Write metrics.json, history.csv and landing.png into `out_dir`; return the metrics.
     A two-mass gear's history adds each strut's force and tyre's deflection."""
-    from ._plots import landing_figure
+    from .plots import landing_figure
 
     out = Path(out_dir)
     metrics = landing_metrics(traj, settings, stroke_ft, two_mass)

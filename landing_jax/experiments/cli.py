@@ -1,4 +1,4 @@
-"""`landing-jax run CONFIG.toml [--out DIR] [--force | --resume]`: see `experiments._runner`."""
+"""`landing-jax run CONFIG.toml [--out DIR] [--force | --resume]`: see `landing_jax.experiments.runner`."""
 
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ def register(subparsers) -> None:
 
 
 def _cmd_run(args) -> int:
-    from ._runner import plan, run_experiment
+    from .runner import plan, run_experiment
 
     if args.check:
         pl = plan(args.config, args.out, args.runs_dir)

@@ -21,18 +21,18 @@ def _configure_jax():
     """float64 everywhere, and the persistent compilation cache (see `_cache`)."""
     import jax
 
-    from ._cache import enable_compilation_cache
+    from .cache import enable_compilation_cache
 
     jax.config.update("jax_enable_x64", True)
     enable_compilation_cache()
 
 
 def _cmd_simulate(args) -> int:
-    from . import _io
-    from ._config import read_config, simulation_from_config
-    from ._outputs import write_landing
-    from ._runs import run_folder
-    from ._simulate import simulate
+    from . import files as _io
+    from .config import read_config, simulation_from_config
+    from .outputs import write_landing
+    from .runs import run_folder
+    from .._simulate import simulate
 
     raw = read_config(args.config)
     sim = simulation_from_config(raw, source=str(args.config))
@@ -81,23 +81,23 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 _COMMAND_MODULES = (
-    "landing_jax._cli_batch",  # sweep, sensitivity
-    "optimize._cli",  # optimize
-    "experiments._cli",  # run
+    "landing_jax.io.cli_batch",  # sweep, sensitivity
+    "optimize.cli",  # optimize
+    "landing_jax.experiments.cli",  # run
 )
 """Modules with a `register(subparsers)` that adds commands; each parser sets `func`."""
 
 
 def main(argv=None) -> int:
-    from . import _runs
+    from . import runs as _runs
 
     with _runs.exit_on_interrupt():
         return _main(argv)
 
 
 def _main(argv) -> int:
-    from ._runs import INTERRUPTED_EXIT, OutPathError, describe_error, solver_failure
-    from ._schema import ConfigError
+    from .runs import INTERRUPTED_EXIT, OutPathError, describe_error, solver_failure
+    from .schema import ConfigError
 
     args = build_parser().parse_args(argv)
     _configure_jax()
