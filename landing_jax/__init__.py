@@ -19,8 +19,6 @@ from ._tyre import TableTyre as TableTyre
 from ._modal import ModalSolution as ModalSolution
 from ._modal import modal_landing as modal_landing
 from ._modal import phase_eigenvalues as phase_eigenvalues
-from .io.schema import ConfigError as ConfigError
-from .io.schema import ConfigWarning as ConfigWarning
 from ._settings import SolverSettings as SolverSettings
 from ._simulate import Loads as Loads
 from ._simulate import Trajectory as Trajectory
@@ -32,13 +30,17 @@ from ._spectral import SEA_STATES as SEA_STATES
 from ._spectral import ShipRAO as ShipRAO
 from ._spectral import sea_state_deck as sea_state_deck
 from ._spectral import spectral_deck as spectral_deck
-from ._cases import CASES_SCHEMA as CASES_SCHEMA
-from ._cases import cases_from_config as cases_from_config
 from ._cases import generate_cases as generate_cases
 from ._cases import sea_state_cases as sea_state_cases
 from ._sensitivity import Sensitivities as Sensitivities
 from ._sensitivity import batch_sensitivities as batch_sensitivities
 from ._sharding import case_mesh as case_mesh
 from ._sharding import initialize_multihost as initialize_multihost
+
+# the edge (`landing_jax.io`, which imports the core above): config errors and the [cases] section
+from .io.schema import ConfigError as ConfigError
+from .io.schema import ConfigWarning as ConfigWarning
+from .io.cases_config import CASES_SCHEMA as CASES_SCHEMA
+from .io.cases_config import cases_from_config as cases_from_config
 
 __version__ = "0.1.0"

@@ -140,7 +140,7 @@ def optimize_options(raw: dict, source: str, sim=None) -> dict:
     o = validate(raw.get("optimize", {}), OPTIMIZE_SCHEMA, source, "optimize")
     if sim is None:
         return o
-    from landing_jax._cases import case_floats
+    from landing_jax.io.cases_config import case_floats
     from landing_jax.io.config import check_memory, landing_floats
 
     dk = sim.resolved["deck"]

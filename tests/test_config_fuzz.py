@@ -25,7 +25,7 @@ from hypothesis import strategies as st
 
 import landing_jax as lj
 from landing_jax.experiments.runner import KINDS, experiment_kind
-from landing_jax import _cases
+from landing_jax.io import cases_config as _cases
 from landing_jax.io.config import MEMORY_LIMIT_BYTES, read_config, simulation_from_config
 from landing_jax import ConfigWarning
 

@@ -172,7 +172,7 @@ def _resolve(raw: dict, source: str):
 
 def _check_sizes(sim, dm, source):
     """The batch's cases and one chunk of solves within the config memory limit."""
-    from landing_jax._cases import case_floats
+    from landing_jax.io.cases_config import case_floats
     from landing_jax.io.config import check_memory, landing_floats
 
     ac, n_comp = sim.aircraft, sim.resolved["deck"]["n_components"]
@@ -266,7 +266,8 @@ def still_cases(touchdown, n_components: int):
 def sea_state_batch(sim, dm: dict, sea_state: int):
     """`cases_per_sea_state` spectral cases of one sea state (the resolved touchdown fixed)."""
     from landing_jax._cases import generate_cases
-    from landing_jax._spectral import SEA_STATES, ship_from_config
+    from landing_jax import SEA_STATES
+    from landing_jax.io.deck_config import ship_from_config
 
     td, dk = sim.resolved["touchdown"], sim.resolved["deck"]
     preset = SEA_STATES[sea_state]

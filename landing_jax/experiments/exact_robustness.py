@@ -47,7 +47,7 @@ def case_sets(n: int, seed: int) -> dict:
 
     import landing_jax as lj
     from landing_jax._batch import strong_floats
-    from landing_jax._cases import case_study_from_config
+    from landing_jax.io.cases_config import case_study_from_config
     from landing_jax.io.config import read_config
 
     half = (n + 1) // 2

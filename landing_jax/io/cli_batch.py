@@ -46,7 +46,7 @@ PERCENTILES = (50, 95, 99)
 
 
 def _study(raw, source):
-    from .._cases import case_study_from_config
+    from .cases_config import case_study_from_config
 
     return case_study_from_config(raw, source, sections=_SECTIONS)
 

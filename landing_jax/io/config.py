@@ -25,7 +25,7 @@ from .._oleo import ATMOSPHERE_PSI, OIL_DENSITY_SLUG_FT3, OleoGear, kolar2003_ol
 from .._tyre import LinearTyre, TableTyre
 from .schema import (ConfigError, ConfigWarning, Key, bounded, check_value, choice, non_negative,
                       number, period, positive, seed, validate, where)
-from .._spectral import SPECTRAL_DECK_SCHEMA, deck_from_config
+from .deck_config import SPECTRAL_DECK_SCHEMA, deck_from_config
 from .._settings import CONTACT_MODES, DEFAULT_CONTACT_WIDTH_FT, KINEMATICS, SolverSettings
 from .._touchdown import Touchdown
 
@@ -121,7 +121,7 @@ DECK_SCHEMA.update(
                          why="beyond it float64 time is coarser than the solver's steps"),
 )
 _SINUSOIDAL_KEYS = tuple(k for k in DECK_SCHEMA if k.startswith(("heave_", "pitch_", "roll_")))
-DECK_SCHEMA.update(SPECTRAL_DECK_SCHEMA)  # model = "spectral" (landing_jax/_spectral.py)
+DECK_SCHEMA.update(SPECTRAL_DECK_SCHEMA)  # model = "spectral" (deck_config.py)
 _LOOSE = ("looser tolerances make the answer meaningless (rtol = atol = 0.9 gave a 2.77 Mlbf "
           "peak against 172,631 lbf)")
 SOLVER_SCHEMA = {
