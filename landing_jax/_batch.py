@@ -134,7 +134,8 @@ def batch_loads(
         n_dev = mesh.devices.size
         size = chunk_size or cases.n_cases
         size = -(-size // n_dev) * n_dev
-        return map_chunks(sharded_loads_fn(aircraft, settings, mesh), cases, size, progress)
+        run = sharded_loads_fn(_vmapped, aircraft, settings, mesh)
+        return map_chunks(run, cases, size, progress)
     if chunk_size is None:
         return _vmapped(aircraft, cases, settings)
     return map_chunks(lambda c: _vmapped_jit(aircraft, c, settings), cases, chunk_size, progress)

@@ -64,7 +64,7 @@ def shard_cases(cases, mesh: Mesh):
         if host.shape[0] % mesh.devices.size:
             raise ValueError(
                 f"{host.shape[0]} cases do not split over {mesh.devices.size} devices; pad them "
-                "(landing_jax._batch.pad_cases)"
+                "(landing_jax.pad_cases)"
             )
         return jax.make_array_from_callback(host.shape, sharding, lambda idx: host[idx])
 
@@ -81,12 +81,10 @@ def gather(tree):
 
 
 @functools.lru_cache(maxsize=16)
-def _sharded_fn(settings, mesh):
-    from ._batch import _vmapped
-
+def _sharded_fn(per_chunk, settings, mesh):
     spec = PartitionSpec(CASE_AXIS)
     body = jax.shard_map(
-        lambda ac, cs: _vmapped(ac, cs, settings),
+        lambda ac, cs: per_chunk(ac, cs, settings),
         mesh=mesh,
         in_specs=(PartitionSpec(), spec),
         out_specs=spec,
@@ -95,14 +93,14 @@ def _sharded_fn(settings, mesh):
     return eqx.filter_jit(body)
 
 
-def sharded_loads_fn(aircraft, settings, mesh: Mesh):
-    """chunk -> Loads, with the chunk's cases split over `mesh` (one compile per chunk size)."""
-    fn = _sharded_fn(settings, mesh)
+def sharded_loads_fn(per_chunk, aircraft, settings, mesh: Mesh):
+    """chunk -> `per_chunk(aircraft, chunk, settings)`, with the chunk's cases split over `mesh`
+    (one compile per chunk size). `per_chunk` maps one device's slice of the cases (a pytree with
+    a leading case axis) to results with that axis (`_batch` passes its vmapped `landing_loads`);
+    it and `settings` are hashable and key the compiled function."""
+    fn = _sharded_fn(per_chunk, settings, mesh)
 
     def run(chunk):
-        from ._batch import CaseBatch
-
-        cases = CaseBatch(chunk.touchdown, chunk.deck)
-        return gather(fn(aircraft, shard_cases(cases, mesh)))
+        return gather(fn(aircraft, shard_cases(chunk, mesh)))
 
     return run
