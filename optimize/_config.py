@@ -1,5 +1,6 @@
-"""`[optimize]` and `[design]` config sections: schemas (registered in `landing_jax.io.config.
-SECTIONS`) and their translation into the static specs and the design space.
+"""`[optimize]` and `[design]` config sections: schemas (`optimize.cli` names them, with
+`[compare]`, in `OPTIMIZE_SECTIONS`) and their translation into the static specs and the design
+space.
 
     [optimize]                       # objective, constraints, loop, evaluation
     objective = "max"                # "max" | "mean" | "cvar"
@@ -24,7 +25,6 @@ model is an error.
 
 from __future__ import annotations
 
-from landing_jax.io.config import SECTIONS
 from landing_jax.io.schema import ConfigError, Key, choice, number, positive, seed, validate, where
 
 from ._compare import COMPARE_SCHEMA
@@ -129,9 +129,10 @@ keys only for an aircraft on that gear); `[design.group.NAME]` per group."""
 GROUP_SCHEMA: dict[str, Key] = _group_schema(_ALL_FIELDS)
 """`[design.group.NAME]`: per parameter `<base> = "free" | "fixed"`, bounds and start value."""
 
-SECTIONS.setdefault("optimize", OPTIMIZE_SCHEMA)
-SECTIONS.setdefault("design", DESIGN_SCHEMA)
-SECTIONS.setdefault("compare", COMPARE_SCHEMA)  # optimize/_compare.py
+OPTIMIZE_SECTIONS: dict[str, dict[str, Key]] = {
+    "optimize": OPTIMIZE_SCHEMA, "design": DESIGN_SCHEMA, "compare": COMPARE_SCHEMA,  # _compare.py
+}
+"""The sections an optimize config has besides the model's and `[cases]`."""
 
 
 def optimize_options(raw: dict, source: str, sim=None) -> dict:

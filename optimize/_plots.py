@@ -4,14 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+from landing_jax.io.plots import pyplot as _plt
 
 
 def convergence_figure(history: list[dict], constraint_tol: float, best_step: int):

@@ -65,7 +65,7 @@ def _cmd_optimize(args) -> int:
 
 
 def _cases(raw, source, seed=None, count=None):
-    import landing_jax as lj
+    from landing_jax.io.cases_config import case_study_from_config
 
     if "cases" not in raw:
         raise ConfigError(f"{where(source, 'cases')}: missing; optimize needs a [cases] batch")
@@ -74,7 +74,7 @@ def _cases(raw, source, seed=None, count=None):
         r["cases"]["seed"] = seed
     if count is not None:
         r["cases"]["count"] = count
-    return lj.cases_from_config(r, source)
+    return case_study_from_config(r, source, sections=tuple(_cfg.OPTIMIZE_SECTIONS)).cases
 
 
 def _fingerprint(raw) -> str:
@@ -85,7 +85,7 @@ def build_problem(raw: dict, source: str):
     """Validate the config and build (Problem, LoopSpec, extras) without running anything."""
     from landing_jax.io.config import simulation_from_config
 
-    sim = simulation_from_config(raw, source, sections={"cases", "optimize", "design", "compare"})
+    sim = simulation_from_config(raw, source, sections={"cases", *_cfg.OPTIMIZE_SECTIONS})
     o = _cfg.optimize_options(raw, source, sim)
     obj, cons, loop = _cfg.specs_from_options(o, source)
     if sim.settings.contact != "smooth":

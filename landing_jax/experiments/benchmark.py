@@ -928,11 +928,9 @@ def _write_table(path, rows, _io):
 
 
 def _figure(metrics, rows, path, _io):
-    import matplotlib
+    from landing_jax.io.plots import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
     T = metrics["config"]["duration_s"]
     # time vs cases
@@ -1016,6 +1014,9 @@ def main(argv=None) -> int:
     p.add_argument("--quick", action="store_true", help="smoke run of every stage (< ~60 s)")
     p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
+    import matplotlib
+
+    matplotlib.use("Agg")  # the command line draws into files only
     if args.worker:
         job = json.loads(sys.stdin.read())
         res = worker(job["raw"], job["source"], job["spec"], job.get("quick", False))

@@ -417,7 +417,7 @@ def phase_figure(names, phase_deg, force, f_still, cols, sink, spot_force=None, 
     spot-heave deck (bottom, if given), still deck dashed, the deck's upward velocity at the spot
     on a second axis. Right: the aircraft's attitude relative to the deck vs phase (top) and
     peak / still vs relative sink / sink (bottom)."""
-    from landing_jax.io.plots import _plt
+    from landing_jax.io.plots import pyplot as _plt
 
     plt = _plt()
     k = 1000.0
@@ -465,7 +465,7 @@ def phase_figure(names, phase_deg, force, f_still, cols, sink, spot_force=None, 
 def sea_state_figure(names, sea_states, cols, loads, f_still, sink, title=""):
     """Box plots (box p25-p75, whiskers to the data within p1-p99, median line, p99 diamond)
     of peak load per gear and of relative sink speed per sea state; still deck dashed."""
-    from landing_jax.io.plots import _plt
+    from landing_jax.io.plots import pyplot as _plt
 
     plt = _plt()
     f = np.asarray(loads.peak_force_lb, float) / 1000.0

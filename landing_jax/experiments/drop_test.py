@@ -297,7 +297,7 @@ def csv_name(sink_rate_ft_s) -> str:
 def load_stroke_figure(sim, drops, title=""):
     """Strut force vs stroke (compression bold, rebound thin; air spring dashed) and ground force
     vs CG travel, one colour per sink rate."""
-    from landing_jax.io.plots import _plt
+    from landing_jax.io.plots import pyplot as _plt
 
     plt = _plt()
     gear = sim.aircraft.gear
@@ -345,7 +345,7 @@ def load_stroke_figure(sim, drops, title=""):
 
 def history_figure(sim, drops, title=""):
     """Strut and ground force (top) and stroke and tyre deflection (bottom) against time."""
-    from landing_jax.io.plots import _plt
+    from landing_jax.io.plots import pyplot as _plt
 
     plt = _plt()
     stroke = float(sim.aircraft.gear.stroke_ft[0])

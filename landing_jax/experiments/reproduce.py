@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from landing_jax.io import files as _io
+from landing_jax.io.plots import pyplot as _plt
 from landing_jax._modal import bisect_root
 from landing_jax.io.schema import ConfigError, Key, non_negative, positive, validate, where
 
@@ -813,15 +814,6 @@ def _unit(key):
 _PHASE_NAMES = ("Phase I", "Phase II", "Phase III")
 _GEAR_COLOURS = {"left_main": "C0", "right_main": "C3", "nose": "C2"}
 _SHORT = {"left_main": "LM", "right_main": "RM", "nose": "N"}
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _set_label(names) -> str:

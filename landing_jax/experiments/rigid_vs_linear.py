@@ -12,13 +12,16 @@ import sys
 import jax
 
 jax.config.update("jax_enable_x64", True)
+import matplotlib  # noqa: E402
+
+matplotlib.use("Agg")  # a script: it only writes files
 import equinox as eqx  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import landing_jax as lj  # noqa: E402
 from landing_jax.io.files import save_figure  # noqa: E402
-from landing_jax.io.plots import _plt  # noqa: E402
+from landing_jax.io.plots import pyplot as _plt  # noqa: E402
 
 ac0 = eqx.tree_at(lambda a: a.gear.damping_lb_s_ft, lj.kolar2003(), jnp.asarray([3000.0, 3000.0, 1500.0]))
 td = lj.Touchdown.from_degrees(24.6, 3.0, 2.0)

@@ -12,7 +12,6 @@ something else, 130 interrupted (Ctrl-C).
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 from pathlib import Path
 
@@ -69,28 +68,28 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", type=Path, required=True, help="output folder")
     s.add_argument("--force", action="store_true",
                    help="replace an earlier run in --out (only the files it wrote)")
-    for module in _COMMAND_MODULES:
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as e:
-            if e.name != module:
-                raise
-            continue
-        mod.register(sub)
+    for register in _command_registrars():
+        register(sub)
     return p
 
 
-_COMMAND_MODULES = (
-    "landing_jax.io.cli_batch",  # sweep, sensitivity
-    "optimize.cli",  # optimize
-    "landing_jax.experiments.cli",  # run
-)
-"""Modules with a `register(subparsers)` that adds commands; each parser sets `func`."""
+def _command_registrars():
+    """The `register(subparsers)` of each module that adds commands (each parser sets `func`):
+    sweep and sensitivity, optimize, run."""
+    from optimize import cli as optimize_cli
+
+    from ..experiments import cli as experiments_cli
+    from . import cli_batch
+
+    return (cli_batch.register, optimize_cli.register, experiments_cli.register)
 
 
 def main(argv=None) -> int:
+    import matplotlib
+
     from . import runs as _runs
 
+    matplotlib.use("Agg")  # the command line draws into files only
     with _runs.exit_on_interrupt():
         return _main(argv)
 

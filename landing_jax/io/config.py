@@ -4,7 +4,7 @@
     sim = simulation_from_config(raw, source=path)   # Aircraft, Touchdown, Deck, SolverSettings
 
 `sim.resolved` is the config with every default filled in (written to resolved.json).
-Sections of other commands (cases, optimize, ...) register their schemas in `SECTIONS`.
+A command's own sections (cases, optimize, ...) are named by that command: `sections=`.
 """
 
 from __future__ import annotations
@@ -156,7 +156,8 @@ SECTIONS: dict[str, dict[str, Key]] = {
     "deck": DECK_SCHEMA,
     "solver": SOLVER_SCHEMA,
 }
-"""Schemas of the sections every config may have; other commands add theirs."""
+"""Schemas of the model sections every config may have. Nothing adds to it: a command that reads
+more sections (`[cases]`, `[optimize]`, ...) names them in `simulation_from_config(sections=)`."""
 
 
 def _merge(base: dict, over: dict) -> dict:

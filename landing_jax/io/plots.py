@@ -5,10 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
+def pyplot():
+    """`matplotlib.pyplot`, imported when a figure is drawn. The backend is the caller's: the
+    command line (`landing_jax.io.cli.main`) picks Agg; a notebook keeps its own."""
     import matplotlib.pyplot as plt
 
     return plt
@@ -17,7 +16,7 @@ def _plt():
 def landing_figure(traj, title: str = ""):
     """Three panels against time: (z in, theta deg, phi deg), their rates, and gear loads,
     with contact changes marked."""
-    plt = _plt()
+    plt = pyplot()
     t = np.asarray(traj.time_s)
     q, qd = np.asarray(traj.q), np.asarray(traj.q_dot)
     force = np.asarray(traj.force_lb)

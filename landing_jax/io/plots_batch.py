@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .plots import _plt
+from .plots import pyplot as _plt
 
 
 def peak_load_histograms(peak_force_lb, gear_names, title: str = "", bins: int = 40):
