@@ -29,8 +29,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from landing_jax import Aircraft, LinearGear, OleoGear
-from landing_jax._oleo import ATMOSPHERE_PSI
+from landing_jax import ATMOSPHERE_PSI, Aircraft, LinearGear, OleoGear
 
 GEAR_MODELS: dict[str, type] = {"linear": LinearGear, "oleo": OleoGear}
 """Config name (`[gear.X] model`) of each gear law that can be sized."""

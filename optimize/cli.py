@@ -24,7 +24,7 @@ import numpy as np
 import equinox as eqx
 
 from landing_jax.io import files as _io
-from landing_jax._batch import map_chunks
+from landing_jax import map_chunks
 from landing_jax.io.schema import ConfigError, where
 
 from . import _config as _cfg

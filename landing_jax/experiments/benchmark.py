@@ -225,7 +225,7 @@ def chunked_robust_gradient(theta, aircraft, cases, settings, temperature, refer
     import jax.numpy as jnp
 
     import landing_jax as lj
-    from landing_jax._batch import pad_cases
+    from landing_jax import pad_cases
 
     loads = lj.batch_loads(with_design(aircraft, theta), cases, settings, chunk_size=chunk)
     z = loads.smooth_peak_force_lb / (reference_lb * temperature)
@@ -330,10 +330,9 @@ def worker(raw: dict, source: str, spec: dict, quick: bool = False) -> dict:
             assert jax.device_count() == spec["devices"], jax.devices()
             mesh = lj.case_mesh()
             fn = lambda: lj.batch_loads(ac, cases, settings, chunk_size=chunk, mesh=mesh)  # noqa: E731
-        elif chunk is None:  # one vmap under one jit: the library's own jitted batch
-            from landing_jax._batch import _vmapped_jit
-
-            fn = lambda: _vmapped_jit(ac, cases, settings)  # noqa: E731
+        elif chunk is None:  # one vmap under one jit: the library's own batch, jitted
+            batch_jit = eqx.filter_jit(lj.batch_loads)
+            fn = lambda: batch_jit(ac, cases, settings)  # noqa: E731
         else:
             fn = lambda: lj.batch_loads(ac, cases, settings, chunk_size=chunk)  # noqa: E731
         first, best, runs, out = _time_calls(fn, bench["repeats"])

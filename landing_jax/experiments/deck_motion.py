@@ -16,7 +16,7 @@ One touchdown (the `[touchdown]` section: the paper's 24.6 ft/s sink) lands
     vertical motion alone, as pure heave (the deck's rotation removed): it separates the effect
     of the relative sink speed from that of the deck's tilt, which changes the gaps and so the
     order in which the gears touch;
-(c) on spectral decks of each sea state in `sea_states` (`landing_jax._spectral`: ITTC spectrum
+(c) on spectral decks of each sea state in `sea_states` (`landing_jax.spectral_deck`: ITTC spectrum
     through the `[deck]` ship's RAOs), `cases_per_sea_state` cases each: the same touchdown, its
     own sea (H_s and T_p drawn over the sea state's ranges, or its nominal values, with
     `sea_parameters`; own random wave phases) and a random touchdown time within the ship's
@@ -246,7 +246,7 @@ def phase_cases(touchdown, deck, n_phases: int, sweep_period_s: float, n_compone
     import jax.numpy as jnp
 
     import landing_jax as lj
-    from landing_jax._cases import pad_components
+    from landing_jax import pad_components
 
     _, offsets = phase_grid(n_phases, sweep_period_s)
     deck = _broadcast(pad_components(deck, n_components), n_phases)
@@ -257,7 +257,7 @@ def phase_cases(touchdown, deck, n_phases: int, sweep_period_s: float, n_compone
 def still_cases(touchdown, n_components: int):
     """One still-deck case as a `CaseBatch`, padded like the others."""
     import landing_jax as lj
-    from landing_jax._cases import pad_components
+    from landing_jax import pad_components
 
     return lj.CaseBatch(_broadcast(touchdown, 1),
                         _broadcast(pad_components(lj.Deck.still(), n_components), 1))  # fmt: skip
@@ -265,8 +265,7 @@ def still_cases(touchdown, n_components: int):
 
 def sea_state_batch(sim, dm: dict, sea_state: int):
     """`cases_per_sea_state` spectral cases of one sea state (the resolved touchdown fixed)."""
-    from landing_jax._cases import generate_cases
-    from landing_jax import SEA_STATES
+    from landing_jax import SEA_STATES, generate_cases
     from landing_jax.io.deck_config import ship_from_config
 
     td, dk = sim.resolved["touchdown"], sim.resolved["deck"]

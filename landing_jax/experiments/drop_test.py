@@ -140,8 +140,7 @@ def _f(x):
 def gear_numbers(sim) -> dict:
     """The gear's derived numbers: pressures, compression ratio, static stroke, orifice
     coefficients (what a designer checks against practice)."""
-    from landing_jax._oleo import ATMOSPHERE_PSI
-    from landing_jax._modal import bisect_root
+    from landing_jax import ATMOSPHERE_PSI, bisect_root
 
     ac = sim.aircraft
     gear = ac.gear
@@ -180,7 +179,7 @@ def simulate_drop(sim, sink_rate_ft_s):
 
 def analyse_drop(sim, traj, sink_rate_ft_s) -> tuple[dict, dict]:
     """(columns for the CSV, metrics) of one drop's trajectory (module docstring)."""
-    from landing_jax._aircraft import GRAVITY_FT_S2
+    from landing_jax import GRAVITY_FT_S2
 
     ac = sim.aircraft
     gear = ac.gear

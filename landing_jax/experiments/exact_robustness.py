@@ -46,7 +46,7 @@ def case_sets(n: int, seed: int) -> dict:
     import jax.numpy as jnp
 
     import landing_jax as lj
-    from landing_jax._batch import strong_floats
+    from landing_jax import strong_floats
     from landing_jax.io.cases_config import case_study_from_config
     from landing_jax.io.config import read_config
 

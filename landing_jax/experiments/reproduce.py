@@ -33,9 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
+from landing_jax import bisect_root
 from landing_jax.io import files as _io
 from landing_jax.io.plots import pyplot as _plt
-from landing_jax._modal import bisect_root
 from landing_jax.io.schema import ConfigError, Key, non_negative, positive, validate, where
 
 KIND = "reproduce_paper"

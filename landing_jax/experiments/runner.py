@@ -83,9 +83,9 @@ def _simulate_check(raw, source):
 
 
 def _simulate_run(raw, source, out_dir, progress=True, resume=False):
+    from landing_jax import simulate
     from landing_jax.io.config import simulation_from_config
     from landing_jax.io.outputs import write_landing
-    from landing_jax._simulate import simulate
 
     sim = simulation_from_config(raw, source)
     traj = simulate(sim.aircraft, sim.touchdown, sim.deck, sim.settings)
