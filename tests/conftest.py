@@ -4,7 +4,7 @@ import pytest
 from landing_jax.io.cache import enable_compilation_cache
 
 jax.config.update("jax_enable_x64", True)
-# The command line's persistent compilation cache (landing_jax/_cache.py): pytest-xdist's workers
+# The command line's persistent compilation cache (landing_jax/io/cache.py): pytest-xdist's workers
 # share what either compiled, and a second run loads it. LANDING_JAX_CACHE_DIR moves it (an empty
 # folder gives a cold run) or, set to "off", disables it.
 enable_compilation_cache()

@@ -1,4 +1,4 @@
-"""Experiment kind `deck_motion` (experiments/_deck_motion.py) on the tiny version of
+"""Experiment kind `deck_motion` (landing_jax/experiments/deck_motion.py) on the tiny version of
 experiments/deck_motion_effect.toml: 1 still case, 2 x 8 phases, 2 sea states x 8 cases, all in
 one chunk of 33, so every run here shares one compiled batch; the single-landing references
 compile once per contact mode."""

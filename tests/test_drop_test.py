@@ -1,4 +1,4 @@
-"""Experiment kind `drop_test` (experiments/_drop_test.py) on the tiny version of
+"""Experiment kind `drop_test` (landing_jax/experiments/drop_test.py) on the tiny version of
 experiments/drop_test_oleo.toml (801 output points, one sink rate): end to end through the
 runner, the tuned gear's efficiency against the textbook band, the energy balance, and the strut
 with its orifice opened up against the closed-form energy balance of the air spring alone.

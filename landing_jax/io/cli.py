@@ -3,7 +3,7 @@
     landing-jax simulate CONFIG.toml --out DIR [--force]
         one landing: metrics.json, history.csv, landing.png, resolved.json
 
-Every command that writes an `--out` folder owns it through `_runs` (a marker file; `--force`
+Every command that writes an `--out` folder owns it through `runs` (a marker file; `--force`
 replaces only what a run wrote). Exit codes: 0 done, 1 the solver failed at run time (the
 message names the config key to change), 2 bad config or unusable `--out`, 3 the folder holds
 something else, 130 interrupted (Ctrl-C).
@@ -17,7 +17,7 @@ from pathlib import Path
 
 
 def _configure_jax():
-    """float64 everywhere, and the persistent compilation cache (see `_cache`)."""
+    """float64 everywhere, and the persistent compilation cache (see `cache`)."""
     import jax
 
     from .cache import enable_compilation_cache

@@ -2,7 +2,7 @@
 the command-line edge shared by `simulate`, `sweep`, `sensitivity`, `optimize` and `run`.
 
 A folder is a command's only if the command wrote the marker `.landing_jax_run` there. The
-marker (JSON) holds the run's `status` and the list of `files` it wrote (every `_io` write into
+marker (JSON) holds the run's `status` and the list of `files` it wrote (every `files` write into
 the folder is recorded before it happens, so a file a killed run was writing is listed too):
 
     status        meaning
