@@ -49,6 +49,7 @@ def no_solve(monkeypatch):
         raise AssertionError("a solve started")
 
     for module, name in (("landing_jax._simulate", "simulate"),
+                         ("landing_jax", "simulate"),  # the experiment runner's
                          ("landing_jax._batch", "batch_loads"),
                          ("landing_jax._sensitivity", "batch_sensitivities")):  # fmt: skip
         monkeypatch.setattr(sys.modules[module], name, solved)
@@ -141,7 +142,8 @@ def test_interrupted_run_is_refused_as_incomplete(tmp_path, monkeypatch, capsys)
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(sys.modules["landing_jax._simulate"], "simulate", interrupted)
+    for module in ("landing_jax._simulate", "landing_jax"):  # the CLI's and the runner's
+        monkeypatch.setattr(sys.modules[module], "simulate", interrupted)
     cfg = _write(tmp_path, SIMULATE, "tiny_simulate")
     out = tmp_path / "run"
     with pytest.raises(KeyboardInterrupt):
@@ -177,6 +179,8 @@ def test_sigint_exits_130_with_a_message(tmp_path):
                 except KeyboardInterrupt:
                     pass
         s.simulate = busy
+        import landing_jax
+        landing_jax.simulate = busy  # the experiment runner's
         from landing_jax.io.cli import main
         sys.exit(main(sys.argv[1:]))
     """
@@ -221,7 +225,8 @@ def test_solver_failure_names_the_key_and_marks_the_run_failed(tmp_path, monkeyp
         settings = SMOOTH.replace(max_steps=16)
         return jax.block_until_ready(lj.landing_loads(kolar, lj.Touchdown(24.6), None, settings))
 
-    monkeypatch.setattr(sys.modules["landing_jax._simulate"], "simulate", out_of_steps)
+    for module in ("landing_jax._simulate", "landing_jax"):  # the CLI's and the runner's
+        monkeypatch.setattr(sys.modules[module], "simulate", out_of_steps)
     cfg = _write(tmp_path, SIMULATE, "tiny_simulate")
     out = tmp_path / "run"
     assert main(["run", str(cfg), "--out", str(out), "--quiet"]) == 1
