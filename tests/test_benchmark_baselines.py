@@ -1,4 +1,5 @@
-"""The benchmark's baselines (landing_jax/experiments/baselines.py) compute the same landings as landing_jax.
+"""The benchmark's baselines (landing_jax/experiments/baselines.py) compute the same landings as
+landing_jax.
 
 Baseline A (SciPy solve_ivp with contact events) is an independent implementation of the exact
 model: it must agree with landing_jax exact mode to 1e-4 relative. Baseline B (fixed-step RK4

@@ -1,16 +1,17 @@
 """Benchmark: landing_jax against what a gear engineer would use instead (issue 6).
 
-    python -m landing_jax.experiments.benchmark [--config experiments/benchmark.toml] [--out DIR] [--quick]
+    python -m landing_jax.experiments.benchmark [--config experiments/benchmark.toml] [--out DIR]
+                                                [--quick]
     landing-jax run experiments/benchmark.toml            (the experiment runner calls
                                                             `run_benchmark(raw, source, out_dir)`)
 
 On one set of deck-motion cases of the paper's aircraft (dampers from the config) it measures:
 
-- **Baseline A** (`_baselines.scipy_loop`): SciPy `solve_ivp`, contact changes as events, looped
+- **Baseline A** (`baselines.scipy_loop`): SciPy `solve_ivp`, contact changes as events, looped
   over a subset of the cases (per-case cost reported and extrapolated, explicitly); its peaks
   are checked against landing_jax exact mode (the run fails its `checks` if they differ by more
   than `agreement_rtol`).
-- **Baseline B** (`_baselines.rk4_peak_loads`): the same smooth model, fixed-step RK4 in NumPy
+- **Baseline B** (`baselines.rk4_peak_loads`): the same smooth model, fixed-step RK4 in NumPy
   over the whole batch; its step is chosen in the run as the largest step of a halving ladder
   whose peak-load error against exact is within the accuracy target (and, separately, within
   twice landing_jax smooth mode's own error).
@@ -783,7 +784,7 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
 
 
 def _per_case_error(peaks, reference):
-    """(n,) per case: max over gears of the relative error of `_baselines.relative_error`."""
+    """(n,) per case: max over gears of the relative error of `baselines.relative_error`."""
     peaks, reference = np.asarray(peaks), np.asarray(reference)
     scale = np.maximum(reference, 0.01 * reference.max(-1, keepdims=True))
     return np.max(np.abs(peaks - reference) / np.maximum(scale, 1e-30), -1)
@@ -1007,7 +1008,8 @@ def _summary(metrics) -> str:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m landing_jax.experiments.benchmark", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="python -m landing_jax.experiments.benchmark",
+                                description=__doc__.split("\n")[0])  # fmt: skip
     p.add_argument("--config", type=Path, default=DEFAULT_CONFIG)
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/benchmark[-quick])")
     p.add_argument("--quick", action="store_true", help="smoke run of every stage (< ~60 s)")

@@ -1,4 +1,5 @@
-"""`landing-jax run CONFIG.toml [--out DIR] [--force | --resume]`: see `landing_jax.experiments.runner`."""
+"""`landing-jax run CONFIG.toml [--out DIR] [--force | --resume]`: see
+`landing_jax.experiments.runner`."""
 
 from __future__ import annotations
 
