@@ -1,8 +1,9 @@
 """The `reproduce_paper` experiment (landing_jax/experiments/reproduce.py) on its own config:
 Kolar (2003)'s eigenvalue, tau1 and tau2 against the paper, the modal solution and a closed form
-of phase I; files, determinism and config errors. The config's solver settings equal tests/helpers.py EXACT
-(one exact-mode compile serves the whole module; it would also serve test_paper_phases.py but for
-the weakly typed gear arrays of `lj.kolar2003()`, which the config-built aircraft does not have)."""
+of phase I; files, determinism and config errors. The config's solver settings equal
+tests/helpers.py EXACT (one exact-mode compile serves the whole module; it would also serve
+test_paper_phases.py but for the weakly typed gear arrays of `lj.kolar2003()`, which the
+config-built aircraft does not have)."""
 
 import copy
 import csv
