@@ -1,5 +1,6 @@
-"""`[optimize]` and `[design]` config sections: schemas (registered in `landing_jax._config.
-SECTIONS`) and their translation into the static specs and the design space.
+"""`[optimize]` and `[design]` config sections: schemas (`optimize.cli` names them, with
+`[compare]`, in `OPTIMIZE_SECTIONS`) and their translation into the static specs and the design
+space.
 
     [optimize]                       # objective, constraints, loop, evaluation
     objective = "max"                # "max" | "mean" | "cvar"
@@ -24,8 +25,7 @@ model is an error.
 
 from __future__ import annotations
 
-from landing_jax._config import SECTIONS
-from landing_jax._schema import ConfigError, Key, choice, number, positive, seed, validate, where
+from landing_jax.io.schema import ConfigError, Key, choice, number, positive, seed, validate, where
 
 from ._compare import COMPARE_SCHEMA
 from ._constraints import ConstraintSpec
@@ -129,9 +129,10 @@ keys only for an aircraft on that gear); `[design.group.NAME]` per group."""
 GROUP_SCHEMA: dict[str, Key] = _group_schema(_ALL_FIELDS)
 """`[design.group.NAME]`: per parameter `<base> = "free" | "fixed"`, bounds and start value."""
 
-SECTIONS.setdefault("optimize", OPTIMIZE_SCHEMA)
-SECTIONS.setdefault("design", DESIGN_SCHEMA)
-SECTIONS.setdefault("compare", COMPARE_SCHEMA)  # optimize/_compare.py
+OPTIMIZE_SECTIONS: dict[str, dict[str, Key]] = {
+    "optimize": OPTIMIZE_SCHEMA, "design": DESIGN_SCHEMA, "compare": COMPARE_SCHEMA,  # _compare.py
+}
+"""The sections an optimize config has besides the model's and `[cases]`."""
 
 
 def optimize_options(raw: dict, source: str, sim=None) -> dict:
@@ -140,8 +141,8 @@ def optimize_options(raw: dict, source: str, sim=None) -> dict:
     o = validate(raw.get("optimize", {}), OPTIMIZE_SCHEMA, source, "optimize")
     if sim is None:
         return o
-    from landing_jax._cases import case_floats
-    from landing_jax._config import check_memory, landing_floats
+    from landing_jax.io.cases_config import case_floats
+    from landing_jax.io.config import check_memory, landing_floats
 
     dk = sim.resolved["deck"]
     n_comp = dk["n_components"] if dk["model"] == "spectral" else 1
@@ -247,7 +248,7 @@ def design_from_config(raw: dict, source: str, aircraft):
     tables = {}
     for g, t in d["group"].items():
         if g not in groups:
-            from landing_jax._schema import unknown_key_error
+            from landing_jax.io.schema import unknown_key_error
 
             raise unknown_key_error(source, "design.group", g, groups)
         section = f"design.group.{g}"

@@ -1,4 +1,5 @@
-"""The benchmark's baselines (experiments/_baselines.py) compute the same landings as landing_jax.
+"""The benchmark's baselines (landing_jax/experiments/baselines.py) compute the same landings as
+landing_jax.
 
 Baseline A (SciPy solve_ivp with contact events) is an independent implementation of the exact
 model: it must agree with landing_jax exact mode to 1e-4 relative. Baseline B (fixed-step RK4
@@ -12,9 +13,9 @@ import numpy as np
 import pytest
 
 import landing_jax as lj
-from experiments import _baselines as B
-from experiments import benchmark as bm
-from landing_jax._config import read_config
+from landing_jax.experiments import baselines as B
+from landing_jax.experiments import benchmark as bm
+from landing_jax.io.config import read_config
 from helpers import approx
 
 CONFIG = Path(__file__).resolve().parents[1] / "experiments" / "benchmark.toml"

@@ -1,4 +1,4 @@
-"""Experiment kind `deck_motion` (experiments/_deck_motion.py) on the tiny version of
+"""Experiment kind `deck_motion` (landing_jax/experiments/deck_motion.py) on the tiny version of
 experiments/deck_motion_effect.toml: 1 still case, 2 x 8 phases, 2 sea states x 8 cases, all in
 one chunk of 33, so every run here shares one compiled batch; the single-landing references
 compile once per contact mode."""
@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 import landing_jax as lj
-from experiments import _deck_motion as dm
+from landing_jax.experiments import deck_motion as dm
 from landing_jax._cases import pad_components
-from landing_jax._config import _merge, read_config
-from landing_jax._schema import ConfigError
+from landing_jax.io.config import _merge, read_config
+from landing_jax.io.schema import ConfigError
 
 CONFIG = Path(__file__).resolve().parents[1] / "experiments" / "deck_motion_effect.toml"
 SOURCE = str(CONFIG)

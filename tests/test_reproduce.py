@@ -1,8 +1,9 @@
-"""The `reproduce_paper` experiment (experiments/_reproduce.py) on its own config: Kolar (2003)'s
-eigenvalue, tau1 and tau2 against the paper, the modal solution and a closed form of phase I;
-files, determinism and config errors. The config's solver settings equal tests/helpers.py EXACT
-(one exact-mode compile serves the whole module; it would also serve test_paper_phases.py but for
-the weakly typed gear arrays of `lj.kolar2003()`, which the config-built aircraft does not have)."""
+"""The `reproduce_paper` experiment (landing_jax/experiments/reproduce.py) on its own config:
+Kolar (2003)'s eigenvalue, tau1 and tau2 against the paper, the modal solution and a closed form
+of phase I; files, determinism and config errors. The config's solver settings equal
+tests/helpers.py EXACT (one exact-mode compile serves the whole module; it would also serve
+test_paper_phases.py but for the weakly typed gear arrays of `lj.kolar2003()`, which the
+config-built aircraft does not have)."""
 
 import copy
 import csv
@@ -15,9 +16,9 @@ import pytest
 from scipy.optimize import brentq
 
 import landing_jax as lj
-from experiments import _reproduce as rp
+from landing_jax.experiments import reproduce as rp
 from helpers import approx, EXACT
-from landing_jax._config import read_config
+from landing_jax.io.config import read_config
 
 CONFIG = Path(__file__).resolve().parents[1] / "experiments" / "kolar2003_reproduction.toml"
 FILES = ("metrics.json", "phases.csv", "history.csv", "kolar2003_phases.png",

@@ -20,10 +20,11 @@ import test_optimize_loop
 import test_sweep_cli
 
 import landing_jax as lj
-from experiments._runner import plan, run_experiment
+from landing_jax.experiments.runner import plan, run_experiment
 from helpers import SMOOTH
-from landing_jax import _io, _runs
-from landing_jax.cli import main
+from landing_jax.io import files as _io
+from landing_jax.io import runs as _runs
+from landing_jax.io.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 SIMULATE = 'kind = "simulate"\nname = "tiny_simulate"\n' + test_config_cli.BASE
@@ -42,16 +43,17 @@ def _marker(folder):
 @pytest.fixture
 def no_solve(monkeypatch):
     """Every solve entry point the commands reach raises: a command that gets there failed."""
-    import optimize._cli
+    import optimize.cli
 
     def solved(*args, **kwargs):
         raise AssertionError("a solve started")
 
     for module, name in (("landing_jax._simulate", "simulate"),
+                         ("landing_jax", "simulate"),  # the experiment runner's
                          ("landing_jax._batch", "batch_loads"),
                          ("landing_jax._sensitivity", "batch_sensitivities")):  # fmt: skip
         monkeypatch.setattr(sys.modules[module], name, solved)
-    monkeypatch.setattr(optimize._cli, "run_optimize", solved)
+    monkeypatch.setattr(optimize.cli, "run_optimize", solved)
 
 
 def test_force_removes_only_the_files_the_run_wrote(tmp_path):
@@ -140,7 +142,8 @@ def test_interrupted_run_is_refused_as_incomplete(tmp_path, monkeypatch, capsys)
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(sys.modules["landing_jax._simulate"], "simulate", interrupted)
+    for module in ("landing_jax._simulate", "landing_jax"):  # the CLI's and the runner's
+        monkeypatch.setattr(sys.modules[module], "simulate", interrupted)
     cfg = _write(tmp_path, SIMULATE, "tiny_simulate")
     out = tmp_path / "run"
     with pytest.raises(KeyboardInterrupt):
@@ -176,7 +179,9 @@ def test_sigint_exits_130_with_a_message(tmp_path):
                 except KeyboardInterrupt:
                     pass
         s.simulate = busy
-        from landing_jax.cli import main
+        import landing_jax
+        landing_jax.simulate = busy  # the experiment runner's
+        from landing_jax.io.cli import main
         sys.exit(main(sys.argv[1:]))
     """
     path = os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])
@@ -220,7 +225,8 @@ def test_solver_failure_names_the_key_and_marks_the_run_failed(tmp_path, monkeyp
         settings = SMOOTH.replace(max_steps=16)
         return jax.block_until_ready(lj.landing_loads(kolar, lj.Touchdown(24.6), None, settings))
 
-    monkeypatch.setattr(sys.modules["landing_jax._simulate"], "simulate", out_of_steps)
+    for module in ("landing_jax._simulate", "landing_jax"):  # the CLI's and the runner's
+        monkeypatch.setattr(sys.modules[module], "simulate", out_of_steps)
     cfg = _write(tmp_path, SIMULATE, "tiny_simulate")
     out = tmp_path / "run"
     assert main(["run", str(cfg), "--out", str(out), "--quiet"]) == 1

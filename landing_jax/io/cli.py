@@ -3,7 +3,7 @@
     landing-jax simulate CONFIG.toml --out DIR [--force]
         one landing: metrics.json, history.csv, landing.png, resolved.json
 
-Every command that writes an `--out` folder owns it through `_runs` (a marker file; `--force`
+Every command that writes an `--out` folder owns it through `runs` (a marker file; `--force`
 replaces only what a run wrote). Exit codes: 0 done, 1 the solver failed at run time (the
 message names the config key to change), 2 bad config or unusable `--out`, 3 the folder holds
 something else, 130 interrupted (Ctrl-C).
@@ -12,27 +12,26 @@ something else, 130 interrupted (Ctrl-C).
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 from pathlib import Path
 
 
 def _configure_jax():
-    """float64 everywhere, and the persistent compilation cache (see `_cache`)."""
+    """float64 everywhere, and the persistent compilation cache (see `cache`)."""
     import jax
 
-    from ._cache import enable_compilation_cache
+    from .cache import enable_compilation_cache
 
     jax.config.update("jax_enable_x64", True)
     enable_compilation_cache()
 
 
 def _cmd_simulate(args) -> int:
-    from . import _io
-    from ._config import read_config, simulation_from_config
-    from ._outputs import write_landing
-    from ._runs import run_folder
-    from ._simulate import simulate
+    from . import files as _io
+    from .config import read_config, simulation_from_config
+    from .outputs import write_landing
+    from .runs import run_folder
+    from .._simulate import simulate
 
     raw = read_config(args.config)
     sim = simulation_from_config(raw, source=str(args.config))
@@ -69,35 +68,35 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", type=Path, required=True, help="output folder")
     s.add_argument("--force", action="store_true",
                    help="replace an earlier run in --out (only the files it wrote)")
-    for module in _COMMAND_MODULES:
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as e:
-            if e.name != module:
-                raise
-            continue
-        mod.register(sub)
+    for register in _command_registrars():
+        register(sub)
     return p
 
 
-_COMMAND_MODULES = (
-    "landing_jax._cli_batch",  # sweep, sensitivity
-    "optimize._cli",  # optimize
-    "experiments._cli",  # run
-)
-"""Modules with a `register(subparsers)` that adds commands; each parser sets `func`."""
+def _command_registrars():
+    """The `register(subparsers)` of each module that adds commands (each parser sets `func`):
+    sweep and sensitivity, optimize, run."""
+    from optimize import cli as optimize_cli
+
+    from ..experiments import cli as experiments_cli
+    from . import cli_batch
+
+    return (cli_batch.register, optimize_cli.register, experiments_cli.register)
 
 
 def main(argv=None) -> int:
-    from . import _runs
+    import matplotlib
 
+    from . import runs as _runs
+
+    matplotlib.use("Agg")  # the command line draws into files only
     with _runs.exit_on_interrupt():
         return _main(argv)
 
 
 def _main(argv) -> int:
-    from ._runs import INTERRUPTED_EXIT, OutPathError, describe_error, solver_failure
-    from ._schema import ConfigError
+    from .runs import INTERRUPTED_EXIT, OutPathError, describe_error, solver_failure
+    from .schema import ConfigError
 
     args = build_parser().parse_args(argv)
     _configure_jax()

@@ -1,16 +1,17 @@
 """Benchmark: landing_jax against what a gear engineer would use instead (issue 6).
 
-    python -m experiments.benchmark [--config experiments/benchmark.toml] [--out DIR] [--quick]
+    python -m landing_jax.experiments.benchmark [--config experiments/benchmark.toml] [--out DIR]
+                                                [--quick]
     landing-jax run experiments/benchmark.toml            (the experiment runner calls
                                                             `run_benchmark(raw, source, out_dir)`)
 
 On one set of deck-motion cases of the paper's aircraft (dampers from the config) it measures:
 
-- **Baseline A** (`_baselines.scipy_loop`): SciPy `solve_ivp`, contact changes as events, looped
+- **Baseline A** (`baselines.scipy_loop`): SciPy `solve_ivp`, contact changes as events, looped
   over a subset of the cases (per-case cost reported and extrapolated, explicitly); its peaks
   are checked against landing_jax exact mode (the run fails its `checks` if they differ by more
   than `agreement_rtol`).
-- **Baseline B** (`_baselines.rk4_peak_loads`): the same smooth model, fixed-step RK4 in NumPy
+- **Baseline B** (`baselines.rk4_peak_loads`): the same smooth model, fixed-step RK4 in NumPy
   over the whole batch; its step is chosen in the run as the largest step of a halving ladder
   whose peak-load error against exact is within the accuracy target (and, separately, within
   twice landing_jax smooth mode's own error).
@@ -43,7 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_CONFIG = ROOT / "experiments" / "benchmark.toml"
 GEAR_PARAMETERS = ("stiffness_lb_ft", "damping_lb_s_ft")
 
@@ -52,7 +53,7 @@ GEAR_PARAMETERS = ("stiffness_lb_ft", "damping_lb_s_ft")
 
 
 def _schema():
-    from landing_jax._schema import Key, choice, positive
+    from landing_jax.io.schema import Key, choice, positive
 
     def ints(default, empty=False):
         ok = lambda v: all(isinstance(x, int) and x >= 1 for x in v) and (empty or len(v) > 0)  # noqa: E731
@@ -139,8 +140,8 @@ are not the benchmark's."""
 
 def resolve(raw: dict, source: str, quick: bool | None = None):
     """(Simulation, bench dict): validated model sections and the [benchmark] table."""
-    from landing_jax._config import simulation_from_config
-    from landing_jax._schema import validate
+    from landing_jax.io.config import simulation_from_config
+    from landing_jax.io.schema import validate
 
     sim = simulation_from_config(raw, source, sections={"benchmark"})
     bench = validate(raw.get("benchmark", {}), _schema(), source, "benchmark")
@@ -225,7 +226,7 @@ def chunked_robust_gradient(theta, aircraft, cases, settings, temperature, refer
     import jax.numpy as jnp
 
     import landing_jax as lj
-    from landing_jax._batch import pad_cases
+    from landing_jax import pad_cases
 
     loads = lj.batch_loads(with_design(aircraft, theta), cases, settings, chunk_size=chunk)
     z = loads.smooth_peak_force_lb / (reference_lb * temperature)
@@ -330,10 +331,9 @@ def worker(raw: dict, source: str, spec: dict, quick: bool = False) -> dict:
             assert jax.device_count() == spec["devices"], jax.devices()
             mesh = lj.case_mesh()
             fn = lambda: lj.batch_loads(ac, cases, settings, chunk_size=chunk, mesh=mesh)  # noqa: E731
-        elif chunk is None:  # one vmap under one jit: the library's own jitted batch
-            from landing_jax._batch import _vmapped_jit
-
-            fn = lambda: _vmapped_jit(ac, cases, settings)  # noqa: E731
+        elif chunk is None:  # one vmap under one jit: the library's own batch, jitted
+            batch_jit = eqx.filter_jit(lj.batch_loads)
+            fn = lambda: batch_jit(ac, cases, settings)  # noqa: E731
         else:
             fn = lambda: lj.batch_loads(ac, cases, settings, chunk_size=chunk)  # noqa: E731
         first, best, runs, out = _time_calls(fn, bench["repeats"])
@@ -407,7 +407,7 @@ def measure(raw, source, spec, bench, log=print) -> dict:
                                 f"{spec['devices']}").strip()  # fmt: skip
         payload = json.dumps(dict(raw=raw, source=source, spec=spec, quick=bench["quick"]))
         proc = subprocess.run(
-            [sys.executable, "-m", "experiments.benchmark", "--worker"], input=payload,
+            [sys.executable, "-m", "landing_jax.experiments.benchmark", "--worker"], input=payload,
             capture_output=True, text=True, cwd=ROOT, env=env,
         )  # fmt: skip
         lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
@@ -509,9 +509,9 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
 
     jax.config.update("jax_enable_x64", True)
     import landing_jax as lj
-    from landing_jax import _io
+    from landing_jax.io import files as _io
 
-    from . import _baselines as B
+    from . import baselines as B
 
     t_start = time.perf_counter()
     out_dir = Path(out_dir)
@@ -784,7 +784,7 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
 
 
 def _per_case_error(peaks, reference):
-    """(n,) per case: max over gears of the relative error of `_baselines.relative_error`."""
+    """(n,) per case: max over gears of the relative error of `baselines.relative_error`."""
     peaks, reference = np.asarray(peaks), np.asarray(reference)
     scale = np.maximum(reference, 0.01 * reference.max(-1, keepdims=True))
     return np.max(np.abs(peaks - reference) / np.maximum(scale, 1e-30), -1)
@@ -794,7 +794,7 @@ def _fd_check(sim, bench, cases_all, model, np_cases, n, T, method, sc_kw) -> di
     """SciPy central differences (2 P + 1 solves per case) of the objective, vs jax.grad."""
     import jax
 
-    from . import _baselines as B
+    from . import baselines as B
 
     cases = cases_all.slice(0, n)
     theta = np.asarray(design_of(sim.aircraft))
@@ -832,7 +832,7 @@ def _fd_check(sim, bench, cases_all, model, np_cases, n, T, method, sc_kw) -> di
 
 
 def _floor(metrics, rates, flops, k_target, T) -> dict:
-    from . import _baselines as B
+    from . import baselines as B
 
     rate = rates["elementwise_fma_flop_s"]
     impl = {}
@@ -928,11 +928,9 @@ def _write_table(path, rows, _io):
 
 
 def _figure(metrics, rows, path, _io):
-    import matplotlib
+    from landing_jax.io.plots import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
     T = metrics["config"]["duration_s"]
     # time vs cases
@@ -1010,18 +1008,22 @@ def _summary(metrics) -> str:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m experiments.benchmark", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="python -m landing_jax.experiments.benchmark",
+                                description=__doc__.split("\n")[0])  # fmt: skip
     p.add_argument("--config", type=Path, default=DEFAULT_CONFIG)
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/benchmark[-quick])")
     p.add_argument("--quick", action="store_true", help="smoke run of every stage (< ~60 s)")
     p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
+    import matplotlib
+
+    matplotlib.use("Agg")  # the command line draws into files only
     if args.worker:
         job = json.loads(sys.stdin.read())
         res = worker(job["raw"], job["source"], job["spec"], job.get("quick", False))
         print(json.dumps(res))
         return 0
-    from landing_jax._config import read_config
+    from landing_jax.io.config import read_config
 
     raw = read_config(args.config)
     out = args.out or ROOT / "runs" / ("benchmark-quick" if args.quick else "benchmark")

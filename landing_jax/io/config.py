@@ -4,7 +4,7 @@
     sim = simulation_from_config(raw, source=path)   # Aircraft, Touchdown, Deck, SolverSettings
 
 `sim.resolved` is the config with every default filled in (written to resolved.json).
-Sections of other commands (cases, optimize, ...) register their schemas in `SECTIONS`.
+A command's own sections (cases, optimize, ...) are named by that command: `sections=`.
 """
 
 from __future__ import annotations
@@ -18,16 +18,16 @@ from typing import Any
 
 import jax.numpy as jnp
 
-from ._aircraft import TRICYCLE, Aircraft, kolar2003, tricycle_layout
-from ._deck import Deck
-from ._gear import LinearGear
-from ._oleo import ATMOSPHERE_PSI, OIL_DENSITY_SLUG_FT3, OleoGear, kolar2003_oleo
-from ._tyre import LinearTyre, TableTyre
-from ._schema import (ConfigError, ConfigWarning, Key, bounded, check_value, choice, non_negative,
+from .._aircraft import TRICYCLE, Aircraft, kolar2003, tricycle_layout
+from .._deck import Deck
+from .._gear import LinearGear
+from .._oleo import ATMOSPHERE_PSI, OIL_DENSITY_SLUG_FT3, OleoGear, kolar2003_oleo
+from .._tyre import LinearTyre, TableTyre
+from .schema import (ConfigError, ConfigWarning, Key, bounded, check_value, choice, non_negative,
                       number, period, positive, seed, validate, where)
-from ._spectral import SPECTRAL_DECK_SCHEMA, deck_from_config
-from ._settings import CONTACT_MODES, DEFAULT_CONTACT_WIDTH_FT, KINEMATICS, SolverSettings
-from ._touchdown import Touchdown
+from .deck_config import SPECTRAL_DECK_SCHEMA, deck_from_config
+from .._settings import CONTACT_MODES, DEFAULT_CONTACT_WIDTH_FT, KINEMATICS, SolverSettings
+from .._touchdown import Touchdown
 
 PRESETS = {"kolar2003": kolar2003, "kolar2003_oleo": kolar2003_oleo}
 
@@ -121,7 +121,7 @@ DECK_SCHEMA.update(
                          why="beyond it float64 time is coarser than the solver's steps"),
 )
 _SINUSOIDAL_KEYS = tuple(k for k in DECK_SCHEMA if k.startswith(("heave_", "pitch_", "roll_")))
-DECK_SCHEMA.update(SPECTRAL_DECK_SCHEMA)  # model = "spectral" (landing_jax/_spectral.py)
+DECK_SCHEMA.update(SPECTRAL_DECK_SCHEMA)  # model = "spectral" (deck_config.py)
 _LOOSE = ("looser tolerances make the answer meaningless (rtol = atol = 0.9 gave a 2.77 Mlbf "
           "peak against 172,631 lbf)")
 SOLVER_SCHEMA = {
@@ -156,7 +156,8 @@ SECTIONS: dict[str, dict[str, Key]] = {
     "deck": DECK_SCHEMA,
     "solver": SOLVER_SCHEMA,
 }
-"""Schemas of the sections every config may have; other commands add theirs."""
+"""Schemas of the model sections every config may have. Nothing adds to it: a command that reads
+more sections (`[cases]`, `[optimize]`, ...) names them in `simulation_from_config(sections=)`."""
 
 
 def _merge(base: dict, over: dict) -> dict:
@@ -262,7 +263,7 @@ def check_sections(raw: dict, source: str, allowed: set[str]) -> None:
     """Reject unknown top-level keys or sections."""
     for key in raw:
         if key not in allowed:
-            from ._schema import unknown_key_error
+            from .schema import unknown_key_error
 
             err = unknown_key_error(source, "top level", key, allowed)
             raise ConfigError(str(err).replace(f"{source}: [top level]: ", f"{source}: "))
