@@ -519,6 +519,9 @@ def run(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
                            progress="deck_motion" if progress else False)  # fmt: skip
     jax.block_until_ready(loads.peak_force_lb)
     elapsed = time.perf_counter() - t0
+    from landing_jax._status import require_ok
+
+    require_ok(loads.status, "deck_motion")  # its statistics need every case
     state = touchdown_deck_state(cases, td["pitch_deg"], td["roll_deg"])
     state["relative_sink_ft_s"] = sink - state["deck_velocity_ft_s"]
     part_loads, part_state, start = {}, {}, 0

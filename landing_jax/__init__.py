@@ -25,6 +25,8 @@ from ._simulate import Loads as Loads
 from ._simulate import Trajectory as Trajectory
 from ._simulate import landing_loads as landing_loads
 from ._simulate import simulate as simulate
+from ._status import FailedCasesError as FailedCasesError
+from ._status import Status as Status
 from ._touchdown import Touchdown as Touchdown
 
 from ._spectral import SEA_STATES as SEA_STATES

@@ -8,6 +8,10 @@ runs fixed-size chunks through one compiled function (the last chunk padded), so
 bounded by the chunk, not the batch: the per-case rows kept for peak finding are
 `settings.max_steps` x (stroke, rate, force, force rate) x G floats. With `mesh` (see
 `_sharding.case_mesh`) every chunk is split over the mesh's devices.
+
+A case that fails (the solver runs out of steps, a NaN parameter, ...) does not raise: its
+`Loads.status` says why and its numbers are NaN-free placeholders (see `Loads`), so the other
+cases are kept, bitwise what they are without it.
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ import numpy as np
 from ._aircraft import Aircraft
 from ._deck import Deck
 from ._settings import SolverSettings
-from ._simulate import Loads, landing_loads
+from ._simulate import Loads, _landing_loads
 from ._touchdown import Touchdown
 
 
@@ -60,7 +64,7 @@ class CaseBatch(eqx.Module):
 
 
 def _vmapped(aircraft, cases, settings):
-    return jax.vmap(lambda td, dk: landing_loads(aircraft, td, dk, settings))(
+    return jax.vmap(lambda td, dk: _landing_loads(aircraft, td, dk, settings))(
         cases.touchdown, cases.deck
     )
 
@@ -116,7 +120,7 @@ def batch_loads(
     progress: bool | str = False,
     mesh=None,
 ) -> Loads:
-    """`landing_loads` for every case.
+    """`landing_loads` for every case, with a status per case instead of raising.
 
     **Arguments:** `aircraft` (shared by all cases), `cases`, `settings` (static),
     `chunk_size` (None: one vmap over all cases, pure: jit/grad through it; else fixed-size
@@ -124,7 +128,10 @@ def batch_loads(
     `jax.sharding.Mesh` from `case_mesh()`: cases split over its devices; the chunk size is
     rounded up to a multiple of the device count).
 
-    **Returns:** [`Loads`][] with a leading case axis (n,) on every array.
+    **Returns:** [`Loads`][] with a leading case axis (n,) on every array; `status` (n,) is
+    0 (`Status.ok`) for a solved case, else the [`Status`][] of its failure, and a failed case's
+    numbers are placeholders (0 loads and strokes, +inf times), not results. Gradients flow
+    through the solved cases; `status` is an integer and carries none.
     """
     cases = strong_floats(CaseBatch(cases.touchdown, cases.deck))  # all the simulation reads
     aircraft = strong_floats(aircraft)

@@ -1,20 +1,25 @@
 """`landing-jax sweep` and `landing-jax sensitivity`: case batches from a config.
 
     landing-jax sweep CONFIG.toml --out DIR
-        DIR/cases.csv        one row per case: parameters, deck velocity, peak load / stroke /
-                             first contact per gear, load factor, solver steps
-        DIR/metrics.json     count, per-gear peak-load and stroke percentiles, the worst case
+        DIR/cases.csv        one row per case: parameters, deck velocity, status, peak load /
+                             stroke / first contact per gear, load factor, solver steps
+        DIR/metrics.json     count, cases per status, per-gear peak-load and stroke
+                             percentiles, the worst case
         DIR/resolved.json    the config with every default filled in
         DIR/peak_load_hist.png, peak_load_vs_parameters.png, elasticity_heatmap.png,
         DIR/worst_case.png
     landing-jax sensitivity CONFIG.toml --out DIR
-        DIR/jacobians.csv    one row per (case, gear): peak load and stroke, their derivatives
-                             and elasticities w.r.t. every design parameter
+        DIR/jacobians.csv    one row per (case, gear): status, peak load and stroke, their
+                             derivatives and elasticities w.r.t. every design parameter
         DIR/elasticity_mean.csv, metrics.json, resolved.json, elasticity_heatmap.png
 
 Both are also functions, `run_sweep(raw, source, out_dir)` and `run_sensitivity(...)`, that
 return the metrics dict (the experiment runner calls them). Nothing time-dependent goes into
 metrics.json or the CSVs (same config -> same bytes); throughput is printed only.
+
+A case that fails to solve (see `Status`) is kept with its status: its numbers are empty cells
+(null) in the CSVs, and it is left out of every percentile, correlation and worst case. A gear
+that never touches (t >= 0) has peak force 0 and an empty stroke, first contact and time of peak.
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import _io
+from . import _io, _status
 from ._schema import Key, validate
 
 SWEEP_SCHEMA = {
@@ -96,9 +101,11 @@ def case_columns(cases) -> dict[str, np.ndarray]:
 
 
 def _percentiles(x):
+    """p50, p95, p99 and max of the finite entries of x (None each if there are none)."""
     x = np.asarray(x, float)
-    out = {f"p{q}": float(np.percentile(x, q)) for q in PERCENTILES}
-    out["max"] = float(np.max(x))
+    x = x[np.isfinite(x)]
+    out = {f"p{q}": float(np.percentile(x, q)) if x.size else None for q in PERCENTILES}
+    out["max"] = float(np.max(x)) if x.size else None
     return out
 
 
@@ -118,47 +125,70 @@ def _spearman(x, y):
     return float(np.corrcoef(rx, ry)[0, 1])
 
 
+def _results(loads):
+    """Host arrays of `loads` with NaN (null) for what is not a result: every number of a failed
+    case, and the stroke and times of a gear that never touched; `ok` (n,), `touched` (n, G)."""
+    ok = np.asarray(loads.status) == _status.Status.ok
+    touched = np.asarray(loads.touched) & ok[:, None]
+    null = lambda x, keep: np.where(keep, np.asarray(x, float), np.nan)  # noqa: E731
+    return dict(
+        ok=ok, touched=touched,
+        peak_force_lb=null(loads.peak_force_lb, ok[:, None]),
+        peak_stroke_ft=null(loads.peak_stroke_ft, touched),
+        first_contact_s=null(loads.first_contact_s, touched),
+        time_of_peak_force_s=null(loads.time_of_peak_force_s, touched),
+        peak_load_factor=null(loads.peak_load_factor, ok),
+    )  # fmt: skip
+
+
 def sweep_metrics(cols, loads, gear_names, stroke_ft=None) -> dict:
-    """Percentiles per gear, the worst case, rank correlations; with `stroke_ft` (G,; None
-    entries allowed) also the count of cases that reach each gear's full stroke (an oleo
-    strut on its bottoming stop, or a linear gear beyond the stroke it has)."""
-    force = np.asarray(loads.peak_force_lb)
-    stroke = np.asarray(loads.peak_stroke_ft)
-    first = np.asarray(loads.first_contact_s)
+    """Cases per status, and over the solved cases: percentiles per gear (strokes of the gears
+    that touched), the worst case, rank correlations; with `stroke_ft` (G,; None entries
+    allowed) also the count of cases that reach each gear's full stroke (an oleo strut on its
+    bottoming stop, or a linear gear beyond the stroke it has)."""
+    r = _results(loads)
+    ok, touched, force, stroke = r["ok"], r["touched"], r["peak_force_lb"], r["peak_stroke_ft"]
     worst_per_case = force.max(axis=1)
-    w = int(np.argmax(worst_per_case))
-    g = int(np.argmax(force[w]))
     param_names = [k for k in cols if k != "case"]
-    influence = {k: _spearman(cols[k], worst_per_case) for k in param_names}
-    return {
-        "count": int(force.shape[0]),
-        "peak_force_lb": {n: _percentiles(force[:, i]) for i, n in enumerate(gear_names)},
-        "peak_stroke_ft": {n: _percentiles(stroke[:, i]) for i, n in enumerate(gear_names)},
-        "never_touched": {n: int(np.sum(~np.isfinite(first[:, i])))
-                          for i, n in enumerate(gear_names)},  # fmt: skip
-        "peak_load_factor": _percentiles(loads.peak_load_factor),
-        "worst_case": {
+    worst = None
+    if ok.any():
+        w = int(np.nanargmax(worst_per_case))
+        g = int(np.argmax(force[w]))
+        worst = {
             "case": w,
             "gear": gear_names[g],
             "peak_force_lb": float(force[w, g]),
             "parameters": {k: float(cols[k][w]) for k in param_names},
-        },
+        }
+    influence = {k: _spearman(np.asarray(cols[k])[ok], worst_per_case[ok]) for k in param_names}
+    at_full = lambda i: int(np.sum(stroke[:, i] >= stroke_ft[i]))  # noqa: E731  (NaN: False)
+    return {
+        "count": int(force.shape[0]),
+        "failed": int(np.sum(~ok)),
+        "status": _status.counts(loads.status),
+        "peak_force_lb": {n: _percentiles(force[:, i]) for i, n in enumerate(gear_names)},
+        "peak_stroke_ft": {n: _percentiles(stroke[:, i]) for i, n in enumerate(gear_names)},
+        "never_touched": {n: int(np.sum(ok & ~touched[:, i])) for i, n in enumerate(gear_names)},
+        "peak_load_factor": _percentiles(r["peak_load_factor"]),
+        "worst_case": worst,
         "spearman_worst_load_vs_parameter": influence,
         "max_solver_steps": int(np.max(np.asarray(loads.n_steps))),
         **({} if stroke_ft is None else {"cases_at_full_stroke": {
-            n: None if stroke_ft[i] is None else int(np.sum(stroke[:, i] >= stroke_ft[i]))
-            for i, n in enumerate(gear_names)}}),
+            n: None if stroke_ft[i] is None else at_full(i) for i, n in enumerate(gear_names)}}),
     }  # fmt: skip
 
 
 def loads_columns(loads, gear_names) -> dict[str, np.ndarray]:
-    cols = {}
+    """Per-case columns: status name, then per gear peak force, stroke, first contact and time
+    of peak (NaN, an empty cell, where there is no result: see `_results`), load factor, steps."""
+    r = _results(loads)
+    cols = {"status": _status.names(loads.status)}
     for i, n in enumerate(gear_names):
-        cols[f"{n}_peak_force_lb"] = np.asarray(loads.peak_force_lb)[:, i]
-        cols[f"{n}_peak_stroke_ft"] = np.asarray(loads.peak_stroke_ft)[:, i]
-        cols[f"{n}_first_contact_s"] = np.asarray(loads.first_contact_s)[:, i]
-        cols[f"{n}_time_of_peak_s"] = np.asarray(loads.time_of_peak_force_s)[:, i]
-    cols["peak_load_factor"] = np.asarray(loads.peak_load_factor)
+        cols[f"{n}_peak_force_lb"] = r["peak_force_lb"][:, i]
+        cols[f"{n}_peak_stroke_ft"] = r["peak_stroke_ft"][:, i]
+        cols[f"{n}_first_contact_s"] = r["first_contact_s"][:, i]
+        cols[f"{n}_time_of_peak_s"] = r["time_of_peak_force_s"][:, i]
+    cols["peak_load_factor"] = r["peak_load_factor"]
     cols["solver_steps"] = np.asarray(loads.n_steps)
     return cols
 
@@ -189,22 +219,24 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     metrics = sweep_metrics(cols, loads, names, sim.stroke_ft)
     _io.write_csv(out / "cases.csv", {**cols, **loads_columns(loads, names)})
     title = f"{Path(source).stem}: {cases.n_cases} cases"
-    if sw["figures"]:
+    ok = np.asarray(loads.status) == _status.Status.ok
+    if sw["figures"] and ok.any():
         from ._plots_batch import load_vs_parameters, peak_load_histograms
 
-        _io.save_figure(peak_load_histograms(loads.peak_force_lb, names, title),
-                        out / "peak_load_hist.png")  # fmt: skip
+        force_ok = np.asarray(loads.peak_force_lb)[ok]
+        _io.save_figure(peak_load_histograms(force_ok, names, title), out / "peak_load_hist.png")
         ranked = sorted(((k, v) for k, v in metrics["spearman_worst_load_vs_parameter"].items()
                          if v is not None), key=lambda kv: -abs(kv[1]))  # fmt: skip
         top = [k for k, _ in ranked[:3]]
-        _io.save_figure(load_vs_parameters(cols, loads.peak_force_lb, names, top, title),
+        cols_ok = {k: np.asarray(v)[ok] for k, v in cols.items()}
+        _io.save_figure(load_vs_parameters(cols_ok, force_ok, names, top, title),
                         out / "peak_load_vs_parameters.png")  # fmt: skip
         _worst_case_figure(sim, cases, metrics["worst_case"]["case"], out / "worst_case.png")
     n_sens = min(sw["sensitivity_cases"], cases.n_cases)
     if n_sens and sim.settings.contact == "smooth":
         sens = batch_sensitivities(sim.aircraft, cases.slice(0, n_sens), sim.settings,
                                    chunk_size=min(n_sens, 32))  # fmt: skip
-        mean_e = np.nanmean(np.asarray(sens.force_elasticity), axis=0)
+        mean_e = _nanmean(np.asarray(sens.force_elasticity))
         metrics["mean_force_elasticity"] = {
             g: dict(zip(sens.parameter_names, map(float, mean_e[i]))) for i, g in enumerate(names)
         }
@@ -220,7 +252,26 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     _io.write_json(out / "metrics.json", metrics)
     _log(progress, f"{cases.n_cases} cases in {elapsed:.2f} s (including compilation): "
                    f"{cases.n_cases / elapsed:.0f} cases/s")  # fmt: skip
+    _warn_failed(loads.status, "sweep")
     return metrics
+
+
+def _warn_failed(status, what):
+    """One line on stderr naming the failed cases, if any (they are in the outputs, as null)."""
+    import sys
+
+    text = _status.summary(status)
+    if text:
+        print(f"landing-jax {what}: warning: {text}; their results are null (cases.csv "
+              "`status` column)", file=sys.stderr)  # fmt: skip
+
+
+def _nanmean(x):
+    """Mean over cases (axis 0) of the defined (non-NaN) entries; NaN where there are none."""
+    x = np.asarray(x, float)
+    n = np.sum(~np.isnan(x), axis=0)
+    total = np.sum(np.where(np.isnan(x), 0.0, x), axis=0)
+    return np.where(n > 0, total / np.maximum(n, 1), np.nan)
 
 
 def _worst_case_figure(sim, cases, i, path):
@@ -233,19 +284,26 @@ def _worst_case_figure(sim, cases, i, path):
 
 
 def sensitivity_columns(sens) -> dict[str, np.ndarray]:
+    """One row per (case, gear). A failed case's numbers are empty (null); a gear that never
+    touched (its placeholders: force and stroke exactly 0) has force 0 and no stroke."""
     n, n_g, n_p = np.shape(sens.d_force_d_param)
+    ok = np.repeat(np.asarray(sens.status) == _status.Status.ok, n_g)
+    force = np.asarray(sens.peak_force_lb, float).reshape(-1)
+    stroke = np.asarray(sens.peak_stroke_ft, float).reshape(-1)
+    touched = ok & ((force != 0) | (stroke != 0))
     cols = {
         "case": np.repeat(np.arange(n), n_g),
         "gear": np.tile(np.asarray(sens.gear_names, dtype=object), n),
-        "peak_force_lb": np.asarray(sens.peak_force_lb).reshape(-1),
-        "peak_stroke_ft": np.asarray(sens.peak_stroke_ft).reshape(-1),
+        "status": np.repeat(_status.names(sens.status), n_g),
+        "peak_force_lb": np.where(ok, force, np.nan),
+        "peak_stroke_ft": np.where(touched, stroke, np.nan),
     }
     tables = (
         ("d_force", sens.d_force_d_param), ("elasticity_force", sens.force_elasticity),
         ("d_stroke", sens.d_stroke_d_param), ("elasticity_stroke", sens.stroke_elasticity),
     )  # fmt: skip
     for prefix, arr in tables:
-        a = np.asarray(arr).reshape(n * n_g, n_p)
+        a = np.where(ok[:, None], np.asarray(arr).reshape(n * n_g, n_p), np.nan)
         for j, p in enumerate(sens.parameter_names):
             cols[f"{prefix}.{p}"] = a[:, j]
     return cols
@@ -271,7 +329,7 @@ def run_sensitivity(raw: dict, source: str, out_dir, progress: bool = True) -> d
     _io.write_csv(out / "jacobians.csv", sensitivity_columns(sens))
     e_f = np.asarray(sens.force_elasticity)
     e_s = np.asarray(sens.stroke_elasticity)
-    mean_f, mean_s = np.nanmean(e_f, axis=0), np.nanmean(e_s, axis=0)
+    mean_f, mean_s = _nanmean(e_f), _nanmean(e_s)
     summary = {"gear": np.asarray(names, dtype=object)}
     for j, p in enumerate(pnames):
         summary[f"force.{p}"] = mean_f[:, j]
@@ -279,13 +337,16 @@ def run_sensitivity(raw: dict, source: str, out_dir, progress: bool = True) -> d
         summary[f"stroke.{p}"] = mean_s[:, j]
     _io.write_csv(out / "elasticity_mean.csv", summary)
     table = lambda m: {g: dict(zip(pnames, map(float, m[i]))) for i, g in enumerate(names)}  # noqa: E731
-    dominant = {g: pnames[int(np.nanargmax(np.abs(mean_f[i])))] for i, g in enumerate(names)}
+    dominant = {g: pnames[int(np.nanargmax(np.abs(mean_f[i])))] if np.isfinite(mean_f[i]).any()
+                else None for i, g in enumerate(names)}  # fmt: skip
     metrics = {
         "count": cases.n_cases,
+        "failed": int(np.sum(np.asarray(sens.status) != _status.Status.ok)),
+        "status": _status.counts(sens.status),
         "parameters": dict(zip(pnames, map(float, np.asarray(sens.parameter_values)))),
         "mean_force_elasticity": table(mean_f),
         "mean_stroke_elasticity": table(mean_s),
-        "p95_abs_force_elasticity": table(np.nanpercentile(np.abs(e_f), 95, axis=0)),
+        "p95_abs_force_elasticity": table(_nanpercentile(np.abs(e_f), 95)),
         "dominant_parameter": dominant,
     }
     _io.write_json(out / "metrics.json", metrics)
@@ -296,7 +357,18 @@ def run_sensitivity(raw: dict, source: str, out_dir, progress: bool = True) -> d
     )  # fmt: skip
     _log(progress, f"sensitivities of {cases.n_cases} cases in {elapsed:.2f} s "
                    "(including compilation)")  # fmt: skip
+    _warn_failed(sens.status, "sensitivity")
     return metrics
+
+
+def _nanpercentile(x, q):
+    """`np.nanpercentile` over axis 0, NaN (no warning) where a column has no defined entry."""
+    x = np.asarray(x, float)
+    out = np.full(x.shape[1:], np.nan)
+    some = np.any(~np.isnan(x), axis=0)
+    if some.any():
+        out[some] = np.nanpercentile(x[:, some], q, axis=0)
+    return out
 
 
 def _cmd(run):

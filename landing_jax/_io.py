@@ -14,7 +14,8 @@ import numpy as np
 
 
 def jsonable(x):
-    """Plain-JSON version of x: arrays to lists, non-finite floats to None (JSON null)."""
+    """Plain-JSON version of x: arrays to lists, non-finite floats to None (JSON null), -0.0
+    to 0.0."""
     if isinstance(x, dict):
         return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, list | tuple):
@@ -25,7 +26,7 @@ def jsonable(x):
             return jsonable(arr.item())
         return [jsonable(v) for v in arr.tolist()]
     if isinstance(x, float):
-        return x if math.isfinite(x) else None
+        return (x + 0.0) if math.isfinite(x) else None  # x + 0.0: -0.0 -> 0.0
     if isinstance(x, np.generic):
         return jsonable(x.item())
     return x
@@ -63,7 +64,8 @@ def write_json(path, obj) -> Path:
 
 
 def write_csv(path, columns: dict[str, np.ndarray]) -> Path:
-    """Columns of equal length; floats written with repr (round-trip exact, deterministic)."""
+    """Columns of equal length; floats written with repr (round-trip exact, deterministic),
+    NaN and inf as empty cells (null), -0.0 as 0.0."""
     names = list(columns)
     data = [np.asarray(columns[n]) for n in names]
     n = len(data[0]) if data else 0
@@ -78,7 +80,7 @@ def write_csv(path, columns: dict[str, np.ndarray]) -> Path:
 def _cell(v):
     v = v.item() if hasattr(v, "item") else v
     if isinstance(v, float):
-        return repr(v) if math.isfinite(v) else ""
+        return repr(v + 0.0) if math.isfinite(v) else ""
     return v
 
 

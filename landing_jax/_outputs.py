@@ -14,18 +14,19 @@ def _by_gear(names, values, touched=None):
     out = {}
     for i, n in enumerate(names):
         v = float(values[i])
-        out[n] = v if (np.isfinite(v) and (touched is None or touched[i])) else None
+        out[n] = v + 0.0 if (np.isfinite(v) and (touched is None or touched[i])) else None
     return out
 
 
 def landing_metrics(traj, settings, stroke_ft=None, two_mass=False) -> dict:
-    """metrics.json of a landing. A gear that never touches has null peak, stroke and contact.
+    """metrics.json of a landing, over t >= 0. A gear that never touches has 0 peak force
+    and smooth peak, and null stroke, times and `bottomed`.
     With `stroke_ft` (G,; None entries allowed): whether each gear reached its full stroke
     (`bottomed`) and, for a two-mass (oleo) gear, whether having compressed it came back to
     top-out (`topped_out`, the strut at s <= 0 on the output grid)."""
     L = traj.loads
     names = traj.gear_names
-    touched = np.isfinite(np.asarray(L.first_contact_s))
+    touched = np.asarray(L.touched)
     changes = []
     for t, y, act in zip(
         np.asarray(traj.contact_change_s),
@@ -54,11 +55,11 @@ def landing_metrics(traj, settings, stroke_ft=None, two_mass=False) -> dict:
     return {
         **extra,
         "contact": settings.contact,
-        "peak_force_lb": _by_gear(names, L.peak_force_lb, touched),
+        "peak_force_lb": _by_gear(names, L.peak_force_lb),
         "max_stroke_ft": _by_gear(names, L.peak_stroke_ft, touched),
         "first_contact_s": _by_gear(names, L.first_contact_s, touched),
         "time_of_peak_force_s": _by_gear(names, L.time_of_peak_force_s, touched),
-        "smooth_peak_force_lb": _by_gear(names, L.smooth_peak_force_lb, touched),
+        "smooth_peak_force_lb": _by_gear(names, L.smooth_peak_force_lb),
         "peak_load_factor": float(L.peak_load_factor),
         "contact_changes": changes,
         "solver_steps": int(L.n_steps),

@@ -150,11 +150,13 @@ def smooth_peak(t, v, dv, valid, temperature):
 
 
 def first_upcrossing(t, v, dv, valid, n_bisect: int = 60):
-    """Time of the first crossing of each column of `v` from <= 0 to > 0; +inf if none.
+    """Time of the first crossing of each column of `v` from <= 0 to > 0; +inf if none. A
+    column already > 0 at the first valid row crosses at that row's time.
 
     Bisection on the Hermite interpolant, then one Newton step so the result carries the
-    implicit-function gradient dt*/dp = -(dv/dp) / v'.
+    implicit-function gradient dt*/dp = -(dv/dp) / v' (kept within the step).
     """
+    first_row = jnp.argmax(valid)
     t = jnp.where(valid, t, 0.0)
     v = jnp.where(valid[:, None], v, 0.0)
     dv = jnp.where(valid[:, None], dv, 0.0)
@@ -181,4 +183,6 @@ def first_upcrossing(t, v, dv, valid, n_bisect: int = 60):
     slope = _hermite_slope(s, hs, va, vb, da, db)
     slope_ok = jnp.abs(slope) > 0
     s = s - jnp.where(slope_ok, _hermite(s, hs, va, vb, da, db) / jnp.where(slope_ok, slope, 1.0), 0.0)
-    return jnp.where(found, ta + s * hj, jnp.inf)
+    s = jnp.clip(s, 0.0, 1.0)
+    at_start = valid[first_row] & (v[first_row] > 0)
+    return jnp.where(at_start, t[first_row], jnp.where(found, ta + s * hj, jnp.inf))

@@ -15,6 +15,9 @@ the force at the peak's time). The normalised (elasticity) form is
 
 the percentage change of the load per percent change of the parameter. It is undefined (NaN)
 for a gear that never touches (F_peak = 0) and for a stroke that is not positive.
+
+A case that fails to solve does not raise: `Sensitivities.status` holds its [`Status`][], and
+its peaks and Jacobians are 0 (so its elasticities are NaN, undefined), not results.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ from jaxtyping import Array, Float
 from ._aircraft import Aircraft
 from ._batch import CaseBatch, map_chunks, strong_floats
 from ._settings import SolverSettings
-from ._simulate import landing_loads
+from ._simulate import _landing_loads
 
 
 def _gear_parameters(aircraft: Aircraft) -> tuple[str, ...]:
@@ -73,7 +76,8 @@ class Sensitivities(eqx.Module):
 
     **Fields:** `parameter_values` (P,), `peak_force_lb`, `peak_stroke_ft` (n, G),
     `d_force_d_param` (n, G, P) in lbf per unit of p_j, `d_stroke_d_param` (n, G, P) in ft per
-    unit of p_j; static `parameter_names`, `gear_names`. Properties `force_elasticity`,
+    unit of p_j, `status` (n,) int32 [`Status`][] codes (0 = ok; a failed case's peaks and
+    Jacobians are 0); static `parameter_names`, `gear_names`. Properties `force_elasticity`,
     `stroke_elasticity` (n, G, P): d ln F / d ln p.
     """
 
@@ -84,6 +88,7 @@ class Sensitivities(eqx.Module):
     d_stroke_d_param: Float[Array, "n G P"]
     parameter_names: tuple[str, ...] = eqx.field(static=True)
     gear_names: tuple[str, ...] = eqx.field(static=True)
+    status: Array | None = None
 
     @staticmethod
     def _elasticity(jac, value, p):
@@ -100,32 +105,34 @@ class Sensitivities(eqx.Module):
 
 
 def _peaks(p, aircraft, touchdown, deck, settings):
-    loads = landing_loads(with_design(aircraft, p), touchdown, deck, settings)
+    loads = _landing_loads(with_design(aircraft, p), touchdown, deck, settings)
     out = jnp.stack([loads.peak_force_lb, loads.peak_stroke_ft])
-    return out, out
+    return out, (out, loads.status)
 
 
 def _rows_by_vjp(p, aircraft, touchdown, deck, settings):
     """(jacobian, value) as `jacrev(_peaks, has_aux=True)`, one reverse pass per output row in
     a `lax.map`: the two-mass gear's solve compiles in ~20 s this way, while XLA took over 10
     minutes on `vmap(jacrev)`."""
-    value, vjp = jax.vjp(lambda q: _peaks(q, aircraft, touchdown, deck, settings)[0], p)
+    value, vjp, aux = jax.vjp(lambda q: _peaks(q, aircraft, touchdown, deck, settings), p,
+                              has_aux=True)  # fmt: skip
     eye = jnp.eye(value.size, dtype=value.dtype).reshape((value.size,) + value.shape)
     rows = jax.lax.map(lambda c: vjp(c)[0], eye)  # (outputs, P)
-    return rows.reshape(value.shape + p.shape), value
+    return rows.reshape(value.shape + p.shape), aux
 
 
 def _jacobians(aircraft, cases, settings):
     p = design_vector(aircraft)
     if aircraft.gear.two_mass:  # cases in sequence too: XLA stalls on the vmapped version
-        jac, val = jax.lax.map(
+        jac, (val, status) = jax.lax.map(
             lambda c: _rows_by_vjp(p, aircraft, c[0], c[1], settings), (cases.touchdown, cases.deck)
         )
-        return dict(jac=jac, val=val)
-    jac, val = jax.vmap(
-        jax.jacrev(_peaks, has_aux=True), in_axes=(None, None, 0, 0, None)
-    )(p, aircraft, cases.touchdown, cases.deck, settings)  # (n, 2, G, P), (n, 2, G)
-    return dict(jac=jac, val=val)
+    else:
+        jac, (val, status) = jax.vmap(
+            jax.jacrev(_peaks, has_aux=True), in_axes=(None, None, 0, 0, None)
+        )(p, aircraft, cases.touchdown, cases.deck, settings)  # (n, 2, G, P), (n, 2, G)
+    ok = (status == 0)[:, None, None, None]
+    return dict(jac=jnp.where(ok, jac, 0.0), val=val, status=status)
 
 
 _jacobians_jit = eqx.filter_jit(_jacobians)
@@ -160,6 +167,7 @@ def batch_sensitivities(
         peak_stroke_ft=val[:, 1],
         d_force_d_param=jac[:, 0],
         d_stroke_d_param=jac[:, 1],
+        status=out["status"],
         parameter_names=parameter_names(aircraft),
         gear_names=aircraft.gear_names,
     )

@@ -5,11 +5,17 @@ returns only the `Loads` (peaks, first contacts), which is what batches and obje
 
 Smooth contact: one integration over [-tau, T]. The pre-roll tau (free flight, propagated back
 in closed form from the touchdown state) lets a gear that touches at t = 0 pass through the
-whole width of its contact switch, so the switch stays centred on the contact instant.
+whole width of its contact switch, so the switch stays centred on the contact instant. The
+pre-roll is not part of the answer: its rows are dropped, and peaks, their times, strokes and
+first contacts are taken over t >= 0 (from the solution at t = 0 on).
 
 Exact contact: a `lax.scan` over contact phases. In each phase the set of pushing gears is fixed
 (linear, smooth dynamics), and an event c_i = min(delta_i, f_i / k_i) = 0 ends it; the next set
 is read off the state at the event.
+
+Failures (a non-finite parameter, the solver out of steps, ...) are recorded as a `Status` per
+case, not raised, inside the solve; `simulate` and `landing_loads` raise on them at the end, the
+batch functions return them.
 """
 
 from __future__ import annotations
@@ -21,30 +27,39 @@ import jax.numpy as jnp
 import optimistix as optx
 from jaxtyping import Array, Float
 
-from . import _peaks
+from . import _peaks, _status
 from ._aircraft import Aircraft
 from ._deck import Deck
 from ._dynamics import Landing
 from ._settings import SolverSettings
+from ._status import Status
 from ._touchdown import Touchdown
 
 _LOOKAHEAD_S = 1e-8  # decides the contact state of a gear sitting exactly at c = 0
 
 
 class Loads(eqx.Module):
-    """Peak loads of one landing (arrays of shape (G,) unless stated).
+    """Peak loads of one landing (arrays of shape (G,) unless stated), over t >= 0 only: the
+    smooth mode's free-flight pre-roll (t < 0) is not part of the answer.
 
     - `peak_force_lb`: max_t F_i(t) of the deck's reaction, the true maximum of the continuous
       solution (a two-mass gear's tyre force, which includes the wheel's inertia).
     - `time_of_peak_force_s`.
     - `smooth_peak_force_lb`: differentiable Boltzmann-weighted peak, within -T .. +O(T^2) of
       the exact one (T = `smooth_peak_temperature` x peak; see `_peaks.smooth_peak`).
-    - `peak_stroke_ft`: max_t of the strut's stroke (negative if the gear never touches; a
-      two-mass gear's strut sits at its slightly negative top-out stroke until then).
+    - `peak_stroke_ft`: max_t of the strut's stroke.
     - `first_contact_s`: first time the deck-contact deflection (the strut's, or a two-mass
-      gear's tyre's) crosses 0 (+inf: never; the paper's tau1, tau2).
+      gear's tyre's) is positive (the paper's tau1, tau2).
     - `peak_load_factor`: max_t sum_i F_i / W, scalar.
     - `n_steps`: accepted solver steps, scalar.
+    - `status`: int32 scalar, a [`Status`][] code (0 = `ok`); single-case calls raise instead.
+
+    A gear that never touches (no positive force and no positive contact deflection for
+    t >= 0, `touched` False) has 0 peak force, smooth peak and stroke, and +inf times (no
+    stroke, no time; the writers print null). A failed case (`status` != 0) has the same
+    placeholders for every gear and a load factor of 0: NaN-free, so it cannot poison sums,
+    maxima or gradients over a batch, but not a result. Check `status`; the CLI writes its
+    numbers as null and optimisation refuses it.
     """
 
     peak_force_lb: Float[Array, " G"]
@@ -55,6 +70,12 @@ class Loads(eqx.Module):
     peak_load_factor: Float[Array, ""]
     n_steps: Array
     gear_names: tuple[str, ...] = eqx.field(static=True)
+    status: Array | None = None  # None only in Loads built by hand
+
+    @property
+    def touched(self):
+        """(..., G) bool: the gear carried load or was compressed at some t >= 0."""
+        return (self.peak_force_lb > 0) | jnp.isfinite(self.first_contact_s)
 
 
 class Trajectory(eqx.Module):
@@ -135,19 +156,46 @@ def _pushing_set(landing: Landing, t, y, active_before):
     return c + _LOOKAHEAD_S * c_dot > 0
 
 
-def _smooth_solve(landing, touchdown, settings, grid):
-    eps = settings.contact_width_ft
-    y0 = landing.initial_state(touchdown)
+def _pre_roll_s(landing, y0, eps):
+    """Length tau (s) of the smooth solve's free-flight pre-roll.
+
+    Long enough for the lowest gear, if it closes on the deck, to cross the whole switch
+    [-eps, eps] by t = 0 (capped at 10 ms). A gear moving away from the deck at t = 0 was
+    deeper before it, so the pre-roll also ends before any such gear would have been inside its
+    switch: it would push during the pre-roll (a load before touchdown, and an impulse that
+    changes the state at t = 0). 0 for a touchdown with a gap over 2 eps, or with a receding gear
+    already inside its switch."""
     stroke0, rate0 = landing.contact_deflections(0.0, y0)
     lowest = jnp.argmax(stroke0)
     closing = jnp.maximum(rate0[lowest], 1e-6)
     near = stroke0[lowest] > -2 * eps
     tau = jnp.where(near, jnp.minimum((2 * eps + stroke0[lowest]) / closing, 1e-2), 0.0)
-    tau = jax.lax.stop_gradient(tau)
+    receding = rate0 < 0
+    clear = jnp.where(receding, (-eps - stroke0) / jnp.where(receding, -rate0, 1.0), jnp.inf)
+    return jax.lax.stop_gradient(jnp.clip(jnp.minimum(tau, jnp.min(clear)), 0.0, None))
+
+
+def _from_touchdown(rows_t, rows, row0):
+    """The rows over t >= 0: pre-roll rows (t < 0) dropped (t = +inf marks a row unused) and
+    the last of them replaced by the solution at t = 0, `row0` (leaves (1, ...)), so the first
+    step after touchdown is [0, t_j]. Rows are unchanged when the solve starts at t = 0."""
+    pre = rows_t < 0
+    last = pre & ~jnp.concatenate([pre[1:], jnp.zeros(1, bool)])
+    t = jnp.where(last, 0.0, jnp.where(pre, jnp.inf, rows_t))
+    pick = lambda r, r0: jnp.where(last.reshape((-1,) + (1,) * (r.ndim - 1)), r0, r)  # noqa: E731
+    return t, jax.tree.map(pick, rows, row0)
+
+
+def _smooth_solve(landing, touchdown, settings, grid):
+    eps = settings.contact_width_ft
+    y0 = landing.initial_state(touchdown)
+    tau = _pre_roll_s(landing, y0, eps)
     acc = landing.free_flight_acceleration(y0)
     pos, vel = landing.positions_and_rates(y0)
     y_start = landing.from_positions_and_rates(pos - vel * tau + 0.5 * acc * tau**2, vel - acc * tau)
-    subs = [diffrax.SubSaveAt(t0=True, steps=True, fn=_channels(settings))]
+    channels = _channels(settings)
+    subs = [diffrax.SubSaveAt(t0=True, steps=True, fn=channels),
+            diffrax.SubSaveAt(ts=jnp.zeros(1), fn=channels)]  # fmt: skip
     if grid is not None:
         subs.append(diffrax.SubSaveAt(ts=grid))
     sol = diffrax.diffeqsolve(
@@ -155,10 +203,11 @@ def _smooth_solve(landing, touchdown, settings, grid):
         args=(landing, None), saveat=diffrax.SaveAt(subs=subs),
         stepsize_controller=_controller(settings), max_steps=settings.max_steps,
         adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=settings.checkpoints),
+        throw=False,
     )  # fmt: skip
-    rows = (sol.ts[0], sol.ys[0])
-    grid_y = sol.ys[1] if grid is not None else None
-    return rows, grid_y, None, sol.stats["num_steps"]
+    rows = _from_touchdown(sol.ts[0], sol.ys[0], sol.ys[1])
+    grid_y = sol.ys[2] if grid is not None else None
+    return rows, grid_y, None, sol.stats["num_steps"], _status.from_diffrax(sol.result)
 
 
 def _exact_solve(landing, touchdown, settings, grid):
@@ -200,20 +249,19 @@ def _exact_solve(landing, touchdown, settings, grid):
             args=(landing, active), saveat=diffrax.SaveAt(subs=subs), event=event,
             stepsize_controller=_controller(settings), max_steps=settings.max_steps,
         adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=settings.checkpoints),
+            throw=False,
         )  # fmt: skip
         t_end, y_end = sol.ts[1][0], sol.ys[1][0]
         # guard: a gear on the wrong side of the deck by more than the tolerance means a
         # contact change went unseen (the solve would otherwise return a tunnelled aircraft)
         c_end = landing.contact_indicators(t_end, y_end)
         missed = jnp.any(jnp.where(active, c_end < -_MISSED_CONTACT_FT, c_end > _MISSED_CONTACT_FT))
-        y_end = eqx.error_if(
-            y_end, missed, "exact contact: a contact change was missed within one step "
-            "(gear through the deck); please report the case, and use contact = 'smooth'"
-        )  # fmt: skip
+        status = _status.record(_status.from_diffrax(sol.result), missed, Status.missed_contact)
         new_active = _pushing_set(landing, t_end, y_end, active)
         out = dict(
             rows_t=sol.ts[0], rows=sol.ys[0], t_start=t_start, active=active,
             t_end=t_end, y_end=y_end, new_active=new_active, steps=sol.stats["num_steps"],
+            status=status,
         )  # fmt: skip
         if grid is not None:
             out["grid_t"], out["grid_y"] = sol.ts[2], sol.ys[2]
@@ -222,11 +270,8 @@ def _exact_solve(landing, touchdown, settings, grid):
     (t_final, _, _), ph = jax.lax.scan(
         phase, (t0, y0, active0), None, length=settings.max_contact_changes + 1
     )
-    t_final = eqx.error_if(
-        t_final,
-        t_final < duration,
-        "exact contact: more contact changes than solver.max_contact_changes before "
-        "solver.duration_s; raise max_contact_changes",
+    status = _status.record(
+        _status.first_failure(ph["status"]), t_final < duration, Status.too_many_contact_changes
     )
     rows_t = ph["rows_t"].reshape(-1)
     rows = jax.tree.map(lambda a: a.reshape((-1,) + a.shape[2:]), ph["rows"])
@@ -246,10 +291,12 @@ def _exact_solve(landing, touchdown, settings, grid):
         active=ph["new_active"],
         grid_active=grid_active,
     )
-    return (rows_t, rows), grid_y, events, jnp.sum(ph["steps"])
+    return (rows_t, rows), grid_y, events, jnp.sum(ph["steps"]), status
 
 
-def _loads(landing, rows_t, rows, settings, n_steps) -> Loads:
+def _loads(landing, rows_t, rows, settings, n_steps, status) -> Loads:
+    """Peaks and first contacts of the rows (all at t >= 0), with the placeholders of `Loads`
+    for gears that never touch and for failed cases."""
     valid = jnp.isfinite(rows_t)
     force, force_rate = rows["force"], rows["force_rate"]
     stroke, rate = rows["stroke"], rows["stroke_rate"]
@@ -265,31 +312,35 @@ def _loads(landing, rows_t, rows, settings, n_steps) -> Loads:
         rows_t, jnp.sum(force, -1) / weight, jnp.sum(force_rate, -1) / weight, valid
     )
     finite = jnp.all(jnp.isfinite(peak_force)) & jnp.all(jnp.isfinite(peak_stroke))
-    peak_force = eqx.error_if(
-        peak_force,
-        ~finite,
-        "landing_jax.simulate: non-finite gear force or stroke (bad parameters?)",
-    )
+    status = _status.record(status, ~finite, Status.non_finite)
+    ok = status == Status.ok
+    keep = ok & ((peak_force > 0) | jnp.isfinite(first))  # the gear touched
+    value = lambda x, keep: jnp.where(keep & (x != 0), x, 0.0)  # noqa: E731  (no -0.0)
     return Loads(
-        peak_force_lb=peak_force,
-        time_of_peak_force_s=t_peak,
-        smooth_peak_force_lb=smooth,
-        peak_stroke_ft=peak_stroke,
-        first_contact_s=first,
-        peak_load_factor=total,
+        peak_force_lb=value(peak_force, keep),
+        time_of_peak_force_s=jnp.where(keep, t_peak, jnp.inf),
+        smooth_peak_force_lb=value(smooth, keep),
+        peak_stroke_ft=value(peak_stroke, keep),
+        first_contact_s=jnp.where(ok, first, jnp.inf),
+        peak_load_factor=value(total, ok),
         n_steps=n_steps,
+        status=status,
         gear_names=landing.aircraft.gear_names,
     )
 
 
-def _all_finite(tree, what):
-    """`tree`, with a runtime error if any of its numbers is NaN or infinite."""
+def _finite(tree):
+    """True if every number of `tree` is finite."""
     leaves = [x for x in jax.tree.leaves(tree) if eqx.is_inexact_array(x)]
-    if not leaves:
-        return tree
-    bad = ~jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in leaves]))
-    return eqx.error_if(tree, bad, f"landing_jax.simulate: a non-finite (NaN or inf) {what} "
-                        "parameter")  # fmt: skip
+    return jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in leaves] or [jnp.asarray(True)]))
+
+
+def _harmless(touchdown, deck):
+    """A touchdown at rest on a still deck, of the same shapes: what a case with a non-finite
+    touchdown or deck solves instead (cheaply, and with no NaN in its gradient)."""
+    deck = eqx.tree_at(lambda d: (d.heave_period_s, d.pitch_period_s, d.roll_period_s),
+                       jax.tree.map(jnp.zeros_like, deck), replace_fn=jnp.ones_like)  # fmt: skip
+    return jax.tree.map(jnp.zeros_like, touchdown), deck
 
 
 def _solve(aircraft, touchdown, deck, settings, grid):
@@ -302,14 +353,19 @@ def _solve(aircraft, touchdown, deck, settings, grid):
             "supported in smooth mode only (peak loads ~2e-5 relative off float64; README)."
         )
     deck = Deck.still() if deck is None else deck
-    aircraft, touchdown, deck = (
-        _all_finite(tree, what) for tree, what in
-        ((aircraft, "aircraft"), (touchdown, "touchdown"), (deck, "deck"))
-    )  # fmt: skip
+    status = _status.code(Status.ok)
+    for tree, failure in ((aircraft, Status.non_finite_aircraft),
+                          (touchdown, Status.non_finite_touchdown), (deck, Status.non_finite_deck)):
+        status = _status.record(status, ~_finite(tree), failure)  # fmt: skip
+    bad = (status == Status.non_finite_touchdown) | (status == Status.non_finite_deck)
+    touchdown, deck = jax.tree.map(
+        lambda x, safe: jnp.where(bad, safe, x), (touchdown, deck), _harmless(touchdown, deck)
+    )
     landing = Landing.build(aircraft, touchdown, deck, settings.kinematics)
     solve = _smooth_solve if settings.contact == "smooth" else _exact_solve
-    (rows_t, rows), grid_y, events, n_steps = solve(landing, touchdown, settings, grid)
-    return landing, _loads(landing, rows_t, rows, settings, n_steps), grid_y, events
+    (rows_t, rows), grid_y, events, n_steps, solved = solve(landing, touchdown, settings, grid)
+    status = _status.first_failure(jnp.stack([status, solved]))
+    return landing, _loads(landing, rows_t, rows, settings, n_steps, status), grid_y, events
 
 
 @eqx.filter_jit
@@ -324,8 +380,16 @@ def landing_loads(
     **Arguments:** `aircraft` ([`kolar2003`][] or built from a config), `touchdown`, `deck`
     (default still), `settings` (static).
 
-    **Returns:** [`Loads`][].
+    **Returns:** [`Loads`][]. A failed solve raises an `EquinoxRuntimeError` with its
+    [`Status`][]'s message (`batch_loads` returns the status of each case instead).
     """
+    loads = _landing_loads(aircraft, touchdown, deck, settings)
+    return _status.raise_if_failed(loads, loads.status)
+
+
+@eqx.filter_jit
+def _landing_loads(aircraft, touchdown, deck=None, settings=SolverSettings()) -> Loads:
+    """`landing_loads` without the raise: a failed solve has its `status` and placeholders."""
     return _solve(aircraft, touchdown, deck, settings, None)[1]
 
 
@@ -338,8 +402,17 @@ def simulate(
 ) -> Trajectory:
     """Simulate a touchdown; see [`landing_loads`][] for the arguments.
 
-    **Returns:** [`Trajectory`][] on `settings.n_output` points over [0, duration_s].
+    **Returns:** [`Trajectory`][] on `settings.n_output` points over [0, duration_s]. A failed
+    solve raises, as `landing_loads` does.
     """
+    traj = _simulate(aircraft, touchdown, deck, settings)
+    return _status.raise_if_failed(traj, traj.loads.status)
+
+
+@eqx.filter_jit
+def _simulate(aircraft, touchdown, deck=None, settings=SolverSettings()) -> Trajectory:
+    """`simulate` without the raise: a failed solve's `loads.status` says so (its histories
+    are whatever the solver reached, not results)."""
     grid = jnp.linspace(0.0, settings.duration_s, settings.n_output)
     landing, loads, grid_y, events = _solve(aircraft, touchdown, deck, settings, grid)
     if events is None:

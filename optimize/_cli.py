@@ -26,6 +26,7 @@ import equinox as eqx
 from landing_jax import _io
 from landing_jax._batch import map_chunks
 from landing_jax._schema import ConfigError, where
+from landing_jax._status import require_ok
 
 from . import _config as _cfg
 from ._compare import compare_from_config
@@ -159,6 +160,7 @@ def _evaluate_all(problem, extras, designs: dict) -> tuple[dict, dict]:
         metrics[d] = {}
         for b, cs in batches.items():
             tr = map_chunks(lambda c: _trajectories_jit(ac, c, settings), cs, chunk)
+            require_ok(tr.loads.status, f"optimize: evaluating the {d} design on the {b} cases")
             peaks = {
                 "peak_force_lb": np.asarray(tr.loads.peak_force_lb),
                 "peak_stroke_ft": np.asarray(tr.loads.peak_stroke_ft),

@@ -26,6 +26,7 @@ import math
 import numpy as np
 
 from landing_jax import CaseBatch, SolverSettings, batch_loads
+from landing_jax._status import require_ok
 
 
 def _drop_factors(zeta: float) -> tuple[float, float]:
@@ -73,8 +74,10 @@ def linear_drop_optimum() -> dict:
 
 
 def batch_peaks(aircraft, cases: CaseBatch, settings: SolverSettings, chunk_size=None) -> dict:
-    """Exact peaks of every case (host arrays): force (N, G), stroke (N, G), load factor (N,)."""
+    """Exact peaks of every case (host arrays): force (N, G), stroke (N, G), load factor (N,).
+    Raises `FailedCasesError` if any case fails to solve."""
     loads = batch_loads(aircraft, cases, settings, chunk_size=chunk_size)
+    require_ok(loads.status, "batch_peaks")
     return {
         "peak_force_lb": np.asarray(loads.peak_force_lb),
         "peak_stroke_ft": np.asarray(loads.peak_stroke_ft),

@@ -14,6 +14,10 @@ training cases (lowest exact objective), stops when that best has improved by le
 relative `tol` over `patience` steps or at `max_iter`, and checkpoints the full state and history
 every `checkpoint_every` steps, so that a run resumed from a checkpoint is bitwise the run that
 was not interrupted.
+
+Every training case must solve: the run stops with `FailedCasesError` (naming how many cases
+failed, with which status, and at which step) at the first iterate where any case fails, before
+that step's update is kept or checkpointed.
 """
 
 from __future__ import annotations
@@ -32,8 +36,10 @@ import numpy as np
 import optax
 from jaxtyping import Array
 
-from landing_jax import Aircraft, CaseBatch, SolverSettings, batch_loads, simulate
+from landing_jax import Aircraft, CaseBatch, SolverSettings, batch_loads
 from landing_jax._io import write_atomic
+from landing_jax._simulate import _simulate
+from landing_jax._status import require_ok
 
 from . import _constraints, _objective
 from ._constraints import ConstraintSpec
@@ -141,8 +147,9 @@ class Problem(eqx.Module):
 
 
 def batch_trajectories(aircraft, cases: CaseBatch, settings: SolverSettings):
-    """`simulate` for every case (vmapped; pure)."""
-    return jax.vmap(lambda td, dk: simulate(aircraft, td, dk, settings))(
+    """`simulate` for every case (vmapped; pure): a failed case does not raise, its
+    `loads.status` says so."""
+    return jax.vmap(lambda td, dk: _simulate(aircraft, td, dk, settings))(
         cases.touchdown, cases.deck
     )
 
@@ -169,6 +176,7 @@ def evaluate_terms(problem: Problem, design: Design) -> dict:
         violation=_constraints.worst_violation(cons),
         worst_peak_force_lb=jnp.max(loads.peak_force_lb, axis=0),
         max_stroke_ft=jnp.max(loads.peak_stroke_ft, axis=0),
+        status=loads.status,  # (N,) per case; the driver refuses any failure
         **problem.space.group_values(design),  # each design parameter per group
     )
 
@@ -337,7 +345,9 @@ def run(
     converged = _converged(history, loop)
     try:
         while len(history) < loop.max_iter and not converged:
-            state, report = step(problem, loop, state)
+            new_state, report = step(problem, loop, state)
+            require_ok(report.pop("status"), f"optimize: the training cases at step {len(history)}")
+            state = new_state
             row = _flatten_report(report)
             history.append(row)
             i = len(history)

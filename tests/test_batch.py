@@ -6,10 +6,12 @@ with test_sensitivity.py and test_sweep_cli.py, so each function compiles once p
 
 import os
 import pickle
+import re
 import subprocess
 import sys
 from pathlib import Path
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -170,3 +172,119 @@ def test_sharded_over_two_cpu_devices_equals_one_device(batch_setup, tmp_path):
             np.testing.assert_allclose(a, b, rtol=4e-15, atol=0, err_msg=f)
         else:
             np.testing.assert_array_equal(a, b, err_msg=f)  # bitwise
+
+
+# ---------------------------------------------------------------------------------------------
+# per-case status: a failed case neither raises nor touches the others
+
+
+GOOD = (0, 41, 56, 62, 63)  # spectral, sinusoidal, still, late, never
+
+
+def failing_cases(cases):
+    """`cases[GOOD]`, then a NaN sink rate (case 41's), then case 0 on a deck with a 2 ms heave
+    ripple (0.01 ft) that needs far more than SETTINGS.max_steps = 512 steps."""
+    good = [cases.case(i) for i in GOOD]
+    td, dk = cases.case(41)
+    nan_td = eqx.tree_at(lambda t: t.sink_rate_ft_s, td, jnp.asarray(jnp.nan))
+    td0, dk0 = cases.case(0)
+    ripple = eqx.tree_at(lambda d: (d.heave_amplitude_ft, d.heave_period_s), dk0,
+                         (dk0.heave_amplitude_ft.at[-1].set(0.01),
+                          dk0.heave_period_s.at[-1].set(0.002)))  # fmt: skip
+    return lj.CaseBatch.stack(good + [(nan_td, dk), (td0, ripple)])
+
+
+@pytest.fixture(scope="module")
+def status_batch(batch_setup):
+    aircraft, cases, _ = batch_setup
+    bad = failing_cases(cases)
+    return bad, lj.batch_loads(aircraft, bad, SETTINGS, chunk_size=CHUNK)
+
+
+def test_failed_cases_get_a_status_and_leave_the_others_bitwise(batch_setup, status_batch):
+    """Through the same compiled chunk: the five good cases are bitwise what they were among
+    the 64; the NaN case and the one that runs out of steps are flagged, with NaN-free
+    placeholders (0 loads and strokes, +inf times), and single-case calls still raise."""
+    aircraft, _, batched = batch_setup
+    bad, loads = status_batch
+    S = lj.Status
+    assert [S(int(s)) for s in np.asarray(loads.status)] == [S.ok] * 5 + [
+        S.non_finite_touchdown, S.max_steps]
+    good = jax.tree.map(lambda x: x[: len(GOOD)], loads)
+    _assert_same(batched, good, np.asarray(GOOD), what="good cases")
+    for f in ("peak_force_lb", "smooth_peak_force_lb", "peak_stroke_ft", "peak_load_factor"):
+        np.testing.assert_array_equal(np.asarray(getattr(loads, f))[5:], 0.0, err_msg=f)
+    for f in ("time_of_peak_force_s", "first_contact_s"):
+        np.testing.assert_array_equal(np.asarray(getattr(loads, f))[5:], np.inf, err_msg=f)
+    assert int(np.asarray(loads.n_steps)[6]) == SETTINGS.max_steps
+    with pytest.raises(Exception, match="maximum number of solver steps"):
+        jax.block_until_ready(lj.landing_loads(aircraft, *bad.case(6), SETTINGS))
+    with pytest.raises(Exception, match=r"non-finite \(NaN or inf\) touchdown parameter"):
+        jax.block_until_ready(lj.landing_loads(aircraft, *bad.case(5), SETTINGS))
+
+
+def test_sweep_tables_write_status_and_null_results(status_batch, tmp_path):
+    """cases.csv: a `status` column, failed cases' numbers empty; metrics.json counts them and
+    leaves them out of the percentiles and the worst case."""
+    import csv
+    import json
+
+    from landing_jax import _io
+    from landing_jax._cli_batch import loads_columns, sweep_metrics
+
+    bad, loads = status_batch
+    names = loads.gear_names
+    sink = np.asarray(bad.touchdown.sink_rate_ft_s)
+    cols = {"case": np.arange(bad.n_cases), "sink_rate_ft_s": sink}
+    metrics = sweep_metrics(cols, loads, names)
+    _io.write_csv(tmp_path / "cases.csv", {**cols, **loads_columns(loads, names)})
+    _io.write_json(tmp_path / "metrics.json", metrics)
+    rows = list(csv.DictReader(open(tmp_path / "cases.csv")))
+    assert [r["status"] for r in rows] == ["ok"] * 5 + ["non_finite_touchdown", "max_steps"]
+    quantities = ("peak_force_lb", "peak_stroke_ft", "first_contact_s", "time_of_peak_s")
+    for r in rows[5:]:
+        assert all(r[f"{g}_{q}"] == "" for g in names for q in quantities)
+        assert r["peak_load_factor"] == ""
+    assert metrics["failed"] == 2 and metrics["count"] == 7
+    assert metrics["status"]["ok"] == 5 and metrics["status"]["max_steps"] == 1
+    assert metrics["status"]["non_finite_touchdown"] == 1
+    force = np.asarray(loads.peak_force_lb)[:5]
+    assert metrics["peak_force_lb"]["right_main"]["max"] == force[:, 1].max()
+    assert metrics["worst_case"]["peak_force_lb"] == force.max()
+    # case 63 never touches: force 0, no stroke, no times
+    never = rows[4]
+    assert never["nose_peak_force_lb"] == "0.0" and never["nose_peak_stroke_ft"] == ""
+    assert never["nose_first_contact_s"] == "" and never["nose_time_of_peak_s"] == ""
+    for name in ("cases.csv", "metrics.json"):
+        assert not re.search(r"-0\.0(?!\d)", (tmp_path / name).read_text()), name
+
+
+def test_no_load_or_time_before_touchdown(batch_setup):
+    """Peaks, times and first contacts are taken over t >= 0: on 64 mixed cases every time is
+    >= 0 and every gear that touched has a positive load; one that did not has none."""
+    _, _, loads = batch_setup
+    first, t_peak = np.asarray(loads.first_contact_s), np.asarray(loads.time_of_peak_force_s)
+    touched = np.asarray(loads.touched)
+    assert np.all(first[np.isfinite(first)] >= 0) and np.all(t_peak[touched] >= 0)
+    assert np.all(np.asarray(loads.peak_force_lb)[touched] > 0)
+    for f in ("peak_force_lb", "smooth_peak_force_lb", "peak_stroke_ft"):
+        np.testing.assert_array_equal(np.asarray(getattr(loads, f))[~touched], 0.0)
+    np.testing.assert_array_equal(t_peak[~touched], np.inf)
+    assert (~touched).any() and touched.any()
+
+
+def test_deck_falling_away_carries_no_load(batch_setup):
+    """Sink 2 ft/s onto a deck falling at 3.1 ft/s: no gear ever touches (exact contact agrees).
+    The smooth solve's pre-roll once started it 10 ms early with the gears in the deck (a load
+    and a 0.011 ft stroke at t = -0.01 s); now nothing: 0 load, 0 stroke, +inf times."""
+    aircraft, _, _ = batch_setup
+    td = lj.Touchdown(2.0)
+    deck = pad_components(lj.Deck.sinusoidal(heave_amplitude_ft=3.1 * 10 / (2 * np.pi),
+                                             heave_period_s=10.0), N_COMPONENTS)  # fmt: skip
+    td, deck = strong_floats((td, deck))
+    loads = lj.landing_loads(aircraft, td, deck, SETTINGS)
+    assert not np.asarray(loads.touched).any() and int(loads.status) == 0
+    for f in ("peak_force_lb", "smooth_peak_force_lb", "peak_stroke_ft", "peak_load_factor"):
+        np.testing.assert_array_equal(np.asarray(getattr(loads, f)), 0.0, err_msg=f)
+    for f in ("time_of_peak_force_s", "first_contact_s"):
+        np.testing.assert_array_equal(np.asarray(getattr(loads, f)), np.inf, err_msg=f)

@@ -1,6 +1,7 @@
 """Config validation (messages name the key) and the `landing-jax simulate` command."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -103,7 +104,11 @@ def test_simulate_cli_writes_outputs(tmp_path):
     assert metrics["contact"] == "smooth"
     for key in ("peak_force_lb", "max_stroke_ft", "first_contact_s"):
         assert set(metrics[key]) == {"left_main", "right_main", "nose"}
-    assert metrics["peak_force_lb"]["nose"] is None and metrics["first_contact_s"]["nose"] is None
+    # a gear that never touches: no load (0), no stroke, no times (null), never -0.0
+    assert metrics["peak_force_lb"]["nose"] == 0.0 and metrics["first_contact_s"]["nose"] is None
+    assert metrics["max_stroke_ft"]["nose"] is None and metrics["time_of_peak_force_s"]["nose"] is None
+    for name in ("metrics.json", "history.csv"):
+        assert not re.search(r"-0\.0(?!\d)", (out / name).read_text()), name
     assert metrics["peak_force_lb"]["right_main"] > 1e4
     header = (out / "history.csv").read_text().splitlines()[0].split(",")
     assert header[0] == "time_s" and "nose_force_lb" in header

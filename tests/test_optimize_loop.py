@@ -222,3 +222,25 @@ def test_config_errors_design_and_stroke():
     raw["optimize"]["heldout_seed"] = 7
     with pytest.raises(ConfigError, match="heldout_seed"):
         _cli.build_problem(raw, "tiny.toml")
+
+
+def test_failed_training_case_is_refused(built, uninterrupted):
+    """A NaN sink rate in training case 2: the step still differentiates through the batch (a
+    finite gradient, the status in its report, no recompilation), and `run` refuses at the first
+    iterate, naming how many cases failed and why."""
+    import equinox as eqx
+    import jax.numpy as jnp
+
+    import landing_jax as lj
+
+    _, problem, loop = built
+    sink = problem.cases.touchdown.sink_rate_ft_s
+    bad = eqx.tree_at(lambda p: p.cases.touchdown.sink_rate_ft_s, problem, sink.at[2].set(jnp.nan))
+    before = _loop.TRACE_COUNT["step"]
+    _, report = _loop.step(bad, loop, _loop.init_state(bad, loop))
+    assert np.asarray(report["status"]).tolist() == [0, 0, int(lj.Status.non_finite_touchdown), 0]
+    assert np.isfinite(float(report["grad_norm"])) and float(report["grad_norm"]) > 0
+    with pytest.raises(lj.FailedCasesError, match=r"training cases at step 0: 1 of 4 cases "
+                       r"failed \(non_finite_touchdown: 1; cases 2\)"):  # fmt: skip
+        opt.run(bad, loop, progress=False)
+    assert _loop.TRACE_COUNT["step"] == before

@@ -86,3 +86,32 @@ def test_never_touching_gear_has_undefined_elasticity():
     with pytest.raises(ValueError, match="smooth"):
         lj.batch_sensitivities(lj.kolar2003(), lj.sea_state_cases(2, 0, n_components=4),
                                SETTINGS.replace(contact="exact"))  # fmt: skip
+
+
+def test_failed_case_has_a_status_and_null_outputs(sens_setup, tmp_path):
+    """A NaN sink rate in case 1: no raise; its status says why, its peaks and Jacobians are 0
+    (elasticities undefined) and written as empty cells; cases 0 and 2 are bitwise unchanged."""
+    import csv
+
+    import equinox as eqx
+
+    from landing_jax import _io
+    from landing_jax._cli_batch import sensitivity_columns
+
+    aircraft, cases, sens = sens_setup
+    bad = eqx.tree_at(lambda c: c.touchdown.sink_rate_ft_s, cases,
+                      cases.touchdown.sink_rate_ft_s.at[1].set(np.nan))  # fmt: skip
+    out = lj.batch_sensitivities(aircraft, bad, SETTINGS)
+    assert np.asarray(out.status).tolist() == [0, int(lj.Status.non_finite_touchdown), 0]
+    assert np.asarray(sens.status).tolist() == [0, 0, 0]
+    for f in ("peak_force_lb", "peak_stroke_ft", "d_force_d_param", "d_stroke_d_param"):
+        a, b = np.asarray(getattr(out, f)), np.asarray(getattr(sens, f))
+        np.testing.assert_array_equal(a[[0, 2]], b[[0, 2]], err_msg=f)
+        np.testing.assert_array_equal(a[1], 0.0, err_msg=f)
+    assert np.all(np.isnan(np.asarray(out.force_elasticity)[1]))
+    _io.write_csv(tmp_path / "jacobians.csv", sensitivity_columns(out))
+    rows = list(csv.DictReader(open(tmp_path / "jacobians.csv")))
+    assert [r["status"] for r in rows] == ["ok"] * 3 + ["non_finite_touchdown"] * 3 + ["ok"] * 3
+    keys = ("case", "gear", "status")
+    assert all(v == "" for r in rows[3:6] for k, v in r.items() if k not in keys)
+    assert all(r["d_force.weight_lb"] != "" for r in rows[:3] + rows[6:])

@@ -3,6 +3,7 @@ with test_batch.py and test_sensitivity.py, so nothing but the worst-case plot c
 
 import csv
 import json
+import re
 
 import numpy as np
 import pytest
@@ -97,6 +98,10 @@ def test_sweep_writes_tables_metrics_and_figures(sweep):
     relative = [float(r["sink_rate_ft_s"]) - float(r["deck_velocity_ft_s"]) for r in rows]
     np.testing.assert_allclose([float(r["relative_sink_ft_s"]) for r in rows], relative)
     assert set(metrics["mean_force_elasticity"]) == set(lj.TRICYCLE)
+    assert {r["status"] for r in rows} == {"ok"} and metrics["failed"] == 0
+    assert metrics["status"]["ok"] == 32
+    for name in ("cases.csv", "metrics.json"):  # no -0.0 anywhere (a zero load is 0.0)
+        assert not re.search(r"-0\.0(?!\d)", (sweep / name).read_text()), name
 
 
 def test_sweep_matches_the_library_and_is_deterministic(sweep, config, tmp_path):
