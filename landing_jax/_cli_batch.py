@@ -179,10 +179,10 @@ def sweep_metrics(cols, loads, gear_names, stroke_ft=None) -> dict:
 
 
 def loads_columns(loads, gear_names) -> dict[str, np.ndarray]:
-    """Per-case columns: status name, then per gear peak force, stroke, first contact and time
-    of peak (NaN, an empty cell, where there is no result: see `_results`), load factor, steps."""
+    """Per-case columns: per gear peak force, stroke, first contact and time of peak (NaN, an
+    empty cell, where there is no result: see `_results`), load factor, solver steps."""
     r = _results(loads)
-    cols = {"status": _status.names(loads.status)}
+    cols = {}
     for i, n in enumerate(gear_names):
         cols[f"{n}_peak_force_lb"] = r["peak_force_lb"][:, i]
         cols[f"{n}_peak_stroke_ft"] = r["peak_stroke_ft"][:, i]
@@ -217,7 +217,8 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     elapsed = time.perf_counter() - t0
     cols = case_columns(cases)
     metrics = sweep_metrics(cols, loads, names, sim.stroke_ft)
-    _io.write_csv(out / "cases.csv", {**cols, **loads_columns(loads, names)})
+    status = {"status": _status.names(loads.status)}
+    _io.write_csv(out / "cases.csv", {**cols, **status, **loads_columns(loads, names)})
     title = f"{Path(source).stem}: {cases.n_cases} cases"
     ok = np.asarray(loads.status) == _status.Status.ok
     if sw["figures"] and ok.any():

@@ -229,7 +229,7 @@ def test_sweep_tables_write_status_and_null_results(status_batch, tmp_path):
     import csv
     import json
 
-    from landing_jax import _io
+    from landing_jax import _io, _status
     from landing_jax._cli_batch import loads_columns, sweep_metrics
 
     bad, loads = status_batch
@@ -237,7 +237,8 @@ def test_sweep_tables_write_status_and_null_results(status_batch, tmp_path):
     sink = np.asarray(bad.touchdown.sink_rate_ft_s)
     cols = {"case": np.arange(bad.n_cases), "sink_rate_ft_s": sink}
     metrics = sweep_metrics(cols, loads, names)
-    _io.write_csv(tmp_path / "cases.csv", {**cols, **loads_columns(loads, names)})
+    status = {"status": _status.names(loads.status)}
+    _io.write_csv(tmp_path / "cases.csv", {**cols, **status, **loads_columns(loads, names)})
     _io.write_json(tmp_path / "metrics.json", metrics)
     rows = list(csv.DictReader(open(tmp_path / "cases.csv")))
     assert [r["status"] for r in rows] == ["ok"] * 5 + ["non_finite_touchdown", "max_steps"]

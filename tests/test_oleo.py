@@ -84,7 +84,10 @@ def test_energy_method_matches_conservation_on_the_paper_aircraft():
                                 a.gear.seal_friction_lb, a.gear.oil_density_slug_ft3,
                                 a.gear.tyre.damping_lb_s_ft), ac,
                      (big, big, zero, zero, zero))  # fmt: skip
-    settings = SETTINGS.replace(duration_s=0.2, n_output=101, contact="exact")
+    # undamped, the gear bounces: 16 contact changes in 0.2 s (the default cap of 8 ended the
+    # solve at 0.088 s, a truncation that went unreported until the cap's check was live)
+    settings = SETTINGS.replace(duration_s=0.2, n_output=101, contact="exact",
+                                max_contact_changes=16)  # fmt: skip
     traj = lj.simulate(ac, TOUCHDOWN, None, settings)
     landing = Landing.build(ac, TOUCHDOWN, lj.Deck.still())
     # rebuild the full state on the grid by re-solving is not exposed; use the events' states
