@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 
 
-def hermite(s, h, va, vb, da, db):
+def _hermite(s, h, va, vb, da, db):
     """Cubic Hermite p(s), s in [0, 1], through (va, h da) at 0 and (vb, h db) at 1."""
     s2, s3 = s * s, s * s * s
     return (
@@ -25,7 +25,7 @@ def hermite(s, h, va, vb, da, db):
     )
 
 
-def hermite_slope(s, h, va, vb, da, db):
+def _hermite_slope(s, h, va, vb, da, db):
     """dp/ds."""
     s2 = s * s
     return (6 * s2 - 6 * s) * (va - vb) + (3 * s2 - 4 * s + 1) * h * da + (3 * s2 - 2 * s) * h * db
@@ -64,7 +64,7 @@ def interval_maxima(t, v, dv, valid):
         [jnp.zeros_like(va), jnp.ones_like(va), s1, s2, s3], axis=0
     )
     cands = jnp.clip(cands, 0.0, 1.0)
-    vals = hermite(cands, h, va, vb, da, db)
+    vals = _hermite(cands, h, va, vb, da, db)
     best = jnp.argmax(vals, axis=0)
     vmax = jnp.take_along_axis(vals, best[None], axis=0)[0]
     smax = jnp.take_along_axis(cands, best[None], axis=0)[0]
@@ -140,7 +140,7 @@ def smooth_peak(t, v, dv, valid, temperature):
     m = SMOOTH_PEAK_SUBINTERVALS
     for j in range(m):
         for s, wq in zip(_GL_NODES, _GL_WEIGHTS):
-            val = hermite((j + s) / m, hk, va, vb, da, db)
+            val = _hermite((j + s) / m, hk, va, vb, da, db)
             w = jnp.where(use, jnp.exp(jnp.minimum((val - star) / scale, 0.0)), 0.0) * hk * (wq / m)
             num = num + jnp.sum(w * val, axis=0)
             den = den + jnp.sum(w, axis=0)
@@ -173,16 +173,16 @@ def first_upcrossing(t, v, dv, valid, n_bisect: int = 60):
     def body(_, lohi):
         lo, hi = lohi
         mid = 0.5 * (lo + hi)
-        pos = hermite(mid, hs, va, vb, da, db) > 0
+        pos = _hermite(mid, hs, va, vb, da, db) > 0
         return jnp.where(pos, lo, mid), jnp.where(pos, mid, hi)
 
     lo, hi = jax.lax.fori_loop(
         0, n_bisect, body, (jnp.zeros_like(va), jnp.ones_like(va))
     )
     s = jax.lax.stop_gradient(0.5 * (lo + hi))
-    slope = hermite_slope(s, hs, va, vb, da, db)
+    slope = _hermite_slope(s, hs, va, vb, da, db)
     slope_ok = jnp.abs(slope) > 0
-    s = s - jnp.where(slope_ok, hermite(s, hs, va, vb, da, db) / jnp.where(slope_ok, slope, 1.0), 0.0)
+    s = s - jnp.where(slope_ok, _hermite(s, hs, va, vb, da, db) / jnp.where(slope_ok, slope, 1.0), 0.0)
     s = jnp.clip(s, 0.0, 1.0)
     at_start = valid[first_row] & (v[first_row] > 0)
     return jnp.where(at_start, t[first_row], jnp.where(found, ta + s * hj, jnp.inf))

@@ -175,29 +175,15 @@ def _pre_roll_s(landing, y0, eps):
     return jax.lax.stop_gradient(jnp.clip(jnp.minimum(tau, jnp.min(clear)), 0.0, None))
 
 
-_RATES = {"stroke": "stroke_rate", "force": "force_rate", "contact": "contact_rate"}
-"""The channels of a saved row, each with its time derivative."""
-
-
-def _from_touchdown(rows_t, rows):
-    """The rows over t >= 0: pre-roll rows (t < 0) dropped (t = +inf marks a row unused), and
-    the last of them, which starts the step [t_j, t_j+1] across t = 0, moved to t = 0 along that
-    step's Hermite cubic (the interpolant `_peaks` reads the solution by), so the first step
-    after touchdown is [0, t_j+1] on the same cubic. Unchanged when the solve starts at t = 0."""
+def _from_touchdown(rows_t, rows, row0):
+    """The rows over t >= 0: pre-roll rows (t < 0) dropped (t = +inf marks a row unused) and
+    the last of them replaced by the solution at t = 0, `row0` (leaves (1, ...)), so the first
+    step after touchdown is [0, t_j]. Rows are unchanged when the solve starts at t = 0."""
     pre = rows_t < 0
     last = pre & ~jnp.concatenate([pre[1:], jnp.zeros(1, bool)])
-    j = jnp.argmax(last)
-    h = rows_t[j + 1] - rows_t[j]
-    h = jnp.where(jnp.isfinite(h) & (h > 0), h, 1.0)
-    s = jnp.clip(-rows_t[j] / h, 0.0, 1.0)
-    out = dict(rows)
-    for v, d in _RATES.items():
-        if v in rows:
-            ends = (rows[v][j], rows[v][j + 1], rows[d][j], rows[d][j + 1])
-            at0 = _peaks.hermite(s, h, *ends), _peaks.hermite_slope(s, h, *ends) / h
-            for key, new in zip((v, d), at0):
-                out[key] = jnp.where(last[:, None], new, rows[key])
-    return jnp.where(last, 0.0, jnp.where(pre, jnp.inf, rows_t)), out
+    t = jnp.where(last, 0.0, jnp.where(pre, jnp.inf, rows_t))
+    pick = lambda r, r0: jnp.where(last.reshape((-1,) + (1,) * (r.ndim - 1)), r0, r)  # noqa: E731
+    return t, jax.tree.map(pick, rows, row0)
 
 
 def _smooth_solve(landing, touchdown, settings, grid):
@@ -207,7 +193,9 @@ def _smooth_solve(landing, touchdown, settings, grid):
     acc = landing.free_flight_acceleration(y0)
     pos, vel = landing.positions_and_rates(y0)
     y_start = landing.from_positions_and_rates(pos - vel * tau + 0.5 * acc * tau**2, vel - acc * tau)
-    subs = [diffrax.SubSaveAt(t0=True, steps=True, fn=_channels(settings))]
+    channels = _channels(settings)
+    subs = [diffrax.SubSaveAt(t0=True, steps=True, fn=channels),
+            diffrax.SubSaveAt(ts=jnp.zeros(1), fn=channels)]  # fmt: skip
     if grid is not None:
         subs.append(diffrax.SubSaveAt(ts=grid))
     sol = diffrax.diffeqsolve(
@@ -217,8 +205,8 @@ def _smooth_solve(landing, touchdown, settings, grid):
         adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=settings.checkpoints),
         throw=False,
     )  # fmt: skip
-    rows = _from_touchdown(sol.ts[0], sol.ys[0])
-    grid_y = sol.ys[1] if grid is not None else None
+    rows = _from_touchdown(sol.ts[0], sol.ys[0], sol.ys[1])
+    grid_y = sol.ys[2] if grid is not None else None
     return rows, grid_y, None, sol.stats["num_steps"], _status.from_diffrax(sol.result)
 
 
