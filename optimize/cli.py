@@ -23,8 +23,8 @@ import numpy as np
 
 import equinox as eqx
 
+from landing_jax import map_chunks, require_ok
 from landing_jax.io import files as _io
-from landing_jax import map_chunks
 from landing_jax.io.schema import ConfigError, where
 
 from . import _config as _cfg
@@ -162,6 +162,7 @@ def _evaluate_all(problem, extras, designs: dict) -> tuple[dict, dict]:
         metrics[d] = {}
         for b, cs in batches.items():
             tr = map_chunks(lambda c: _trajectories_jit(ac, c, settings), cs, chunk)
+            require_ok(tr.loads.status, f"optimize: evaluating the {d} design on the {b} cases")
             peaks = {
                 "peak_force_lb": np.asarray(tr.loads.peak_force_lb),
                 "peak_stroke_ft": np.asarray(tr.loads.peak_stroke_ft),
