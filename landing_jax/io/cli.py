@@ -95,6 +95,7 @@ def main(argv=None) -> int:
 
 
 def _main(argv) -> int:
+    from .._status import FailedCasesError
     from .runs import INTERRUPTED_EXIT, OutPathError, describe_error, solver_failure
     from .schema import ConfigError
 
@@ -111,6 +112,9 @@ def _main(argv) -> int:
     except FileExistsError as e:
         print(f"landing-jax {args.command}: {e}", file=sys.stderr)
         return 3
+    except FailedCasesError as e:  # optimize and deck_motion need every case to solve
+        print(f"landing-jax: {args.config}: {e}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:  # outside exit_on_interrupt (not the main thread)
         print("landing-jax: interrupted", file=sys.stderr)
         return INTERRUPTED_EXIT
