@@ -81,7 +81,8 @@ def test_grad_peak_vs_finite_differences(case):
             loads.smooth_peak_force_lb * jnp.array([0.3, 1.0, 0.2])
         )
 
-    gk, gc = jax.grad(objective, argnums=(0, 1))(k0, c0)
+    gk, gc = jax.jit(jax.grad(objective, argnums=(0, 1)))(k0, c0)  # one program: see test_rigid_*
+    objective = jax.jit(objective)
     for i in range(3):
         for g, base, step, which in ((gk, k0, 300.0, 0), (gc, c0, 10.0, 1)):
             e = jnp.zeros(3).at[i].set(step)
