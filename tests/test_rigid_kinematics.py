@@ -268,12 +268,9 @@ def test_rigid_smooth_batch_moving_deck_and_gradient(kolar):
         # of the right main here has twin maxima and its window switches at the 0.3 lbf level
         return jnp.sum(lj.batch_loads(a, cases, SMOOTH_RIGID).peak_force_lb)
 
-    # under one jit each: jax.grad of an unjitted caller compiles the solve's linearisation and
-    # its transpose as two programs, ~2x the compile time of one jitted gradient
-    grad = jax.jit(jax.grad(objective))(5.0)
+    grad = jax.grad(objective)(5.0)
     step = 1e-3
-    forward = jax.jit(objective)
-    fd = (forward(5.0 + step) - forward(5.0 - step)) / (2 * step)
+    fd = (objective(5.0 + step) - objective(5.0 - step)) / (2 * step)
     assert np.isfinite(grad) and abs(float(fd)) > 10.0
     assert float(grad) == approx(float(fd), rel=1e-4)
 
