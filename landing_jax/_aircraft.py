@@ -64,7 +64,7 @@ class Aircraft(eqx.Module):
     ixz_slug_ft2: Float[Array, ""] = None
 
     def __post_init__(self):
-        zeros = lambda: jnp.zeros_like(jnp.asarray(self.gear_x_ft, float))  # noqa: E731
+        zeros = lambda: jnp.zeros_like(jnp.asarray(self.gear_x_ft, float))
         for name in ("gear_height_ft", "strut_rake_rad", "strut_cant_rad"):
             if getattr(self, name) is None:
                 setattr(self, name, zeros())
@@ -140,8 +140,10 @@ def kolar2003(damping_lb_s_ft: float = 0.0, gear_height_ft: float = 0.0) -> Airc
     n = len(TRICYCLE)
     # strongly typed leaves (dtype given), as a config-built aircraft has: one compiled
     # simulation serves both
-    f = lambda v: jnp.asarray(v, dtype=float)  # noqa: E731
-    gear = LinearGear(stiffness_lb_ft=f([300_000.0] * n), damping_lb_s_ft=f([float(damping_lb_s_ft)] * n))
+    f = lambda v: jnp.asarray(v, dtype=float)
+    gear = LinearGear(
+        stiffness_lb_ft=f([300_000.0] * n), damping_lb_s_ft=f([float(damping_lb_s_ft)] * n)
+    )
     return Aircraft(
         weight_lb=f(13_700.0),
         iyy_slug_ft2=f(19_000.0),

@@ -49,7 +49,7 @@ class CaseBatch(eqx.Module):
 
     def case(self, i) -> tuple[Touchdown, Deck]:
         """The i-th case as an unbatched (Touchdown, Deck)."""
-        take = lambda x: x[i]  # noqa: E731
+        take = lambda x: x[i]
         return jax.tree.map(take, self.touchdown), jax.tree.map(take, self.deck)
 
     def slice(self, start: int, stop: int) -> CaseBatch:
@@ -59,7 +59,7 @@ class CaseBatch(eqx.Module):
     def stack(cls, cases) -> CaseBatch:
         """From a sequence of (Touchdown, Deck) pairs (decks with equal component counts)."""
         tds, decks = zip(*cases)
-        st = lambda *xs: jnp.stack(xs)  # noqa: E731
+        st = lambda *xs: jnp.stack(xs)
         return cls(jax.tree.map(st, *tds), jax.tree.map(st, *decks))
 
 

@@ -36,8 +36,13 @@ from ._touchdown import Touchdown
 
 GENERATORS = ("monte_carlo", "latin_hypercube", "grid")
 TOUCHDOWN_PARAMETERS = (
-    "sink_rate_ft_s", "pitch_deg", "roll_deg", "pitch_rate_deg_s", "roll_rate_deg_s", "gap_ft",
-)  # fmt: skip
+    "sink_rate_ft_s",
+    "pitch_deg",
+    "roll_deg",
+    "pitch_rate_deg_s",
+    "roll_rate_deg_s",
+    "gap_ft",
+)
 DECK_COMMON_PARAMETERS = ("time_offset_s", "touchdown_aft_ft", "touchdown_starboard_ft")
 SPECTRAL_PARAMETERS = ("hs_ft", "modal_period_s", "heading_deg")
 SINUSOIDAL_PARAMETERS = tuple(
@@ -121,18 +126,22 @@ def sample_parameters(
 
 
 def _touchdowns(p) -> Touchdown:
-    g = lambda k: p.get(k, jnp.zeros_like(p["sink_rate_ft_s"]))  # noqa: E731
+    g = lambda k: p.get(k, jnp.zeros_like(p["sink_rate_ft_s"]))
     return Touchdown.from_degrees(
-        p["sink_rate_ft_s"], g("pitch_deg"), g("roll_deg"), g("pitch_rate_deg_s"),
-        g("roll_rate_deg_s"), g("gap_ft"),
-    )  # fmt: skip
+        p["sink_rate_ft_s"],
+        g("pitch_deg"),
+        g("roll_deg"),
+        g("pitch_rate_deg_s"),
+        g("roll_rate_deg_s"),
+        g("gap_ft"),
+    )
 
 
 @eqx.filter_jit
 def _decks(p, n, model, seed, ship: ShipRAO, n_components: int) -> Deck:
     """Decks of n cases (one compile per (n, model, N); eager vmap would compile every op)."""
     zero = jnp.zeros((n,))
-    g = lambda k, d=0.0: p.get(k, zero + d)  # noqa: E731
+    g = lambda k, d=0.0: p.get(k, zero + d)
     common = dict(
         touchdown_aft_ft=g("touchdown_aft_ft"),
         touchdown_starboard_ft=g("touchdown_starboard_ft"),
@@ -148,18 +157,26 @@ def _decks(p, n, model, seed, ship: ShipRAO, n_components: int) -> Deck:
             return spectral_deck(key, hs, tp, s, n_components, aft, stbd, toff)
 
         return jax.vmap(one)(
-            keys, p["hs_ft"], p["modal_period_s"], heading, common["touchdown_aft_ft"],
-            common["touchdown_starboard_ft"], common["time_offset_s"],
-        )  # fmt: skip
+            keys,
+            p["hs_ft"],
+            p["modal_period_s"],
+            heading,
+            common["touchdown_aft_ft"],
+            common["touchdown_starboard_ft"],
+            common["time_offset_s"],
+        )
     rad = jnp.deg2rad
     sin = dict(
-        heave_amplitude_ft=g("heave_amplitude_ft"), heave_period_s=g("heave_period_s", 10.0),
+        heave_amplitude_ft=g("heave_amplitude_ft"),
+        heave_period_s=g("heave_period_s", 10.0),
         heave_phase_rad=rad(g("heave_phase_deg")),
-        pitch_amplitude_rad=rad(g("pitch_amplitude_deg")), pitch_period_s=g("pitch_period_s", 10.0),
+        pitch_amplitude_rad=rad(g("pitch_amplitude_deg")),
+        pitch_period_s=g("pitch_period_s", 10.0),
         pitch_phase_rad=rad(g("pitch_phase_deg")),
-        roll_amplitude_rad=rad(g("roll_amplitude_deg")), roll_period_s=g("roll_period_s", 10.0),
+        roll_amplitude_rad=rad(g("roll_amplitude_deg")),
+        roll_period_s=g("roll_period_s", 10.0),
         roll_phase_rad=rad(g("roll_phase_deg")),
-    )  # fmt: skip
+    )
     return jax.vmap(lambda kw: Deck.sinusoidal(**kw))({**sin, **common})
 
 
@@ -177,8 +194,11 @@ def pad_components(deck: Deck, n_components: int) -> Deck:
     fills = {"amplitude": 0.0, "period": 10.0, "phase": 0.0}
     changes = {}
     for axis in ("heave", "pitch", "roll"):
-        for name in (f"{axis}_amplitude_{'ft' if axis == 'heave' else 'rad'}", f"{axis}_period_s",
-                     f"{axis}_phase_rad"):  # fmt: skip
+        for name in (
+            f"{axis}_amplitude_{'ft' if axis == 'heave' else 'rad'}",
+            f"{axis}_period_s",
+            f"{axis}_phase_rad",
+        ):
             changes[name] = pad(getattr(deck, name), fills[name.split("_")[1]])
     return dataclasses.replace(deck, **changes)
 
@@ -201,8 +221,10 @@ def generate_cases(
     allowed = TOUCHDOWN_PARAMETERS + DECK_PARAMETERS[deck_model]
     for k in ranges:
         if k not in allowed:
-            raise ValueError(f"unknown case parameter {k!r} for a {deck_model} deck; known: "
-                             + ", ".join(allowed))  # fmt: skip
+            raise ValueError(
+                f"unknown case parameter {k!r} for a {deck_model} deck; known: "
+                + ", ".join(allowed)
+            )
     need = ("sink_rate_ft_s",) + (("hs_ft", "modal_period_s") if deck_model == "spectral" else ())
     for k in need:
         if k not in ranges:
@@ -247,6 +269,12 @@ def sea_state_cases(
     Keyword `ranges` override any of them (a number fixes it, a (lo, hi) pair ranges it).
     """
     return generate_cases(
-        sea_state_ranges(sea_state, **ranges), n, seed, generator, "spectral", None, ship,
+        sea_state_ranges(sea_state, **ranges),
+        n,
+        seed,
+        generator,
+        "spectral",
+        None,
+        ship,
         n_components,
-    )  # fmt: skip
+    )

@@ -65,14 +65,22 @@ class Deck(eqx.Module):
         time_offset_s=0.0,
     ) -> Deck:
         """One sinusoid per axis (arrays of any length N are also accepted)."""
-        v = lambda x: jnp.atleast_1d(jnp.asarray(x, float))  # noqa: E731
-        s = lambda x: jnp.asarray(x, float)  # noqa: E731
+        v = lambda x: jnp.atleast_1d(jnp.asarray(x, float))
+        s = lambda x: jnp.asarray(x, float)
         return cls(
-            v(heave_amplitude_ft), v(heave_period_s), v(heave_phase_rad),
-            v(pitch_amplitude_rad), v(pitch_period_s), v(pitch_phase_rad),
-            v(roll_amplitude_rad), v(roll_period_s), v(roll_phase_rad),
-            s(touchdown_aft_ft), s(touchdown_starboard_ft), s(time_offset_s),
-        )  # fmt: skip
+            v(heave_amplitude_ft),
+            v(heave_period_s),
+            v(heave_phase_rad),
+            v(pitch_amplitude_rad),
+            v(pitch_period_s),
+            v(pitch_phase_rad),
+            v(roll_amplitude_rad),
+            v(roll_period_s),
+            v(roll_phase_rad),
+            s(touchdown_aft_ft),
+            s(touchdown_starboard_ft),
+            s(time_offset_s),
+        )
 
     def ship_motion(self, t):
         """((h, theta_s, phi_s), (h_dot, theta_s_dot, phi_s_dot)) at time t (s)."""

@@ -98,7 +98,11 @@ class Landing(eqx.Module):
             else:
                 jac = aircraft.gear_matrix()
             trim = -jnp.sum(lifted[:, None] * jac, axis=0)  # cancels the struts' pull, (3,)
-            heave = aircraft.weight_lb - jnp.sum(gear.unsprung_weight_lb) - aircraft.lift_ratio * aircraft.weight_lb
+            heave = (
+                aircraft.weight_lb
+                - jnp.sum(gear.unsprung_weight_lb)
+                - aircraft.lift_ratio * aircraft.weight_lb
+            )
             force = jnp.stack([heave, trim[1], trim[2]])
         return cls(aircraft, deck, datum, top_out, force, kinematics)
 
@@ -159,7 +163,9 @@ class Landing(eqx.Module):
         stroke = delta - tyre + self.top_out_stroke_ft
         rate = delta_dot - tyre_rate
         strut = gear.strut_force_lb(stroke, rate)
-        return GearState(stroke, rate, tyre, tyre_rate, strut, gear.tyre_force_lb(tyre, tyre_rate), k, jac)
+        return GearState(
+            stroke, rate, tyre, tyre_rate, strut, gear.tyre_force_lb(tyre, tyre_rate), k, jac
+        )
 
     def strokes(self, t, y):
         """(s_i, s_dot_i): strut strokes (ft) and rates (ft/s); the deck's velocity enters."""
@@ -197,7 +203,9 @@ class Landing(eqx.Module):
         if not self.two_mass:
             return self.aircraft
         ac = self.aircraft
-        return eqx.tree_at(lambda a: a.weight_lb, ac, ac.weight_lb - jnp.sum(ac.gear.unsprung_weight_lb))
+        return eqx.tree_at(
+            lambda a: a.weight_lb, ac, ac.weight_lb - jnp.sum(ac.gear.unsprung_weight_lb)
+        )
 
     def acceleration(self, forces_lb):
         """q_ddot = M^-1 (-G^T F + Q_0) (linear kinematics), Q_0 = `body_force`: weight less
@@ -241,10 +249,14 @@ class Landing(eqx.Module):
         `y=None`: any state (the paper's linear, single-mass model does not depend on it)."""
         if y is None:
             if self.kinematics == "rigid" or self.two_mass:
-                raise ValueError("free_flight_acceleration needs the state y (rigid kinematics "
-                                 "or a two-mass gear)")  # fmt: skip
+                raise ValueError(
+                    "free_flight_acceleration needs the state y (rigid kinematics "
+                    "or a two-mass gear)"
+                )
             y = jnp.zeros(6, jnp.result_type(float))
-        q_dd, u_dd = self._accelerations(0.0, y, "exact", 0.0, jnp.zeros(self.aircraft.n_gears, bool))
+        q_dd, u_dd = self._accelerations(
+            0.0, y, "exact", 0.0, jnp.zeros(self.aircraft.n_gears, bool)
+        )
         return q_dd if u_dd is None else jnp.concatenate([q_dd, u_dd])
 
     def vector_field(self, t, y, contact, width_ft, active=None):

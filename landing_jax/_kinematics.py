@@ -109,7 +109,7 @@ def stroke_kinematics(aircraft: Aircraft, deck, datum_ft, t, y):
     """(delta, delta_dot, d delta / dq): strokes (ft), rates (ft/s), Jacobian (G, 3) in ft/rad."""
     q, q_dot = y[:3], y[3:6]
     s = jnp.concatenate([jnp.reshape(jnp.asarray(t, y.dtype), (1,)), q])
-    f = lambda s: stroke(aircraft, deck, datum_ft, s[0], s[1:])  # noqa: E731
+    f = lambda s: stroke(aircraft, deck, datum_ft, s[0], s[1:])
     delta = f(s)
     jac = jax.jacfwd(f)(s)  # (G, 4): d/dt, d/dz, d/dtheta, d/dphi
     rate = jac[:, 0] + jac[:, 1] * q_dot[0] + jac[:, 2] * q_dot[1] + jac[:, 3] * q_dot[2]
@@ -123,9 +123,10 @@ def kinetic_energy(aircraft: Aircraft, q, q_dot):
     qq = q_dot[1] * jnp.cos(phi)
     r = -q_dot[1] * jnp.sin(phi)
     rot = (
-        aircraft.ixx_slug_ft2 * p * p + aircraft.iyy_slug_ft2 * qq * qq
+        aircraft.ixx_slug_ft2 * p * p
+        + aircraft.iyy_slug_ft2 * qq * qq
         + aircraft.izz_slug_ft2 * r * r
-    )  # fmt: skip
+    )
     return 0.5 * aircraft.mass_slug * q_dot[0] ** 2 + 0.5 * rot - aircraft.ixz_slug_ft2 * p * r
 
 
@@ -134,7 +135,7 @@ def acceleration(aircraft: Aircraft, q, q_dot, generalised_force):
 
     T separates heave from rotation (M[0, 1:] = 0), so the 2x2 rotation block is solved by
     Cramer's rule, elementwise (batch-invariant arithmetic, as the linear model's)."""
-    t_fn = lambda qq, vv: kinetic_energy(aircraft, qq, vv)  # noqa: E731
+    t_fn = lambda qq, vv: kinetic_energy(aircraft, qq, vv)
     grad_v = jax.grad(t_fn, argnums=1)
     mass = jax.jacfwd(grad_v, argnums=1)(q, q_dot)
     _, coriolis = jax.jvp(lambda qq: grad_v(qq, q_dot), (q,), (q_dot,))

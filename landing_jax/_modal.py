@@ -2,7 +2,8 @@
 
 In each phase the set A of gears in contact is fixed and the motion is linear,
 
-    M q_ddot + K_A q = Q_A,   K_A = sum_{i in A} k_i g_i g_i^T,   Q_A = Q_g + sum_{i in A} k_i D_i g_i,
+    M q_ddot + K_A q = Q_A,   K_A = sum_{i in A} k_i g_i g_i^T,
+    Q_A = Q_g + sum_{i in A} k_i D_i g_i,
 
 with D_i the stroke datum of gear i. With M-orthonormal modes K_A phi_r = omega_r^2 M phi_r the
 modal coordinates decouple: eta_r = eta0 cos(w t) + eta0'/w sin(w t) + Q_r/w^2 (1 - cos w t), and
@@ -90,9 +91,7 @@ class ModalPhase:
             e0 + ed0 * tau + 0.5 * p * tau**2,
             e0 * cos + ed0 / ws * sin + p / ws**2 * (1 - cos),
         )
-        eta_dot = np.where(
-            rigid, ed0 + p * tau, -e0 * ws * sin + ed0 * cos + p / ws * sin
-        )
+        eta_dot = np.where(rigid, ed0 + p * tau, -e0 * ws * sin + ed0 * cos + p / ws * sin)
         return np.concatenate([eta @ self.phi.T, eta_dot @ self.phi.T], axis=1)
 
 
@@ -143,8 +142,8 @@ def modal_landing(
     y = np.asarray(touchdown.initial_state(), float)
     datum = float(np.max(gmat @ y[:3]) + float(touchdown.gap_ft))
     gravity = np.array([mass[0, 0] * GRAVITY_FT_S2 * (1 - float(aircraft.lift_ratio)), 0, 0])
-    stroke = lambda s: s[..., :3] @ gmat.T - datum  # noqa: E731
-    rate = lambda s: s[..., 3:] @ gmat.T  # noqa: E731
+    stroke = lambda s: s[..., :3] @ gmat.T - datum
+    rate = lambda s: s[..., 3:] @ gmat.T
     # which gears push at t = 0: stroke > 0, or at 0 and closing
     s0, r0 = stroke(y), rate(y)
     active = (s0 > 0) | ((s0 == 0) & (r0 > 0))
@@ -160,9 +159,16 @@ def modal_landing(
         eta0 = phi.T @ mass @ y[:3]
         eta_dot0 = phi.T @ mass @ y[3:]
         phase = ModalPhase(
-            t, duration_s, tuple(n for n, a in zip(names, active) if a), lam, y.copy(),
-            phi, eta0, eta_dot0, phi.T @ load,
-        )  # fmt: skip
+            t,
+            duration_s,
+            tuple(n for n, a in zip(names, active) if a),
+            lam,
+            y.copy(),
+            phi,
+            eta0,
+            eta_dot0,
+            phi.T @ load,
+        )
         # find the first sign change of stroke for any gear (signed so that pushing gears > 0)
         sign = np.where(active, 1.0, -1.0)
         grid = np.arange(t, duration_s + scan_step_s, scan_step_s)
@@ -173,7 +179,7 @@ def modal_landing(
         if bad.any():
             j = int(np.argmax(bad.any(axis=1)))
             for i in np.flatnonzero(bad[j]):
-                fn = lambda tt, i=i: stroke(phase.state([tt]))[0, i] * sign[i]  # noqa: E731
+                fn = lambda tt, i=i: stroke(phase.state([tt]))[0, i] * sign[i]
                 te = bisect_root(fn, grid[j], grid[j + 1])
                 if te < t_end:
                     t_end, who = te, i
@@ -187,7 +193,7 @@ def modal_landing(
                 j = int(np.argmax(strokes[:, i]))
                 tt = np.linspace(t, t_end, 2001)
                 lo, hi = tt[max(j - 1, 0)], tt[min(j + 1, 2000)]
-                dfn = lambda x, i=i: rate(phase.state([x]))[0, i]  # noqa: E731
+                dfn = lambda x, i=i: rate(phase.state([x]))[0, i]
                 if dfn(lo) > 0 > dfn(hi):
                     tp = bisect_root(dfn, lo, hi)
                     sp = stroke(phase.state([tp]))[0, i]

@@ -73,8 +73,8 @@ def smooth_ramp_integral(x, width):
 def air_spring_potential_ft_lb(stroke_ft, p0_psi, volume_in3, area_in2, exponent):
     """Closed-form compression energy of the air spring, integral_0^s F_air ds (ft lbf):
 
-        n != 1:  p0 V0 / (n - 1) [(V0 / V)^(n - 1) - 1] - p_atm A s
-        n == 1:  p0 V0 ln(V0 / V) - p_atm A s,            V = V0 - A s.
+    n != 1:  p0 V0 / (n - 1) [(V0 / V)^(n - 1) - 1] - p_atm A s
+    n == 1:  p0 V0 ln(V0 / V) - p_atm A s,            V = V0 - A s.
     """
     p0, v0, a = p0_psi * _PSI, volume_in3 * _IN3, area_in2 * _IN2
     ratio = v0 / (v0 - a * stroke_ft)
@@ -109,8 +109,10 @@ class OleoGear(AbstractGear):
 
     two_mass: ClassVar[bool] = True
     DESIGN_PARAMETERS: ClassVar[tuple[str, ...]] = (
-        "air_precharge_psi", "air_volume_in3", "orifice_diameter_in",
-    )  # fmt: skip
+        "air_precharge_psi",
+        "air_volume_in3",
+        "orifice_diameter_in",
+    )
 
     air_precharge_psi: Float[Array, " G"]
     air_volume_in3: Float[Array, " G"]
@@ -133,8 +135,9 @@ class OleoGear(AbstractGear):
 
     def __check_init__(self):
         if self.air_spring not in ("polytropic", "linear"):
-            raise ValueError(f"OleoGear.air_spring = {self.air_spring!r}: expected "
-                             "'polytropic' or 'linear'")  # fmt: skip
+            raise ValueError(
+                f"OleoGear.air_spring = {self.air_spring!r}: expected 'polytropic' or 'linear'"
+            )
         if (self.pin_stroke_ft is None) != (self.pin_diameter_in is None):
             raise ValueError("OleoGear: give both pin_stroke_ft and pin_diameter_in, or neither")
 
@@ -143,8 +146,13 @@ class OleoGear(AbstractGear):
     def air_stiffness_lb_ft(self):
         """dF_air/ds at full extension, n p0 A^2 / V0 (lbf/ft)."""
         a = self.piston_area_in2 * _IN2
-        return self.polytropic_exponent * self.air_precharge_psi * _PSI * a * a / (
-            self.air_volume_in3 * _IN3
+        return (
+            self.polytropic_exponent
+            * self.air_precharge_psi
+            * _PSI
+            * a
+            * a
+            / (self.air_volume_in3 * _IN3)
         )
 
     def air_force_lb(self, stroke_ft):
@@ -200,13 +208,18 @@ class OleoGear(AbstractGear):
             air = pre * stroke_ft + 0.5 * self.air_stiffness_lb_ft() * stroke_ft**2
         else:
             air = air_spring_potential_ft_lb(
-                stroke_ft, self.air_precharge_psi, self.air_volume_in3, self.piston_area_in2,
+                stroke_ft,
+                self.air_precharge_psi,
+                self.air_volume_in3,
+                self.piston_area_in2,
                 self.polytropic_exponent,
-            )  # fmt: skip
-        ramps = lambda s: (  # noqa: E731
+            )
+        ramps = lambda s: (
             smooth_ramp_integral(s - self.stroke_ft - w, w) + smooth_ramp_integral(-s - w, w)
         )
-        return air + self.stop_stiffness_lb_ft * (ramps(stroke_ft) - ramps(jnp.zeros_like(stroke_ft)))
+        return air + self.stop_stiffness_lb_ft * (
+            ramps(stroke_ft) - ramps(jnp.zeros_like(stroke_ft))
+        )
 
     def top_out_stroke_ft(self, tension_lb):
         """s_0 with F_air(s_0) + F_stops(s_0) = -tension (the free-flight extension), by 30
@@ -262,7 +275,7 @@ def kolar2003_oleo():
     from ._aircraft import kolar2003
 
     base = kolar2003()
-    f = lambda v: jnp.asarray(v, dtype=float)  # noqa: E731
+    f = lambda v: jnp.asarray(v, dtype=float)
     per_gear = {k: f([m, m, n]) for k, (m, n) in KOLAR2003_OLEO.items()}  # LM, RM, N
     tyre = LinearTyre(per_gear.pop("tyre_stiffness_lb_ft"), per_gear.pop("tyre_damping_lb_s_ft"))
     gear = OleoGear(**per_gear, tyre=tyre, stop_stiffness_lb_ft=f([2.0e6] * 3))

@@ -60,9 +60,7 @@ def interval_maxima(t, v, dv, valid):
     s2 = jnp.where(qq_ok, c / jnp.where(qq_ok, qq, 1.0), 0.0)
     linear = (~has_roots | ~a_ok) & (jnp.abs(b) > 0)
     s3 = jnp.where(linear, -c / jnp.where(linear, b, 1.0), 0.0)
-    cands = jnp.stack(
-        [jnp.zeros_like(va), jnp.ones_like(va), s1, s2, s3], axis=0
-    )
+    cands = jnp.stack([jnp.zeros_like(va), jnp.ones_like(va), s1, s2, s3], axis=0)
     cands = jnp.clip(cands, 0.0, 1.0)
     vals = _hermite(cands, h, va, vb, da, db)
     best = jnp.argmax(vals, axis=0)
@@ -85,10 +83,20 @@ def peak(t, v, dv, valid):
     return jnp.take_along_axis(all_v, i[None], 0)[0], jnp.take_along_axis(all_t, i[None], 0)[0]
 
 
-_GL_NODES = (0.5 - 0.5 * 0.9061798459386640, 0.5 - 0.5 * 0.5384693101056831, 0.5,
-             0.5 + 0.5 * 0.5384693101056831, 0.5 + 0.5 * 0.9061798459386640)  # fmt: skip
-_GL_WEIGHTS = (0.5 * 0.2369268850561891, 0.5 * 0.4786286704993665, 0.5 * 0.5688888888888889,
-               0.5 * 0.4786286704993665, 0.5 * 0.2369268850561891)  # fmt: skip
+_GL_NODES = (
+    0.5 - 0.5 * 0.9061798459386640,
+    0.5 - 0.5 * 0.5384693101056831,
+    0.5,
+    0.5 + 0.5 * 0.5384693101056831,
+    0.5 + 0.5 * 0.9061798459386640,
+)
+_GL_WEIGHTS = (
+    0.5 * 0.2369268850561891,
+    0.5 * 0.4786286704993665,
+    0.5 * 0.5688888888888889,
+    0.5 * 0.4786286704993665,
+    0.5 * 0.2369268850561891,
+)
 
 
 SMOOTH_PEAK_STEPS = 12
@@ -131,7 +139,7 @@ def smooth_peak(t, v, dv, valid, temperature):
     k = min(SMOOTH_PEAK_STEPS, n - 1)
     _, idx = jax.lax.top_k(ranked.T, k)  # (columns, k)
     idx = idx.T  # (k, columns)
-    pick = lambda x: jnp.take_along_axis(x, idx, axis=0)  # noqa: E731
+    pick = lambda x: jnp.take_along_axis(x, idx, axis=0)
     use = pick(jnp.broadcast_to(ok_steps[:, None], ranked.shape))
     hk = jnp.where(use, pick(h), 0.0)
     va, vb, da, db = pick(vv[:-1]), pick(vv[1:]), pick(dd[:-1]), pick(dd[1:])
@@ -176,13 +184,13 @@ def first_upcrossing(t, v, dv, valid, n_bisect: int = 60):
         pos = _hermite(mid, hs, va, vb, da, db) > 0
         return jnp.where(pos, lo, mid), jnp.where(pos, mid, hi)
 
-    lo, hi = jax.lax.fori_loop(
-        0, n_bisect, body, (jnp.zeros_like(va), jnp.ones_like(va))
-    )
+    lo, hi = jax.lax.fori_loop(0, n_bisect, body, (jnp.zeros_like(va), jnp.ones_like(va)))
     s = jax.lax.stop_gradient(0.5 * (lo + hi))
     slope = _hermite_slope(s, hs, va, vb, da, db)
     slope_ok = jnp.abs(slope) > 0
-    s = s - jnp.where(slope_ok, _hermite(s, hs, va, vb, da, db) / jnp.where(slope_ok, slope, 1.0), 0.0)
+    s = s - jnp.where(
+        slope_ok, _hermite(s, hs, va, vb, da, db) / jnp.where(slope_ok, slope, 1.0), 0.0
+    )
     s = jnp.clip(s, 0.0, 1.0)
     at_start = valid[first_row] & (v[first_row] > 0)
     return jnp.where(at_start, t[first_row], jnp.where(found, ta + s * hj, jnp.inf))

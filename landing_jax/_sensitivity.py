@@ -62,10 +62,15 @@ def with_design(aircraft: Aircraft, p) -> Aircraft:
     """`aircraft` with the design vector `p` (inverse of `design_vector`)."""
     g, names = aircraft.n_gears, _gear_parameters(aircraft)
     d = len(names)
-    values = tuple(p[i * g : (i + 1) * g] for i in range(d)) + (p[d * g], p[d * g + 1], p[d * g + 2])
+    values = tuple(p[i * g : (i + 1) * g] for i in range(d)) + (
+        p[d * g],
+        p[d * g + 1],
+        p[d * g + 2],
+    )
     return eqx.tree_at(
-        lambda a: tuple(getattr(a.gear, n) for n in names)
-        + (a.weight_lb, a.ixx_slug_ft2, a.iyy_slug_ft2),
+        lambda a: (
+            tuple(getattr(a.gear, n) for n in names) + (a.weight_lb, a.ixx_slug_ft2, a.iyy_slug_ft2)
+        ),
         aircraft,
         values,
     )
@@ -114,8 +119,9 @@ def _rows_by_vjp(p, aircraft, touchdown, deck, settings):
     """(jacobian, value) as `jacrev(_peaks, has_aux=True)`, one reverse pass per output row in
     a `lax.map`: the two-mass gear's solve compiles in ~20 s this way, while XLA took over 10
     minutes on `vmap(jacrev)`."""
-    value, vjp, aux = jax.vjp(lambda q: _peaks(q, aircraft, touchdown, deck, settings), p,
-                              has_aux=True)  # fmt: skip
+    value, vjp, aux = jax.vjp(
+        lambda q: _peaks(q, aircraft, touchdown, deck, settings), p, has_aux=True
+    )
     eye = jnp.eye(value.size, dtype=value.dtype).reshape((value.size,) + value.shape)
     rows = jax.lax.map(lambda c: vjp(c)[0], eye)  # (outputs, P)
     return rows.reshape(value.shape + p.shape), aux
@@ -158,8 +164,9 @@ def batch_sensitivities(
     if chunk_size is None:
         out = _jacobians_jit(aircraft, cases, settings)
     else:
-        out = map_chunks(lambda c: _jacobians_jit(aircraft, c, settings), cases, chunk_size,
-                         progress)  # fmt: skip
+        out = map_chunks(
+            lambda c: _jacobians_jit(aircraft, c, settings), cases, chunk_size, progress
+        )
     jac, val = out["jac"], out["val"]
     return Sensitivities(
         parameter_values=p,

@@ -116,11 +116,12 @@ def _channels(settings: SolverSettings):
         landing, active = args
         c, w = settings.contact, settings.contact_width_ft
         y_dot = landing.vector_field(t, y, c, w, active)
-        forces = lambda tt, yy: landing.gear_forces(tt, yy, c, w, active)  # noqa: E731
+        forces = lambda tt, yy: landing.gear_forces(tt, yy, c, w, active)
         force, force_rate = jax.jvp(forces, (t, y), (jnp.ones_like(t), y_dot))
         st = landing.gear_state(t, y)
-        out = dict(stroke=st.stroke_ft, stroke_rate=st.stroke_rate_ft_s, force=force,
-                   force_rate=force_rate)  # fmt: skip
+        out = dict(
+            stroke=st.stroke_ft, stroke_rate=st.stroke_rate_ft_s, force=force, force_rate=force_rate
+        )
         if landing.two_mass:
             out.update(contact=st.contact_ft, contact_rate=st.contact_rate_ft_s)
         return out
@@ -205,7 +206,7 @@ def _from_touchdown(rows_t, rows, row0):
     pre = rows_t < 0
     last = pre & ~jnp.concatenate([pre[1:], jnp.zeros(1, bool)])
     t = jnp.where(last, 0.0, jnp.where(pre, jnp.inf, rows_t))
-    pick = lambda r, r0: jnp.where(last.reshape((-1,) + (1,) * (r.ndim - 1)), r0, r)  # noqa: E731
+    pick = lambda r, r0: jnp.where(last.reshape((-1,) + (1,) * (r.ndim - 1)), r0, r)
     return t, jax.tree.map(pick, rows, row0)
 
 
@@ -215,19 +216,30 @@ def _smooth_solve(landing, touchdown, settings, grid):
     tau = _pre_roll_s(landing, y0, eps)
     acc = landing.free_flight_acceleration(y0)
     pos, vel = landing.positions_and_rates(y0)
-    y_start = landing.from_positions_and_rates(pos - vel * tau + 0.5 * acc * tau**2, vel - acc * tau)
+    y_start = landing.from_positions_and_rates(
+        pos - vel * tau + 0.5 * acc * tau**2, vel - acc * tau
+    )
     channels = _channels(settings)
-    subs = [diffrax.SubSaveAt(t0=True, steps=True, fn=channels),
-            diffrax.SubSaveAt(ts=jnp.zeros(1), fn=channels)]  # fmt: skip
+    subs = [
+        diffrax.SubSaveAt(t0=True, steps=True, fn=channels),
+        diffrax.SubSaveAt(ts=jnp.zeros(1), fn=channels),
+    ]
     if grid is not None:
         subs.append(diffrax.SubSaveAt(ts=grid))
     sol = diffrax.diffeqsolve(
-        _term(settings), diffrax.Tsit5(), -tau, settings.duration_s, None, y_start,
-        args=(landing, None), saveat=diffrax.SaveAt(subs=subs),
-        stepsize_controller=_controller(settings), max_steps=settings.max_steps,
+        _term(settings),
+        diffrax.Tsit5(),
+        -tau,
+        settings.duration_s,
+        None,
+        y_start,
+        args=(landing, None),
+        saveat=diffrax.SaveAt(subs=subs),
+        stepsize_controller=_controller(settings),
+        max_steps=settings.max_steps,
         adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=settings.checkpoints),
         throw=False,
-    )  # fmt: skip
+    )
     rows = _from_touchdown(sol.ts[0], sol.ys[0], sol.ys[1])
     grid_y = sol.ys[2] if grid is not None else None
     return rows, grid_y, None, sol.stats["num_steps"], _status.from_diffrax(sol.result)
@@ -268,12 +280,20 @@ def _exact_solve(landing, touchdown, settings, grid):
         if grid is not None:
             subs.append(diffrax.SubSaveAt(ts=jnp.clip(grid, t_start, duration)))
         sol = diffrax.diffeqsolve(
-            _term(settings), diffrax.Tsit5(), t_start, duration, None, y_start,
-            args=(landing, active), saveat=diffrax.SaveAt(subs=subs), event=event,
-            stepsize_controller=_controller(settings), max_steps=settings.max_steps,
-        adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=settings.checkpoints),
+            _term(settings),
+            diffrax.Tsit5(),
+            t_start,
+            duration,
+            None,
+            y_start,
+            args=(landing, active),
+            saveat=diffrax.SaveAt(subs=subs),
+            event=event,
+            stepsize_controller=_controller(settings),
+            max_steps=settings.max_steps,
+            adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=settings.checkpoints),
             throw=False,
-        )  # fmt: skip
+        )
         t_end, y_end = sol.ts[1][0], sol.ys[1][0]
         # guard: a gear on the wrong side of the deck by more than the tolerance means a
         # contact change went unseen (the solve would otherwise return a tunnelled aircraft)
@@ -282,10 +302,16 @@ def _exact_solve(landing, touchdown, settings, grid):
         status = _status.record(_status.from_diffrax(sol.result), missed, Status.missed_contact)
         new_active = _pushing_set(landing, t_end, y_end, active)
         out = dict(
-            rows_t=sol.ts[0], rows=sol.ys[0], t_start=t_start, active=active,
-            t_end=t_end, y_end=y_end, new_active=new_active, steps=sol.stats["num_steps"],
+            rows_t=sol.ts[0],
+            rows=sol.ys[0],
+            t_start=t_start,
+            active=active,
+            t_end=t_end,
+            y_end=y_end,
+            new_active=new_active,
+            steps=sol.stats["num_steps"],
             status=status,
-        )  # fmt: skip
+        )
         if grid is not None:
             out["grid_t"], out["grid_y"] = sol.ts[2], sol.ys[2]
         return (t_end, y_end, new_active), out
@@ -324,9 +350,7 @@ def _loads(landing, rows_t, rows, settings, n_steps, status) -> Loads:
     force, force_rate = rows["force"], rows["force_rate"]
     stroke, rate = rows["stroke"], rows["stroke_rate"]
     peak_force, t_peak = _peaks.peak(rows_t, force, force_rate, valid)
-    smooth = _peaks.smooth_peak(
-        rows_t, force, force_rate, valid, settings.smooth_peak_temperature
-    )
+    smooth = _peaks.smooth_peak(rows_t, force, force_rate, valid, settings.smooth_peak_temperature)
     peak_stroke, _ = _peaks.peak(rows_t, stroke, rate, valid)
     contact, contact_rate = rows.get("contact", stroke), rows.get("contact_rate", rate)
     first = _peaks.first_upcrossing(rows_t, contact, contact_rate, valid)
@@ -338,7 +362,7 @@ def _loads(landing, rows_t, rows, settings, n_steps, status) -> Loads:
     status = _status.record(status, ~finite, Status.non_finite)
     ok = status == Status.ok
     keep = ok & ((peak_force > 0) | jnp.isfinite(first))  # the gear touched
-    value = lambda x, keep: jnp.where(keep & (x != 0), x, 0.0)  # noqa: E731  (no -0.0)
+    value = lambda x, keep: jnp.where(keep & (x != 0), x, 0.0)  # (no -0.0)
     return Loads(
         peak_force_lb=value(peak_force, keep),
         time_of_peak_force_s=jnp.where(keep, t_peak, jnp.inf),
@@ -361,8 +385,11 @@ def _finite(tree):
 def _harmless(touchdown, deck):
     """A touchdown at rest on a still deck, of the same shapes: what a case with a non-finite
     touchdown or deck solves instead (cheaply, and with no NaN in its gradient)."""
-    deck = eqx.tree_at(lambda d: (d.heave_period_s, d.pitch_period_s, d.roll_period_s),
-                       jax.tree.map(jnp.zeros_like, deck), replace_fn=jnp.ones_like)  # fmt: skip
+    deck = eqx.tree_at(
+        lambda d: (d.heave_period_s, d.pitch_period_s, d.roll_period_s),
+        jax.tree.map(jnp.zeros_like, deck),
+        replace_fn=jnp.ones_like,
+    )
     return jax.tree.map(jnp.zeros_like, touchdown), deck
 
 
@@ -377,9 +404,12 @@ def _solve(aircraft, touchdown, deck, settings, grid):
         )
     deck = Deck.still() if deck is None else deck
     status = _status.code(Status.ok)
-    for tree, failure in ((aircraft, Status.non_finite_aircraft),
-                          (touchdown, Status.non_finite_touchdown), (deck, Status.non_finite_deck)):
-        status = _status.record(status, ~_finite(tree), failure)  # fmt: skip
+    for tree, failure in (
+        (aircraft, Status.non_finite_aircraft),
+        (touchdown, Status.non_finite_touchdown),
+        (deck, Status.non_finite_deck),
+    ):
+        status = _status.record(status, ~_finite(tree), failure)
     bad = (status == Status.non_finite_touchdown) | (status == Status.non_finite_deck)
     touchdown, deck = jax.tree.map(
         lambda x, safe: jnp.where(bad, safe, x), (touchdown, deck), _harmless(touchdown, deck)
@@ -434,9 +464,10 @@ def simulate(
         active = None
         n_gears = aircraft.n_gears
         events = dict(
-            t=jnp.full((0,), jnp.inf), y=jnp.zeros((0, grid_y.shape[-1])),
+            t=jnp.full((0,), jnp.inf),
+            y=jnp.zeros((0, grid_y.shape[-1])),
             active=jnp.zeros((0, n_gears), bool),
-        )  # fmt: skip
+        )
     else:
         active = events["grid_active"]
     c, w = settings.contact, settings.contact_width_ft

@@ -210,7 +210,7 @@ def spectral_deck(
     for rao in response_operators(omega, ship):
         p = psi + jnp.angle(rao)
         axes += [a * jnp.abs(rao), period, jnp.where(backwards, jnp.pi - p, p)]
-    s = lambda x: jnp.asarray(x, float)  # noqa: E731
+    s = lambda x: jnp.asarray(x, float)
     return Deck(*axes, s(touchdown_aft_ft), s(touchdown_starboard_ft), s(time_offset_s))
 
 
@@ -235,8 +235,9 @@ def sea_state_deck(
     )
 
 
-def response_significant_amplitudes(hs_ft, modal_period_s, ship: ShipRAO | None = None,
-                                    n_quad: int = 4000):  # fmt: skip
+def response_significant_amplitudes(
+    hs_ft, modal_period_s, ship: ShipRAO | None = None, n_quad: int = 4000
+):
     """Significant amplitudes 2 sqrt(m_0) of (heave ft, pitch rad, roll rad) of the continuous
     response spectra |X(w)|^2 S(w), by trapezoidal quadrature over (0.2, 8) w_p."""
     ship = ShipRAO() if ship is None else ship
@@ -252,5 +253,5 @@ def response_significant_amplitudes(hs_ft, modal_period_s, ship: ShipRAO | None 
 
 def deck_significant_amplitudes(deck: Deck):
     """Significant amplitudes 2 sqrt(sum A_k^2 / 2) of a Deck's (heave, pitch, roll) sums."""
-    sig = lambda a: 2.0 * jnp.sqrt(0.5 * jnp.sum(a**2, axis=-1))  # noqa: E731
+    sig = lambda a: 2.0 * jnp.sqrt(0.5 * jnp.sum(a**2, axis=-1))
     return sig(deck.heave_amplitude_ft), sig(deck.pitch_amplitude_rad), sig(deck.roll_amplitude_rad)

@@ -58,10 +58,12 @@ _MESSAGES = {
     Status.ok: "",
     **{
         s: f"landing_jax.simulate: a non-finite (NaN or inf) {what} parameter"
-        for s, what in ((Status.non_finite_aircraft, "aircraft"),
-                        (Status.non_finite_touchdown, "touchdown"),
-                        (Status.non_finite_deck, "deck"))
-    },  # fmt: skip
+        for s, what in (
+            (Status.non_finite_aircraft, "aircraft"),
+            (Status.non_finite_touchdown, "touchdown"),
+            (Status.non_finite_deck, "deck"),
+        )
+    },
     Status.max_steps: _DIFFRAX[_DIFFRAX.max_steps_reached],
     Status.event_max_steps: _DIFFRAX[_DIFFRAX.nonlinear_max_steps_reached],
     Status.solver_error: "landing_jax.simulate: the ODE solver failed (diffrax reported a "
@@ -87,8 +89,11 @@ def record(status, bad, failure: Status):
 def from_diffrax(result):
     """Our status of a diffrax `Solution.result` (an event ending the solve is `ok`)."""
     ok = (result == _DIFFRAX.successful) | (result == _DIFFRAX.event_occurred)
-    root = jnp.where(result == _DIFFRAX.nonlinear_max_steps_reached,
-                     code(Status.event_max_steps), code(Status.solver_error))  # fmt: skip
+    root = jnp.where(
+        result == _DIFFRAX.nonlinear_max_steps_reached,
+        code(Status.event_max_steps),
+        code(Status.solver_error),
+    )
     failed = jnp.where(result == _DIFFRAX.max_steps_reached, code(Status.max_steps), root)
     return jnp.where(ok, code(Status.ok), failed)
 

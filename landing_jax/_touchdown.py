@@ -31,7 +31,7 @@ class Touchdown(eqx.Module):
         roll_rate_rad_s=0.0,
         gap_ft=0.0,
     ):
-        a = lambda x: jnp.asarray(x, float)  # noqa: E731
+        a = lambda x: jnp.asarray(x, float)
         self.sink_rate_ft_s = a(sink_rate_ft_s)
         self.pitch_rad = a(pitch_rad)
         self.roll_rad = a(roll_rad)
@@ -41,16 +41,25 @@ class Touchdown(eqx.Module):
 
     @classmethod
     def from_degrees(
-        cls, sink_rate_ft_s=24.6, pitch_deg=0.0, roll_deg=0.0,
-        pitch_rate_deg_s=0.0, roll_rate_deg_s=0.0, gap_ft=0.0,
-    ) -> Touchdown:  # fmt: skip
+        cls,
+        sink_rate_ft_s=24.6,
+        pitch_deg=0.0,
+        roll_deg=0.0,
+        pitch_rate_deg_s=0.0,
+        roll_rate_deg_s=0.0,
+        gap_ft=0.0,
+    ) -> Touchdown:
         r = jnp.deg2rad
         return cls(
-            sink_rate_ft_s, r(pitch_deg), r(roll_deg), r(pitch_rate_deg_s),
-            r(roll_rate_deg_s), gap_ft,
-        )  # fmt: skip
+            sink_rate_ft_s,
+            r(pitch_deg),
+            r(roll_deg),
+            r(pitch_rate_deg_s),
+            r(roll_rate_deg_s),
+            gap_ft,
+        )
 
-    def initial_state(self) -> Float[Array, "6"]:
+    def initial_state(self) -> Float[Array, 6]:
         """y0 = (z, theta, phi, z_dot, theta_dot, phi_dot) with z(0) = 0."""
         zero = jnp.zeros_like(self.sink_rate_ft_s)
         return jnp.stack(

@@ -2,8 +2,9 @@
 
 A tyre law gives the *ungated* force f_t(delta_t) + c_t delta_t_dot (lbf) for a deflection
 delta_t (ft, positive when the tyre is squashed against the deck) and its rate, c_t a linear
-hysteresis damping (lbf s/ft, default 0: the wheel hop is undamped); the contact model of `_contact.py` gates it, as it
-gates the strut of a single-mass gear: F_t = f_t while delta_t > 0 and f_t > 0, else 0.
+hysteresis damping (lbf s/ft, default 0: the wheel hop is undamped); the contact model of
+`_contact.py` gates it, as it gates the strut of a single-mass gear: F_t = f_t while delta_t > 0
+and f_t > 0, else 0.
 
 - [`LinearTyre`][]: f_t = k_t delta_t (+ c_t delta_t_dot).
 - [`TableTyre`][]: f_t interpolated linearly in a load-deflection table (a manufacturer's
@@ -76,8 +77,10 @@ class TableTyre(AbstractTyre):
     def __check_init__(self):
         d, f = jnp.shape(self.deflection_ft), jnp.shape(self.force_lb_table)
         if d != f or len(d) < 1 or d[-1] < 2:
-            raise ValueError(f"TableTyre: deflection {d} and force {f} tables need equal shapes "
-                             "with at least 2 points")  # fmt: skip
+            raise ValueError(
+                f"TableTyre: deflection {d} and force {f} tables need equal shapes "
+                "with at least 2 points"
+            )
 
     def _segments(self):
         x, f = self.deflection_ft, self.force_lb_table

@@ -34,9 +34,15 @@ def compare_from_config(raw: dict, source: str, names: tuple[str, ...]):
         return None
     c = validate(raw["compare"], COMPARE_SCHEMA, source, "compare")
     if c["aircraft"] is None and c["gear"] is None:
-        raise ConfigError(f"{source}: [compare]: give [compare.aircraft] or [compare.gear.NAME] "
-                          "tables (the design to compare)")  # fmt: skip
-    other = {k: copy.deepcopy(v) for k, v in raw.items() if k not in ("compare", "cases", "optimize", "design")}
+        raise ConfigError(
+            f"{source}: [compare]: give [compare.aircraft] or [compare.gear.NAME] "
+            "tables (the design to compare)"
+        )
+    other = {
+        k: copy.deepcopy(v)
+        for k, v in raw.items()
+        if k not in ("compare", "cases", "optimize", "design")
+    }
     if c["aircraft"] is not None:
         other["aircraft"] = c["aircraft"]
     if c["gear"] is not None:
@@ -47,7 +53,9 @@ def compare_from_config(raw: dict, source: str, names: tuple[str, ...]):
         msg = str(e).replace("[aircraft]", "[compare.aircraft]").replace("[gear.", "[compare.gear.")
         raise ConfigError(msg) from None
     if sim.aircraft.gear_names != tuple(names):
-        raise ConfigError(f"{source}: [compare]: gears {list(sim.aircraft.gear_names)}, the run has "
-                          f"{list(names)}; the compared aircraft needs the same gears")  # fmt: skip
+        raise ConfigError(
+            f"{source}: [compare]: gears {list(sim.aircraft.gear_names)}, the run has "
+            f"{list(names)}; the compared aircraft needs the same gears"
+        )
     resolved = dict(label=c["label"], aircraft=sim.resolved["aircraft"], gear=sim.resolved["gear"])
     return c["label"], sim.aircraft, resolved

@@ -29,12 +29,20 @@ from landing_jax.io.schema import ConfigError, Key, choice, number, positive, se
 
 from ._compare import COMPARE_SCHEMA
 from ._constraints import ConstraintSpec
-from ._design import (DEFAULT_BOUNDS, FLOORS, GEAR_MODELS, UNIT_LABELS, default_groups,
-                      design_space, gear_model, split_parameter)
+from ._design import (
+    DEFAULT_BOUNDS,
+    FLOORS,
+    GEAR_MODELS,
+    UNIT_LABELS,
+    default_groups,
+    design_space,
+    gear_model,
+    split_parameter,
+)
 from ._loop import OPTIMIZERS, SCHEDULES, LoopSpec
 from ._objective import OBJECTIVES, PEAKS, ObjectiveSpec
 
-_pos_int = lambda d, what="a positive integer": Key(int, d, lambda v: v >= 1, what)  # noqa: E731
+_pos_int = lambda d, what="a positive integer": Key(int, d, lambda v: v >= 1, what)
 
 OPTIMIZE_SCHEMA: dict[str, Key] = {
     # objective
@@ -106,9 +114,11 @@ def _group_schema(fields) -> dict[str, Key]:
     out.update(_top_schema(fields))
     for f in fields:
         unit = _label(f)[2:-1]
-        out[f] = (number(None, lambda v: v >= 0, f"a number >= 0 ({unit}, start)")
-                  if f in _START_MAY_BE_ZERO
-                  else positive(None, f" ({unit}, start; default the gear's)"))  # fmt: skip
+        out[f] = (
+            number(None, lambda v: v >= 0, f"a number >= 0 ({unit}, start)")
+            if f in _START_MAY_BE_ZERO
+            else positive(None, f" ({unit}, start; default the gear's)")
+        )
     return out
 
 
@@ -130,7 +140,9 @@ GROUP_SCHEMA: dict[str, Key] = _group_schema(_ALL_FIELDS)
 """`[design.group.NAME]`: per parameter `<base> = "free" | "fixed"`, bounds and start value."""
 
 OPTIMIZE_SECTIONS: dict[str, dict[str, Key]] = {
-    "optimize": OPTIMIZE_SCHEMA, "design": DESIGN_SCHEMA, "compare": COMPARE_SCHEMA,  # _compare.py
+    "optimize": OPTIMIZE_SCHEMA,
+    "design": DESIGN_SCHEMA,
+    "compare": COMPARE_SCHEMA,  # _compare.py
 }
 """The sections an optimize config has besides the model's and `[cases]`."""
 
@@ -147,8 +159,12 @@ def optimize_options(raw: dict, source: str, sim=None) -> dict:
     dk = sim.resolved["deck"]
     n_comp = dk["n_components"] if dk["model"] == "spectral" else 1
     if o["heldout_count"] is not None:
-        check_memory({"cases": case_floats(sim, n_comp)}, o["heldout_count"], source,
-                     ("optimize", "heldout_count", o["heldout_count"]))  # fmt: skip
+        check_memory(
+            {"cases": case_floats(sim, n_comp)},
+            o["heldout_count"],
+            source,
+            ("optimize", "heldout_count", o["heldout_count"]),
+        )
     cases = raw.get("cases", {})
     chunk = cases.get("chunk_size", 256) if isinstance(cases, dict) else 1
     count = cases.get("count") if isinstance(cases, dict) else None
@@ -168,13 +184,21 @@ def specs_from_options(o: dict, source: str):
         obj = ObjectiveSpec(o["objective"], o["temperature"], o["cvar_alpha"], o["peak"])
         cons = ConstraintSpec(o["max_load_factor"], o["max_rebound_ft_s"], o["rebound_samples"])
         loop = LoopSpec(
-            optimizer=o["optimizer"], learning_rate=o["learning_rate"], schedule=o["schedule"],
-            final_lr_factor=o["final_lr_factor"], warmup_steps=o["warmup_steps"],
-            max_iter=o["max_iter"], tol=o["tol"], patience=o["patience"], penalty=o["penalty"],
-            penalty_growth=o["penalty_growth"], penalty_max=o["penalty_max"],
-            multiplier_every=o["multiplier_every"], constraint_tol=o["constraint_tol"],
+            optimizer=o["optimizer"],
+            learning_rate=o["learning_rate"],
+            schedule=o["schedule"],
+            final_lr_factor=o["final_lr_factor"],
+            warmup_steps=o["warmup_steps"],
+            max_iter=o["max_iter"],
+            tol=o["tol"],
+            patience=o["patience"],
+            penalty=o["penalty"],
+            penalty_growth=o["penalty_growth"],
+            penalty_max=o["penalty_max"],
+            multiplier_every=o["multiplier_every"],
+            constraint_tol=o["constraint_tol"],
             checkpoint_every=o["checkpoint_every"],
-        )  # fmt: skip
+        )
     except ValueError as e:
         raise ConfigError(f"{source}: {e}") from None
     return obj, cons, loop
@@ -191,8 +215,8 @@ def _foreign_key(key, fields, source, section, model):
             if key in (*bound_keys(f), split_parameter(f)[0], f):
                 return ConfigError(
                     f"{where(source, section, key)}: a key of {other} gear; this aircraft's "
-                    f"gear is {model} (model = \"{model}\")"
-                )  # fmt: skip
+                    f'gear is {model} (model = "{model}")'
+                )
     return None
 
 
@@ -221,8 +245,10 @@ def design_from_config(raw: dict, source: str, aircraft):
         lo = d[lo_key] if d[lo_key] is not None else dlo
         hi = d[hi_key] if d[hi_key] is not None else dhi
         if lo is None or hi is None:
-            raise ConfigError(f"{where(source, 'design', lo_key if lo is None else hi_key)}: "
-                              f"missing; {f} has no default bounds")  # fmt: skip
+            raise ConfigError(
+                f"{where(source, 'design', lo_key if lo is None else hi_key)}: "
+                f"missing; {f} has no default bounds"
+            )
         defaults[lo_key], defaults[hi_key] = lo, hi
     names = aircraft.gear_names
     groups = d["groups"]
@@ -232,15 +258,19 @@ def design_from_config(raw: dict, source: str, aircraft):
     for g, members in groups.items():
         key = f"groups.{g}"
         if not (isinstance(members, list) and members and all(isinstance(m, str) for m in members)):
-            raise ConfigError(f"{where(source, 'design', key)} = {members!r}: expected a list of "
-                              "gear names")  # fmt: skip
+            raise ConfigError(
+                f"{where(source, 'design', key)} = {members!r}: expected a list of gear names"
+            )
         for m in members:
             if m not in names:
-                raise ConfigError(f"{where(source, 'design', key)}: no gear named {m!r}; gears "
-                                  f"are {', '.join(names)}")  # fmt: skip
+                raise ConfigError(
+                    f"{where(source, 'design', key)}: no gear named {m!r}; gears "
+                    f"are {', '.join(names)}"
+                )
             if m in seen:
-                raise ConfigError(f"{where(source, 'design', key)}: gear {m!r} is already in "
-                                  f"group {seen[m]!r}")  # fmt: skip
+                raise ConfigError(
+                    f"{where(source, 'design', key)}: gear {m!r} is already in group {seen[m]!r}"
+                )
             seen[m] = g
     missing = [n for n in names if n not in seen]
     if missing:
@@ -272,8 +302,9 @@ def design_from_config(raw: dict, source: str, aircraft):
             lo = t[lo_key] if t[lo_key] is not None else defaults[lo_key]
             hi = t[hi_key] if t[hi_key] is not None else defaults[hi_key]
             if not lo < hi:
-                raise ConfigError(f"{where(source, section, lo_key)}: min {lo} must be below "
-                                  f"max {hi} ({hi_key})")  # fmt: skip
+                raise ConfigError(
+                    f"{where(source, section, lo_key)}: min {lo} must be below max {hi} ({hi_key})"
+                )
             floor = FLOORS.get(f)
             if floor is not None and not lo > floor[0]:
                 sec = section if t[lo_key] is not None else "design"

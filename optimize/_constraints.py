@@ -67,8 +67,9 @@ def rebound_speed_ft_s(traj):
     return jnp.max(jnp.where(after, up, -1e6), axis=-1)  # finite: no NaN gradients
 
 
-def constraint_values(loads, stroke_ft, spec: ConstraintSpec, weight_lb, sink_ref_ft_s,
-                      traj=None) -> dict:  # fmt: skip
+def constraint_values(
+    loads, stroke_ft, spec: ConstraintSpec, weight_lb, sink_ref_ft_s, traj=None
+) -> dict:
     """The constraint values g (<= 0 feasible) by name: arrays (N, G) or (N,)."""
     del weight_lb  # the load factor is already normalised by W
     out = {"stroke": loads.peak_stroke_ft / stroke_ft - 1.0}

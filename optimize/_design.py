@@ -49,8 +49,16 @@ FLOORS: dict[str, tuple[float, str]] = {
 }
 """Parameters whose lower bound must exceed a physical floor (value, words)."""
 
-UNIT_LABELS = {"lb_ft": "lbf/ft", "lb_s_ft": "lbf s/ft", "psi": "psia", "in3": "in^3",
-               "in": "in", "in2": "in^2", "ft": "ft", "lb": "lbf"}  # fmt: skip
+UNIT_LABELS = {
+    "lb_ft": "lbf/ft",
+    "lb_s_ft": "lbf s/ft",
+    "psi": "psia",
+    "in3": "in^3",
+    "in": "in",
+    "in2": "in^2",
+    "ft": "ft",
+    "lb": "lbf",
+}
 _UNIT_TOKENS = ("lb", "ft", "s", "psi", "in", "in2", "in3", "slug")
 
 
@@ -140,22 +148,30 @@ class DesignSpace(eqx.Module):
         p = len(self.group_names)
         n = len(self.parameters)
         if not (len(self.bounds) == len(self.free) == len(self.start) == n):
-            raise ValueError(f"DesignSpace: bounds, free and start need one entry per parameter "
-                             f"{self.parameters}")  # fmt: skip
+            raise ValueError(
+                f"DesignSpace: bounds, free and start need one entry per parameter "
+                f"{self.parameters}"
+            )
         for name, b in zip(self.parameters, self.bounds):
             b = np.asarray(b)
             if b.shape != (p, 2):
-                raise ValueError(f"DesignSpace bounds of {name} have shape {b.shape}; "
-                                 f"expected ({p}, 2)")  # fmt: skip
+                raise ValueError(
+                    f"DesignSpace bounds of {name} have shape {b.shape}; expected ({p}, 2)"
+                )
             if not (np.all(b[:, 0] > 0) and np.all(b[:, 1] > b[:, 0])):
-                raise ValueError(f"DesignSpace bounds of {name}: need 0 < lo < hi, got "
-                                 f"{b.tolist()}")  # fmt: skip
+                raise ValueError(
+                    f"DesignSpace bounds of {name}: need 0 < lo < hi, got {b.tolist()}"
+                )
             floor = FLOORS.get(name)
             if floor is not None and not np.all(b[:, 0] > floor[0]):
-                raise ValueError(f"DesignSpace bounds of {name}: the lower bound must be "
-                                 f"{floor[1]}, got {b[:, 0].tolist()}")  # fmt: skip
+                raise ValueError(
+                    f"DesignSpace bounds of {name}: the lower bound must be "
+                    f"{floor[1]}, got {b[:, 0].tolist()}"
+                )
         if any(not 0 <= g < p for g in self.gear_group):
-            raise ValueError(f"DesignSpace.gear_group {self.gear_group} out of range for {p} groups")
+            raise ValueError(
+                f"DesignSpace.gear_group {self.gear_group} out of range for {p} groups"
+            )
 
     @property
     def n_groups(self) -> int:
@@ -195,16 +211,18 @@ class DesignSpace(eqx.Module):
 
     def _check(self, design: Design):
         if design.names != self.parameters:
-            raise ValueError(f"design has parameters {design.names}; the space has "
-                             f"{self.parameters}")  # fmt: skip
+            raise ValueError(
+                f"design has parameters {design.names}; the space has {self.parameters}"
+            )
 
     def group_values(self, design: Design) -> dict[str, Float[Array, " P"]]:
         """Parameter field -> values per group (P,) in the field's unit; fixed entries are
         their start values."""
         self._check(design)
         vals = {}
-        for name, u, b, free, start in zip(self.parameters, design.u, self.bounds, self.free,
-                                           self.start):  # fmt: skip
+        for name, u, b, free, start in zip(
+            self.parameters, design.u, self.bounds, self.free, self.start
+        ):
             lo, hi = jnp.log(b[:, 0]), jnp.log(b[:, 1])
             p = jnp.exp(lo + (hi - lo) * jax.nn.sigmoid(u))
             vals[name] = jnp.where(free, p, start)
@@ -223,8 +241,10 @@ class DesignSpace(eqx.Module):
             )
         have = type(aircraft.gear).DESIGN_PARAMETERS
         if any(p not in have for p in self.parameters):
-            raise ValueError(f"design of {self.parameters}; the aircraft's "
-                             f"{gear_model(aircraft.gear)} gear has {have}")  # fmt: skip
+            raise ValueError(
+                f"design of {self.parameters}; the aircraft's "
+                f"{gear_model(aircraft.gear)} gear has {have}"
+            )
         vals = self.gear_values(design)
         return eqx.tree_at(
             lambda a: tuple(getattr(a.gear, p) for p in self.parameters),
@@ -301,10 +321,10 @@ def design_space(
         if p not in given and p not in DEFAULT_BOUNDS:
             raise ValueError(f"design parameter {p!r} has no default bounds; give bounds")
     bnd = [per_group(given.get(p, DEFAULT_BOUNDS.get(p))) for p in params]
-    free_in = {g: {_resolve(k, params): bool(v) for k, v in f.items()}
-               for g, f in (free or {}).items()}  # fmt: skip
-    start_in = {g: {_resolve(k, params): v for k, v in s.items()}
-                for g, s in (start or {}).items()}  # fmt: skip
+    free_in = {
+        g: {_resolve(k, params): bool(v) for k, v in f.items()} for g, f in (free or {}).items()
+    }
+    start_in = {g: {_resolve(k, params): v for k, v in s.items()} for g, s in (start or {}).items()}
     for what, table in (("free", free_in), ("start", start_in)):
         for g in table:
             if g not in gnames:
@@ -340,7 +360,9 @@ def _check_pin(aircraft, params, bnd, gear_group):
         return
     pin = np.max(np.asarray(gear.pin_diameter_in), axis=-1)  # (G,)
     lo = bnd[params.index("orifice_diameter_in")][np.asarray(gear_group), 0]
-    bad = [n for n, p, l in zip(aircraft.gear_names, pin, lo) if not l > p]
+    bad = [n for n, p, low in zip(aircraft.gear_names, pin, lo) if not low > p]
     if bad:
-        raise ValueError(f"orifice_diameter_in lower bound must exceed the metering pin's "
-                         f"largest diameter for gears {bad}")  # fmt: skip
+        raise ValueError(
+            f"orifice_diameter_in lower bound must exceed the metering pin's "
+            f"largest diameter for gears {bad}"
+        )

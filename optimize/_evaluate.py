@@ -58,7 +58,7 @@ def linear_drop_optimum() -> dict:
     """
     lo, hi = 0.05, 0.95
     phi = (math.sqrt(5) - 1) / 2
-    f = lambda z: math.prod(_drop_factors(z))  # noqa: E731
+    f = lambda z: math.prod(_drop_factors(z))
     a, b = hi - phi * (hi - lo), lo + phi * (hi - lo)
     for _ in range(200):
         if f(a) < f(b):
@@ -124,7 +124,7 @@ def summarize(names, peaks: dict, reference_lb, stroke_ft, constraint_tol: float
     ref, s = np.asarray(reference_lb), np.asarray(stroke_ft)
     worst = pf.max(axis=0)
     smax = ps.max(axis=0)
-    by = lambda arr: {n: float(x) for n, x in zip(names, arr)}  # noqa: E731
+    by = lambda arr: {n: float(x) for n, x in zip(names, arr)}
     ratio = pf / ref
     return {
         "n_cases": int(pf.shape[0]),

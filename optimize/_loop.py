@@ -102,7 +102,7 @@ class LoopSpec:
             bad("checkpoint_every", self.checkpoint_every, "an integer >= 0")
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def make_optimizer(spec: LoopSpec) -> optax.GradientTransformation:
     """The optax transformation of `spec` (cached: one object per spec, so one compilation)."""
     lr = spec.learning_rate
@@ -118,9 +118,12 @@ def make_optimizer(spec: LoopSpec) -> optax.GradientTransformation:
             lr * spec.final_lr_factor, lr, max(spec.warmup_steps, 1), n, lr * spec.final_lr_factor
         )
     make = dict(
-        adam=optax.adam, adamw=optax.adamw, sgd=optax.sgd, rmsprop=optax.rmsprop,
+        adam=optax.adam,
+        adamw=optax.adamw,
+        sgd=optax.sgd,
+        rmsprop=optax.rmsprop,
         adabelief=optax.adabelief,
-    )[spec.optimizer]  # fmt: skip
+    )[spec.optimizer]
     return make(sched)
 
 
@@ -164,9 +167,13 @@ def evaluate_terms(problem: Problem, design: Design) -> dict:
         loads = batch_loads(aircraft, problem.cases, problem.settings)
     ref = problem.reference_lb
     cons = _constraints.constraint_values(
-        loads, problem.stroke_ft, problem.constraints, aircraft.weight_lb,
-        problem.sink_ref_ft_s, traj,
-    )  # fmt: skip
+        loads,
+        problem.stroke_ft,
+        problem.constraints,
+        aircraft.weight_lb,
+        problem.sink_ref_ft_s,
+        traj,
+    )
     return dict(
         objective=_objective.objective(loads, ref, problem.objective),
         exact_objective=_objective.exact_objective(loads, ref, problem.objective),
@@ -220,10 +227,13 @@ def step(problem: Problem, loop: LoopSpec, state: OptState) -> tuple[OptState, d
     updates, opt_state = optimizer.update(grad, state.opt_state, state.design)
     design = optax.apply_updates(state.design, updates)
     now = (state.step + 1) % loop.multiplier_every == 0
-    new_mult = _constraints.update_multipliers(terms["constraints"], state.multipliers, state.penalty)
+    new_mult = _constraints.update_multipliers(
+        terms["constraints"], state.multipliers, state.penalty
+    )
     mult = jax.tree.map(lambda a, b: jnp.where(now, a, b), new_mult, state.multipliers)
-    mu = jnp.where(now, jnp.minimum(state.penalty * loop.penalty_growth, loop.penalty_max),
-                   state.penalty)  # fmt: skip
+    mu = jnp.where(
+        now, jnp.minimum(state.penalty * loop.penalty_growth, loop.penalty_max), state.penalty
+    )
     report = {k: v for k, v in terms.items() if k != "constraints"}
     report["lagrangian"] = value
     report["grad_norm"] = optax.tree.norm(grad)
@@ -280,7 +290,9 @@ def _converged(history: list[dict], loop: LoopSpec) -> bool:
         return False
 
     def best_upto(m):
-        vals = [r["exact_objective"] for r in history[:m] if max_violation(r) <= loop.constraint_tol]
+        vals = [
+            r["exact_objective"] for r in history[:m] if max_violation(r) <= loop.constraint_tol
+        ]
         return min(vals) if vals else None
 
     now, before = best_upto(n), best_upto(n - loop.patience)
@@ -338,8 +350,13 @@ def run(
         state, history = load_checkpoint(checkpoint_path, state, fingerprint)
     from tqdm.auto import tqdm
 
-    bar = tqdm(total=loop.max_iter, initial=len(history), disable=not progress,
-               desc="optimize", dynamic_ncols=True)  # fmt: skip
+    bar = tqdm(
+        total=loop.max_iter,
+        initial=len(history),
+        disable=not progress,
+        desc="optimize",
+        dynamic_ncols=True,
+    )
     converged = _converged(history, loop)
     try:
         while len(history) < loop.max_iter and not converged:

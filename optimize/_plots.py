@@ -31,8 +31,9 @@ def convergence_figure(history: list[dict], constraint_tol: float, best_step: in
     return fig
 
 
-def distribution_figure(names, before: np.ndarray, after: np.ndarray, title: str,
-                        labels=("baseline", "optimized")):  # fmt: skip
+def distribution_figure(
+    names, before: np.ndarray, after: np.ndarray, title: str, labels=("baseline", "optimized")
+):
     """Histograms of per-case peak load per gear (N, G), before and after."""
     plt = _plt()
     g = len(names)

@@ -18,10 +18,9 @@ import time
 import warnings
 from pathlib import Path
 
+import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
-
-import equinox as eqx
 
 from landing_jax import map_chunks, require_ok
 from landing_jax.io import files as _io
@@ -42,9 +41,13 @@ def register(subparsers) -> None:
     p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.npz")
     p.add_argument("--force", action="store_true", help="replace an earlier run in --out")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--max-iter", type=int, default=None,
-                   help="stop after this many steps in all (the schedule keeps the config's "
-                        "max_iter as its horizon; with --resume: evaluate a checkpoint early)")
+    p.add_argument(
+        "--max-iter",
+        type=int,
+        default=None,
+        help="stop after this many steps in all (the schedule keeps the config's "
+        "max_iter as its horizon; with --resume: evaluate a checkpoint early)",
+    )
     p.set_defaults(func=_cmd_optimize)
 
 
@@ -54,12 +57,20 @@ def _cmd_optimize(args) -> int:
 
     raw = read_config(args.config)
     with run_folder(args.out, "optimize", force=args.force, resume=args.resume, resumable=True):
-        m = run_optimize(raw, str(args.config), args.out, resume=args.resume,
-                         progress=not args.no_progress, max_iter=args.max_iter)  # fmt: skip
+        m = run_optimize(
+            raw,
+            str(args.config),
+            args.out,
+            resume=args.resume,
+            progress=not args.no_progress,
+            max_iter=args.max_iter,
+        )
     b, o = m["baseline"]["heldout"], m["optimized"]["heldout"]
-    print(f"held-out worst peak load: baseline {b['worst_peak_force_lb_overall']:.0f} lbf, "
-          f"optimized {o['worst_peak_force_lb_overall']:.0f} lbf "
-          f"({100 * m['improvement']['heldout_worst_peak_change']:+.1f}%)")  # fmt: skip
+    print(
+        f"held-out worst peak load: baseline {b['worst_peak_force_lb_overall']:.0f} lbf, "
+        f"optimized {o['worst_peak_force_lb_overall']:.0f} lbf "
+        f"({100 * m['improvement']['heldout_worst_peak_change']:+.1f}%)"
+    )
     print(f"stroke limits met on held-out cases: {o['meets_stroke']}; wrote {args.out}")
     return 0
 
@@ -89,51 +100,71 @@ def build_problem(raw: dict, source: str):
     o = _cfg.optimize_options(raw, source, sim)
     obj, cons, loop = _cfg.specs_from_options(o, source)
     if sim.settings.contact != "smooth":
-        raise ConfigError(f"{where(source, 'solver', 'contact')}: optimize needs \"smooth\" "
-                          "contact for gradients (use [optimize] eval_contact for evaluation)")  # fmt: skip
+        raise ConfigError(
+            f'{where(source, "solver", "contact")}: optimize needs "smooth" '
+            "contact for gradients (use [optimize] eval_contact for evaluation)"
+        )
     aircraft = sim.aircraft
     names = aircraft.gear_names
     stroke = sim.stroke_ft  # an oleo strut's own stroke, or the linear gear's [gear.X] stroke_ft
     for n, s in zip(names, stroke):
         if s is None:
-            raise ConfigError(f"{where(source, f'gear.{n}', 'stroke_ft')}: missing; optimize "
-                              "needs every gear's available stroke (ft)")  # fmt: skip
+            raise ConfigError(
+                f"{where(source, f'gear.{n}', 'stroke_ft')}: missing; optimize "
+                "needs every gear's available stroke (ft)"
+            )
     if o["reference"] == "static":
         ref = static_load_lb(aircraft)
     else:
         al = o["allowable_lb"]
         for k, v in al.items():
             if k not in names:
-                raise ConfigError(f"{where(source, 'optimize', f'allowable_lb.{k}')}: no gear "
-                                  f"named {k!r}; gears are {', '.join(names)}")  # fmt: skip
+                raise ConfigError(
+                    f"{where(source, 'optimize', f'allowable_lb.{k}')}: no gear "
+                    f"named {k!r}; gears are {', '.join(names)}"
+                )
             if not (isinstance(v, int | float) and not isinstance(v, bool) and v > 0):
-                raise ConfigError(f"{where(source, 'optimize', f'allowable_lb.{k}')} = {v!r}: "
-                                  "expected a positive load (lbf)")  # fmt: skip
+                raise ConfigError(
+                    f"{where(source, 'optimize', f'allowable_lb.{k}')} = {v!r}: "
+                    "expected a positive load (lbf)"
+                )
         missing = [n for n in names if n not in al]
         if missing:
-            raise ConfigError(f"{where(source, 'optimize', 'allowable_lb')}: missing gears "
-                              f"{missing} (reference = \"allowable\")")  # fmt: skip
+            raise ConfigError(
+                f"{where(source, 'optimize', 'allowable_lb')}: missing gears "
+                f'{missing} (reference = "allowable")'
+            )
         ref = np.asarray([al[n] for n in names], float)
     space, design_resolved = _cfg.design_from_config(raw, source, aircraft)
     train = _cases(raw, source)
     heldout_count = o["heldout_count"] or train.n_cases
     if raw["cases"].get("seed", raw.get("seed", 0)) == o["heldout_seed"]:
-        raise ConfigError(f"{where(source, 'optimize', 'heldout_seed')} = {o['heldout_seed']}: "
-                          "must differ from the training seed")  # fmt: skip
+        raise ConfigError(
+            f"{where(source, 'optimize', 'heldout_seed')} = {o['heldout_seed']}: "
+            "must differ from the training seed"
+        )
     heldout = _cases(raw, source, seed=o["heldout_seed"], count=heldout_count)
     sink_ref = float(np.max(np.asarray(train.touchdown.sink_rate_ft_s)))
     problem = Problem(
-        aircraft=aircraft, space=space, cases=train,
-        reference_lb=jnp.asarray(ref), stroke_ft=jnp.asarray(stroke, float),
-        sink_ref_ft_s=jnp.asarray(max(sink_ref, 1.0)), settings=sim.settings,
-        objective=obj, constraints=cons,
-    )  # fmt: skip
+        aircraft=aircraft,
+        space=space,
+        cases=train,
+        reference_lb=jnp.asarray(ref),
+        stroke_ft=jnp.asarray(stroke, float),
+        sink_ref_ft_s=jnp.asarray(max(sink_ref, 1.0)),
+        settings=sim.settings,
+        objective=obj,
+        constraints=cons,
+    )
     resolved = dict(sim.resolved, optimize=o, design=design_resolved, cases=raw.get("cases", {}))
     compare = compare_from_config(raw, source, names)
     if compare is not None:
         resolved["compare"] = compare[2]
-    return problem, loop, dict(sim=sim, options=o, heldout=heldout, resolved=resolved,
-                               compare=compare)  # fmt: skip
+    return (
+        problem,
+        loop,
+        dict(sim=sim, options=o, heldout=heldout, resolved=resolved, compare=compare),
+    )
 
 
 _trajectories_jit = eqx.filter_jit(batch_trajectories)
@@ -168,8 +199,9 @@ def _evaluate_all(problem, extras, designs: dict) -> tuple[dict, dict]:
                 "peak_stroke_ft": np.asarray(tr.loads.peak_stroke_ft),
                 "peak_load_factor": np.asarray(tr.loads.peak_load_factor),
             }
-            m = summarize(names, peaks, problem.reference_lb, problem.stroke_ft,
-                          extras["loop"].constraint_tol)  # fmt: skip
+            m = summarize(
+                names, peaks, problem.reference_lb, problem.stroke_ft, extras["loop"].constraint_tol
+            )
             eff = efficiencies(tr, problem.stroke_ft, two_mass=type(ac.gear).two_mass)
             worst = peaks["peak_force_lb"].argmax(axis=0)  # each gear's design case
             cols = np.arange(g)
@@ -183,19 +215,28 @@ def _evaluate_all(problem, extras, designs: dict) -> tuple[dict, dict]:
                 median = np.nanmedian(eff["efficiency"], axis=0)
             m["efficiency_median"] = _per_gear(names, median)
             metrics[d][b] = m
-            data[(d, b)] = dict(peaks=peaks, time_s=np.asarray(tr.time_s),
-                                force_lb=np.asarray(tr.force_lb))  # fmt: skip
+            data[(d, b)] = dict(
+                peaks=peaks, time_s=np.asarray(tr.time_s), force_lb=np.asarray(tr.force_lb)
+            )
     return metrics, data
 
 
-def run_optimize(raw: dict, source: str, out_dir, resume: bool = False, progress: bool = True,
-                 max_iter: int | None = None, _callback=None) -> dict:  # fmt: skip
+def run_optimize(
+    raw: dict,
+    source: str,
+    out_dir,
+    resume: bool = False,
+    progress: bool = True,
+    max_iter: int | None = None,
+    _callback=None,
+) -> dict:
     """Run the `[optimize]` experiment of a config into `out_dir`; return metrics.json's dict.
 
     **Arguments:** `raw` (the config dict, `extends` resolved), `source` (its name, for
     messages), `out_dir`, `resume` (continue from `out_dir/checkpoint.npz` when present),
     `progress` (tqdm bar), `max_iter` (override the step cap; the schedule keeps the config's
-    horizon and the checkpoint stays valid). Raises `ConfigError` on a bad config before anything is traced.
+    horizon and the checkpoint stays valid). Raises `ConfigError` on a bad config before anything
+    is traced.
     """
     from . import _plots
 
@@ -209,8 +250,15 @@ def run_optimize(raw: dict, source: str, out_dir, resume: bool = False, progress
     names = problem.aircraft.gear_names
     _io.write_json(out / "resolved.json", extras["resolved"])
     t0 = time.perf_counter()
-    result = run(problem, loop, checkpoint_path=out / "checkpoint.npz", resume=resume,
-                 progress=progress, fingerprint=_fingerprint(raw), callback=_callback)  # fmt: skip
+    result = run(
+        problem,
+        loop,
+        checkpoint_path=out / "checkpoint.npz",
+        resume=resume,
+        progress=progress,
+        fingerprint=_fingerprint(raw),
+        callback=_callback,
+    )
     wall_opt = time.perf_counter() - t0  # printed, not in metrics.json (byte-identical re-runs)
     if progress:
         print(f"optimisation: {result.n_steps} steps in {wall_opt:.1f} s")
@@ -226,8 +274,9 @@ def run_optimize(raw: dict, source: str, out_dir, resume: bool = False, progress
     best = result.history[result.best_step]
 
     bm, om = metrics["baseline"], metrics["optimized"]
-    change = lambda b: (om[b]["worst_peak_force_lb_overall"] / bm[b]["worst_peak_force_lb_overall"]  # noqa: E731
-                        - 1.0)  # fmt: skip
+    change = lambda b: (
+        om[b]["worst_peak_force_lb_overall"] / bm[b]["worst_peak_force_lb_overall"] - 1.0
+    )
     model = gear_model(baseline.gear)
     metrics["improvement"] = {
         "train_worst_peak_change": change("train"),
@@ -244,31 +293,42 @@ def run_optimize(raw: dict, source: str, out_dir, resume: bool = False, progress
     metrics["design"] = {
         "gear_model": model,
         "parameters": list(space.parameters),
-        "optimized": {n: {p: float(getattr(optimized.gear, p)[i]) for p in space.parameters}
-                      for i, n in enumerate(names)},
-        "baseline": {n: {p: float(getattr(baseline.gear, p)[i]) for p in space.parameters}
-                     for i, n in enumerate(names)},
-    }  # fmt: skip
+        "optimized": {
+            n: {p: float(getattr(optimized.gear, p)[i]) for p in space.parameters}
+            for i, n in enumerate(names)
+        },
+        "baseline": {
+            n: {p: float(getattr(baseline.gear, p)[i]) for p in space.parameters}
+            for i, n in enumerate(names)
+        },
+    }
     metrics["optimization"] = {
-        "steps": result.n_steps, "selected_step": result.best_step,
-        "feasible_on_train": result.feasible, "converged": result.converged,
-        "constraint_tol": loop.constraint_tol, "objective": problem.objective.kind,
+        "steps": result.n_steps,
+        "selected_step": result.best_step,
+        "feasible_on_train": result.feasible,
+        "converged": result.converged,
+        "constraint_tol": loop.constraint_tol,
+        "objective": problem.objective.kind,
         "temperature": problem.objective.temperature,
         "selected_objective_smooth": best["objective"],
         "selected_objective_exact": best["exact_objective"],
-        "selected_violation": {k[len("violation_"):]: v for k, v in best.items()
-                               if k.startswith("violation_")},
+        "selected_violation": {
+            k[len("violation_") :]: v for k, v in best.items() if k.startswith("violation_")
+        },
         "eval_contact": extras["options"]["eval_contact"],
-    }  # fmt: skip
+    }
     _io.write_json(out / "metrics.json", metrics)
 
-    units = {split_parameter(p)[0]: UNIT_LABELS.get(split_parameter(p)[1], split_parameter(p)[1])
-             for p in space.parameters}  # fmt: skip
+    units = {
+        split_parameter(p)[0]: UNIT_LABELS.get(split_parameter(p)[1], split_parameter(p)[1])
+        for p in space.parameters
+    }
     gears = {}
     for i, n in enumerate(names):
         entry = {p: float(getattr(optimized.gear, p)[i]) for p in space.parameters}
-        entry.update({f"baseline_{p}": float(getattr(baseline.gear, p)[i])
-                      for p in space.parameters})  # fmt: skip
+        entry.update(
+            {f"baseline_{p}": float(getattr(baseline.gear, p)[i]) for p in space.parameters}
+        )
         entry["stroke_ft"] = float(problem.stroke_ft[i])
         entry["reference_load_lb"] = float(problem.reference_lb[i])
         if model == "linear":
@@ -301,30 +361,42 @@ def run_optimize(raw: dict, source: str, out_dir, resume: bool = False, progress
             cols[k] = [r[k] for r in result.history]
     _io.write_csv(out / "history.csv", {k: np.asarray(v) for k, v in cols.items()})
 
-    _io.save_figure(_plots.convergence_figure(result.history, loop.constraint_tol,
-                                              result.best_step), out / "convergence.png")  # fmt: skip
+    _io.save_figure(
+        _plots.convergence_figure(result.history, loop.constraint_tol, result.best_step),
+        out / "convergence.png",
+    )
     ph = {d: data[(d, "heldout")]["peaks"]["peak_force_lb"] for d in designs}
     _io.save_figure(
-        _plots.distribution_figure(names, ph["baseline"], ph["optimized"],
-                                   f"held-out peak loads ({bm['heldout']['n_cases']} cases)"),
+        _plots.distribution_figure(
+            names,
+            ph["baseline"],
+            ph["optimized"],
+            f"held-out peak loads ({bm['heldout']['n_cases']} cases)",
+        ),
         out / "peak_distributions.png",
-    )  # fmt: skip
+    )
     if "compare" in ph:
         _io.save_figure(
             _plots.distribution_figure(
-                names, ph["compare"], ph["optimized"],
+                names,
+                ph["compare"],
+                ph["optimized"],
                 f"held-out peak loads ({bm['heldout']['n_cases']} cases)",
                 labels=(extras["compare"][0], "optimized"),
             ),
             out / "peak_distributions_vs_compare.png",
-        )  # fmt: skip
+        )
     panels = []
     for d in ("baseline", "optimized"):
         case, gear = np.unravel_index(np.argmax(ph[d]), ph[d].shape)
         before, after = data[("baseline", "heldout")], data[("optimized", "heldout")]
-        panels.append((
-            f"worst held-out case for the {d} design (case {int(case)}, {names[gear]})",
-            before["time_s"][case], before["force_lb"][case], after["force_lb"][case],
-        ))  # fmt: skip
+        panels.append(
+            (
+                f"worst held-out case for the {d} design (case {int(case)}, {names[gear]})",
+                before["time_s"][case],
+                before["force_lb"][case],
+                after["force_lb"][case],
+            )
+        )
     _io.save_figure(_plots.worst_case_figure(names, panels), out / "worst_case_history.png")
     return metrics

@@ -24,8 +24,14 @@ from landing_jax._cases import generate_cases, pad_components
 SETTINGS = lj.SolverSettings(duration_s=0.3, rtol=1e-10, atol=1e-12, max_steps=512)
 CHUNK = 32
 N_COMPONENTS = 64
-FIELDS = ("peak_force_lb", "smooth_peak_force_lb", "peak_stroke_ft", "first_contact_s",
-          "time_of_peak_force_s", "peak_load_factor")  # fmt: skip
+FIELDS = (
+    "peak_force_lb",
+    "smooth_peak_force_lb",
+    "peak_stroke_ft",
+    "first_contact_s",
+    "time_of_peak_force_s",
+    "peak_load_factor",
+)
 
 
 def mixed_cases() -> lj.CaseBatch:
@@ -33,25 +39,48 @@ def mixed_cases() -> lj.CaseBatch:
     never (a gap the aircraft cannot close in 0.3 s, or a steep nose-up, slow touchdown)."""
     spectral = lj.sea_state_cases(40, seed=4, sea_state=5)
     sinus = generate_cases(
-        {"sink_rate_ft_s": (8.0, 24.6), "pitch_deg": (0.0, 6.0), "roll_deg": (-3.0, 3.0),
-         "heave_amplitude_ft": (0.0, 3.0), "heave_period_s": (6.0, 10.0),
-         "heave_phase_deg": (0.0, 360.0), "pitch_amplitude_deg": (0.0, 1.5),
-         "pitch_period_s": 7.0, "roll_amplitude_deg": (0.0, 3.0), "roll_period_s": 11.0,
-         "touchdown_aft_ft": 150.0, "time_offset_s": (0.0, 10.0)},
-        12, seed=5, generator="latin_hypercube", deck_model="sinusoidal",
-    )  # fmt: skip
+        {
+            "sink_rate_ft_s": (8.0, 24.6),
+            "pitch_deg": (0.0, 6.0),
+            "roll_deg": (-3.0, 3.0),
+            "heave_amplitude_ft": (0.0, 3.0),
+            "heave_period_s": (6.0, 10.0),
+            "heave_phase_deg": (0.0, 360.0),
+            "pitch_amplitude_deg": (0.0, 1.5),
+            "pitch_period_s": 7.0,
+            "roll_amplitude_deg": (0.0, 3.0),
+            "roll_period_s": 11.0,
+            "touchdown_aft_ft": 150.0,
+            "time_offset_s": (0.0, 10.0),
+        },
+        12,
+        seed=5,
+        generator="latin_hypercube",
+        deck_model="sinusoidal",
+    )
     still = generate_cases(
-        {"sink_rate_ft_s": (10.0, 24.6), "pitch_deg": (0.0, 6.0), "roll_deg": (-3.0, 3.0),
-         "pitch_rate_deg_s": (-2.0, 2.0), "roll_rate_deg_s": (-2.0, 2.0)},
-        8, seed=6, deck_model="still",
-    )  # fmt: skip
+        {
+            "sink_rate_ft_s": (10.0, 24.6),
+            "pitch_deg": (0.0, 6.0),
+            "roll_deg": (-3.0, 3.0),
+            "pitch_rate_deg_s": (-2.0, 2.0),
+            "roll_rate_deg_s": (-2.0, 2.0),
+        },
+        8,
+        seed=6,
+        deck_model="still",
+    )
     late = lj.CaseBatch.stack(
-        [(lj.Touchdown.from_degrees(10.0, 0.0, 0.0, 0.0, 0.0, gap_ft=4.0), lj.Deck.still()),
-         (lj.Touchdown.from_degrees(6.0, 8.0, 0.0, 0.0, 0.0), lj.Deck.still()),
-         (lj.Touchdown.from_degrees(5.0, 10.0, 4.0, 0.0, 0.0), lj.Deck.still()),
-         (lj.Touchdown.from_degrees(12.0, 0.0, 0.0, 0.0, 0.0, gap_ft=5.0),
-          lj.Deck.sinusoidal(heave_amplitude_ft=2.0, heave_period_s=8.0))]
-    )  # fmt: skip
+        [
+            (lj.Touchdown.from_degrees(10.0, 0.0, 0.0, 0.0, 0.0, gap_ft=4.0), lj.Deck.still()),
+            (lj.Touchdown.from_degrees(6.0, 8.0, 0.0, 0.0, 0.0), lj.Deck.still()),
+            (lj.Touchdown.from_degrees(5.0, 10.0, 4.0, 0.0, 0.0), lj.Deck.still()),
+            (
+                lj.Touchdown.from_degrees(12.0, 0.0, 0.0, 0.0, 0.0, gap_ft=5.0),
+                lj.Deck.sinusoidal(heave_amplitude_ft=2.0, heave_period_s=8.0),
+            ),
+        ]
+    )
     parts = [spectral, sinus, still, late]
     parts = [lj.CaseBatch(c.touchdown, pad_components(c.deck, N_COMPONENTS)) for c in parts]
     return jax.tree.map(lambda *xs: jnp.concatenate(xs), *parts)
@@ -65,9 +94,14 @@ def batch_setup():
     return aircraft, cases, loads
 
 
-UNBATCHED_TOL = {"peak_force_lb": 1e-7, "peak_stroke_ft": 1e-7, "first_contact_s": 1e-8,
-                 "time_of_peak_force_s": 1e-5, "peak_load_factor": 1e-5,
-                 "smooth_peak_force_lb": 3e-4}  # fmt: skip
+UNBATCHED_TOL = {
+    "peak_force_lb": 1e-7,
+    "peak_stroke_ft": 1e-7,
+    "first_contact_s": 1e-8,
+    "time_of_peak_force_s": 1e-5,
+    "peak_load_factor": 1e-5,
+    "smooth_peak_force_lb": 3e-4,
+}
 
 
 def _assert_same(a_loads, b_loads, rows_a=slice(None), rtol=0.0, what=""):
@@ -100,8 +134,9 @@ def test_batched_equals_looped_through_the_batch_kernel(batch_setup):
         one = lj.batch_loads(aircraft, cases.slice(i, i + 1), SETTINGS, chunk_size=CHUNK)
         _assert_same(batched, one, slice(i, i + 1), what=f"case {i}")
     perm = np.random.default_rng(0).permutation(cases.n_cases)
-    shuffled = lj.batch_loads(aircraft, jax.tree.map(lambda x: x[perm], cases), SETTINGS,
-                              chunk_size=CHUNK)  # fmt: skip
+    shuffled = lj.batch_loads(
+        aircraft, jax.tree.map(lambda x: x[perm], cases), SETTINGS, chunk_size=CHUNK
+    )
     _assert_same(batched, shuffled, perm, what="shuffled")
 
 
@@ -121,8 +156,13 @@ def test_batched_equals_unbatched_solves_to_solver_tolerance(batch_setup):
             np.testing.assert_array_equal(np.isfinite(a), np.isfinite(b))
             ok = np.isfinite(b)
             scale = np.abs(b[ok]).max() if ok.any() else 1.0
-            np.testing.assert_allclose(a[ok], b[ok], rtol=0, atol=UNBATCHED_TOL[f] * max(scale, 1e-3),
-                                       err_msg=f"case {i} {f}")  # fmt: skip
+            np.testing.assert_allclose(
+                a[ok],
+                b[ok],
+                rtol=0,
+                atol=UNBATCHED_TOL[f] * max(scale, 1e-3),
+                err_msg=f"case {i} {f}",
+            )
 
 
 def test_chunking_does_not_change_results(batch_setup):
@@ -157,11 +197,17 @@ def test_sharded_over_two_cpu_devices_equals_one_device(batch_setup, tmp_path):
     cases_file = tmp_path / "cases.pkl"
     cases_file.write_bytes(pickle.dumps(jax.tree.map(np.asarray, batch_setup[1])))
     tests = str(Path(__file__).resolve().parent)
-    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2",
-               JAX_PLATFORMS="cpu")  # fmt: skip
+    env = dict(
+        os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2", JAX_PLATFORMS="cpu"
+    )
     env["PYTHONPATH"] = os.pathsep.join([str(Path(tests).parent), env.get("PYTHONPATH", "")])
-    r = subprocess.run([sys.executable, "-c", _SHARDED.format(tests=tests, out=str(out), cases=str(cases_file))],
-                       env=env, capture_output=True, text=True, timeout=300)  # fmt: skip
+    r = subprocess.run(
+        [sys.executable, "-c", _SHARDED.format(tests=tests, out=str(out), cases=str(cases_file))],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     sharded = np.load(out)
     for f in FIELDS + ("n_steps",):
@@ -188,9 +234,11 @@ def failing_cases(cases):
     td, dk = cases.case(41)
     nan_td = eqx.tree_at(lambda t: t.sink_rate_ft_s, td, jnp.asarray(jnp.nan))
     td0, dk0 = cases.case(0)
-    ripple = eqx.tree_at(lambda d: (d.heave_amplitude_ft, d.heave_period_s), dk0,
-                         (dk0.heave_amplitude_ft.at[-1].set(0.01),
-                          dk0.heave_period_s.at[-1].set(0.002)))  # fmt: skip
+    ripple = eqx.tree_at(
+        lambda d: (d.heave_amplitude_ft, d.heave_period_s),
+        dk0,
+        (dk0.heave_amplitude_ft.at[-1].set(0.01), dk0.heave_period_s.at[-1].set(0.002)),
+    )
     return lj.CaseBatch.stack(good + [(nan_td, dk), (td0, ripple)])
 
 
@@ -209,7 +257,9 @@ def test_failed_cases_get_a_status_and_leave_the_others_bitwise(batch_setup, sta
     bad, loads = status_batch
     S = lj.Status
     assert [S(int(s)) for s in np.asarray(loads.status)] == [S.ok] * 5 + [
-        S.non_finite_touchdown, S.max_steps]
+        S.non_finite_touchdown,
+        S.max_steps,
+    ]
     good = jax.tree.map(lambda x: x[: len(GOOD)], loads)
     _assert_same(batched, good, np.asarray(GOOD), what="good cases")
     for f in ("peak_force_lb", "smooth_peak_force_lb", "peak_stroke_ft", "peak_load_factor"):
@@ -227,7 +277,6 @@ def test_sweep_tables_write_status_and_null_results(status_batch, tmp_path):
     """cases.csv: a `status` column, failed cases' numbers empty; metrics.json counts them and
     leaves them out of the percentiles and the worst case."""
     import csv
-    import json
 
     from landing_jax import _status
     from landing_jax.io import files as _io
@@ -281,8 +330,10 @@ def test_deck_falling_away_carries_no_load(batch_setup):
     and a 0.011 ft stroke at t = -0.01 s); now nothing: 0 load, 0 stroke, +inf times."""
     aircraft, _, _ = batch_setup
     td = lj.Touchdown(2.0)
-    deck = pad_components(lj.Deck.sinusoidal(heave_amplitude_ft=3.1 * 10 / (2 * np.pi),
-                                             heave_period_s=10.0), N_COMPONENTS)  # fmt: skip
+    deck = pad_components(
+        lj.Deck.sinusoidal(heave_amplitude_ft=3.1 * 10 / (2 * np.pi), heave_period_s=10.0),
+        N_COMPONENTS,
+    )
     td, deck = strong_floats((td, deck))
     loads = lj.landing_loads(aircraft, td, deck, SETTINGS)
     assert not np.asarray(loads.touched).any() and int(loads.status) == 0

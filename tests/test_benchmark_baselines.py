@@ -11,12 +11,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import approx
 
 import landing_jax as lj
 from landing_jax.experiments import baselines as B
 from landing_jax.experiments import benchmark as bm
 from landing_jax.io.config import read_config
-from helpers import approx
 
 CONFIG = Path(__file__).resolve().parents[1] / "experiments" / "benchmark.toml"
 DURATION_S = 0.3  # the peaks of these cases occur in the first ~0.2 s
@@ -32,12 +32,23 @@ def setup():
     exact = settings.replace(contact="exact")
     smooth = settings.replace(contact="smooth")
     # one case at a time (the reference; see the benchmark notes on vmapped exact mode)
-    ref_exact = np.array([np.asarray(lj.landing_loads(sim.aircraft, *cases.case(i), exact).peak_force_lb)
-                          for i in range(N_CASES)])  # fmt: skip
+    ref_exact = np.array(
+        [
+            np.asarray(lj.landing_loads(sim.aircraft, *cases.case(i), exact).peak_force_lb)
+            for i in range(N_CASES)
+        ]
+    )
     ref_smooth = np.asarray(lj.batch_loads(sim.aircraft, cases, smooth).peak_force_lb)
     model = B.Model.from_aircraft(sim.aircraft)
-    return dict(sim=sim, bench=bench, cases=cases, model=model, np_cases=B.Cases.from_batch(cases),
-                exact=ref_exact, smooth=ref_smooth)  # fmt: skip
+    return dict(
+        sim=sim,
+        bench=bench,
+        cases=cases,
+        model=model,
+        np_cases=B.Cases.from_batch(cases),
+        exact=ref_exact,
+        smooth=ref_smooth,
+    )
 
 
 def test_cases_are_deck_motion_landings_of_all_three_gears(setup):
@@ -45,7 +56,10 @@ def test_cases_are_deck_motion_landings_of_all_three_gears(setup):
     assert peaks.shape == (N_CASES, 3)
     assert np.all(peaks[:, :2] > 3e4), "both mains carry load in every case"
     deck = setup["cases"].deck
-    assert np.all(np.asarray(deck.heave_amplitude_ft) >= 0) and np.ptp(np.asarray(deck.heave_amplitude_ft)) > 0.5
+    assert (
+        np.all(np.asarray(deck.heave_amplitude_ft) >= 0)
+        and np.ptp(np.asarray(deck.heave_amplitude_ft)) > 0.5
+    )
 
 
 def test_scipy_baseline_agrees_with_exact_mode(setup):
@@ -110,14 +124,18 @@ def test_numpy_objective_matches_definition():
 def test_cases_prefix_is_stable(setup):
     bench = setup["bench"]
     big = bm.make_cases(bench, 2 * N_CASES, seed=0)
-    np.testing.assert_array_equal(np.asarray(big.touchdown.sink_rate_ft_s[:N_CASES]),
-                                  np.asarray(setup["cases"].touchdown.sink_rate_ft_s))  # fmt: skip
+    np.testing.assert_array_equal(
+        np.asarray(big.touchdown.sink_rate_ft_s[:N_CASES]),
+        np.asarray(setup["cases"].touchdown.sink_rate_ft_s),
+    )
 
 
 def test_benchmark_config_errors_name_the_key():
     raw = read_config(CONFIG)
     raw["benchmark"]["batch_size"] = [1]
-    with pytest.raises(lj.ConfigError, match=r"benchmark.toml: \[benchmark\]: unknown key 'batch_size'"):
+    with pytest.raises(
+        lj.ConfigError, match=r"benchmark.toml: \[benchmark\]: unknown key 'batch_size'"
+    ):
         bm.resolve(raw, str(CONFIG))
     raw = read_config(CONFIG)
     raw["benchmark"]["scipy_rtol"] = "tight"

@@ -12,8 +12,12 @@ from landing_jax.io.cli_batch import check_sensitivity_config, check_sweep_confi
 from landing_jax.io.config import read_config, simulation_from_config
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
-RANGES = {"sink_rate_ft_s": (10.0, 24.6), "pitch_deg": (0.0, 6.0), "roll_deg": (-3.0, 3.0),
-          "gap_ft": 0.25}  # fmt: skip
+RANGES = {
+    "sink_rate_ft_s": (10.0, 24.6),
+    "pitch_deg": (0.0, 6.0),
+    "roll_deg": (-3.0, 3.0),
+    "gap_ft": 0.25,
+}
 
 
 @pytest.mark.parametrize("generator", ["monte_carlo", "latin_hypercube"])
@@ -45,9 +49,7 @@ def test_full_grid_has_every_combination():
     levels = {"sink_rate_ft_s": 3, "pitch_deg": 4, "roll_deg": 2}
     p = sample_parameters(RANGES, None, seed=0, generator="grid", levels=levels)
     assert p["sink_rate_ft_s"].shape == (24,)
-    expect = {
-        k: np.linspace(*RANGES[k], m) for k, m in levels.items()
-    }
+    expect = {k: np.linspace(*RANGES[k], m) for k, m in levels.items()}
     got = set(zip(*(np.round(np.asarray(p[k]), 12) for k in levels)))
     want = set(itertools.product(*(np.round(v, 12) for v in expect.values())))
     assert got == want
@@ -74,8 +76,10 @@ def test_sea_state_cases_defaults():
     from landing_jax._spectral import deck_significant_amplitudes, response_significant_amplitudes
 
     heave = np.asarray(deck_significant_amplitudes(cases.deck)[0])
-    expect = [float(response_significant_amplitudes(h, t)[0])
-              for h, t in zip(p["hs_ft"][:8], p["modal_period_s"][:8])]  # fmt: skip
+    expect = [
+        float(response_significant_amplitudes(h, t)[0])
+        for h, t in zip(p["hs_ft"][:8], p["modal_period_s"][:8])
+    ]
     np.testing.assert_allclose(heave[:8], expect, rtol=0.05)
 
 
@@ -90,12 +94,15 @@ def test_pad_components_keeps_the_motion():
 
 
 def test_sinusoidal_case_ranges():
-    ranges = dict(RANGES, heave_amplitude_ft=(0.0, 3.0), heave_period_s=8.0,
-                  time_offset_s=(0.0, 8.0))  # fmt: skip
+    ranges = dict(
+        RANGES, heave_amplitude_ft=(0.0, 3.0), heave_period_s=8.0, time_offset_s=(0.0, 8.0)
+    )
     cases = generate_cases(ranges, 8, seed=0, deck_model="sinusoidal")
     assert cases.deck.heave_amplitude_ft.shape == (8, 1)
-    np.testing.assert_allclose(np.asarray(cases.deck.heave_amplitude_ft[:, 0]),
-                               np.asarray(cases.parameters["heave_amplitude_ft"]))  # fmt: skip
+    np.testing.assert_allclose(
+        np.asarray(cases.deck.heave_amplitude_ft[:, 0]),
+        np.asarray(cases.parameters["heave_amplitude_ft"]),
+    )
     with pytest.raises(ValueError, match="unknown case parameter 'heave_amplitude_ft'"):
         generate_cases(ranges, 8, seed=0, deck_model="still")
     with pytest.raises(ValueError, match="'hs_ft' is required"):
@@ -127,32 +134,52 @@ def test_cases_from_config():
     ranged = lj.cases_from_config(_with(cases=dict(BASE["cases"], sea_state=5)), "cfg.toml")
     assert np.asarray(ranged.parameters["hs_ft"]).std() > 0
     again = lj.cases_from_config(_with(), "cfg.toml")
-    np.testing.assert_array_equal(np.asarray(cases.deck.roll_phase_rad),
-                                  np.asarray(again.deck.roll_phase_rad))  # fmt: skip
+    np.testing.assert_array_equal(
+        np.asarray(cases.deck.roll_phase_rad), np.asarray(again.deck.roll_phase_rad)
+    )
 
 
 @pytest.mark.parametrize(
     "change, words",
     [
-        ({"cases": {"count": 4, "ranges": {"sink_rate": [1, 2]}}},
-         ["cfg.toml", "[cases.ranges]", "sink_rate", "did you mean 'sink_rate_ft_s'"]),
-        ({"cases": {"count": 4, "ranges": {"pitch_deg": [5.0, 1.0]}}},
-         ["cfg.toml", "[cases] ranges.pitch_deg", "lo <= hi"]),
+        (
+            {"cases": {"count": 4, "ranges": {"sink_rate": [1, 2]}}},
+            ["cfg.toml", "[cases.ranges]", "sink_rate", "did you mean 'sink_rate_ft_s'"],
+        ),
+        (
+            {"cases": {"count": 4, "ranges": {"pitch_deg": [5.0, 1.0]}}},
+            ["cfg.toml", "[cases] ranges.pitch_deg", "lo <= hi"],
+        ),
         ({"cases": {"count": 4, "generator": "sobol"}}, ["[cases] generator", "'grid'"]),
         ({"cases": {"count": 0}}, ["[cases] count"]),
-        ({"cases": {"generator": "grid", "count": 5, "levels": {"pitch_deg": 3},
-                    "ranges": {"pitch_deg": [0, 6]}}}, ["[cases]", "3 cases, not count = 5"]),
-        ({"cases": {"levels": {"pitch_deg": 3}, "generator": "grid"}},
-         ["[cases] levels.pitch_deg", "no range"]),
+        (
+            {
+                "cases": {
+                    "generator": "grid",
+                    "count": 5,
+                    "levels": {"pitch_deg": 3},
+                    "ranges": {"pitch_deg": [0, 6]},
+                }
+            },
+            ["[cases]", "3 cases, not count = 5"],
+        ),
+        (
+            {"cases": {"levels": {"pitch_deg": 3}, "generator": "grid"}},
+            ["[cases] levels.pitch_deg", "no range"],
+        ),
         ({"deck": {"model": "sinusoidal", "sea_state": 5}}, ["[deck] sea_state", "sinusoidal"]),
-        ({"deck": {"model": "spectral", "sea_state": 5, "heave_amplitude_ft": 1.0}},
-         ["[deck] heave_amplitude_ft", "spectral"]),
+        (
+            {"deck": {"model": "spectral", "sea_state": 5, "heave_amplitude_ft": 1.0}},
+            ["[deck] heave_amplitude_ft", "spectral"],
+        ),
         ({"deck": {"model": "spectral"}}, ["[deck] hs_ft", "sea_state"]),
         ({"deck": {"model": "spectral", "sea_state": 9}}, ["[deck] sea_state", "3, 4, 5 or 6"]),
-        ({"cases": {"count": 4, "sea_state": 5}, "deck": {"model": "still"}},
-         ["[cases] sea_state", "spectral"]),
+        (
+            {"cases": {"count": 4, "sea_state": 5}, "deck": {"model": "still"}},
+            ["[cases] sea_state", "spectral"],
+        ),
     ],
-)  # fmt: skip
+)
 def test_config_errors_name_file_section_key(change, words):
     with pytest.raises(lj.ConfigError) as e:
         lj.cases_from_config(_with(**change), "cfg.toml")
@@ -164,17 +191,33 @@ def test_existing_deck_configs_unchanged():
     raw = read_config(EXPERIMENTS / "simulate_kolar2003.toml")
     sim = simulation_from_config(raw, "simulate_kolar2003.toml")
     assert set(sim.resolved["deck"]) == {
-        "model", "heave_amplitude_ft", "heave_period_s", "heave_phase_deg", "pitch_amplitude_deg",
-        "pitch_period_s", "pitch_phase_deg", "roll_amplitude_deg", "roll_period_s",
-        "roll_phase_deg", "touchdown_aft_ft", "touchdown_starboard_ft", "time_offset_s",
-    }  # fmt: skip
+        "model",
+        "heave_amplitude_ft",
+        "heave_period_s",
+        "heave_phase_deg",
+        "pitch_amplitude_deg",
+        "pitch_period_s",
+        "pitch_phase_deg",
+        "roll_amplitude_deg",
+        "roll_period_s",
+        "roll_phase_deg",
+        "touchdown_aft_ft",
+        "touchdown_starboard_ft",
+        "time_offset_s",
+    }
     spectral = simulation_from_config(
-        {"aircraft": {"preset": "kolar2003"},
-         "deck": {"model": "spectral", "sea_state": 4, "phase_seed": 3}}, "x.toml"
+        {
+            "aircraft": {"preset": "kolar2003"},
+            "deck": {"model": "spectral", "sea_state": 4, "phase_seed": 3},
+        },
+        "x.toml",
     )
     expect = lj.sea_state_deck(__import__("jax").random.key(3), 4, touchdown_aft_ft=0.0)
-    np.testing.assert_allclose(np.asarray(spectral.deck.pitch_amplitude_rad),
-                               np.asarray(expect.pitch_amplitude_rad), rtol=1e-14)  # fmt: skip
+    np.testing.assert_allclose(
+        np.asarray(spectral.deck.pitch_amplitude_rad),
+        np.asarray(expect.pitch_amplitude_rad),
+        rtol=1e-14,
+    )
 
 
 def test_example_configs_validate():

@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from helpers import EXACT, SMOOTH, approx, single_gear_aircraft
 
 import landing_jax as lj
-from helpers import approx, EXACT, single_gear_aircraft, SMOOTH
 
 K, V = 300_000.0, 24.6
 

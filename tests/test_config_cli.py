@@ -5,11 +5,11 @@ import re
 
 import numpy as np
 import pytest
+from helpers import approx
 
 import landing_jax as lj
-from landing_jax.io.config import read_config, simulation_from_config
 from landing_jax.io.cli import main
-from helpers import approx
+from landing_jax.io.config import read_config, simulation_from_config
 
 BASE = """
 [aircraft]
@@ -43,13 +43,25 @@ def test_preset_config_builds_paper_aircraft(tmp_path):
 @pytest.mark.parametrize(
     "extra, match",
     [
-        (("sink_rate_ft_s = 20.0", "sink_rate = 20.0"), r"\[touchdown\]: unknown key 'sink_rate' \(did you mean 'sink_rate_ft_s'\?\)"),
+        (
+            ("sink_rate_ft_s = 20.0", "sink_rate = 20.0"),
+            r"\[touchdown\]: unknown key 'sink_rate' \(did you mean 'sink_rate_ft_s'\?\)",
+        ),
         ("[solver]\nsink_rate = 3.0\n", r"\[solver\]: unknown key 'sink_rate'"),
-        ("[gear.nose]\nstiffness_lb_ft = -5.0\n", r"\[gear.nose\] stiffness_lb_ft = -5.0: expected a positive number"),
-        ("[gear.nose]\nstiffness_lb_ft = \"stiff\"\n", r"stiffness_lb_ft = 'stiff': expected a number"),
-        ("[solver]\ncontact = \"exakt\"\n", r"\[solver\] contact = 'exakt': expected one of 'smooth', 'exact'"),
+        (
+            "[gear.nose]\nstiffness_lb_ft = -5.0\n",
+            r"\[gear.nose\] stiffness_lb_ft = -5.0: expected a positive number",
+        ),
+        (
+            '[gear.nose]\nstiffness_lb_ft = "stiff"\n',
+            r"stiffness_lb_ft = 'stiff': expected a number",
+        ),
+        (
+            '[solver]\ncontact = "exakt"\n',
+            r"\[solver\] contact = 'exakt': expected one of 'smooth', 'exact'",
+        ),
         ("[deck]\nheave_amplitude_ft = 2.0\n", r"a still deck has no motion"),
-        ("[decks]\nmodel = \"still\"\n", r"unknown key 'decks' \(did you mean 'deck'\?\)"),
+        ('[decks]\nmodel = "still"\n', r"unknown key 'decks' \(did you mean 'deck'\?\)"),
     ],
 )
 def test_bad_configs_name_the_key(tmp_path, extra, match):
@@ -88,7 +100,9 @@ damping_lb_s_ft = 10.0
 
 def test_extends_merges_and_reports_missing_parent(tmp_path):
     (tmp_path / "base.toml").write_text(BASE)
-    sim = _load(tmp_path, 'extends = "base.toml"\n[touchdown]\nsink_rate_ft_s = 12.0\n', "child.toml")
+    sim = _load(
+        tmp_path, 'extends = "base.toml"\n[touchdown]\nsink_rate_ft_s = 12.0\n', "child.toml"
+    )
     assert float(sim.touchdown.sink_rate_ft_s) == 12.0
     assert float(sim.touchdown.pitch_rad) == approx(np.deg2rad(3.0))
     with pytest.raises(lj.ConfigError, match=r"orphan.toml: extends = 'nope.toml': no such file"):
@@ -107,7 +121,9 @@ def test_simulate_cli_writes_outputs(tmp_path):
         assert set(metrics[key]) == {"left_main", "right_main", "nose"}
     # a gear that never touches: no load (0), no stroke, no times (null), never -0.0
     assert metrics["peak_force_lb"]["nose"] == 0.0 and metrics["first_contact_s"]["nose"] is None
-    assert metrics["max_stroke_ft"]["nose"] is None and metrics["time_of_peak_force_s"]["nose"] is None
+    assert (
+        metrics["max_stroke_ft"]["nose"] is None and metrics["time_of_peak_force_s"]["nose"] is None
+    )
     for name in ("metrics.json", "history.csv"):
         assert not re.search(r"-0\.0(?!\d)", (out / name).read_text()), name
     assert metrics["peak_force_lb"]["right_main"] > 1e4

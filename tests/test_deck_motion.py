@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import landing_jax as lj
-from landing_jax.experiments import deck_motion as dm
 from landing_jax._cases import pad_components
+from landing_jax.experiments import deck_motion as dm
 from landing_jax.io.config import _merge, read_config
 from landing_jax.io.schema import ConfigError
 
@@ -64,8 +64,13 @@ def test_outputs_and_byte_identical_rerun(tiny_run, tmp_path):
     raw, metrics, out = tiny_run
     names = metrics["gear_names"]
     assert names == ["left_main", "right_main", "nose"]
-    for f in ("metrics.json", "phase_sweep.csv", "sea_states.csv", "deck_motion_phase.png",
-              "deck_motion_sea_states.png"):  # fmt: skip
+    for f in (
+        "metrics.json",
+        "phase_sweep.csv",
+        "sea_states.csv",
+        "deck_motion_phase.png",
+        "deck_motion_sea_states.png",
+    ):
         assert (out / f).is_file(), f
     phase = read_csv(out / "phase_sweep.csv")
     np.testing.assert_array_equal(phase["phase_deg"], 360.0 * np.arange(N_PHASES) / N_PHASES)
@@ -73,9 +78,10 @@ def test_outputs_and_byte_identical_rerun(tiny_run, tmp_path):
     # (X = -L, Y = 0): d = h + L theta_s, phases phi + psi of every axis
     sin = dm.check(raw, SOURCE)["deck_motion"]["sinusoid"]
     w = 2 * np.pi / 8.0
-    arg = lambda axis: np.radians(phase["phase_deg"] + sin[f"{axis}_phase_deg"])  # noqa: E731
+    arg = lambda axis: np.radians(phase["phase_deg"] + sin[f"{axis}_phase_deg"])
     v = sin["heave_amplitude_ft"] * w * np.cos(arg("heave")) + 150.0 * np.radians(
-        sin["pitch_amplitude_deg"]) * w * np.cos(arg("pitch"))  # fmt: skip
+        sin["pitch_amplitude_deg"]
+    ) * w * np.cos(arg("pitch"))
     np.testing.assert_allclose(phase["deck_velocity_ft_s"], v, rtol=1e-12, atol=1e-12)
     roll = 1.0 - sin["roll_amplitude_deg"] * np.sin(arg("roll"))
     np.testing.assert_allclose(phase["relative_roll_deg"], roll, rtol=1e-12, atol=1e-12)
@@ -129,8 +135,9 @@ def test_exact_mode_after_a_separation_in_free_flight(tiny_run, model):
     assert phase["phase_deg"][j] == 225.0
     deck = dm.sinusoidal_deck(resolved["sinusoid"], time_offset_s=phase["time_offset_s"][j])
     ref = lj.landing_loads(sim.aircraft, sim.touchdown, deck, sim.settings.replace(contact="exact"))
-    np.testing.assert_allclose(peaks(phase, metrics["gear_names"])[j], ref.peak_force_lb,
-                               rtol=SMOOTH_VS_EXACT_RTOL)  # fmt: skip
+    np.testing.assert_allclose(
+        peaks(phase, metrics["gear_names"])[j], ref.peak_force_lb, rtol=SMOOTH_VS_EXACT_RTOL
+    )
 
 
 def test_vanishing_heave_gives_still_deck(tmp_path):
@@ -141,8 +148,11 @@ def test_vanishing_heave_gives_still_deck(tmp_path):
     phase = read_csv(tmp_path / "phase_sweep.csv")
     f_still = np.array([m["still"]["peak_force_lb"][g] for g in m["gear_names"]])
     for prefix in ("", "spot_heave_"):
-        np.testing.assert_allclose(peaks(phase, m["gear_names"], prefix), np.broadcast_to(
-            f_still, (N_PHASES, 3)), rtol=SOLVER_RTOL)  # fmt: skip
+        np.testing.assert_allclose(
+            peaks(phase, m["gear_names"], prefix),
+            np.broadcast_to(f_still, (N_PHASES, 3)),
+            rtol=SOLVER_RTOL,
+        )
 
 
 def test_slow_heave_adds_its_velocity_to_the_sink(tmp_path, model):
@@ -155,8 +165,12 @@ def test_slow_heave_adds_its_velocity_to_the_sink(tmp_path, model):
     period, v_amp = 2000.0, 5.0
     omega = 2 * math.pi / period
     amp = v_amp / omega
-    sinusoid = dict(heave_amplitude_ft=amp, heave_period_s=period, pitch_amplitude_deg=0.0,
-                    roll_amplitude_deg=0.0)  # fmt: skip
+    sinusoid = dict(
+        heave_amplitude_ft=amp,
+        heave_period_s=period,
+        pitch_amplitude_deg=0.0,
+        roll_amplitude_deg=0.0,
+    )
     m = dm.run(tiny_raw(sinusoid, figures=False), SOURCE, tmp_path, progress=False)
     names = m["gear_names"]
     phase = read_csv(tmp_path / "phase_sweep.csv")
@@ -167,9 +181,10 @@ def test_slow_heave_adds_its_velocity_to_the_sink(tmp_path, model):
     # still-deck landings at the relative sink speed (same chunk shape: no new compile)
     td = sim.touchdown
     n = N_PHASES
-    full = lambda x: np.full(n, float(x))  # noqa: E731
-    tds = lj.Touchdown(24.6 - v_deck, full(td.pitch_rad), full(td.roll_rad), full(0), full(0),
-                       full(0))  # fmt: skip
+    full = lambda x: np.full(n, float(x))
+    tds = lj.Touchdown(
+        24.6 - v_deck, full(td.pitch_rad), full(td.roll_rad), full(0), full(0), full(0)
+    )
     still = pad_components(lj.Deck.still(), sim.resolved["deck"]["n_components"])
     decks = dm._broadcast(still, n)
     ref = lj.batch_loads(sim.aircraft, lj.CaseBatch(tds, decks), sim.settings, chunk_size=33)
@@ -224,8 +239,11 @@ def test_a_missed_contact_change_raises_instead_of_tunnelling(tiny_run, model, m
     jax.clear_caches()
     try:
         with pytest.raises(Exception, match="a contact change was missed"):
-            jax.block_until_ready(lj.landing_loads(sim.aircraft, sim.touchdown, deck,
-                                                   sim.settings.replace(contact="exact")))  # fmt: skip
+            jax.block_until_ready(
+                lj.landing_loads(
+                    sim.aircraft, sim.touchdown, deck, sim.settings.replace(contact="exact")
+                )
+            )
     finally:
         monkeypatch.undo()
         jax.clear_caches()

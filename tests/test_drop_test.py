@@ -11,14 +11,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import approx
 
+from landing_jax._aircraft import GRAVITY_FT_S2
+from landing_jax._modal import bisect_root
 from landing_jax.experiments import drop_test as dt
 from landing_jax.experiments.runner import run_experiment
-from landing_jax._aircraft import GRAVITY_FT_S2
 from landing_jax.io.config import _merge, read_config
-from landing_jax._modal import bisect_root
 from landing_jax.io.schema import ConfigError
-from helpers import approx
 
 CONFIG = Path(__file__).resolve().parents[1] / "experiments" / "drop_test_oleo.toml"
 SOURCE = str(CONFIG)
@@ -74,16 +74,25 @@ def tiny_run(tmp_path_factory):
     """The tiny config through the runner, as `landing-jax run` runs it."""
     d = tmp_path_factory.mktemp("drop_test")
     cfg = d / "tiny.toml"
-    cfg.write_text(f'extends = "{CONFIG}"\nname = "drop_tiny"\n[solver]\nn_output = 801\n'
-                   "[drop_test]\nsink_rates_ft_s = []\n")  # fmt: skip
+    cfg.write_text(
+        f'extends = "{CONFIG}"\nname = "drop_tiny"\n[solver]\nn_output = 801\n'
+        "[drop_test]\nsink_rates_ft_s = []\n"
+    )
     out, metrics = run_experiment(cfg, out=d / "run", progress=False)
     return cfg, out, metrics
 
 
 def test_runner_end_to_end_and_byte_identical(tiny_run, tmp_path):
     cfg, out, metrics = tiny_run
-    for f in ("metrics.json", "drop_10_ft_s.csv", "load_stroke.png", "history.png",
-              "resolved.json", "env.json", "log.txt"):  # fmt: skip
+    for f in (
+        "metrics.json",
+        "drop_10_ft_s.csv",
+        "load_stroke.png",
+        "history.png",
+        "resolved.json",
+        "env.json",
+        "log.txt",
+    ):
         assert (out / f).is_file(), f
     resolved = json.loads((out / "resolved.json").read_text())
     assert resolved["kind"] == "drop_test"
@@ -129,7 +138,8 @@ def test_energy_balance_at_max_stroke(tiny_run):
     assert abs(e["residual_relative"]) < ENERGY_RTOL
     # lift = weight: the net force of weight less lift is the unsprung weight, over the stroke
     assert e["work_of_weight_less_lift"] == approx(
-        -150.0 * (m["max_stroke_ft"] - m["top_out_stroke_ft"]), rel=1e-9)  # fmt: skip
+        -150.0 * (m["max_stroke_ft"] - m["top_out_stroke_ft"]), rel=1e-9
+    )
     assert e["strut_dissipated"] > 0 and e["kinetic_at_max_stroke"] < 1e-3 * e["kinetic_at_contact"]
 
 
@@ -194,8 +204,9 @@ def test_open_orifice_max_stroke_matches_the_quasi_static_closed_form(open_drops
         force, energy = air_closed_form(g)
         k = g["tyre_stiffness_lb_ft"]
         ms, mu = (6050.0 - wu) / GRAVITY_FT_S2, wu / GRAVITY_FT_S2
-        s_cf = bisect_root(lambda s: energy(s) + force(s) ** 2 / (2 * k) - 0.5 * ms * v * v,
-                           0.0, 0.8)  # fmt: skip
+        s_cf = bisect_root(
+            lambda s: energy(s) + force(s) ** 2 / (2 * k) - 0.5 * ms * v * v, 0.0, 0.8
+        )
         sm = m["max_stroke_ft"]
         mismatch = energy(sm) + force(sm) ** 2 / (2 * k) - 0.5 * ms * v * v
         hop = v * math.sqrt(mu * k)
@@ -213,17 +224,21 @@ def test_check_resolves_and_rejects():
     assert r["drop_test"]["design_sink_rate_ft_s"] == 10.0
     assert r["gear"]["main"]["orifice_diameter_in"] == 0.75
     bad = [
-        ({"drop_test": {"sink_rate_ft_s": [5.0]}},
-         r"\[drop_test\]: unknown key 'sink_rate_ft_s' \(did you mean 'sink_rates_ft_s'\?\)"),
+        (
+            {"drop_test": {"sink_rate_ft_s": [5.0]}},
+            r"\[drop_test\]: unknown key 'sink_rate_ft_s' \(did you mean 'sink_rates_ft_s'\?\)",
+        ),
         ({"drop_test": {"sink_rates_ft_s": [5.0, -1.0]}}, r"\[drop_test\] sink_rates_ft_s"),
-        ({"gear": {"nose": dict(read_config(CONFIG)["gear"]["main"], x_ft=5.0)}},
-         r"a drop test drops one gear; got 2 \(main, nose\)"),
+        (
+            {"gear": {"nose": dict(read_config(CONFIG)["gear"]["main"], x_ft=5.0)}},
+            r"a drop test drops one gear; got 2 \(main, nose\)",
+        ),
         ({"gear": {"main": {"x_ft": 1.0}}}, r"\[gear.main\] x_ft = 1.0: the dropped gear sits"),
         ({"deck": {"model": "sinusoidal"}}, r"\[deck\] model = 'sinusoidal'"),
         ({"touchdown": {"pitch_deg": 2.0}}, r"\[touchdown\] pitch_deg = 2.0"),
         ({"touchdown": {"sink_rate_ft_s": 0.0}}, r"needs a positive sink rate"),
         ({"kind": "simulate"}, r"this module runs 'drop_test'"),
-    ]  # fmt: skip
+    ]
     for over, words in bad:
         with pytest.raises(ConfigError, match=words):
             dt.check(_merge(read_config(CONFIG), over), SOURCE)

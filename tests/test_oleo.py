@@ -1,7 +1,8 @@
 """Oleo-pneumatic gear (landing_jax/_oleo.py) against independent truth: the closed-form
 compression energy of the air spring, the linear gear it reduces to, exact contact and the
 single-landing solver under vmap. Gradients against finite differences (pre-charge, air volume,
-orifice): tests/test_optimize_oleo.py::test_loop_gradient_on_oleo_gear_matches_finite_differences."""
+orifice):
+tests/test_optimize_oleo.py::test_loop_gradient_on_oleo_gear_matches_finite_differences."""
 
 import equinox as eqx
 import jax
@@ -13,7 +14,7 @@ import landing_jax as lj
 from landing_jax._dynamics import Landing
 from landing_jax._oleo import ATMOSPHERE_PSI
 
-f64 = lambda v: jnp.asarray(v, dtype=float)  # noqa: E731
+f64 = lambda v: jnp.asarray(v, dtype=float)
 G = 32.174
 SETTINGS = lj.SolverSettings(duration_s=0.3, max_steps=4096, rtol=1e-9, atol=1e-11)
 TOUCHDOWN = lj.Touchdown.from_degrees(12.0, pitch_deg=3.0, roll_deg=1.0)
@@ -23,15 +24,23 @@ def drop_rig(exponent, weight_lb=6050.0, unsprung_lb=150.0, orifice_in=50.0, tyr
     """One oleo gear under the CG (heave only): p0 250 psia, V0 180 in^3, A 15 in^2; `oil`
     is the oil density (0: no orifice force)."""
     gear = lj.OleoGear(
-        air_precharge_psi=f64([250.0]), air_volume_in3=f64([180.0]), piston_area_in2=f64([15.0]),
-        orifice_diameter_in=f64([orifice_in]), rebound_orifice_diameter_in=f64([orifice_in]),
-        discharge_coefficient=f64([0.8]), polytropic_exponent=f64([exponent]),
-        oil_density_slug_ft3=f64([oil]), seal_friction_lb=f64([0.0]), stroke_ft=f64([0.8]),
-        unsprung_weight_lb=f64([unsprung_lb]), tyre=lj.LinearTyre(f64([tyre])),
+        air_precharge_psi=f64([250.0]),
+        air_volume_in3=f64([180.0]),
+        piston_area_in2=f64([15.0]),
+        orifice_diameter_in=f64([orifice_in]),
+        rebound_orifice_diameter_in=f64([orifice_in]),
+        discharge_coefficient=f64([0.8]),
+        polytropic_exponent=f64([exponent]),
+        oil_density_slug_ft3=f64([oil]),
+        seal_friction_lb=f64([0.0]),
+        stroke_ft=f64([0.8]),
+        unsprung_weight_lb=f64([unsprung_lb]),
+        tyre=lj.LinearTyre(f64([tyre])),
         stop_stiffness_lb_ft=f64([2.0e6]),
-    )  # fmt: skip
-    return lj.Aircraft(f64(weight_lb), f64(1.0), f64(1.0), f64(1.0), f64([0.0]), f64([0.0]), gear,
-                       ("main",))  # fmt: skip
+    )
+    return lj.Aircraft(
+        f64(weight_lb), f64(1.0), f64(1.0), f64(1.0), f64([0.0]), f64([0.0]), gear, ("main",)
+    )
 
 
 @pytest.mark.parametrize("exponent", [1.0, 1.4], ids=["isothermal", "adiabatic"])
@@ -80,14 +89,22 @@ def test_energy_method_matches_conservation_on_the_paper_aircraft():
     ac = lj.kolar2003_oleo()
     big = f64([50.0, 50.0, 50.0])
     zero = f64([0.0] * 3)  # no oil force at all (rho = 0), no friction, no tyre damping
-    ac = eqx.tree_at(lambda a: (a.gear.orifice_diameter_in, a.gear.rebound_orifice_diameter_in,
-                                a.gear.seal_friction_lb, a.gear.oil_density_slug_ft3,
-                                a.gear.tyre.damping_lb_s_ft), ac,
-                     (big, big, zero, zero, zero))  # fmt: skip
+    ac = eqx.tree_at(
+        lambda a: (
+            a.gear.orifice_diameter_in,
+            a.gear.rebound_orifice_diameter_in,
+            a.gear.seal_friction_lb,
+            a.gear.oil_density_slug_ft3,
+            a.gear.tyre.damping_lb_s_ft,
+        ),
+        ac,
+        (big, big, zero, zero, zero),
+    )
     # undamped, the gear bounces: 16 contact changes in 0.2 s (the default cap of 8 ended the
     # solve at 0.088 s, a truncation that went unreported until the cap's check was live)
-    settings = SETTINGS.replace(duration_s=0.2, n_output=101, contact="exact",
-                                max_contact_changes=16)  # fmt: skip
+    settings = SETTINGS.replace(
+        duration_s=0.2, n_output=101, contact="exact", max_contact_changes=16
+    )
     traj = lj.simulate(ac, TOUCHDOWN, None, settings)
     landing = Landing.build(ac, TOUCHDOWN, lj.Deck.still())
     # rebuild the full state on the grid by re-solving is not exposed; use the events' states
@@ -108,23 +125,30 @@ def test_linearised_air_spring_on_a_stiff_tyre_reproduces_the_linear_gear():
     k, k_t, n, area, w_u = 300_000.0, 3.0e6, 1.4, 20.0, 5.0
     c_t = 2 * np.sqrt(k_t * w_u / G)
     volume = n * ATMOSPHERE_PSI * 144 * (area / 144) ** 2 / k * 1728  # in^3
-    three = lambda v: f64([v] * 3)  # noqa: E731
+    three = lambda v: f64([v] * 3)
     gear = lj.OleoGear(
-        air_precharge_psi=three(ATMOSPHERE_PSI), air_volume_in3=three(volume),
-        piston_area_in2=three(area), orifice_diameter_in=three(50.0),
-        rebound_orifice_diameter_in=three(50.0), discharge_coefficient=three(0.8),
-        polytropic_exponent=three(n), oil_density_slug_ft3=three(0.0),
-        seal_friction_lb=three(0.0), stroke_ft=three(2.0), unsprung_weight_lb=three(w_u),
-        tyre=lj.LinearTyre(three(k_t), three(c_t)), stop_stiffness_lb_ft=three(2.0e6),
-        air_spring="linear", stop_width_ft=1e-5,
-    )  # fmt: skip
+        air_precharge_psi=three(ATMOSPHERE_PSI),
+        air_volume_in3=three(volume),
+        piston_area_in2=three(area),
+        orifice_diameter_in=three(50.0),
+        rebound_orifice_diameter_in=three(50.0),
+        discharge_coefficient=three(0.8),
+        polytropic_exponent=three(n),
+        oil_density_slug_ft3=three(0.0),
+        seal_friction_lb=three(0.0),
+        stroke_ft=three(2.0),
+        unsprung_weight_lb=three(w_u),
+        tyre=lj.LinearTyre(three(k_t), three(c_t)),
+        stop_stiffness_lb_ft=three(2.0e6),
+        air_spring="linear",
+        stop_width_ft=1e-5,
+    )
     paper = lj.kolar2003()
     oleo = eqx.tree_at(lambda a: a.gear, paper, gear)
     np.testing.assert_allclose(np.asarray(gear.air_stiffness_lb_ft()), k, rtol=1e-12)
     series = eqx.tree_at(lambda a: a.gear.stiffness_lb_ft, paper, three(k * k_t / (k + k_t)))
     td = lj.Touchdown.from_degrees(24.6, pitch_deg=3.0, roll_deg=1.0)
-    settings = SETTINGS.replace(rtol=1e-7, atol=1e-9, max_steps=8192, duration_s=0.2,
-                                n_output=2001)  # fmt: skip
+    settings = SETTINGS.replace(rtol=1e-7, atol=1e-9, max_steps=8192, duration_s=0.2, n_output=2001)
     a = lj.simulate(oleo, td, None, settings)
     b = lj.simulate(series, td, None, settings)
     peak_a = np.max(np.asarray(a.strut_force_lb), axis=0)
@@ -136,8 +160,9 @@ def test_linearised_air_spring_on_a_stiff_tyre_reproduces_the_linear_gear():
     # later gears touch up to 2e-5 s late: their wheels hang on the (2e6 lbf/ft) top-out stops
     # and lag the accelerating airframe by a / omega^2 ~ 1e-4 ft
     np.testing.assert_allclose(a.loads.first_contact_s, b.loads.first_contact_s, atol=5e-5)
-    np.testing.assert_allclose(a.loads.peak_stroke_ft, b.loads.peak_stroke_ft * k_t / (k + k_t),
-                               rtol=5e-3)  # fmt: skip
+    np.testing.assert_allclose(
+        a.loads.peak_stroke_ft, b.loads.peak_stroke_ft * k_t / (k + k_t), rtol=5e-3
+    )
 
 
 def test_smooth_contact_matches_exact_for_oleo_gear():
@@ -176,7 +201,9 @@ def test_top_out_equilibrium_and_free_flight():
     traj = lj.simulate(ac, td, None, SETTINGS.replace(n_output=301))
     before = np.asarray(traj.time_s) < float(np.min(traj.loads.first_contact_s)) - 1e-3
     assert before.sum() > 5
-    np.testing.assert_allclose(np.asarray(traj.stroke_ft)[before], np.broadcast_to(s0, (before.sum(), 3)), atol=1e-7)
+    np.testing.assert_allclose(
+        np.asarray(traj.stroke_ft)[before], np.broadcast_to(s0, (before.sum(), 3)), atol=1e-7
+    )
     np.testing.assert_allclose(np.asarray(traj.force_lb)[before], 0.0, atol=1e-9)
     # reported: full stroke (bottoming) and the return to top-out, per gear
     from landing_jax.io.outputs import history_columns, landing_metrics
@@ -186,7 +213,9 @@ def test_top_out_equilibrium_and_free_flight():
     assert m["bottomed"] == {n: bool(p >= 0.8) for n, p in zip(ac.gear_names, peak)}
     assert set(m["topped_out"]) == set(ac.gear_names)
     cols = history_columns(traj, two_mass=True)
-    np.testing.assert_array_equal(cols["nose_strut_force_lb"], np.asarray(traj.strut_force_lb)[:, 2])
+    np.testing.assert_array_equal(
+        cols["nose_strut_force_lb"], np.asarray(traj.strut_force_lb)[:, 2]
+    )
 
 
 def test_tyre_tables_and_metering_pin():
@@ -198,15 +227,19 @@ def test_tyre_tables_and_metering_pin():
     table = lj.TableTyre(x, x * k[:, None])
     d = f64([0.13, -0.02])
     np.testing.assert_allclose(table.force_lb(d, d), lin.force_lb(d, d), rtol=1e-12)
-    np.testing.assert_allclose(table.potential_ft_lb(f64([0.13, 0.31])),
-                               lin.potential_ft_lb(f64([0.13, 0.31])), rtol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(
+        table.potential_ft_lb(f64([0.13, 0.31])), lin.potential_ft_lb(f64([0.13, 0.31])), rtol=1e-12
+    )
     # a stiffening tyre: energy is the trapezoid of the table (exact for piecewise linear)
     curve = lj.TableTyre(f64([[0.0, 0.1, 0.2]]), f64([[0.0, 1e4, 3e4]]))
     np.testing.assert_allclose(curve.potential_ft_lb(f64([0.2])), 0.5 * 0.1 * 1e4 + 0.5 * 0.1 * 4e4)
     ac = lj.kolar2003_oleo()
-    pin = eqx.tree_at(lambda g: (g.pin_stroke_ft, g.pin_diameter_in), ac.gear,
-                      (f64([[0.0, 0.8]] * 3), f64([[0.2, 0.6]] * 3)),
-                      is_leaf=lambda v: v is None)  # fmt: skip
+    pin = eqx.tree_at(
+        lambda g: (g.pin_stroke_ft, g.pin_diameter_in),
+        ac.gear,
+        (f64([[0.0, 0.8]] * 3), f64([[0.2, 0.6]] * 3)),
+        is_leaf=lambda v: v is None,
+    )
     area = np.asarray(pin.compression_orifice_area_ft2(f64([0.4] * 3)))
     d_o = np.asarray(ac.gear.orifice_diameter_in)
     np.testing.assert_allclose(area, np.pi / 4 * (d_o**2 - 0.4**2) / 144, rtol=1e-12)
@@ -244,9 +277,16 @@ def test_oleo_sensitivities_match_finite_differences():
     sens = batch_sensitivities(ac, CaseBatch(td, deck), settings)
     j = parameter_names(ac).index("air_precharge_psi.right_main")
     h = 0.5
-    peak = lambda p: np.asarray(lj.landing_loads(  # noqa: E731
-        eqx.tree_at(lambda a: a.gear.air_precharge_psi, ac, ac.gear.air_precharge_psi.at[1].set(p)),
-        lj.Touchdown.from_degrees(9.0, pitch_deg=3.0), None, settings).peak_force_lb)
+    peak = lambda p: np.asarray(
+        lj.landing_loads(
+            eqx.tree_at(
+                lambda a: a.gear.air_precharge_psi, ac, ac.gear.air_precharge_psi.at[1].set(p)
+            ),
+            lj.Touchdown.from_degrees(9.0, pitch_deg=3.0),
+            None,
+            settings,
+        ).peak_force_lb
+    )
     fd = (peak(250.0 + h) - peak(250.0 - h)) / (2 * h)
     np.testing.assert_allclose(np.asarray(sens.d_force_d_param)[0, :, j], fd, rtol=2e-3, atol=1e-3)
     assert abs(fd[1]) > 1.0  # the right main's load depends on its own pre-charge

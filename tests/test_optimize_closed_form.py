@@ -32,11 +32,11 @@ import math
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import approx
 from scipy.optimize import minimize_scalar
 
 import landing_jax as lj
 import optimize as opt
-from helpers import approx
 
 WEIGHT_LB = 10_000.0
 SINK_FT_S = 10.0
@@ -57,14 +57,19 @@ def _g_h(z):
 
 @pytest.fixture(scope="module")
 def truth():
-    res = minimize_scalar(lambda z: math.prod(_g_h(z)), bounds=(0.05, 0.95), method="bounded",
-                          options={"xatol": 1e-12})  # fmt: skip
+    res = minimize_scalar(
+        lambda z: math.prod(_g_h(z)),
+        bounds=(0.05, 0.95),
+        method="bounded",
+        options={"xatol": 1e-12},
+    )
     z = res.x
     gh = math.prod(_g_h(z))
     m = WEIGHT_LB / lj.GRAVITY_FT_S2
     k = m * (SINK_FT_S * _g_h(z)[0] / STROKE_FT) ** 2
-    return dict(zeta=z, gh=gh, force=m * SINK_FT_S**2 * gh / STROKE_FT, k=k,
-                c=2 * z * math.sqrt(k * m), m=m)  # fmt: skip
+    return dict(
+        zeta=z, gh=gh, force=m * SINK_FT_S**2 * gh / STROKE_FT, k=k, c=2 * z * math.sqrt(k * m), m=m
+    )
 
 
 def test_closed_form_optimum_values(truth):
@@ -80,8 +85,14 @@ def test_closed_form_matches_ode(truth):
     from scipy.integrate import solve_ivp
 
     for z in (0.2, truth["zeta"], 0.6):
-        sol = solve_ivp(lambda t, y: [y[1], -y[0] - 2 * z * y[1]], [0, 4], [0.0, 1.0],
-                        max_step=1e-3, rtol=1e-11, atol=1e-12)  # fmt: skip
+        sol = solve_ivp(
+            lambda t, y: [y[1], -y[0] - 2 * z * y[1]],
+            [0, 4],
+            [0.0, 1.0],
+            max_step=1e-3,
+            rtol=1e-11,
+            atol=1e-12,
+        )
         force = sol.y[0] + 2 * z * sol.y[1]  # omega = v = m = 1
         g, h = _g_h(z)
         assert sol.y[0].max() == approx(g, rel=1e-6)
@@ -90,21 +101,40 @@ def test_closed_form_matches_ode(truth):
 
 def test_optimizer_reaches_closed_form_optimum(truth):
     ac = lj.Aircraft(
-        weight_lb=jnp.asarray(WEIGHT_LB), iyy_slug_ft2=jnp.asarray(1000.0),
-        ixx_slug_ft2=jnp.asarray(1000.0), lift_ratio=jnp.asarray(1.0),
-        gear_x_ft=jnp.zeros(1), gear_y_ft=jnp.zeros(1),
-        gear=lj.LinearGear(jnp.asarray([3e5]), jnp.asarray([3000.0])), gear_names=("gear",),
-    )  # fmt: skip
+        weight_lb=jnp.asarray(WEIGHT_LB),
+        iyy_slug_ft2=jnp.asarray(1000.0),
+        ixx_slug_ft2=jnp.asarray(1000.0),
+        lift_ratio=jnp.asarray(1.0),
+        gear_x_ft=jnp.zeros(1),
+        gear_y_ft=jnp.zeros(1),
+        gear=lj.LinearGear(jnp.asarray([3e5]), jnp.asarray([3000.0])),
+        gear_names=("gear",),
+    )
     cases = lj.CaseBatch.stack([(lj.Touchdown(SINK_FT_S), lj.Deck.still())])
-    space = opt.design_space(ac, bounds={"stiffness_lb_ft": (1e4, 1e7), "damping_lb_s_ft": (10.0, 1e6)})
+    space = opt.design_space(
+        ac, bounds={"stiffness_lb_ft": (1e4, 1e7), "damping_lb_s_ft": (10.0, 1e6)}
+    )
     problem = opt.Problem(
-        ac, space, cases, reference_lb=jnp.asarray([WEIGHT_LB]), stroke_ft=jnp.asarray([STROKE_FT]),
-        sink_ref_ft_s=jnp.asarray(SINK_FT_S), settings=lj.SolverSettings(duration_s=0.3),
-        objective=opt.ObjectiveSpec(peak="exact"), constraints=opt.ConstraintSpec(),
-    )  # fmt: skip
-    loop = opt.LoopSpec(learning_rate=0.05, schedule="cosine", max_iter=500, patience=10**6,
-                        penalty=10.0, multiplier_every=5, constraint_tol=1e-4,
-                        checkpoint_every=0)  # fmt: skip
+        ac,
+        space,
+        cases,
+        reference_lb=jnp.asarray([WEIGHT_LB]),
+        stroke_ft=jnp.asarray([STROKE_FT]),
+        sink_ref_ft_s=jnp.asarray(SINK_FT_S),
+        settings=lj.SolverSettings(duration_s=0.3),
+        objective=opt.ObjectiveSpec(peak="exact"),
+        constraints=opt.ConstraintSpec(),
+    )
+    loop = opt.LoopSpec(
+        learning_rate=0.05,
+        schedule="cosine",
+        max_iter=500,
+        patience=10**6,
+        penalty=10.0,
+        multiplier_every=5,
+        constraint_tol=1e-4,
+        checkpoint_every=0,
+    )
     res = opt.run(problem, loop, progress=False)
     assert res.feasible
     v = space.group_values(res.design)
@@ -119,6 +149,8 @@ def test_optimizer_reaches_closed_form_optimum(truth):
     assert row["max_stroke_ft"][0] <= STROKE_FT * (1 + 1e-4)
     assert k == approx(truth["k"], rel=0.03)
     # efficiency of the reached design, from its own peak force and stroke
-    eta = 0.5 * truth["m"] * SINK_FT_S**2 / (row["worst_peak_force_lb"][0] * row["max_stroke_ft"][0])
+    eta = (
+        0.5 * truth["m"] * SINK_FT_S**2 / (row["worst_peak_force_lb"][0] * row["max_stroke_ft"][0])
+    )
     assert eta == approx(1 / (2 * truth["gh"]), rel=0.01)
     assert np.isfinite(row["grad_norm"])

@@ -10,12 +10,12 @@ import tomllib
 import jax
 import numpy as np
 import pytest
+from helpers import approx
 
 import optimize as opt
 from landing_jax.io.schema import ConfigError
 from optimize import _loop
 from optimize import cli as _cli
-from helpers import approx
 
 CONFIG = """
 kind = "optimize"
@@ -105,7 +105,10 @@ def test_history_is_consistent(built, uninterrupted):
         lo = row["exact_objective"] * (1 - 1e-3) - 1e-3
         assert lo <= row["objective"] <= row["exact_objective"] + t * np.log(12) + 1e-3
     # the design moved, within its bounds, main pair tied
-    k0, k5 = np.asarray(res.history[0]["stiffness_lb_ft"]), np.asarray(res.history[-1]["stiffness_lb_ft"])
+    k0, k5 = (
+        np.asarray(res.history[0]["stiffness_lb_ft"]),
+        np.asarray(res.history[-1]["stiffness_lb_ft"]),
+    )
     assert not np.allclose(k0, k5)
     assert np.all(k5 >= 1e4) and np.all(k5 <= 1e7)
     assert problem.space.gear_group == (0, 0, 1)
@@ -122,7 +125,9 @@ def test_resume_reproduces_uninterrupted_run(built, uninterrupted, tmp_path):
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        opt.run(problem, loop, checkpoint_path=ckpt, progress=False, callback=interrupt, fingerprint="a")
+        opt.run(
+            problem, loop, checkpoint_path=ckpt, progress=False, callback=interrupt, fingerprint="a"
+        )
     state2, hist2 = _loop.load_checkpoint(ckpt, _loop.init_state(problem, loop), "a")
     assert len(hist2) == 2 and int(state2.step) == 2  # the last checkpoint before the interrupt
     res = opt.run(problem, loop, checkpoint_path=ckpt, resume=True, progress=False, fingerprint="a")
@@ -145,8 +150,15 @@ def test_command_line(built, uninterrupted, tmp_path):
     out = tmp_path / "run"
     assert main(["optimize", str(cfg), "--out", str(out), "--no-progress"]) == 0
     assert _loop.TRACE_COUNT["step"] == before  # same problem structure: the cached step
-    for f in ("design.json", "history.csv", "metrics.json", "convergence.png",
-              "peak_distributions.png", "worst_case_history.png", "resolved.json"):  # fmt: skip
+    for f in (
+        "design.json",
+        "history.csv",
+        "metrics.json",
+        "convergence.png",
+        "peak_distributions.png",
+        "worst_case_history.png",
+        "resolved.json",
+    ):
         assert (out / f).is_file(), f
     m = json.loads((out / "metrics.json").read_text())
     gears = ("left_main", "right_main", "nose")
@@ -162,8 +174,9 @@ def test_command_line(built, uninterrupted, tmp_path):
     res, _ = uninterrupted
     np.testing.assert_allclose(
         [m["baseline"]["train"]["worst_peak_force_lb"][g] for g in gears],
-        res.history[0]["worst_peak_force_lb"], rtol=1e-5,  # solver rtol 1e-6: jit vs grad graphs
-    )  # fmt: skip
+        res.history[0]["worst_peak_force_lb"],
+        rtol=1e-5,  # solver rtol 1e-6: jit vs grad graphs
+    )
     d = json.loads((out / "design.json").read_text())
     assert d["units"]["stiffness"] == "lbf/ft" and d["units"]["damping"] == "lbf s/ft"
     assert d["gear_model"] == "linear"
@@ -178,8 +191,13 @@ def test_command_line(built, uninterrupted, tmp_path):
     # metrics.json: each gear's design, baseline and optimized, the linear drop optimum
     assert m["design"]["gear_model"] == "linear"
     assert m["design"]["parameters"] == ["stiffness_lb_ft", "damping_lb_s_ft"]
-    assert m["design"]["optimized"]["nose"]["stiffness_lb_ft"] == d["gears"]["nose"]["stiffness_lb_ft"]
-    assert m["design"]["baseline"]["left_main"] == {"stiffness_lb_ft": 300_000.0, "damping_lb_s_ft": 3000.0}
+    assert (
+        m["design"]["optimized"]["nose"]["stiffness_lb_ft"] == d["gears"]["nose"]["stiffness_lb_ft"]
+    )
+    assert m["design"]["baseline"]["left_main"] == {
+        "stiffness_lb_ft": 300_000.0,
+        "damping_lb_s_ft": 3000.0,
+    }
     assert m["linear_spring_damper_optimum"]["damping_ratio"] == approx(0.40397, abs=2e-5)
     rows = (out / "history.csv").read_text().splitlines()
     assert len(rows) == 1 + 6 and "exact_objective" in rows[0]
@@ -199,8 +217,11 @@ def test_command_line(built, uninterrupted, tmp_path):
         (("optimize", "learning_rat", 0.1), "learning_rat"),
         (("optimize", "objective", "worst"), "objective"),
         (("design", "stiffnes_min_lb_ft", 1.0), "stiffnes_min_lb_ft"),
-        (("design", "orifice_diameter_min_in", 0.1),
-         r"\[design\] orifice_diameter_min_in: a key of oleo gear; this aircraft's gear is linear"),
+        (
+            ("design", "orifice_diameter_min_in", 0.1),
+            r"\[design\] orifice_diameter_min_in: a key of oleo gear; "
+            r"this aircraft's gear is linear",
+        ),
     ],
 )
 def test_config_errors_name_the_key(edit, words):
@@ -242,7 +263,10 @@ def test_failed_training_case_is_refused(built, uninterrupted):
     _, report = _loop.step(bad, loop, _loop.init_state(bad, loop))
     assert np.asarray(report["status"]).tolist() == [0, 0, int(lj.Status.non_finite_touchdown), 0]
     assert np.isfinite(float(report["grad_norm"])) and float(report["grad_norm"]) > 0
-    with pytest.raises(lj.FailedCasesError, match=r"training cases at step 0: 1 of 4 cases "
-                       r"failed \(non_finite_touchdown: 1; cases 2\)"):  # fmt: skip
+    with pytest.raises(
+        lj.FailedCasesError,
+        match=r"training cases at step 0: 1 of 4 cases "
+        r"failed \(non_finite_touchdown: 1; cases 2\)",
+    ):
         opt.run(bad, loop, progress=False)
     assert _loop.TRACE_COUNT["step"] == before

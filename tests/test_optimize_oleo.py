@@ -10,12 +10,12 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import approx
 
 import landing_jax as lj
 import optimize as opt
 from landing_jax._oleo import KOLAR2003_OLEO
 from landing_jax.io.schema import ConfigError
-from helpers import approx
 
 OLEO = ("air_precharge_psi", "air_volume_in3", "orifice_diameter_in")
 BASES = ("air_precharge", "air_volume", "orifice_diameter")
@@ -32,17 +32,23 @@ def test_oleo_design_space_bounds_fixed_and_apply(oleo):
     np.testing.assert_array_equal(default.bounds_of("air_precharge"), [[20.0, 3000.0]] * 2)
     np.testing.assert_array_equal(default.bounds_of("air_volume_in3"), [[10.0, 2000.0]] * 2)
     np.testing.assert_array_equal(default.bounds_of("orifice_diameter"), [[0.05, 3.0]] * 2)
-    bounds = {"air_precharge_psi": (50.0, 1000.0),
-              "orifice_diameter": {"main": (0.3, 1.5), "nose": (0.2, 1.0)}}  # fmt: skip
+    bounds = {
+        "air_precharge_psi": (50.0, 1000.0),
+        "orifice_diameter": {"main": (0.3, 1.5), "nose": (0.2, 1.0)},
+    }
     space = opt.design_space(
-        oleo, bounds=bounds, free={"nose": {"air_volume": False}},
+        oleo,
+        bounds=bounds,
+        free={"nose": {"air_volume": False}},
         start={"nose": {"air_volume_in3": 5000.0}, "main": {"air_precharge_psi": 4000.0}},
-    )  # fmt: skip
+    )
     v = space.group_values(space.init())
     # starts: the preset's (main, nose) values, a free start outside its bounds clipped in
     # (main p0 4000 -> 1000), a fixed one kept exactly (nose V0 5000)
     preset = {p: np.asarray(KOLAR2003_OLEO[p]) for p in OLEO}
-    np.testing.assert_allclose(v["air_precharge_psi"], [1000.0, preset["air_precharge_psi"][1]], rtol=1e-5)
+    np.testing.assert_allclose(
+        v["air_precharge_psi"], [1000.0, preset["air_precharge_psi"][1]], rtol=1e-5
+    )
     np.testing.assert_allclose(v["air_volume_in3"][0], preset["air_volume_in3"][0], rtol=1e-12)
     assert float(v["air_volume_in3"][1]) == 5000.0
     np.testing.assert_allclose(v["orifice_diameter_in"], preset["orifice_diameter_in"], rtol=1e-12)
@@ -59,10 +65,17 @@ def test_oleo_design_space_bounds_fixed_and_apply(oleo):
     # the log-sigmoid map: u = 0 is the geometric mean of the bounds
     v0 = space.group_values(space.design({p: jnp.zeros(2) for p in OLEO}))
     np.testing.assert_allclose(v0["air_precharge_psi"], np.sqrt(50.0 * 1000.0), rtol=1e-12)
-    np.testing.assert_allclose(v0["orifice_diameter_in"], np.sqrt([0.3 * 1.5, 0.2 * 1.0]), rtol=1e-12)
+    np.testing.assert_allclose(
+        v0["orifice_diameter_in"], np.sqrt([0.3 * 1.5, 0.2 * 1.0]), rtol=1e-12
+    )
     # apply() sets the three OleoGear fields, the main pair tied, and nothing else
-    d = space.design({"air_precharge": jnp.asarray([0.4, -0.3]), "air_volume": jnp.asarray([-0.2, 0.0]),
-                      "orifice_diameter": jnp.asarray([0.1, 0.7])})  # fmt: skip
+    d = space.design(
+        {
+            "air_precharge": jnp.asarray([0.4, -0.3]),
+            "air_volume": jnp.asarray([-0.2, 0.0]),
+            "orifice_diameter": jnp.asarray([0.1, 0.7]),
+        }
+    )
     ac = space.apply(oleo, d)
     gv, grp = space.gear_values(d), space.group_values(d)
     for p in OLEO:
@@ -71,7 +84,9 @@ def test_oleo_design_space_bounds_fixed_and_apply(oleo):
         np.testing.assert_array_equal(x, np.asarray(grp[p])[[0, 0, 1]])
     assert float(ac.gear.air_volume_in3[2]) == 5000.0
     for f in ("piston_area_in2", "rebound_orifice_diameter_in", "stroke_ft", "unsprung_weight_lb"):
-        np.testing.assert_array_equal(np.asarray(getattr(ac.gear, f)), np.asarray(getattr(oleo.gear, f)))
+        np.testing.assert_array_equal(
+            np.asarray(getattr(ac.gear, f)), np.asarray(getattr(oleo.gear, f))
+        )
     assert ac.weight_lb == oleo.weight_lb
     # per-group values with units for design.json
     g = space.as_dict(d)["nose"]
@@ -102,11 +117,16 @@ def test_loop_gradient_on_oleo_gear_matches_finite_differences(oleo):
     cases = lj.CaseBatch.stack([(lj.Touchdown.from_degrees(9.0, pitch_deg=3.0), lj.Deck.still())])
     settings = lj.SolverSettings(duration_s=0.2, max_steps=2048, rtol=1e-8, atol=1e-10)
     problem = opt.Problem(
-        oleo, space, cases, reference_lb=jnp.asarray(opt.static_load_lb(oleo)),
-        stroke_ft=oleo.gear.stroke_ft, sink_ref_ft_s=jnp.asarray(9.0), settings=settings,
+        oleo,
+        space,
+        cases,
+        reference_lb=jnp.asarray(opt.static_load_lb(oleo)),
+        stroke_ft=oleo.gear.stroke_ft,
+        sink_ref_ft_s=jnp.asarray(9.0),
+        settings=settings,
         objective=opt.ObjectiveSpec("max", temperature=0.1, peak="exact"),
         constraints=opt.ConstraintSpec(),
-    )  # fmt: skip
+    )
     lr = 1e-3
     loop = opt.LoopSpec(optimizer="sgd", learning_rate=lr, max_iter=2, checkpoint_every=0)
     res = opt.run(problem, loop, progress=False)
@@ -122,7 +142,9 @@ def test_loop_gradient_on_oleo_gear_matches_finite_differences(oleo):
     assert res.design.names == OLEO
     for b, p in zip(BASES, OLEO):
         np.testing.assert_array_equal(np.asarray(res.design[b]), best[f"u_{b}"])
-        np.testing.assert_allclose(np.asarray(space.group_values(res.design)[p]), best[p], rtol=1e-14)
+        np.testing.assert_allclose(
+            np.asarray(space.group_values(res.design)[p]), best[p], rtol=1e-14
+        )
     # central differences in u through the compiled step's objective
     state = opt.init_state(problem, loop)
     h = 3e-3
@@ -132,7 +154,7 @@ def test_loop_gradient_on_oleo_gear_matches_finite_differences(oleo):
         for sign in (1.0, -1.0):
             x = u0.copy()
             x[j] += sign * h
-            d = space.design({p: jnp.asarray(x[2 * i:2 * i + 2]) for i, p in enumerate(OLEO)})
+            d = space.design({p: jnp.asarray(x[2 * i : 2 * i + 2]) for i, p in enumerate(OLEO)})
             _, rep = opt.step(problem, loop, eqx.tree_at(lambda s: s.design, state, d))
             vals.append(float(rep["objective"]))
         fd[j] = (vals[0] - vals[1]) / (2 * h)
@@ -152,11 +174,19 @@ LINEAR_KEY = r"a key of linear gear; this aircraft's gear is oleo \(model = \"ol
 
 
 def test_oleo_design_config_keys(oleo):
-    raw = {"design": {
-        "air_precharge_min_psi": 50.0, "air_volume_max_in3": 500.0,
-        "group": {"nose": {"orifice_diameter": "fixed", "air_precharge_psi": 120.0,
-                           "orifice_diameter_min_in": 0.2}},
-    }}  # fmt: skip
+    raw = {
+        "design": {
+            "air_precharge_min_psi": 50.0,
+            "air_volume_max_in3": 500.0,
+            "group": {
+                "nose": {
+                    "orifice_diameter": "fixed",
+                    "air_precharge_psi": 120.0,
+                    "orifice_diameter_min_in": 0.2,
+                }
+            },
+        }
+    }
     space, resolved = opt.design_from_config(raw, "oleo.toml", oleo)
     assert space.parameters == OLEO and space.group_names == ("main", "nose")
     np.testing.assert_array_equal(space.bounds_of("air_precharge_psi"), [[50.0, 3000.0]] * 2)
@@ -164,39 +194,72 @@ def test_oleo_design_config_keys(oleo):
     np.testing.assert_array_equal(space.bounds_of("orifice_diameter_in"), [[0.05, 3.0], [0.2, 3.0]])
     np.testing.assert_array_equal(space.free_of("orifice_diameter"), [True, False])
     v = space.group_values(space.init())
-    np.testing.assert_allclose(v["air_precharge_psi"], [KOLAR2003_OLEO["air_precharge_psi"][0], 120.0],
-                               rtol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(
+        v["air_precharge_psi"], [KOLAR2003_OLEO["air_precharge_psi"][0], 120.0], rtol=1e-9
+    )
     assert float(v["orifice_diameter_in"][1]) == KOLAR2003_OLEO["orifice_diameter_in"][1]  # fixed
     # the resolved table lists the bounds used, defaults included, and only oleo keys
     assert {k: resolved[k] for k in resolved if k not in ("groups", "group")} == {
-        "air_precharge_min_psi": 50.0, "air_precharge_max_psi": 3000.0,
-        "air_volume_min_in3": 10.0, "air_volume_max_in3": 500.0,
-        "orifice_diameter_min_in": 0.05, "orifice_diameter_max_in": 3.0,
-    }  # fmt: skip
+        "air_precharge_min_psi": 50.0,
+        "air_precharge_max_psi": 3000.0,
+        "air_volume_min_in3": 10.0,
+        "air_volume_max_in3": 500.0,
+        "orifice_diameter_min_in": 0.05,
+        "orifice_diameter_max_in": 3.0,
+    }
     nose = resolved["group"]["nose"]
     assert nose["orifice_diameter_bounds_in"] == [0.2, 3.0]
-    assert nose["air_precharge_bounds_psi"] == [50.0, 3000.0] and nose["orifice_diameter"] == "fixed"
+    assert (
+        nose["air_precharge_bounds_psi"] == [50.0, 3000.0] and nose["orifice_diameter"] == "fixed"
+    )
     assert not any("stiffness" in k or "damping" in k for k in nose)
     # keys of the linear gear fail, naming the key and the model
     for table, words in (
         ({"stiffness_min_lb_ft": 1e4}, r"oleo.toml: \[design\] stiffness_min_lb_ft: " + LINEAR_KEY),
-        ({"group": {"main": {"damping": "fixed"}}}, r"\[design.group.main\] damping: " + LINEAR_KEY),
-        ({"group": {"nose": {"stiffness_lb_ft": 2e5}}}, r"\[design.group.nose\] stiffness_lb_ft: " + LINEAR_KEY),
-    ):  # fmt: skip
+        (
+            {"group": {"main": {"damping": "fixed"}}},
+            r"\[design.group.main\] damping: " + LINEAR_KEY,
+        ),
+        (
+            {"group": {"nose": {"stiffness_lb_ft": 2e5}}},
+            r"\[design.group.nose\] stiffness_lb_ft: " + LINEAR_KEY,
+        ),
+    ):
         with pytest.raises(ConfigError, match=words):
             opt.design_from_config({"design": table}, "oleo.toml", oleo)
     # and the other way round, an oleo key on the paper's linear gear
-    with pytest.raises(ConfigError, match=r"\[design\] air_volume_max_in3: a key of oleo gear; "
-                                          r"this aircraft's gear is linear \(model = \"linear\"\)"):  # fmt: skip
-        opt.design_from_config({"design": {"air_volume_max_in3": 500.0}}, "lin.toml", lj.kolar2003(3000.0))
+    with pytest.raises(
+        ConfigError,
+        match=r"\[design\] air_volume_max_in3: a key of oleo gear; "
+        r"this aircraft's gear is linear \(model = \"linear\"\)",
+    ):
+        opt.design_from_config(
+            {"design": {"air_volume_max_in3": 500.0}}, "lin.toml", lj.kolar2003(3000.0)
+        )
     # a typo gets a did-you-mean; a pre-charge bound at the atmosphere and min >= max fail
-    with pytest.raises(ConfigError, match=r"unknown key 'air_precharge_min_ps'.*did you mean 'air_precharge_min_psi'"):
+    with pytest.raises(
+        ConfigError,
+        match=r"unknown key 'air_precharge_min_ps'.*did you mean 'air_precharge_min_psi'",
+    ):
         opt.design_from_config({"design": {"air_precharge_min_ps": 50.0}}, "oleo.toml", oleo)
-    with pytest.raises(ConfigError, match=r"\[design\] air_precharge_min_psi = 14.0: must be above the atmosphere"):
+    with pytest.raises(
+        ConfigError, match=r"\[design\] air_precharge_min_psi = 14.0: must be above the atmosphere"
+    ):
         opt.design_from_config({"design": {"air_precharge_min_psi": 14.0}}, "oleo.toml", oleo)
-    with pytest.raises(ConfigError, match=r"\[design.group.main\] air_volume_min_in3: min 600.0 must be below max 500.0"):
-        opt.design_from_config({"design": {"air_volume_max_in3": 500.0, "group": {"main": {"air_volume_min_in3": 600.0}}}},
-                               "oleo.toml", oleo)  # fmt: skip
+    with pytest.raises(
+        ConfigError,
+        match=r"\[design.group.main\] air_volume_min_in3: min 600.0 must be below max 500.0",
+    ):
+        opt.design_from_config(
+            {
+                "design": {
+                    "air_volume_max_in3": 500.0,
+                    "group": {"main": {"air_volume_min_in3": 600.0}},
+                }
+            },
+            "oleo.toml",
+            oleo,
+        )
 
 
 CONFIG = """
@@ -251,21 +314,28 @@ def test_oleo_optimize_run_outputs_and_resume(tmp_path):
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        _cli.run_optimize(raw, "oleo_tiny.toml", tmp_path / "b", progress=False, _callback=interrupt)
+        _cli.run_optimize(
+            raw, "oleo_tiny.toml", tmp_path / "b", progress=False, _callback=interrupt
+        )
     _cli.run_optimize(raw, "oleo_tiny.toml", tmp_path / "b", resume=True, progress=False)
     for f in ("design.json", "metrics.json", "history.csv"):
         assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
     d = json.loads((tmp_path / "a" / "design.json").read_text())
     assert d["gear_model"] == "oleo"
-    assert d["units"] == {"air_precharge": "psia", "air_volume": "in^3", "orifice_diameter": "in",
-                          "stroke": "ft", "load": "lbf"}  # fmt: skip
+    assert d["units"] == {
+        "air_precharge": "psia",
+        "air_volume": "in^3",
+        "orifice_diameter": "in",
+        "stroke": "ft",
+        "load": "lbf",
+    }
     lm, nose = d["gears"]["left_main"], d["gears"]["nose"]
     assert "damping_ratio_vs_static_mass" not in lm and lm["stroke_ft"] == 0.8  # the strut's
     for p, b in zip(OLEO, BASES):
         assert lm[f"baseline_{p}"] == KOLAR2003_OLEO[p][0]
         assert nose[f"baseline_{p}"] == KOLAR2003_OLEO[p][1]
         assert lm[p] == d["gears"]["right_main"][p]  # tied
-        lo, hi = d["groups"]["main"][f"{b}_bounds_{p[len(b) + 1:]}"]
+        lo, hi = d["groups"]["main"][f"{b}_bounds_{p[len(b) + 1 :]}"]
         assert lo <= lm[p] <= hi
     assert d["groups"]["main"]["air_precharge_bounds_psi"] == [50.0, 3000.0]
     assert nose["orifice_diameter_in"] == KOLAR2003_OLEO["orifice_diameter_in"][1]  # fixed
@@ -278,16 +348,23 @@ def test_oleo_optimize_run_outputs_and_resume(tmp_path):
             eta = m["optimized"][b]["efficiency"][g]  # the strut's: E / (F_strut S_used)
             assert 0.5 < eta <= 1.01, (b, g, eta)
     header = (tmp_path / "a" / "history.csv").read_text().splitlines()[0].split(",")
-    for col in ("main_air_precharge_psi", "nose_air_volume_in3", "main_orifice_diameter_in",
-                "worst_peak_force_lb_nose"):  # fmt: skip
+    for col in (
+        "main_air_precharge_psi",
+        "nose_air_volume_in3",
+        "main_orifice_diameter_in",
+        "worst_peak_force_lb_nose",
+    ):
         assert col in header, col
     assert not any(c.startswith("u_") for c in header)
     # [compare]: the paper's linear gear on the same cases, beside baseline and optimised
     assert m["compare"]["label"] == "linear"
     for b in ("train", "heldout"):
         assert m["compare"][b]["n_cases"] == m["optimized"][b]["n_cases"] == 2
-        ratio = (m["optimized"][b]["worst_peak_force_lb_overall"]
-                 / m["compare"][b]["worst_peak_force_lb_overall"] - 1.0)  # fmt: skip
+        ratio = (
+            m["optimized"][b]["worst_peak_force_lb_overall"]
+            / m["compare"][b]["worst_peak_force_lb_overall"]
+            - 1.0
+        )
         assert m["improvement"][f"{b}_worst_peak_vs_compare"] == approx(ratio, rel=1e-12)
     assert (tmp_path / "a" / "peak_distributions_vs_compare.png").stat().st_size > 0
 
@@ -299,9 +376,13 @@ def test_compare_section_is_validated():
 
     for extra, match in (
         ('[compare]\nlabel = "x"\n', r"\[compare\]: give \[compare.aircraft\]"),
-        ('[compare.gear.nose]\nstiffness_lb_ft = -1.0\n', r"\[compare.gear.nose\] stiffness_lb_ft"),
-        ('[compare.gear.tail]\nx_ft = 0.0\ny_ft = 0.0\nstiffness_lb_ft = 1e5\n[compare.aircraft]\n'
-         'weight_lb = 1e4\nixx_slug_ft2 = 1.0\niyy_slug_ft2 = 1.0\n', r"needs the same gears"),
+        ("[compare.gear.nose]\nstiffness_lb_ft = -1.0\n", r"\[compare.gear.nose\] stiffness_lb_ft"),
+        (
+            "[compare.gear.tail]\nx_ft = 0.0\ny_ft = 0.0\nstiffness_lb_ft = 1e5\n"
+            "[compare.aircraft]\n"
+            "weight_lb = 1e4\nixx_slug_ft2 = 1.0\niyy_slug_ft2 = 1.0\n",
+            r"needs the same gears",
+        ),
     ):
         raw = tomllib.loads(CONFIG.split("[compare]")[0] + extra)
         with pytest.raises(ConfigError, match=match):

@@ -4,11 +4,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import approx
 
 import landing_jax as lj
 import optimize as opt
 from optimize import _constraints, _objective
-from helpers import approx
 
 
 def _loads(peak, smooth=None, stroke=None, nz=None):
@@ -16,20 +16,27 @@ def _loads(peak, smooth=None, stroke=None, nz=None):
     n, g = peak.shape
     z = jnp.zeros((n, g))
     return lj.Loads(
-        peak_force_lb=peak, time_of_peak_force_s=z,
+        peak_force_lb=peak,
+        time_of_peak_force_s=z,
         smooth_peak_force_lb=peak if smooth is None else jnp.asarray(smooth, float),
         peak_stroke_ft=z if stroke is None else jnp.asarray(stroke, float),
-        first_contact_s=z, peak_load_factor=jnp.zeros(n) if nz is None else jnp.asarray(nz),
-        n_steps=jnp.zeros(n, int), gear_names=tuple(f"g{i}" for i in range(g)),
-    )  # fmt: skip
+        first_contact_s=z,
+        peak_load_factor=jnp.zeros(n) if nz is None else jnp.asarray(nz),
+        n_steps=jnp.zeros(n, int),
+        gear_names=tuple(f"g{i}" for i in range(g)),
+    )
 
 
 def test_design_bounds_tying_and_fixed(kolar):
     space = opt.design_space(
-        kolar, bounds={"stiffness_lb_ft": (2e4, 1e6), "damping": {"main": (100.0, 1e5),
-        "nose": (50.0, 5e4)}}, free={"nose": {"damping": False}},
+        kolar,
+        bounds={
+            "stiffness_lb_ft": (2e4, 1e6),
+            "damping": {"main": (100.0, 1e5), "nose": (50.0, 5e4)},
+        },
+        free={"nose": {"damping": False}},
         start={"nose": {"damping_lb_s_ft": 0.0}},
-    )  # fmt: skip
+    )
     assert space.parameters == ("stiffness_lb_ft", "damping_lb_s_ft")  # LinearGear's order
     assert space.group_names == ("main", "nose") and space.gear_group == (0, 0, 1)
     np.testing.assert_array_equal(space.bounds_of("damping"), [[100.0, 1e5], [50.0, 5e4]])
@@ -46,19 +53,28 @@ def test_design_bounds_tying_and_fixed(kolar):
         k, c = np.asarray(v["stiffness_lb_ft"]), v["damping_lb_s_ft"]
         assert np.all((k >= 2e4 * (1 - 1e-12)) & (k <= 1e6 * (1 + 1e-12)))
         assert 100.0 * (1 - 1e-12) <= float(c[0]) <= 1e5 * (1 + 1e-12) and float(c[1]) == 0.0
-    design = opt.Design({"stiffness_lb_ft": jnp.asarray([0.3, -0.2]),
-                         "damping_lb_s_ft": jnp.asarray([0.1, 0.0])})  # fmt: skip
+    design = opt.Design(
+        {"stiffness_lb_ft": jnp.asarray([0.3, -0.2]), "damping_lb_s_ft": jnp.asarray([0.1, 0.0])}
+    )
     ac = space.apply(kolar, design)
     kg = np.asarray(ac.gear.stiffness_lb_ft)
     assert kg[0] == kg[1] != kg[2]  # the main pair tied
     np.testing.assert_array_equal(kg, np.asarray(space.gear_values(design)["stiffness_lb_ft"]))
     # the map is log-sigmoid: d log k / du = (log hi - log lo) s (1 - s)
-    f = lambda u: jnp.log(space.group_values(space.design({"stiffness": u, "damping": jnp.zeros(2)}))["stiffness_lb_ft"][0])  # noqa: E731
+    f = lambda u: jnp.log(
+        space.group_values(space.design({"stiffness": u, "damping": jnp.zeros(2)}))[
+            "stiffness_lb_ft"
+        ][0]
+    )
     u0 = jnp.asarray([0.3, 0.0])
     s = jax.nn.sigmoid(0.3)
     assert float(jax.grad(f)(u0)[0]) == approx(np.log(1e6 / 2e4) * s * (1 - s), rel=1e-12)
     # a fixed parameter gets no gradient
-    g = jax.grad(lambda dc: jnp.sum(space.group_values(space.design({"stiffness": u0, "damping": dc}))["damping_lb_s_ft"]))(jnp.zeros(2))
+    g = jax.grad(
+        lambda dc: jnp.sum(
+            space.group_values(space.design({"stiffness": u0, "damping": dc}))["damping_lb_s_ft"]
+        )
+    )(jnp.zeros(2))
     assert float(g[1]) == 0.0 and float(g[0]) > 0
     # parameters of another gear law are refused by name
     with pytest.raises(ValueError, match=r"air_precharge_psi.*a parameter of oleo gear"):
@@ -81,7 +97,9 @@ def test_objectives():
     j = float(_objective.objective(loads, ref, opt.ObjectiveSpec("max", t)))
     assert r.max() <= j <= r.max() + t * np.log(r.size)
     per_case = t * np.log(np.sum(np.exp(r / t), axis=1))
-    assert float(_objective.objective(loads, ref, opt.ObjectiveSpec("mean", t))) == approx(per_case.mean())
+    assert float(_objective.objective(loads, ref, opt.ObjectiveSpec("mean", t))) == approx(
+        per_case.mean()
+    )
     top4 = np.sort(per_case)[-4:].mean()  # alpha = 0.75 of 16 cases: the 4 worst
     cvar = float(_objective.objective(loads, ref, opt.ObjectiveSpec("cvar", t, 0.75)))
     assert cvar == approx(top4, rel=1e-12)
@@ -91,7 +109,9 @@ def test_objectives():
     j0 = float(_objective.objective(loads, ref, opt.ObjectiveSpec("max", 1e-6)))
     assert j0 == approx(r.max(), abs=1e-5)
     # the smooth worst case's gradient is a softmax: weights sum to 1 / ref
-    g = jax.grad(lambda p: _objective.objective(_loads(p), ref, opt.ObjectiveSpec("max", t)))(jnp.asarray(peak))
+    g = jax.grad(lambda p: _objective.objective(_loads(p), ref, opt.ObjectiveSpec("max", t)))(
+        jnp.asarray(peak)
+    )
     np.testing.assert_allclose(float(jnp.sum(g * ref)), 1.0, rtol=1e-12)
     with pytest.raises(ValueError, match="objective"):
         opt.ObjectiveSpec("worst")
@@ -114,8 +134,12 @@ def test_augmented_lagrangian_terms():
     np.testing.assert_allclose(lam["load_factor"], [0, 2.0])
     # d psi / d g = max(0, lam + mu g): the multiplier estimate
     grad = jax.grad(lambda v: _constraints.penalty(v, lam, mu))(vals)
-    np.testing.assert_allclose(grad["stroke"], np.maximum(0, np.asarray(lam["stroke"]) + mu * np.asarray(vals["stroke"])))
-    assert {k: float(v) for k, v in _constraints.worst_violation(vals).items()} == approx({"stroke": 0.1, "load_factor": 0.2})
+    np.testing.assert_allclose(
+        grad["stroke"], np.maximum(0, np.asarray(lam["stroke"]) + mu * np.asarray(vals["stroke"]))
+    )
+    assert {k: float(v) for k, v in _constraints.worst_violation(vals).items()} == approx(
+        {"stroke": 0.1, "load_factor": 0.2}
+    )
 
 
 def test_rebound_speed():
@@ -125,8 +149,11 @@ def test_rebound_speed():
     # case 0: touches at 0.25 s, then rises at up to 3 ft/s; case 1: never up after contact
     zdot = jnp.stack([jnp.where(t > 0.5, -3.0 * t, 5.0), jnp.full(11, 2.0)])
     q_dot = jnp.stack([zdot, jnp.zeros((2, 11)), jnp.zeros((2, 11))], axis=-1)
-    traj = SimpleNamespace(time_s=t, q_dot=q_dot,
-                           loads=SimpleNamespace(first_contact_s=jnp.asarray([[0.25, 0.3], [0.1, jnp.inf]])))  # fmt: skip
+    traj = SimpleNamespace(
+        time_s=t,
+        q_dot=q_dot,
+        loads=SimpleNamespace(first_contact_s=jnp.asarray([[0.25, 0.3], [0.1, jnp.inf]])),
+    )
     v = _constraints.rebound_speed_ft_s(traj)
     np.testing.assert_allclose(v, [3.0, -2.0])
     spec = opt.ConstraintSpec(max_rebound_ft_s=1.0)

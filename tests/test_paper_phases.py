@@ -3,9 +3,9 @@ solution, and energy conservation."""
 
 import numpy as np
 import pytest
+from helpers import DURATION_S, EXACT, approx, rm_lm_n_touchdown
 
 import landing_jax as lj
-from helpers import approx, DURATION_S, EXACT, rm_lm_n_touchdown
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +30,9 @@ def test_contact_order_and_times_match_modal(paper):
     boundaries = [p.t_end_s for p in modal.phases[:-1]]
     np.testing.assert_allclose(events, boundaries, rtol=1e-6)
     assert [p.in_contact for p in modal.phases[:3]] == [
-        ("right_main",), ("left_main", "right_main"), ("left_main", "right_main", "nose")
+        ("right_main",),
+        ("left_main", "right_main"),
+        ("left_main", "right_main", "nose"),
     ]
 
 

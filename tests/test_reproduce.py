@@ -13,16 +13,22 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import EXACT, approx
 from scipy.optimize import brentq
 
 import landing_jax as lj
 from landing_jax.experiments import reproduce as rp
-from helpers import approx, EXACT
 from landing_jax.io.config import read_config
 
 CONFIG = Path(__file__).resolve().parents[1] / "experiments" / "kolar2003_reproduction.toml"
-FILES = ("metrics.json", "phases.csv", "history.csv", "kolar2003_phases.png",
-         "kolar2003_landing.png", "kolar2003_damped.png")  # fmt: skip
+FILES = (
+    "metrics.json",
+    "phases.csv",
+    "history.csv",
+    "kolar2003_phases.png",
+    "kolar2003_landing.png",
+    "kolar2003_damped.png",
+)
 
 # the paper's numbers (Kolar 2003, section 3)
 W, A, B, C, IXX, IYY, K, V = 13_700.0, 12.2867, 1.6167, 12.7933, 5_200.0, 19_000.0, 3e5, 24.6
@@ -141,7 +147,9 @@ def test_files_and_phase_table(result):
     assert json.loads((out / "metrics.json").read_text())["tau1_s"] == m["tau1_s"]
     rows = list(csv.DictReader((out / "phases.csv").open()))
     assert [r["in_contact"] for r in rows[:3]] == [
-        "right_main", "left_main+right_main", "left_main+right_main+nose"
+        "right_main",
+        "left_main+right_main",
+        "left_main+right_main+nose",
     ]
     # the event is located 1e-10 ft past the crossing (the event hysteresis): ~4e-12 s after tau1
     assert float(rows[1]["t_start_s"]) == approx(m["tau1_s"], abs=1e-10)
@@ -169,8 +177,11 @@ def test_check_resolves_and_rejects(raw):
     json.dumps(resolved)
     bad = copy.deepcopy(raw)
     bad["reproduce"]["atitude_study"] = True
-    with pytest.raises(lj.ConfigError, match=r"exp\.toml: \[reproduce\]: unknown key "
-                                             r"'atitude_study' \(did you mean 'attitude_study'"):
+    with pytest.raises(
+        lj.ConfigError,
+        match=r"exp\.toml: \[reproduce\]: unknown key "
+        r"'atitude_study' \(did you mean 'attitude_study'",
+    ):
         rp.check(bad, "exp.toml")
     cases = (
         (("solver", "contact", "smooth"), r"\[solver\] contact"),

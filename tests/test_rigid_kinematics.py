@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import approx, damped, DURATION_S, moving_deck, rel
+from helpers import DURATION_S, approx, damped, moving_deck, rel
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
@@ -26,8 +26,9 @@ from landing_jax.io.schema import ConfigError
 EXACT_LINEAR = lj.SolverSettings(contact="exact", duration_s=DURATION_S)
 EXACT_RIGID = EXACT_LINEAR.replace(kinematics="rigid")
 # rtol 1e-10: the finite differences need a quiet solver (as tests/test_sensitivity.py)
-SMOOTH_RIGID = lj.SolverSettings(contact="smooth", duration_s=DURATION_S, kinematics="rigid",
-                                 rtol=1e-10, atol=1e-12)  # fmt: skip
+SMOOTH_RIGID = lj.SolverSettings(
+    contact="smooth", duration_s=DURATION_S, kinematics="rigid", rtol=1e-10, atol=1e-12
+)
 
 
 def tall(aircraft, height_ft=5.0, nose_rake_deg=0.0, ixz=0.0):
@@ -60,8 +61,10 @@ def test_rigid_vector_field_matches_linear_to_second_order(kolar):
         y = base * s
         a = (*lin.strokes(0.0, y), lin.vector_field(0.0, y, "exact", 0.0, pushing)[3:])
         b = (*rig.strokes(0.0, y), rig.vector_field(0.0, y, "exact", 0.0, pushing)[3:])
-        d = [np.max(np.abs(np.asarray(u) - np.asarray(v))) / np.max(np.abs(np.asarray(u)))
-             for u, v in zip(a, b)]  # fmt: skip
+        d = [
+            np.max(np.abs(np.asarray(u) - np.asarray(v))) / np.max(np.abs(np.asarray(u)))
+            for u, v in zip(a, b)
+        ]
         diffs.append(np.array(d) / s**2)
     diffs = np.array(diffs)
     assert np.all(diffs > 1e-4)  # the rigid terms are there
@@ -80,8 +83,12 @@ def test_rigid_landing_matches_linear_to_second_order(kolar):
         td = lj.Touchdown.from_degrees(24.6 * s, 3.0 * s, 2.0 * s)
         lin = lj.simulate(ac, td, None, EXACT_LINEAR).loads
         rig = lj.simulate(ac, td, None, EXACT_RIGID).loads
-        out[s] = (np.asarray(lin.peak_force_lb), np.asarray(rig.peak_force_lb),
-                  np.asarray(lin.peak_stroke_ft), np.asarray(rig.peak_stroke_ft))  # fmt: skip
+        out[s] = (
+            np.asarray(lin.peak_force_lb),
+            np.asarray(rig.peak_force_lb),
+            np.asarray(lin.peak_stroke_ft),
+            np.asarray(rig.peak_stroke_ft),
+        )
     # the linear model is homogeneous of degree 1 in the touchdown
     np.testing.assert_allclose(out[0.5][0], 0.5 * out[1.0][0], rtol=1e-7)
     for j in (0, 2):  # forces, strokes: relative difference / s^2 constant
@@ -118,15 +125,25 @@ def test_energy_conserved_undamped_large_attitude(kolar):
 def _quat_mul(a, b):
     w1, x1, y1, z1 = a
     w2, x2, y2, z2 = b
-    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])  # fmt: skip
+    return np.array(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ]
+    )
 
 
 def _quat_matrix(q):
     w, x, y, z = q / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])  # fmt: skip
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def newton_euler_peaks(ac, td, duration_s):
@@ -139,21 +156,28 @@ def newton_euler_peaks(ac, td, duration_s):
     Strut: wheel point r_i - delta u_i on the deck plane; strut force k delta + c delta_dot;
     deck reaction normal (vertical), of magnitude f / (R u_i)_z, at the wheel point.
     """
-    f = lambda v: np.asarray(v, float)  # noqa: E731
+    f = lambda v: np.asarray(v, float)
     m, lift = float(ac.mass_slug), float(ac.lift_ratio)
     ixz = float(ac.ixz_slug_ft2)
-    inertia = np.array([[float(ac.ixx_slug_ft2), 0, -ixz], [0, float(ac.iyy_slug_ft2), 0],
-                        [-ixz, 0, float(ac.izz_slug_ft2)]])  # fmt: skip
+    inertia = np.array(
+        [
+            [float(ac.ixx_slug_ft2), 0, -ixz],
+            [0, float(ac.iyy_slug_ft2), 0],
+            [-ixz, 0, float(ac.izz_slug_ft2)],
+        ]
+    )
     inv = np.linalg.inv(inertia)
     r = np.stack([f(ac.gear_x_ft), f(ac.gear_y_ft), f(ac.gear_height_ft)], axis=1)
-    u = np.stack([np.tan(f(ac.strut_rake_rad)), np.tan(f(ac.strut_cant_rad)),
-                  np.ones(ac.n_gears)], axis=1)  # fmt: skip
+    u = np.stack(
+        [np.tan(f(ac.strut_rake_rad)), np.tan(f(ac.strut_cant_rad)), np.ones(ac.n_gears)], axis=1
+    )
     u /= np.linalg.norm(u, axis=1, keepdims=True)
     k, c = f(ac.gear.stiffness_lb_ft), f(ac.gear.damping_lb_s_ft)
     ez, ey = np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0])
     th, ph = float(td.pitch_rad), float(td.roll_rad)
-    quat0 = _quat_mul([np.cos(th / 2), 0, np.sin(th / 2), 0],
-                      [np.cos(ph / 2), np.sin(ph / 2), 0, 0])  # fmt: skip
+    quat0 = _quat_mul(
+        [np.cos(th / 2), 0, np.sin(th / 2), 0], [np.cos(ph / 2), np.sin(ph / 2), 0, 0]
+    )
     deck_z = np.max((r @ _quat_matrix(quat0).T)[:, 2]) + float(td.gap_ft)
 
     def struts(s):
@@ -190,8 +214,13 @@ def newton_euler_peaks(ac, td, duration_s):
     def indicator(i):
         return lambda t, s, active: min(struts(s)[4][i], struts(s)[5][i] / k[i])
 
-    w0 = np.array([float(td.roll_rate_rad_s), float(td.pitch_rate_rad_s) * np.cos(ph),
-                   -float(td.pitch_rate_rad_s) * np.sin(ph)])  # fmt: skip
+    w0 = np.array(
+        [
+            float(td.roll_rate_rad_s),
+            float(td.pitch_rate_rad_s) * np.cos(ph),
+            -float(td.pitch_rate_rad_s) * np.sin(ph),
+        ]
+    )
     s = np.concatenate([[0.0, float(td.sink_rate_ft_s)], quat0, w0])
     delta0 = struts(s)[4]
     active = delta0 > -1e-12
@@ -202,8 +231,17 @@ def newton_euler_peaks(ac, td, duration_s):
             ev = indicator(i)
             ev.terminal, ev.direction = True, (-1.0 if active[i] else 1.0)
             events.append(ev)
-        sol = solve_ivp(rhs, (t, duration_s), s, method="DOP853", rtol=1e-12, atol=1e-12,
-                        events=events, dense_output=True, args=(active,))  # fmt: skip
+        sol = solve_ivp(
+            rhs,
+            (t, duration_s),
+            s,
+            method="DOP853",
+            rtol=1e-12,
+            atol=1e-12,
+            events=events,
+            dense_output=True,
+            args=(active,),
+        )
         t_end = sol.t[-1]
         grid = np.linspace(t, t_end, 2001)
         for i in range(ac.n_gears):
@@ -215,8 +253,12 @@ def newton_euler_peaks(ac, td, duration_s):
                 lo, hi = grid[max(n - 1, 0)], grid[min(n + 1, len(grid) - 1)]
                 best = vals[n]
                 if hi > lo:
-                    res = minimize_scalar(lambda tt: -struts(sol.sol(tt))[j][i], bounds=(lo, hi),
-                                          method="bounded", options=dict(xatol=1e-12))  # fmt: skip
+                    res = minimize_scalar(
+                        lambda tt: -struts(sol.sol(tt))[j][i],
+                        bounds=(lo, hi),
+                        method="bounded",
+                        options=dict(xatol=1e-12),
+                    )
                     best = max(best, -res.fun)
                 if j == 5:
                     peak_f[i] = max(peak_f[i], best)
@@ -278,10 +320,13 @@ def test_rigid_smooth_batch_moving_deck_and_gradient(kolar):
 def test_rigid_config_keys():
     raw = {
         "aircraft": {"preset": "kolar2003", "izz_slug_ft2": 30_000.0, "ixz_slug_ft2": 800.0},
-        "gear": {"nose": {"height_ft": 4.5, "strut_rake_deg": 6.0},
-                 "left_main": {"height_ft": 5.0}, "right_main": {"height_ft": 5.0}},
+        "gear": {
+            "nose": {"height_ft": 4.5, "strut_rake_deg": 6.0},
+            "left_main": {"height_ft": 5.0},
+            "right_main": {"height_ft": 5.0},
+        },
         "solver": {"kinematics": "rigid"},
-    }  # fmt: skip
+    }
     sim = simulation_from_config(raw, "cfg.toml")
     ac = sim.aircraft
     assert sim.settings.kinematics == "rigid"
@@ -294,7 +339,8 @@ def test_rigid_config_keys():
     assert default.resolved["aircraft"]["izz_slug_ft2"] == 24_200.0
     assert jax.tree.structure(default.aircraft) == jax.tree.structure(lj.kolar2003())
     with pytest.raises(ConfigError, match=r"\[solver\] kinematics"):
-        simulation_from_config({"aircraft": {"preset": "kolar2003"},
-                                "solver": {"kinematics": "exact"}}, "cfg.toml")  # fmt: skip
+        simulation_from_config(
+            {"aircraft": {"preset": "kolar2003"}, "solver": {"kinematics": "exact"}}, "cfg.toml"
+        )
     with pytest.raises(ValueError, match="kinematics"):
         lj.SolverSettings(kinematics="nonlinear")

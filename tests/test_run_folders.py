@@ -18,10 +18,10 @@ import pytest
 import test_config_cli
 import test_optimize_loop
 import test_sweep_cli
+from helpers import SMOOTH
 
 import landing_jax as lj
 from landing_jax.experiments.runner import plan, run_experiment
-from helpers import SMOOTH
 from landing_jax.io import files as _io
 from landing_jax.io import runs as _runs
 from landing_jax.io.cli import main
@@ -48,10 +48,12 @@ def no_solve(monkeypatch):
     def solved(*args, **kwargs):
         raise AssertionError("a solve started")
 
-    for module, name in (("landing_jax._simulate", "simulate"),
-                         ("landing_jax", "simulate"),  # the experiment runner's
-                         ("landing_jax._batch", "batch_loads"),
-                         ("landing_jax._sensitivity", "batch_sensitivities")):  # fmt: skip
+    for module, name in (
+        ("landing_jax._simulate", "simulate"),
+        ("landing_jax", "simulate"),  # the experiment runner's
+        ("landing_jax._batch", "batch_loads"),
+        ("landing_jax._sensitivity", "batch_sensitivities"),
+    ):
         monkeypatch.setattr(sys.modules[module], name, solved)
     monkeypatch.setattr(optimize.cli, "run_optimize", solved)
 
@@ -127,13 +129,19 @@ COMMANDS = {
 def test_unusable_out_fails_before_any_solve(tmp_path, command, where, no_solve, capsys):
     cfg = _write(tmp_path, COMMANDS[command], command)
     (tmp_path / "a_file").write_text("x")
-    out = {"file": tmp_path / "a_file", "under_file": tmp_path / "a_file" / "out",
-           "unwritable": None}[where] or _unwritable(tmp_path)  # fmt: skip
+    out = {
+        "file": tmp_path / "a_file",
+        "under_file": tmp_path / "a_file" / "out",
+        "unwritable": None,
+    }[where] or _unwritable(tmp_path)
     assert main([command, str(cfg), "--out", str(out)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
-    words = {"file": "--out is a file", "under_file": "a_file, a file",
-             "unwritable": "not writable|cannot write there"}[where]  # fmt: skip
+    words = {
+        "file": "--out is a file",
+        "under_file": "a_file, a file",
+        "unwritable": "not writable|cannot write there",
+    }[where]
     assert str(out) in err and re.search(words, err), err
     assert (tmp_path / "a_file").read_text() == "x"
 
@@ -186,9 +194,13 @@ def test_sigint_exits_130_with_a_message(tmp_path):
     """
     path = os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])
     env = dict(os.environ, PYTHONPATH=path)
-    proc = subprocess.Popen([sys.executable, "-c", code, "run", str(cfg), "--out", str(out)],
-                            env=env, cwd=tmp_path, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE)  # fmt: skip
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code, "run", str(cfg), "--out", str(out)],
+        env=env,
+        cwd=tmp_path,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     log = out / "log.txt"
     deadline = time.monotonic() + 120
     while proc.poll() is None and time.monotonic() < deadline:
@@ -207,17 +219,16 @@ def test_sigint_exits_130_with_a_message(tmp_path):
     assert _marker(out)["status"] == "interrupted"
 
 
-@pytest.mark.parametrize(
-    "name", ["a\\u0000b", "x" * 300, "../up", ".hidden", "a b", "", "-rf"]
-)
+@pytest.mark.parametrize("name", ["a\\u0000b", "x" * 300, "../up", ".hidden", "a b", "", "-rf"])
 def test_unsafe_run_names_are_config_errors(tmp_path, name):
     cfg = _write(tmp_path, SIMULATE.replace('"tiny_simulate"', f'"{name}"'), "named")
     with pytest.raises(lj.ConfigError, match=r"named.toml: name = .*expected a folder-safe string"):
         plan(cfg)
 
 
-def test_solver_failure_names_the_key_and_marks_the_run_failed(tmp_path, monkeypatch, capsys,
-                                                               kolar):  # fmt: skip
+def test_solver_failure_names_the_key_and_marks_the_run_failed(
+    tmp_path, monkeypatch, capsys, kolar
+):
     """The real failure of `[solver] max_steps = 16` (the shape test_vmap_and_errors compiles),
     raised where the solve is: one line naming the key, exit code 1, the folder marked failed."""
 

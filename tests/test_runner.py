@@ -17,12 +17,12 @@ import pytest
 import test_config_cli
 import test_optimize_loop
 import test_sweep_cli
+from helpers import approx
 
 import landing_jax as lj
 from landing_jax.experiments.runner import KINDS, config_hash, plan, run_experiment
-from landing_jax.io.config import read_config
 from landing_jax.io.cli import main
-from helpers import approx
+from landing_jax.io.config import read_config
 
 ROOT = Path(__file__).resolve().parents[1]
 EXPERIMENTS = sorted((ROOT / "experiments").glob("*.toml"))
@@ -60,12 +60,21 @@ def test_config_hash_is_of_the_resolved_config(tmp_path):
 @pytest.mark.parametrize(
     "edit, words",
     [
-        (('kind = "simulate"', 'kind = "simulat"'), r"kind = 'simulat': expected one of .*did you mean 'simulate'"),
+        (
+            ('kind = "simulate"', 'kind = "simulat"'),
+            r"kind = 'simulat': expected one of .*did you mean 'simulate'",
+        ),
         (('kind = "simulate"\n', ""), r"kind: missing"),
-        (("duration_s = 0.3", "duration = 0.3"), r"\[solver\]: unknown key 'duration' \(did you mean 'duration_s'\?\)"),
-        (('name = "tiny_simulate"', 'name = "a b"'), r"name = 'a b': expected a folder-safe string"),
+        (
+            ("duration_s = 0.3", "duration = 0.3"),
+            r"\[solver\]: unknown key 'duration' \(did you mean 'duration_s'\?\)",
+        ),
+        (
+            ('name = "tiny_simulate"', 'name = "a b"'),
+            r"name = 'a b': expected a folder-safe string",
+        ),
     ],
-)  # fmt: skip
+)
 def test_bad_experiment_configs_name_the_key(tmp_path, edit, words, capsys):
     path = _write(tmp_path, SIMULATE.replace(*edit), "bad")
     with pytest.raises(lj.ConfigError, match=words):
@@ -87,8 +96,15 @@ def simulate_runs(tmp_path_factory):
 def test_run_folder_holds_what_produced_it(simulate_runs):
     cfg, a, _, metrics = simulate_runs
     assert a.parent.name == "runs" and a.name.startswith("tiny_simulate-")
-    for f in ("config.toml", "resolved.json", "env.json", "metrics.json", "log.txt",
-              "history.csv", "landing.png"):  # fmt: skip
+    for f in (
+        "config.toml",
+        "resolved.json",
+        "env.json",
+        "metrics.json",
+        "log.txt",
+        "history.csv",
+        "landing.png",
+    ):
         assert (a / f).is_file(), f
     assert (a / "config.toml").read_bytes() == cfg.read_bytes()
     resolved = json.loads((a / "resolved.json").read_text())
@@ -136,8 +152,11 @@ def test_sweep_and_sensitivity_kinds(tmp_path):
     out, m = run_experiment(cfg, out=tmp_path / "sweep", progress=False)
     rows = (out / "cases.csv").read_text().splitlines()
     assert len(rows) == 1 + 32 and m["count"] == 32
-    sens = _write(tmp_path, test_sweep_cli.CONFIG.replace('kind = "sweep"', 'kind = "sensitivity"'),
-                  "tiny_sens")  # fmt: skip
+    sens = _write(
+        tmp_path,
+        test_sweep_cli.CONFIG.replace('kind = "sweep"', 'kind = "sensitivity"'),
+        "tiny_sens",
+    )
     out, m = run_experiment(sens, out=tmp_path / "sens", progress=False)
     assert (out / "metrics.json").is_file() and (out / "elasticity_heatmap.png").is_file()
 
@@ -152,10 +171,25 @@ def test_killed_optimize_run_resumes_to_the_uninterrupted_design(tmp_path):
     metrics.json are byte-identical to those of a run that was never interrupted."""
     cfg = _write(tmp_path, OPTIMIZE, "tiny_optimize")
     killed = tmp_path / "killed"
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
-    proc = subprocess.Popen([sys.executable, "-m", "landing_jax.io.cli", "run", str(cfg), "--out",
-                             str(killed), "--quiet"], env=env, cwd=tmp_path,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)  # fmt: skip
+    env = dict(
+        os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])
+    )
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "landing_jax.io.cli",
+            "run",
+            str(cfg),
+            "--out",
+            str(killed),
+            "--quiet",
+        ],
+        env=env,
+        cwd=tmp_path,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     ckpt = killed / "checkpoint.npz"
     deadline = time.monotonic() + 240
     while not ckpt.exists() and proc.poll() is None and time.monotonic() < deadline:
@@ -174,7 +208,8 @@ def test_killed_optimize_run_resumes_to_the_uninterrupted_design(tmp_path):
     assert json.loads((out / "env.json").read_text())["resumed"] is True
     assert resumed["optimized"]["heldout"]["worst_peak_force_lb_overall"] > 0
     # resuming a folder of another config is refused
-    other = _write(tmp_path, OPTIMIZE.replace("learning_rate = 0.1", "learning_rate = 0.05"), "other")
+    other = _write(
+        tmp_path, OPTIMIZE.replace("learning_rate = 0.1", "learning_rate = 0.05"), "other"
+    )
     with pytest.raises(lj.ConfigError, match="another config"):
         run_experiment(other, out=killed, resume=True, progress=False)
-

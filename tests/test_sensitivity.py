@@ -29,8 +29,9 @@ def test_shapes_and_names(sens_setup):
     assert sens.d_force_d_param.shape == (N_CASES, 3, 9)
     assert sens.parameter_names[:3] == tuple(f"stiffness_lb_ft.{g}" for g in lj.TRICYCLE)
     assert sens.parameter_names[-3:] == ("weight_lb", "ixx_slug_ft2", "iyy_slug_ft2")
-    np.testing.assert_array_equal(np.asarray(with_design(aircraft, design_vector(aircraft))
-                                             .gear.damping_lb_s_ft), 3000.0)  # fmt: skip
+    np.testing.assert_array_equal(
+        np.asarray(with_design(aircraft, design_vector(aircraft)).gear.damping_lb_s_ft), 3000.0
+    )
 
 
 def test_jacobians_match_central_finite_differences(sens_setup):
@@ -46,17 +47,21 @@ def test_jacobians_match_central_finite_differences(sens_setup):
             h = FD_STEP * float(p0[j])
             out = []
             for sign in (1.0, -1.0):
-                loads = lj.landing_loads(with_design(aircraft, p0.at[j].add(sign * h)), td, dk,
-                                         SETTINGS)  # fmt: skip
-                out.append(np.stack([np.asarray(loads.peak_force_lb),
-                                     np.asarray(loads.peak_stroke_ft)]))  # fmt: skip
+                loads = lj.landing_loads(
+                    with_design(aircraft, p0.at[j].add(sign * h)), td, dk, SETTINGS
+                )
+                out.append(
+                    np.stack([np.asarray(loads.peak_force_lb), np.asarray(loads.peak_stroke_ft)])
+                )
             fd[:, :, j] = (out[0] - out[1]) / (2 * h)
         ad = np.stack([np.asarray(sens.d_force_d_param[i]), np.asarray(sens.d_stroke_d_param[i])])
         value = np.stack([np.asarray(sens.peak_force_lb[i]), np.asarray(sens.peak_stroke_ft[i])])
         e_ad = ad * np.asarray(p0) / value[..., None]
         e_fd = fd * np.asarray(p0) / value[..., None]
         assert np.all(np.abs(e_ad - e_fd) <= 1e-4 * np.maximum(np.abs(e_fd), 0.3)), (
-            i, np.max(np.abs(e_ad - e_fd) / np.maximum(np.abs(e_fd), 0.1)))
+            i,
+            np.max(np.abs(e_ad - e_fd) / np.maximum(np.abs(e_fd), 0.1)),
+        )
         # and the elasticity property agrees with its definition
         np.testing.assert_allclose(np.asarray(sens.force_elasticity[i]), e_ad[0], rtol=1e-12)
         assert np.max(np.abs(e_fd)) > 0.3  # the check has something to check
@@ -84,8 +89,11 @@ def test_never_touching_gear_has_undefined_elasticity():
     e = np.asarray(fake.stroke_elasticity)
     assert np.all(np.isnan(e[0, 0])) and np.allclose(e[0, 1], 5.0)
     with pytest.raises(ValueError, match="smooth"):
-        lj.batch_sensitivities(lj.kolar2003(), lj.sea_state_cases(2, 0, n_components=4),
-                               SETTINGS.replace(contact="exact"))  # fmt: skip
+        lj.batch_sensitivities(
+            lj.kolar2003(),
+            lj.sea_state_cases(2, 0, n_components=4),
+            SETTINGS.replace(contact="exact"),
+        )
 
 
 def test_failed_case_has_a_status_and_null_outputs(sens_setup, tmp_path):
@@ -99,8 +107,11 @@ def test_failed_case_has_a_status_and_null_outputs(sens_setup, tmp_path):
     from landing_jax.io.cli_batch import sensitivity_columns
 
     aircraft, cases, sens = sens_setup
-    bad = eqx.tree_at(lambda c: c.touchdown.sink_rate_ft_s, cases,
-                      cases.touchdown.sink_rate_ft_s.at[1].set(np.nan))  # fmt: skip
+    bad = eqx.tree_at(
+        lambda c: c.touchdown.sink_rate_ft_s,
+        cases,
+        cases.touchdown.sink_rate_ft_s.at[1].set(np.nan),
+    )
     out = lj.batch_sensitivities(aircraft, bad, SETTINGS)
     assert np.asarray(out.status).tolist() == [0, int(lj.Status.non_finite_touchdown), 0]
     assert np.asarray(sens.status).tolist() == [0, 0, 0]

@@ -5,9 +5,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import EXACT, SMOOTH, approx, damped, moving_deck, rel
 
 import landing_jax as lj
-from helpers import approx, damped, EXACT, moving_deck, rel, SMOOTH
 
 TD = lj.Touchdown.from_degrees(20.0, pitch_deg=4.0, roll_deg=-1.5)
 
@@ -32,7 +32,8 @@ def test_smooth_converges_at_second_order(case):
 
 
 def test_default_width_within_1e_3_of_exact(case):
-    """Damped gear, moving deck, default width and tolerances: peaks within 1e-3 (measured ~2e-5)."""
+    """Damped gear, moving deck, default width and tolerances: peaks within 1e-3
+    (measured ~2e-5)."""
     ac, deck, exact = case
     sm = lj.landing_loads(ac, TD, deck, SMOOTH)
     assert rel(sm.peak_force_lb, exact.peak_force_lb) < 1e-4

@@ -4,11 +4,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import approx
 from scipy import integrate
 
 import landing_jax as lj
 from landing_jax import _spectral as sp
-from helpers import approx
 
 LONG_S = 4 * 3600.0  # a four-hour record
 DT_S = 0.5
@@ -29,7 +29,7 @@ def _record(deck, t):
 
 def test_spectrum_area_is_hs_squared_over_16():
     hs, tp = 10.0, 9.7
-    spectrum = lambda w: float(sp.wave_spectrum(np.float64(w), hs, tp))  # noqa: E731
+    spectrum = lambda w: float(sp.wave_spectrum(np.float64(w), hs, tp))
     m0, _ = integrate.quad(spectrum, 1e-3, 50.0, limit=200)
     assert m0 == approx(hs**2 / 16, rel=1e-6)
 
@@ -99,9 +99,7 @@ def test_resonance_and_encounter_frequency():
     assert float(jnp.max(roll)) == approx(1 / (2 * zeta * np.sqrt(1 - zeta**2)), rel=1e-4)
     head = lj.ShipRAO(speed_ft_s=20.0, heading_deg=180.0)
     w0 = 0.6
-    assert float(sp.encounter_frequency(w0, head)) == approx(
-        w0 + w0**2 / lj.GRAVITY_FT_S2 * 20.0
-    )
+    assert float(sp.encounter_frequency(w0, head)) == approx(w0 + w0**2 / lj.GRAVITY_FT_S2 * 20.0)
 
 
 def test_time_offset_shifts_the_motion():
@@ -109,9 +107,11 @@ def test_time_offset_shifts_the_motion():
     later = lj.sea_state_deck(jax.random.key(9), 4, time_offset_s=123.0)
     t = jnp.asarray(2.5)
     np.testing.assert_allclose(
-        np.asarray(later.ship_motion(t)[0]), np.asarray(deck.ship_motion(t + 123.0)[0]),
-        rtol=1e-12, atol=1e-12,
-    )  # fmt: skip
+        np.asarray(later.ship_motion(t)[0]),
+        np.asarray(deck.ship_motion(t + 123.0)[0]),
+        rtol=1e-12,
+        atol=1e-12,
+    )
 
 
 def test_deck_is_vmappable_over_keys_and_sea():

@@ -7,12 +7,12 @@ import re
 
 import numpy as np
 import pytest
+from helpers import approx
 
 import landing_jax as lj
+from landing_jax.io.cli import main
 from landing_jax.io.cli_batch import run_sensitivity, run_sweep
 from landing_jax.io.config import read_config
-from landing_jax.io.cli import main
-from helpers import approx
 
 CONFIG = """
 kind = "sweep"
@@ -77,15 +77,29 @@ def _rows(path):
 
 
 def test_sweep_writes_tables_metrics_and_figures(sweep):
-    for name in ("cases.csv", "metrics.json", "resolved.json", "peak_load_hist.png",
-                 "peak_load_vs_parameters.png", "elasticity_heatmap.png", "worst_case.png"):
-        assert (sweep / name).stat().st_size > 0, name  # fmt: skip
+    for name in (
+        "cases.csv",
+        "metrics.json",
+        "resolved.json",
+        "peak_load_hist.png",
+        "peak_load_vs_parameters.png",
+        "elasticity_heatmap.png",
+        "worst_case.png",
+    ):
+        assert (sweep / name).stat().st_size > 0, name
     rows = _rows(sweep / "cases.csv")
     metrics = json.loads((sweep / "metrics.json").read_text())
     assert len(rows) == 32 == metrics["count"]
-    for col in ("sink_rate_ft_s", "hs_ft", "time_offset_s", "relative_sink_ft_s",
-                "right_main_peak_force_lb", "nose_first_contact_s", "solver_steps"):
-        assert col in rows[0], col  # fmt: skip
+    for col in (
+        "sink_rate_ft_s",
+        "hs_ft",
+        "time_offset_s",
+        "relative_sink_ft_s",
+        "right_main_peak_force_lb",
+        "nose_first_contact_s",
+        "solver_steps",
+    ):
+        assert col in rows[0], col
     for gear in lj.TRICYCLE:
         f = np.array([float(r[f"{gear}_peak_force_lb"]) for r in rows])
         for q in (50, 95, 99):
@@ -109,8 +123,9 @@ def test_sweep_matches_the_library_and_is_deterministic(sweep, config, tmp_path)
     raw = read_config(config)
     cases = lj.cases_from_config(raw, str(config))
     rows = _rows(sweep / "cases.csv")
-    np.testing.assert_array_equal([float(r["hs_ft"]) for r in rows],
-                                  np.asarray(cases.parameters["hs_ft"]))  # fmt: skip
+    np.testing.assert_array_equal(
+        [float(r["hs_ft"]) for r in rows], np.asarray(cases.parameters["hs_ft"])
+    )
     raw["sweep"]["figures"] = False
     metrics = run_sweep(raw, str(config), tmp_path, progress=False)
     assert (tmp_path / "metrics.json").read_bytes() == (sweep / "metrics.json").read_bytes()

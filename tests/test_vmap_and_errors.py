@@ -5,9 +5,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import EXACT, SMOOTH, damped, moving_deck
 
 import landing_jax as lj
-from helpers import EXACT, SMOOTH, damped, moving_deck
 
 
 def _cases(n=64):
@@ -15,16 +15,26 @@ def _cases(n=64):
     cases = []
     for i in range(n):
         td = lj.Touchdown.from_degrees(
-            sink_rate_ft_s=rng.uniform(8, 24), pitch_deg=rng.uniform(-1, 6),
-            roll_deg=rng.uniform(-3, 3), pitch_rate_deg_s=rng.uniform(-2, 2),
+            sink_rate_ft_s=rng.uniform(8, 24),
+            pitch_deg=rng.uniform(-1, 6),
+            roll_deg=rng.uniform(-3, 3),
+            pitch_rate_deg_s=rng.uniform(-2, 2),
             gap_ft=0.0 if i % 4 else 0.2,
-        )  # fmt: skip
-        deck = lj.Deck.still() if i % 3 == 0 else lj.Deck.sinusoidal(
-            heave_amplitude_ft=rng.uniform(0, 4), heave_period_s=rng.uniform(6, 12),
-            heave_phase_rad=rng.uniform(0, 6.28), pitch_amplitude_rad=np.deg2rad(rng.uniform(0, 2)),
-            pitch_period_s=7.0, roll_amplitude_rad=np.deg2rad(rng.uniform(0, 3)), roll_period_s=9.0,
-            touchdown_aft_ft=rng.uniform(0, 200),
-        )  # fmt: skip
+        )
+        deck = (
+            lj.Deck.still()
+            if i % 3 == 0
+            else lj.Deck.sinusoidal(
+                heave_amplitude_ft=rng.uniform(0, 4),
+                heave_period_s=rng.uniform(6, 12),
+                heave_phase_rad=rng.uniform(0, 6.28),
+                pitch_amplitude_rad=np.deg2rad(rng.uniform(0, 2)),
+                pitch_period_s=7.0,
+                roll_amplitude_rad=np.deg2rad(rng.uniform(0, 3)),
+                roll_period_s=9.0,
+                touchdown_aft_ft=rng.uniform(0, 200),
+            )
+        )
         cases.append((td, deck))
     return cases
 
@@ -34,8 +44,12 @@ def _cases(n=64):
 # 3e-10 / 1.2e-4 smooth peak. XLA's vectorised kernels differ from the scalar ones in the last
 # bit and adaptive step control turns that into a different step sequence, so agreement is to
 # the solver tolerance, not bitwise (tests/test_batch.py pins the bitwise batch-kernel cases).
-SMOOTH_BATCH_RTOL = {"peak_force_lb": 3e-5, "peak_stroke_ft": 3e-5, "first_contact_s": 1e-6,
-                     "smooth_peak_force_lb": 5e-4}  # fmt: skip
+SMOOTH_BATCH_RTOL = {
+    "peak_force_lb": 3e-5,
+    "peak_stroke_ft": 3e-5,
+    "first_contact_s": 1e-6,
+    "smooth_peak_force_lb": 5e-4,
+}
 
 
 def _relative_errors(batched, one_by_one, field):
@@ -92,7 +106,7 @@ def test_deck_velocity_enters_stroke_rate(kolar):
     landing = lj.Landing.build(kolar, td, moving_deck())
     y = jnp.asarray([0.01, 0.03, -0.01, 18.0, 0.1, -0.2])
     _, rate = landing.strokes(0.37, y)
-    f = lambda t: landing.strokes(t, y.at[:3].add(y[3:] * (t - 0.37)))[0]  # noqa: E731
+    f = lambda t: landing.strokes(t, y.at[:3].add(y[3:] * (t - 0.37)))[0]
     h = 1e-6
     np.testing.assert_allclose(rate, (f(0.37 + h) - f(0.37 - h)) / (2 * h), rtol=1e-7)
     # and the deck's own velocity is part of it: a still deck gives a different rate
@@ -102,8 +116,12 @@ def test_deck_velocity_enters_stroke_rate(kolar):
 
 def test_lowest_gear_touches_first(kolar):
     """Attitude decides the order: nose-down pitch puts the nose gear down first."""
-    landing = lj.Landing.build(kolar, lj.Touchdown.from_degrees(10.0, pitch_deg=-2.0), lj.Deck.still())
-    stroke, _ = landing.strokes(0.0, lj.Touchdown.from_degrees(10.0, pitch_deg=-2.0).initial_state())
+    landing = lj.Landing.build(
+        kolar, lj.Touchdown.from_degrees(10.0, pitch_deg=-2.0), lj.Deck.still()
+    )
+    stroke, _ = landing.strokes(
+        0.0, lj.Touchdown.from_degrees(10.0, pitch_deg=-2.0).initial_state()
+    )
     assert kolar.gear_names[int(jnp.argmax(stroke))] == "nose"
     assert float(jnp.max(stroke)) == 0.0
 
@@ -123,13 +141,18 @@ def test_exact_two_separations_microseconds_apart(kolar):
     ac = damped(kolar)
     td = lj.Touchdown(12.410411607664098, 0.01358536090028452, -0.0012778895131561768)
     deck = lj.Deck.sinusoidal(
-        heave_amplitude_ft=0.0078090730928565, heave_period_s=9.399556607911613,
-        heave_phase_rad=5.089137224083668, pitch_amplitude_rad=0.0027753434621316506,
-        pitch_period_s=6.872879344829973, pitch_phase_rad=0.2972448443773522,
-        roll_amplitude_rad=0.03419193279436677, roll_period_s=12.625961865058722,
-        roll_phase_rad=6.254917053469875, touchdown_aft_ft=106.68301136276956,
+        heave_amplitude_ft=0.0078090730928565,
+        heave_period_s=9.399556607911613,
+        heave_phase_rad=5.089137224083668,
+        pitch_amplitude_rad=0.0027753434621316506,
+        pitch_period_s=6.872879344829973,
+        pitch_phase_rad=0.2972448443773522,
+        roll_amplitude_rad=0.03419193279436677,
+        roll_period_s=12.625961865058722,
+        roll_phase_rad=6.254917053469875,
+        touchdown_aft_ft=106.68301136276956,
         touchdown_starboard_ft=-3.785710906329464,
-    )  # fmt: skip
+    )
     traj = lj.simulate(ac, td, deck, EXACT)  # the shared settings: no extra compile
     events = np.asarray(traj.contact_change_s)
     events = events[np.isfinite(events)]

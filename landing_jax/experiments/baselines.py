@@ -29,6 +29,7 @@ Units: ft, slug, lbf, s, rad.
 from __future__ import annotations
 
 import dataclasses
+
 import numpy as np
 import scipy.integrate
 import scipy.optimize
@@ -53,8 +54,8 @@ class Model:
     @classmethod
     def from_aircraft(cls, aircraft) -> Model:
         """From a `landing_jax.Aircraft` with a `LinearGear` (numbers only)."""
-        f = lambda x: float(np.asarray(x))  # noqa: E731
-        a = lambda x: np.asarray(x, dtype=np.float64).copy()  # noqa: E731
+        f = lambda x: float(np.asarray(x))
+        a = lambda x: np.asarray(x, dtype=np.float64).copy()
         return cls(
             mass_slug=f(aircraft.weight_lb) / GRAVITY_FT_S2,
             iyy_slug_ft2=f(aircraft.iyy_slug_ft2),
@@ -110,12 +111,19 @@ class Cases:
     def from_batch(cls, batch) -> Cases:
         """From a `landing_jax.CaseBatch` (numbers only)."""
         td, dk = batch.touchdown, batch.deck
-        a = lambda x: np.asarray(x, dtype=np.float64)  # noqa: E731
+        a = lambda x: np.asarray(x, dtype=np.float64)
         zero = np.zeros_like(a(td.sink_rate_ft_s))
         y0 = np.stack(
-            [zero, a(td.pitch_rad), a(td.roll_rad), a(td.sink_rate_ft_s),
-             a(td.pitch_rate_rad_s), a(td.roll_rate_rad_s)], -1,
-        )  # fmt: skip
+            [
+                zero,
+                a(td.pitch_rad),
+                a(td.roll_rad),
+                a(td.sink_rate_ft_s),
+                a(td.pitch_rate_rad_s),
+                a(td.roll_rate_rad_s),
+            ],
+            -1,
+        )
         axes = [
             (dk.heave_amplitude_ft, dk.heave_period_s, dk.heave_phase_rad),
             (dk.pitch_amplitude_rad, dk.pitch_period_s, dk.pitch_phase_rad),
@@ -130,8 +138,16 @@ class Cases:
         amp = np.stack([pad(A, 0.0) for A, _, _ in axes], 1)
         omega = np.stack([2 * np.pi / pad(T, 1.0) for _, T, _ in axes], 1)
         phase = np.stack([pad(p, 0.0) for _, _, p in axes], 1)
-        return cls(y0, a(td.gap_ft), amp, omega, phase, a(dk.touchdown_aft_ft),
-                   a(dk.touchdown_starboard_ft), a(dk.time_offset_s))  # fmt: skip
+        return cls(
+            y0,
+            a(td.gap_ft),
+            amp,
+            omega,
+            phase,
+            a(dk.touchdown_aft_ft),
+            a(dk.touchdown_starboard_ft),
+            a(dk.time_offset_s),
+        )
 
     @property
     def n_cases(self) -> int:
@@ -271,9 +287,16 @@ def scipy_peak_loads(
             raise RuntimeError(f"case {i}: more than {max_contact_changes} contact changes")
         events = [event(j, active[j] > 0) for j in range(n_gears)]
         sol = scipy.integrate.solve_ivp(
-            case.rhs, (t0, duration_s), y, method=method, rtol=rtol, atol=atol,
-            events=events, dense_output=True, args=(active,),
-        )  # fmt: skip
+            case.rhs,
+            (t0, duration_s),
+            y,
+            method=method,
+            rtol=rtol,
+            atol=atol,
+            events=events,
+            dense_output=True,
+            args=(active,),
+        )
         if sol.status < 0:
             raise RuntimeError(f"case {i}: solve_ivp failed: {sol.message}")
         n_steps += len(sol.t) - 1

@@ -56,15 +56,17 @@ def _schema():
     from landing_jax.io.schema import Key, choice, positive
 
     def ints(default, empty=False):
-        ok = lambda v: all(isinstance(x, int) and x >= 1 for x in v) and (empty or len(v) > 0)  # noqa: E731
-        return Key(list, default, ok, "a list of positive integers" + ("" if empty else ", not empty"))
+        ok = lambda v: all(isinstance(x, int) and x >= 1 for x in v) and (empty or len(v) > 0)
+        return Key(
+            list, default, ok, "a list of positive integers" + ("" if empty else ", not empty")
+        )
 
     def floats(default):
-        ok = lambda v: all(isinstance(x, int | float) and x > 0 for x in v)  # noqa: E731
+        ok = lambda v: all(isinstance(x, int | float) and x > 0 for x in v)
         return Key(list, default, ok, "a list of positive numbers ([] skips the stage)")
 
     def pair(default):
-        ok = lambda v: len(v) == 2 and all(isinstance(x, int | float) for x in v) and v[0] <= v[1]  # noqa: E731
+        ok = lambda v: len(v) == 2 and all(isinstance(x, int | float) for x in v) and v[0] <= v[1]
         return Key(list, default, ok, "[low, high] with low <= high")
 
     def count(default, zero=False):
@@ -74,7 +76,9 @@ def _schema():
 
     return {
         "quick": Key(bool, False),
-        "subprocess": Key(bool, True, expected="run each landing_jax measurement in a fresh process"),
+        "subprocess": Key(
+            bool, True, expected="run each landing_jax measurement in a fresh process"
+        ),
         "n_cases": count(10_000),
         "generator": choice("sinusoidal", ("sinusoidal", "sea_state")),
         "sea_state": Key(int, 5, lambda v: 3 <= v <= 6, "a sea state 3..6"),
@@ -126,13 +130,32 @@ def _schema():
 
 
 QUICK = dict(
-    n_cases=64, batch_sizes=[16], exact_batch_sizes=[], exact_chunk_size=16,
-    exact_chunked_cases=0, repeats=2, scipy_cases=4, scipy_methods=["DOP853"],
-    scipy_method_cases=2, agreement_cases=4, calibration_cases=4, rk4_steps=[1000, 4000],
-    rk4_cases=[16], gradient_cases=16, gradient_memory_cases=0, fd_check_cases=0,
-    chunk_size=16, chunked_cases=[32], durations_s=[0.5], duration_cases=16,
-    duration_scipy_cases=1, profile_max_steps=[], profile_cases=16, subprocess=False, sharded_cases=0,
-)  # fmt: skip
+    n_cases=64,
+    batch_sizes=[16],
+    exact_batch_sizes=[],
+    exact_chunk_size=16,
+    exact_chunked_cases=0,
+    repeats=2,
+    scipy_cases=4,
+    scipy_methods=["DOP853"],
+    scipy_method_cases=2,
+    agreement_cases=4,
+    calibration_cases=4,
+    rk4_steps=[1000, 4000],
+    rk4_cases=[16],
+    gradient_cases=16,
+    gradient_memory_cases=0,
+    fd_check_cases=0,
+    chunk_size=16,
+    chunked_cases=[32],
+    durations_s=[0.5],
+    duration_cases=16,
+    duration_scipy_cases=1,
+    profile_max_steps=[],
+    profile_cases=16,
+    subprocess=False,
+    sharded_cases=0,
+)
 """Overrides of `--quick` (and `quick = true`): a smoke run of the stages, in one process
 (so the shapes it repeats compile once), under ~60 s on a quiet 2-core machine. Its numbers
 are not the benchmark's."""
@@ -162,27 +185,54 @@ def make_cases(bench: dict, n: int, seed: int):
 
     if bench["generator"] == "sea_state":
         if not hasattr(lj, "sea_state_cases"):
-            raise RuntimeError("generator = 'sea_state' needs landing_jax.sea_state_cases (issue 4)")
+            raise RuntimeError(
+                "generator = 'sea_state' needs landing_jax.sea_state_cases (issue 4)"
+            )
         return lj.sea_state_cases(n, seed, sea_state=bench["sea_state"])
-    keys = ("sink_rate_ft_s", "pitch_deg", "roll_deg", "heave_amplitude_ft", "heave_period_s",
-            "heave_phase", "pitch_amplitude_deg", "pitch_period_s", "pitch_phase",
-            "roll_amplitude_deg", "roll_period_s", "roll_phase", "touchdown_aft_ft",
-            "touchdown_starboard_ft")  # fmt: skip
+    keys = (
+        "sink_rate_ft_s",
+        "pitch_deg",
+        "roll_deg",
+        "heave_amplitude_ft",
+        "heave_period_s",
+        "heave_phase",
+        "pitch_amplitude_deg",
+        "pitch_period_s",
+        "pitch_phase",
+        "roll_amplitude_deg",
+        "roll_period_s",
+        "roll_phase",
+        "touchdown_aft_ft",
+        "touchdown_starboard_ft",
+    )
     draw = {}
     for j, key in enumerate(keys):
         lo, hi = (0.0, 2 * math.pi) if key.endswith("_phase") else bench[key]
         draw[key] = np.random.default_rng([seed, j]).uniform(lo, hi, n)
     zeros = np.zeros(n)
-    td = lj.Touchdown(draw["sink_rate_ft_s"], np.deg2rad(draw["pitch_deg"]),
-                      np.deg2rad(draw["roll_deg"]), zeros, zeros, zeros)  # fmt: skip
-    col = lambda x: jnp.asarray(x)[:, None]  # noqa: E731
+    td = lj.Touchdown(
+        draw["sink_rate_ft_s"],
+        np.deg2rad(draw["pitch_deg"]),
+        np.deg2rad(draw["roll_deg"]),
+        zeros,
+        zeros,
+        zeros,
+    )
+    col = lambda x: jnp.asarray(x)[:, None]
     deck = lj.Deck(
-        col(draw["heave_amplitude_ft"]), col(draw["heave_period_s"]), col(draw["heave_phase"]),
-        col(np.deg2rad(draw["pitch_amplitude_deg"])), col(draw["pitch_period_s"]),
-        col(draw["pitch_phase"]), col(np.deg2rad(draw["roll_amplitude_deg"])),
-        col(draw["roll_period_s"]), col(draw["roll_phase"]), jnp.asarray(draw["touchdown_aft_ft"]),
-        jnp.asarray(draw["touchdown_starboard_ft"]), jnp.zeros(n),
-    )  # fmt: skip
+        col(draw["heave_amplitude_ft"]),
+        col(draw["heave_period_s"]),
+        col(draw["heave_phase"]),
+        col(np.deg2rad(draw["pitch_amplitude_deg"])),
+        col(draw["pitch_period_s"]),
+        col(draw["pitch_phase"]),
+        col(np.deg2rad(draw["roll_amplitude_deg"])),
+        col(draw["roll_period_s"]),
+        col(draw["roll_phase"]),
+        jnp.asarray(draw["touchdown_aft_ft"]),
+        jnp.asarray(draw["touchdown_starboard_ft"]),
+        jnp.zeros(n),
+    )
     return lj.CaseBatch(td, deck)
 
 
@@ -235,8 +285,14 @@ def chunked_robust_gradient(theta, aircraft, cases, settings, temperature, refer
     grad = jnp.zeros_like(theta)
     for start in range(0, cases.n_cases, chunk):
         part = cases.slice(start, min(start + chunk, cases.n_cases))
-        wp = jnp.zeros((chunk, z.shape[1]), z.dtype).at[: part.n_cases].set(w[start:start + part.n_cases])
-        grad = grad + _weighted_peak_grad_fn()(theta, aircraft, pad_cases(part, chunk), wp, settings)
+        wp = (
+            jnp.zeros((chunk, z.shape[1]), z.dtype)
+            .at[: part.n_cases]
+            .set(w[start : start + part.n_cases])
+        )
+        grad = grad + _weighted_peak_grad_fn()(
+            theta, aircraft, pad_cases(part, chunk), wp, settings
+        )
     return value, grad
 
 
@@ -313,8 +369,9 @@ def worker(raw: dict, source: str, spec: dict, quick: bool = False) -> dict:
     sim, bench = resolve(raw, source, quick)
     seed = int(raw.get("seed", 0))
     what, n = spec["what"], int(spec.get("n", 1))
-    settings = _settings(sim, bench, spec.get("mode", "smooth"), spec.get("duration_s"),
-                         spec.get("max_steps"))  # fmt: skip
+    settings = _settings(
+        sim, bench, spec.get("mode", "smooth"), spec.get("duration_s"), spec.get("max_steps")
+    )
     cases = make_cases(bench, n, seed)
     ac = sim.aircraft
     jax.block_until_ready(cases)
@@ -323,19 +380,19 @@ def worker(raw: dict, source: str, spec: dict, quick: bool = False) -> dict:
     chunk = spec.get("chunk")
     if what == "single":
         td, dk = cases.case(0)
-        fn = lambda: lj.landing_loads(ac, td, dk, settings)  # noqa: E731
+        fn = lambda: lj.landing_loads(ac, td, dk, settings)
         first, best, runs, out = _time_calls(fn, max(bench["repeats"], 10))
         steps = np.asarray(out.n_steps)
     elif what == "forward":
         if spec.get("devices", 1) > 1:  # both cores: cases sharded over host devices
             assert jax.device_count() == spec["devices"], jax.devices()
             mesh = lj.case_mesh()
-            fn = lambda: lj.batch_loads(ac, cases, settings, chunk_size=chunk, mesh=mesh)  # noqa: E731
+            fn = lambda: lj.batch_loads(ac, cases, settings, chunk_size=chunk, mesh=mesh)
         elif chunk is None:  # one vmap under one jit: the library's own batch, jitted
             batch_jit = eqx.filter_jit(lj.batch_loads)
-            fn = lambda: batch_jit(ac, cases, settings)  # noqa: E731
+            fn = lambda: batch_jit(ac, cases, settings)
         else:
-            fn = lambda: lj.batch_loads(ac, cases, settings, chunk_size=chunk)  # noqa: E731
+            fn = lambda: lj.batch_loads(ac, cases, settings, chunk_size=chunk)
         first, best, runs, out = _time_calls(fn, bench["repeats"])
         steps = np.asarray(out.n_steps)
         res["peak_force_lb_head"] = np.asarray(out.peak_force_lb[: min(n, 256)]).tolist()
@@ -346,27 +403,36 @@ def worker(raw: dict, source: str, spec: dict, quick: bool = False) -> dict:
         grad = jax.jit(jax.grad(lambda th: robust_objective(th, *args)))
         if spec.get("forward", True):
             f_first, f_best, f_runs, value = _time_calls(lambda: fwd(theta), bench["repeats"])
-            res.update(forward_compile_s=max(f_first - f_best, 0.0), forward_run_s=f_best,
-                       forward_runs_s=f_runs, objective_lb=float(value))  # fmt: skip
+            res.update(
+                forward_compile_s=max(f_first - f_best, 0.0),
+                forward_run_s=f_best,
+                forward_runs_s=f_runs,
+                objective_lb=float(value),
+            )
         rss_mid = _rss_mb()
         if chunk:  # bounded memory: chunked forward for the weights, reverse pass per chunk
-            fn = lambda: chunked_robust_gradient(theta, *args, chunk)[1]  # noqa: E731
+            fn = lambda: chunked_robust_gradient(theta, *args, chunk)[1]
         else:
-            fn = lambda: grad(theta)  # noqa: E731
+            fn = lambda: grad(theta)
         first, best, runs, g = _time_calls(fn, bench["repeats"])
         res.update(gradient=np.asarray(g).tolist(), rss_before_gradient_mb=rss_mid)
         steps = None
     elif what == "solve_only":  # profile: the integration loop alone, no per-step rows
         jitted = eqx.filter_jit(jax.vmap(lambda td, dk: _solve_only(ac, td, dk, settings)))
-        fn = lambda: jitted(cases.touchdown, cases.deck)  # noqa: E731
+        fn = lambda: jitted(cases.touchdown, cases.deck)
         first, best, runs, out = _time_calls(fn, bench["repeats"])
         steps = np.asarray(out)
     else:
         raise ValueError(f"unknown measurement {what!r}")
     res.update(
-        compile_s=max(first - best, 0.0), first_call_s=first, run_s=best, runs_s=runs,
-        cases_per_s=n / best, base_rss_mb=rss0, peak_rss_mb=_rss_mb(),
-    )  # fmt: skip
+        compile_s=max(first - best, 0.0),
+        first_call_s=first,
+        run_s=best,
+        runs_s=runs,
+        cases_per_s=n / best,
+        base_rss_mb=rss0,
+        peak_rss_mb=_rss_mb(),
+    )
     if steps is not None:
         res.update(steps_mean=float(np.mean(steps)), steps_max=int(np.max(steps)))
     return res
@@ -384,10 +450,16 @@ def _solve_only(aircraft, touchdown, deck, settings):
     term = diffrax.ODETerm(lambda t, y, args: landing.vector_field(t, y, c, w, None))
     rtol, atol = settings.tolerances
     sol = diffrax.diffeqsolve(
-        term, diffrax.Tsit5(), 0.0, settings.duration_s, None, touchdown.initial_state(),
-        saveat=diffrax.SaveAt(t1=True), max_steps=settings.max_steps,
+        term,
+        diffrax.Tsit5(),
+        0.0,
+        settings.duration_s,
+        None,
+        touchdown.initial_state(),
+        saveat=diffrax.SaveAt(t1=True),
+        max_steps=settings.max_steps,
         stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),
-    )  # fmt: skip
+    )
     return sol.stats["num_steps"]
 
 
@@ -403,18 +475,26 @@ def measure(raw, source, spec, bench, log=print) -> dict:
     else:
         env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
         if spec.get("devices", 1) > 1:  # one XLA CPU device per core (jax.sharding over cases)
-            env["XLA_FLAGS"] = (env.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count="
-                                f"{spec['devices']}").strip()  # fmt: skip
+            env["XLA_FLAGS"] = (
+                env.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count="
+                f"{spec['devices']}"
+            ).strip()
         payload = json.dumps(dict(raw=raw, source=source, spec=spec, quick=bench["quick"]))
         proc = subprocess.run(
-            [sys.executable, "-m", "landing_jax.experiments.benchmark", "--worker"], input=payload,
-            capture_output=True, text=True, cwd=ROOT, env=env,
-        )  # fmt: skip
+            [sys.executable, "-m", "landing_jax.experiments.benchmark", "--worker"],
+            input=payload,
+            capture_output=True,
+            text=True,
+            cwd=ROOT,
+            env=env,
+        )
         lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
         if proc.returncode != 0 or not lines:
             text = (proc.stderr or proc.stdout).strip().splitlines()
             why = [ln for ln in text if "Error" in ln or "max_steps" in ln or "Killed" in ln][-2:]
-            res = dict(spec, error=f"worker exit {proc.returncode}: " + " | ".join(why or text[-3:]))
+            res = dict(
+                spec, error=f"worker exit {proc.returncode}: " + " | ".join(why or text[-3:])
+            )
         else:
             res = json.loads(lines[-1])
     res["wall_s"] = time.perf_counter() - t
@@ -432,8 +512,10 @@ def _describe(r):
         return head + f"FAILED: {r['error'][:300]}"
     mem = r.get("peak_rss_mb")
     mem = "" if mem is None else f"  peak RSS {mem:8.0f} MB"
-    return (head + f"T={r['duration_s']:<5} compile {r['compile_s']:7.2f} s  run {r['run_s']:9.4f} s"
-            f"  {r['cases_per_s']:10.1f} cases/s" + mem)  # fmt: skip
+    return (
+        head + f"T={r['duration_s']:<5} compile {r['compile_s']:7.2f} s  run {r['run_s']:9.4f} s"
+        f"  {r['cases_per_s']:10.1f} cases/s" + mem
+    )
 
 
 # ----------------------------------------------------------------------------------------------
@@ -460,6 +542,7 @@ def machine_rates(quick=False) -> dict:
     def fma(x):
         def body(_, v):
             return v * 0.999999 + 1e-7
+
         return jax.lax.fori_loop(0, reps, body, x)
 
     x = jnp.ones(m)
@@ -469,8 +552,13 @@ def machine_rates(quick=False) -> dict:
         t = time.perf_counter()
         fma(x).block_until_ready()
         best = min(best, time.perf_counter() - t)
-    return dict(matmul_flop_s=matmul, elementwise_fma_flop_s=2 * m * reps / best,
-                matmul_n=n, fma_elements=m, fma_iterations=reps)  # fmt: skip
+    return dict(
+        matmul_flop_s=matmul,
+        elementwise_fma_flop_s=2 * m * reps / best,
+        matmul_n=n,
+        fma_elements=m,
+        fma_iterations=reps,
+    )
 
 
 def rhs_flops(sim, cases) -> dict:
@@ -490,8 +578,10 @@ def rhs_flops(sim, cases) -> dict:
         f = jax.jit(lambda t, y, lnd: lnd.vector_field(t, y, mode, eps, active))
         cost = f.lower(jnp.asarray(0.1), y, landing).compile().cost_analysis()
         cost = cost[0] if isinstance(cost, list | tuple) else cost
-        out[mode] = dict(flops=float(cost.get("flops", math.nan)),
-                         transcendentals=float(cost.get("transcendentals", math.nan)))  # fmt: skip
+        out[mode] = dict(
+            flops=float(cost.get("flops", math.nan)),
+            transcendentals=float(cost.get("transcendentals", math.nan)),
+        )
     return out
 
 
@@ -525,19 +615,30 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
     model = B.Model.from_aircraft(sim.aircraft)
     np_cases = B.Cases.from_batch(cases_all)
     metrics: dict = dict(
-        config=dict(source=str(source), seed=seed, n_cases=N, duration_s=T, quick=bench["quick"],
-                    generator=bench["generator"], damping_lb_s_ft=np.asarray(
-                        sim.aircraft.gear.damping_lb_s_ft).tolist(),
-                    max_steps=bench["max_steps"], cpu_count=os.cpu_count()),
+        config=dict(
+            source=str(source),
+            seed=seed,
+            n_cases=N,
+            duration_s=T,
+            quick=bench["quick"],
+            generator=bench["generator"],
+            damping_lb_s_ft=np.asarray(sim.aircraft.gear.damping_lb_s_ft).tolist(),
+            max_steps=bench["max_steps"],
+            cpu_count=os.cpu_count(),
+        ),
         caveat="Wall-clock timings on a shared machine; re-take on a quiet machine.",
-    )  # fmt: skip
+    )
     rows = []
     checks = {}
 
     # -- reference: landing_jax exact, one case at a time (jit once, loop) -----------------------
     log(f"[1/8] exact reference, one case at a time ({bench['agreement_cases']} cases)")
-    n_ref = max(bench["agreement_cases"], bench["calibration_cases"], bench["scipy_cases"],
-                bench["fd_check_cases"])  # fmt: skip
+    n_ref = max(
+        bench["agreement_cases"],
+        bench["calibration_cases"],
+        bench["scipy_cases"],
+        bench["fd_check_cases"],
+    )
     n_ref = min(n_ref, N)
     s_exact = _settings(sim, bench, "exact")
     s_smooth = _settings(sim, bench, "smooth")
@@ -548,7 +649,11 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
         out = []
         t_after_compile = time.perf_counter()
         for i in range(n_ref):
-            out.append(np.asarray(lj.landing_loads(sim.aircraft, *cases_all.case(i), settings).peak_force_lb))
+            out.append(
+                np.asarray(
+                    lj.landing_loads(sim.aircraft, *cases_all.case(i), settings).peak_force_lb
+                )
+            )
             if i == 0:
                 t_after_compile = time.perf_counter()
         return np.array(out), (time.perf_counter() - t_after_compile) / max(n_ref - 1, 1)
@@ -558,17 +663,24 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
     smooth_ref, _ = loop(s_smooth)
     smooth_err = B.relative_error(smooth_ref, exact_ref)
     default_err = B.relative_error(exact_default, exact_ref)
-    metrics["landing_jax_exact_loop"] = dict(per_case_s=t_loop, cases=n_ref,
-                                             note="jitted landing_loads called in a Python loop")
-    metrics["reference"] = dict(kind="landing_jax exact, one case at a time, rtol 1e-12, atol 1e-14",
-                                cases=n_ref)  # fmt: skip
+    metrics["landing_jax_exact_loop"] = dict(
+        per_case_s=t_loop, cases=n_ref, note="jitted landing_loads called in a Python loop"
+    )
+    metrics["reference"] = dict(
+        kind="landing_jax exact, one case at a time, rtol 1e-12, atol 1e-14", cases=n_ref
+    )
     metrics["landing_jax_smooth_accuracy"] = dict(max_relative_error=smooth_err, cases=n_ref)
     metrics["landing_jax_exact_default_accuracy"] = {
-        "max_relative_error": default_err, "cases": n_ref,
-        "cases_over_1e-4": np.flatnonzero(_per_case_error(exact_default, exact_ref) > 1e-4).tolist(),
+        "max_relative_error": default_err,
+        "cases": n_ref,
+        "cases_over_1e-4": np.flatnonzero(
+            _per_case_error(exact_default, exact_ref) > 1e-4
+        ).tolist(),
     }
-    log(f"  exact one-by-one: {t_loop * 1e3:.2f} ms/case; vs tight exact: smooth {smooth_err:.2e}, "
-        f"default-tolerance exact {default_err:.2e}")  # fmt: skip
+    log(
+        f"  exact one-by-one: {t_loop * 1e3:.2f} ms/case; vs tight exact: smooth {smooth_err:.2e}, "
+        f"default-tolerance exact {default_err:.2e}"
+    )
 
     # -- baseline A: SciPy --------------------------------------------------------------------
     log(f"[2/8] baseline A: SciPy solve_ivp (methods {bench['scipy_methods']})")
@@ -579,36 +691,64 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
         t = time.perf_counter()
         a = B.scipy_loop(model, np_cases, T, idx=range(m), method=meth, **sc_kw)
         dt = (time.perf_counter() - t) / m
-        methods[meth] = dict(per_case_s=dt, cases=m, n_rhs_mean=float(a["n_rhs"].mean()),
-                             error_vs_exact=B.relative_error(a["peak_force_lb"], exact_ref[:m]))  # fmt: skip
-        log(f"  {meth}: {dt * 1e3:.1f} ms/case, {methods[meth]['n_rhs_mean']:.0f} RHS/case, "
-            f"error vs exact {methods[meth]['error_vs_exact']:.1e}")  # fmt: skip
+        methods[meth] = dict(
+            per_case_s=dt,
+            cases=m,
+            n_rhs_mean=float(a["n_rhs"].mean()),
+            error_vs_exact=B.relative_error(a["peak_force_lb"], exact_ref[:m]),
+        )
+        log(
+            f"  {meth}: {dt * 1e3:.1f} ms/case, {methods[meth]['n_rhs_mean']:.0f} RHS/case, "
+            f"error vs exact {methods[meth]['error_vs_exact']:.1e}"
+        )
     best_method = min(methods, key=lambda k: methods[k]["per_case_s"])
     m = min(bench["scipy_cases"], N)
     t = time.perf_counter()
     scipy_a = B.scipy_loop(model, np_cases, T, idx=range(m), method=best_method, **sc_kw)
     scipy_case_s = (time.perf_counter() - t) / m
-    for name, ref in (("scipy_agrees_with_exact", exact_default),
-                      ("scipy_agrees_with_tight_exact", exact_ref)):  # fmt: skip
+    for name, ref in (
+        ("scipy_agrees_with_exact", exact_default),
+        ("scipy_agrees_with_tight_exact", exact_ref),
+    ):
         err = B.relative_error(scipy_a["peak_force_lb"], ref[:m])
         per = _per_case_error(scipy_a["peak_force_lb"], ref[:m])
         checks[name] = dict(
-            passed=bool(err <= bench["agreement_rtol"]), max_relative_error=err,
-            tolerance=bench["agreement_rtol"], cases=m,
+            passed=bool(err <= bench["agreement_rtol"]),
+            max_relative_error=err,
+            tolerance=bench["agreement_rtol"],
+            cases=m,
             cases_over_tolerance=np.flatnonzero(per > bench["agreement_rtol"]).tolist(),
-        )  # fmt: skip
+        )
     agree_err = checks["scipy_agrees_with_exact"]["max_relative_error"]
     metrics["scipy"] = dict(
-        method=best_method, methods=methods, per_case_s=scipy_case_s, cases_measured=m,
-        cases_per_s=1.0 / scipy_case_s, n_rhs_mean=float(scipy_a["n_rhs"].mean()),
-        n_steps_mean=float(scipy_a["n_steps"].mean()), n_phases_mean=float(scipy_a["n_phases"].mean()),
-        extrapolated_10000_cases_s=1e4 * scipy_case_s, rtol=bench["scipy_rtol"], atol=bench["scipy_atol"],
+        method=best_method,
+        methods=methods,
+        per_case_s=scipy_case_s,
+        cases_measured=m,
+        cases_per_s=1.0 / scipy_case_s,
+        n_rhs_mean=float(scipy_a["n_rhs"].mean()),
+        n_steps_mean=float(scipy_a["n_steps"].mean()),
+        n_phases_mean=float(scipy_a["n_phases"].mean()),
+        extrapolated_10000_cases_s=1e4 * scipy_case_s,
+        rtol=bench["scipy_rtol"],
+        atol=bench["scipy_atol"],
         note=f"measured on the first {m} cases, per-case cost extrapolated linearly",
-    )  # fmt: skip
-    rows.append(dict(impl="scipy", mode="exact", n=m, run_s=scipy_case_s * m, compile_s=0.0,
-                     cases_per_s=1 / scipy_case_s, duration_s=T))  # fmt: skip
-    log(f"  {best_method} on {m} cases: {scipy_case_s * 1e3:.1f} ms/case; agreement with exact "
-        f"{agree_err:.1e} (tolerance {bench['agreement_rtol']:.0e})")  # fmt: skip
+    )
+    rows.append(
+        dict(
+            impl="scipy",
+            mode="exact",
+            n=m,
+            run_s=scipy_case_s * m,
+            compile_s=0.0,
+            cases_per_s=1 / scipy_case_s,
+            duration_s=T,
+        )
+    )
+    log(
+        f"  {best_method} on {m} cases: {scipy_case_s * 1e3:.1f} ms/case; agreement with exact "
+        f"{agree_err:.1e} (tolerance {bench['agreement_rtol']:.0e})"
+    )
 
     # -- baseline B: RK4 NumPy ------------------------------------------------------------------
     log("[3/8] baseline B: fixed-step RK4 over the batch, step chosen by measurement")
@@ -619,7 +759,9 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
         t = time.perf_counter()
         b = B.rk4_peak_loads(model, calib, T, K, sim.settings.contact_width_ft)
         err = B.relative_error(b["peak_force_lb"], exact_ref[:nc])
-        ladder.append(dict(n_steps=K, dt_s=T / K, error_vs_exact=err, calibration_s=time.perf_counter() - t))
+        ladder.append(
+            dict(n_steps=K, dt_s=T / K, error_vs_exact=err, calibration_s=time.perf_counter() - t)
+        )
         log(f"  K={K:6d} dt={T / K:.2e} s: error vs exact {err:.2e}")
     target = bench["accuracy_target"]
 
@@ -629,9 +771,15 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
 
     k_target = pick(target)
     k_matched = pick(max(2 * smooth_err, 1e-12))
-    rk4 = dict(ladder=ladder, calibration_cases=nc, steps_for_target=k_target,
-               steps_matched_to_landing_jax=k_matched, accuracy_target=target,
-               matched_tolerance=2 * smooth_err, runs=[])  # fmt: skip
+    rk4 = dict(
+        ladder=ladder,
+        calibration_cases=nc,
+        steps_for_target=k_target,
+        steps_matched_to_landing_jax=k_matched,
+        accuracy_target=target,
+        matched_tolerance=2 * smooth_err,
+        runs=[],
+    )
     for label, K in (("target", k_target), ("matched", k_matched)):
         if K is None:
             log(f"  no RK4 step in the ladder reaches the {label} accuracy")
@@ -644,29 +792,69 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
             B.rk4_peak_loads(model, sub, T, K, sim.settings.contact_width_ft)
             dt = time.perf_counter() - t
             rk4["runs"].append(dict(accuracy=label, n_steps=K, n=n, run_s=dt, cases_per_s=n / dt))
-            rows.append(dict(impl=f"rk4_{label}", mode="smooth", n=n, run_s=dt, compile_s=0.0,
-                             cases_per_s=n / dt, duration_s=T))  # fmt: skip
+            rows.append(
+                dict(
+                    impl=f"rk4_{label}",
+                    mode="smooth",
+                    n=n,
+                    run_s=dt,
+                    compile_s=0.0,
+                    cases_per_s=n / dt,
+                    duration_s=T,
+                )
+            )
             log(f"  RK4 ({label}, K={K}) on {n} cases: {dt:.2f} s, {n / dt:.0f} cases/s")
     metrics["rk4"] = rk4
 
     # -- landing_jax forward: one case and batches --------------------------------------------
-    log("[4/8] landing_jax forward passes (fresh process each)" if bench["subprocess"]
-        else "[4/8] landing_jax forward passes (in process)")  # fmt: skip
+    log(
+        "[4/8] landing_jax forward passes (fresh process each)"
+        if bench["subprocess"]
+        else "[4/8] landing_jax forward passes (in process)"
+    )
     lj_runs = []
     for mode in ("smooth", "exact"):
         lj_runs.append(measure(raw, source, dict(what="single", mode=mode, n=1), bench, log))
     for n in bench["batch_sizes"]:
-        lj_runs.append(measure(raw, source, dict(what="forward", mode="smooth", n=min(n, N)), bench, log))
+        lj_runs.append(
+            measure(raw, source, dict(what="forward", mode="smooth", n=min(n, N)), bench, log)
+        )
     for n in bench["exact_batch_sizes"]:
-        lj_runs.append(measure(raw, source, dict(what="forward", mode="exact", n=min(n, N)), bench, log))
+        lj_runs.append(
+            measure(raw, source, dict(what="forward", mode="exact", n=min(n, N)), bench, log)
+        )
     if bench["exact_chunked_cases"]:
-        lj_runs.append(measure(raw, source, dict(what="forward", mode="exact", n=min(bench["exact_chunked_cases"], N),
-                                                 chunk=bench["exact_chunk_size"]), bench, log))  # fmt: skip
+        lj_runs.append(
+            measure(
+                raw,
+                source,
+                dict(
+                    what="forward",
+                    mode="exact",
+                    n=min(bench["exact_chunked_cases"], N),
+                    chunk=bench["exact_chunk_size"],
+                ),
+                bench,
+                log,
+            )
+        )
     if bench["sharded_cases"] and bench["subprocess"]:
         n_sh = min(bench["sharded_cases"], N)
-        lj_runs.append(measure(raw, source, dict(what="forward", mode="smooth", n=n_sh,
-                                                 chunk=bench["chunk_size"], devices=os.cpu_count() or 1),
-                               bench, log))  # fmt: skip
+        lj_runs.append(
+            measure(
+                raw,
+                source,
+                dict(
+                    what="forward",
+                    mode="smooth",
+                    n=n_sh,
+                    chunk=bench["chunk_size"],
+                    devices=os.cpu_count() or 1,
+                ),
+                bench,
+                log,
+            )
+        )
     # correctness of the vmapped passes against the one-by-one exact reference
     for r in lj_runs:
         if "peak_force_lb_head" in r:
@@ -677,26 +865,47 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
             r.pop("peak_force_lb_head")
     for r in lj_runs:
         if "error" not in r:
-            rows.append(dict(impl="landing_jax", mode=r["mode"], n=r["n"], run_s=r["run_s"],
-                             compile_s=r["compile_s"], cases_per_s=r["cases_per_s"],
-                             duration_s=r["duration_s"], peak_rss_mb=r.get("peak_rss_mb"),
-                             chunk=r.get("chunk"), what=r["what"], devices=r.get("devices", 1)))  # fmt: skip
+            rows.append(
+                dict(
+                    impl="landing_jax",
+                    mode=r["mode"],
+                    n=r["n"],
+                    run_s=r["run_s"],
+                    compile_s=r["compile_s"],
+                    cases_per_s=r["cases_per_s"],
+                    duration_s=r["duration_s"],
+                    peak_rss_mb=r.get("peak_rss_mb"),
+                    chunk=r.get("chunk"),
+                    what=r["what"],
+                    devices=r.get("devices", 1),
+                )
+            )
     metrics["landing_jax"] = lj_runs
 
     # -- gradient --------------------------------------------------------------------------------
     log("[5/8] gradient of the robust objective (reverse mode) vs SciPy central differences")
-    grad_runs = [measure(raw, source, dict(what="gradient", n=min(bench["gradient_cases"], N)), bench, log)]
+    grad_runs = [
+        measure(raw, source, dict(what="gradient", n=min(bench["gradient_cases"], N)), bench, log)
+    ]
     n_mem = min(bench["gradient_memory_cases"], N)
     if n_mem and n_mem != bench["gradient_cases"]:
         rss = grad_runs[0].get("peak_rss_mb")
         projected = None if rss is None else rss * n_mem / grad_runs[0]["n"]
         if projected is not None and projected > bench["gradient_memory_limit_mb"]:
             log(f"  gradient n={n_mem} in one pass: projected {projected:.0f} MB; chunked instead")
-            grad_runs.append(measure(raw, source, dict(what="gradient", n=n_mem, forward=False,
-                                                       chunk=bench["chunk_size"]), bench, log))  # fmt: skip
+            grad_runs.append(
+                measure(
+                    raw,
+                    source,
+                    dict(what="gradient", n=n_mem, forward=False, chunk=bench["chunk_size"]),
+                    bench,
+                    log,
+                )
+            )
         else:
-            grad_runs.append(measure(raw, source, dict(what="gradient", n=n_mem, forward=False),
-                                     bench, log))  # fmt: skip
+            grad_runs.append(
+                measure(raw, source, dict(what="gradient", n=n_mem, forward=False), bench, log)
+            )
     P = 2 * sim.aircraft.n_gears
     g0 = grad_runs[0]
     grad = dict(runs=grad_runs, n_parameters=P)
@@ -704,43 +913,78 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
         fd_s = (2 * P + 1) * g0["n"] * scipy_case_s
         grad.update(
             gradient_over_forward=g0["run_s"] / g0["forward_run_s"],
-            scipy_fd_s_extrapolated=fd_s, scipy_fd_solves=(2 * P + 1) * g0["n"],
+            scipy_fd_s_extrapolated=fd_s,
+            scipy_fd_solves=(2 * P + 1) * g0["n"],
             speedup_vs_scipy_fd=fd_s / g0["run_s"],
-        )  # fmt: skip
-        log(f"  gradient / forward = {grad['gradient_over_forward']:.2f}; SciPy FD "
+        )
+        log(
+            f"  gradient / forward = {grad['gradient_over_forward']:.2f}; SciPy FD "
             f"({2 * P + 1} x {g0['n']} solves, extrapolated) {fd_s:.0f} s -> "
-            f"{grad['speedup_vs_scipy_fd']:.0f}x")  # fmt: skip
+            f"{grad['speedup_vs_scipy_fd']:.0f}x"
+        )
     # FD check: SciPy central differences of the (exact-peak) objective vs the jax gradient
     nfd = min(bench["fd_check_cases"], N)
     if nfd:
-        grad["fd_check"] = _fd_check(sim, bench, cases_all, model, np_cases, nfd, T, best_method, sc_kw)
-        log(f"  FD check on {nfd} cases: SciPy FD vs jax.grad, max relative difference "
+        grad["fd_check"] = _fd_check(
+            sim, bench, cases_all, model, np_cases, nfd, T, best_method, sc_kw
+        )
+        log(
+            f"  FD check on {nfd} cases: SciPy FD vs jax.grad, max relative difference "
             f"{grad['fd_check']['max_relative_difference']:.2e} (exact-peak objective), "
-            f"{grad['fd_check']['max_relative_difference_smooth_peak']:.2e} (smooth-peak objective)")
+            f"{grad['fd_check']['max_relative_difference_smooth_peak']:.2e} (smooth-peak objective)"
+        )
     metrics["gradient"] = grad
 
     # -- scaling with cases (chunked) and duration ------------------------------------------------
     log("[6/8] scaling: chunked batches and simulated duration")
-    chunked = [measure(raw, source, dict(what="forward", mode="smooth", n=n, chunk=bench["chunk_size"]),
-                       bench, log) for n in bench["chunked_cases"]]  # fmt: skip
-    per_case = [r["run_s"] / r["n"] for r in chunked if "error" not in r and r["n"] >= bench["chunk_size"]]
-    scaling = dict(chunked=chunked, chunk_size=bench["chunk_size"],
-                   per_case_ratio_max_over_min=max(per_case) / min(per_case) if per_case else None)  # fmt: skip
+    chunked = [
+        measure(
+            raw,
+            source,
+            dict(what="forward", mode="smooth", n=n, chunk=bench["chunk_size"]),
+            bench,
+            log,
+        )
+        for n in bench["chunked_cases"]
+    ]
+    per_case = [
+        r["run_s"] / r["n"] for r in chunked if "error" not in r and r["n"] >= bench["chunk_size"]
+    ]
+    scaling = dict(
+        chunked=chunked,
+        chunk_size=bench["chunk_size"],
+        per_case_ratio_max_over_min=max(per_case) / min(per_case) if per_case else None,
+    )
     for r in chunked:
         if "error" not in r:
-            rows.append(dict(impl="landing_jax", mode="smooth", n=r["n"], run_s=r["run_s"],
-                             compile_s=r["compile_s"], cases_per_s=r["cases_per_s"], duration_s=T,
-                             peak_rss_mb=r.get("peak_rss_mb"), chunk=r["chunk"], what="chunked"))  # fmt: skip
+            rows.append(
+                dict(
+                    impl="landing_jax",
+                    mode="smooth",
+                    n=r["n"],
+                    run_s=r["run_s"],
+                    compile_s=r["compile_s"],
+                    cases_per_s=r["cases_per_s"],
+                    duration_s=T,
+                    peak_rss_mb=r.get("peak_rss_mb"),
+                    chunk=r["chunk"],
+                    what="chunked",
+                )
+            )
     dur = []
     nd = min(bench["duration_cases"], N)
     ns = min(bench["duration_scipy_cases"], N)
     for d in bench["durations_s"]:
-        r = measure(raw, source, dict(what="forward", mode="smooth", n=nd, duration_s=d), bench, log)
+        r = measure(
+            raw, source, dict(what="forward", mode="smooth", n=nd, duration_s=d), bench, log
+        )
         entry = dict(duration_s=d, landing_jax=r)
         if k_target is not None:
             K = max(int(round(k_target * d / T)), 1)
             t = time.perf_counter()
-            B.rk4_peak_loads(model, np_cases.take(np.arange(nd)), d, K, sim.settings.contact_width_ft)
+            B.rk4_peak_loads(
+                model, np_cases.take(np.arange(nd)), d, K, sim.settings.contact_width_ft
+            )
             entry["rk4"] = dict(n=nd, n_steps=K, run_s=time.perf_counter() - t)
         t = time.perf_counter()
         try:
@@ -749,16 +993,20 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
         except RuntimeError as e:
             entry["scipy"] = dict(n=ns, error=str(e))
         dur.append(entry)
-        log(f"  T={d}: RK4 {entry.get('rk4', {}).get('run_s', math.nan):.2f} s on {nd}; SciPy "
-            f"{entry['scipy'].get('per_case_s', math.nan) * 1e3:.1f} ms/case")  # fmt: skip
+        log(
+            f"  T={d}: RK4 {entry.get('rk4', {}).get('run_s', math.nan):.2f} s on {nd}; SciPy "
+            f"{entry['scipy'].get('per_case_s', math.nan) * 1e3:.1f} ms/case"
+        )
     scaling["duration"] = dur
     metrics["scaling"] = scaling
 
     # -- profile: where the batched time goes (SaveAt rows scale with max_steps) -----------------
     log("[7/8] profile: batched smooth pass against max_steps (rows saved per step)")
     npf = min(bench["profile_cases"], N)
-    prof = [measure(raw, source, dict(what="forward", mode="smooth", n=npf, max_steps=ms), bench, log)
-            for ms in bench["profile_max_steps"]]  # fmt: skip
+    prof = [
+        measure(raw, source, dict(what="forward", mode="smooth", n=npf, max_steps=ms), bench, log)
+        for ms in bench["profile_max_steps"]
+    ]
     if bench["profile_max_steps"]:
         prof.append(measure(raw, source, dict(what="solve_only", mode="smooth", n=npf), bench, log))
     metrics["profile"] = prof
@@ -769,8 +1017,10 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
     flops = rhs_flops(sim, cases_all)
     metrics["floor"] = _floor(metrics, rates, flops, k_target, T)
     for k, v in metrics["floor"]["implementations"].items():
-        log(f"  {k:<28} {v['flops_per_case']:10.3g} FLOP/case  floor {v['floor_s_per_case']:.2e} s"
-            f"  measured {v['measured_s_per_case']:.2e} s  ({v['times_floor']:.0f}x floor)")  # fmt: skip
+        log(
+            f"  {k:<28} {v['flops_per_case']:10.3g} FLOP/case  floor {v['floor_s_per_case']:.2e} s"
+            f"  measured {v['measured_s_per_case']:.2e} s  ({v['times_floor']:.0f}x floor)"
+        )
 
     metrics["targets"] = _targets(metrics, bench)
     metrics["checks"] = checks
@@ -779,7 +1029,9 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
     _write_table(out_dir / "benchmark.csv", rows, _io)
     _figure(metrics, rows, out_dir / "benchmark.png", _io)
     log(_summary(metrics))
-    log(f"wrote {out_dir}/metrics.json, benchmark.csv, benchmark.png ({metrics['elapsed_s']:.0f} s)")
+    log(
+        f"wrote {out_dir}/metrics.json, benchmark.csv, benchmark.png ({metrics['elapsed_s']:.0f} s)"
+    )
     return metrics
 
 
@@ -821,14 +1073,19 @@ def _fd_check(sim, bench, cases_all, model, np_cases, n, T, method, sc_kw) -> di
         g_fd[p] = (J(theta + e) - J(theta - e)) / (2 * h)
     dt = time.perf_counter() - t
     scale = np.maximum(np.abs(g_fd), 1e-3 * np.max(np.abs(g_fd)))
-    return dict(cases=n, jax_gradient=g_jax.tolist(), jax_gradient_smooth_peak=g_smooth.tolist(),
-                scipy_fd_gradient=g_fd.tolist(),
-                max_relative_difference=float(np.max(np.abs(g_jax - g_fd) / scale)),
-                max_relative_difference_smooth_peak=float(np.max(np.abs(g_smooth - g_fd) / scale)),
-                scipy_fd_s=dt, solves=(2 * P + 1) * n,
-                note="SciPy central differences of J built on its exact peaks, against jax.grad "
-                     "(smooth-contact solve) of J built on peak_force_lb and on "
-                     "smooth_peak_force_lb (the timed objective)")  # fmt: skip
+    return dict(
+        cases=n,
+        jax_gradient=g_jax.tolist(),
+        jax_gradient_smooth_peak=g_smooth.tolist(),
+        scipy_fd_gradient=g_fd.tolist(),
+        max_relative_difference=float(np.max(np.abs(g_jax - g_fd) / scale)),
+        max_relative_difference_smooth_peak=float(np.max(np.abs(g_smooth - g_fd) / scale)),
+        scipy_fd_s=dt,
+        solves=(2 * P + 1) * n,
+        note="SciPy central differences of J built on its exact peaks, against jax.grad "
+        "(smooth-contact solve) of J built on peak_force_lb and on "
+        "smooth_peak_force_lb (the timed objective)",
+    )
 
 
 def _floor(metrics, rates, flops, k_target, T) -> dict:
@@ -840,8 +1097,12 @@ def _floor(metrics, rates, flops, k_target, T) -> dict:
     def add(name, flop, measured):
         if measured is None or not math.isfinite(flop):
             return
-        impl[name] = dict(flops_per_case=flop, floor_s_per_case=flop / rate,
-                          measured_s_per_case=measured, times_floor=measured * rate / flop)  # fmt: skip
+        impl[name] = dict(
+            flops_per_case=flop,
+            floor_s_per_case=flop / rate,
+            measured_s_per_case=measured,
+            times_floor=measured * rate / flop,
+        )
 
     sc = metrics["scipy"]
     add("scipy_loop", flops["exact"]["flops"] * sc["n_rhs_mean"], sc["per_case_s"])
@@ -854,24 +1115,41 @@ def _floor(metrics, rates, flops, k_target, T) -> dict:
             best_lj[key] = r
     for (mode, chunked), r in best_lj.items():
         # Tsit5: 6 new right-hand sides per step (FSAL); n_steps counts attempted steps
-        add(f"landing_jax_{mode}_n{r['n']}" + ("_chunked" if chunked else ""),
-            flops[mode]["flops"] * 6 * r["steps_mean"], r["run_s"] / r["n"])  # fmt: skip
+        add(
+            f"landing_jax_{mode}_n{r['n']}" + ("_chunked" if chunked else ""),
+            flops[mode]["flops"] * 6 * r["steps_mean"],
+            r["run_s"] / r["n"],
+        )
     if k_target is not None:
         big = [x for x in metrics["rk4"]["runs"] if x["accuracy"] == "target"]
         if big:
             x = max(big, key=lambda x: x["n"])
-            add(f"rk4_n{x['n']}", flops["smooth"]["flops"] * (B.RK4_RHS_PER_STEP + 1) * x["n_steps"],
-                x["run_s"] / x["n"])  # fmt: skip
-    return dict(rates=rates, rhs=flops, rate_used="elementwise_fma_flop_s", implementations=impl,
-                note="floor = FLOPs per case / attainable elementwise rate; transcendentals "
-                     "(sin, cos of the deck) are counted by XLA apart from flops")  # fmt: skip
+            add(
+                f"rk4_n{x['n']}",
+                flops["smooth"]["flops"] * (B.RK4_RHS_PER_STEP + 1) * x["n_steps"],
+                x["run_s"] / x["n"],
+            )
+    return dict(
+        rates=rates,
+        rhs=flops,
+        rate_used="elementwise_fma_flop_s",
+        implementations=impl,
+        note="floor = FLOPs per case / attainable elementwise rate; transcendentals "
+        "(sin, cos of the deck) are counted by XLA apart from flops",
+    )
 
 
 def _targets(metrics, bench) -> dict:
     sc = metrics["scipy"]["cases_per_s"]
     out = {}
-    big = [r for r in metrics["landing_jax"] if r.get("what") == "forward" and r.get("mode") == "smooth"
-           and r.get("chunk") is None and "error" not in r]  # fmt: skip
+    big = [
+        r
+        for r in metrics["landing_jax"]
+        if r.get("what") == "forward"
+        and r.get("mode") == "smooth"
+        and r.get("chunk") is None
+        and "error" not in r
+    ]
     if big:
         r = max(big, key=lambda r: r["n"])
         err = r.get("error_vs_exact_one_by_one", math.nan)
@@ -879,50 +1157,89 @@ def _targets(metrics, bench) -> dict:
         rk = rk or [x for x in metrics["rk4"]["runs"] if x["accuracy"] == "target"]
         rk_rate = max(rk, key=lambda x: x["n"])["cases_per_s"] if rk else math.nan
         out["smooth_batch"] = dict(
-            n=r["n"], cases_per_s=r["cases_per_s"], error_vs_exact=err,
-            vs_scipy=r["cases_per_s"] / sc, vs_rk4=r["cases_per_s"] / rk_rate,
-            target_vs_scipy=300, target_vs_rk4=5,
-            met=bool(r["cases_per_s"] / sc >= 300 and r["cases_per_s"] / rk_rate >= 5 and err <= 1e-3),
-        )  # fmt: skip
+            n=r["n"],
+            cases_per_s=r["cases_per_s"],
+            error_vs_exact=err,
+            vs_scipy=r["cases_per_s"] / sc,
+            vs_rk4=r["cases_per_s"] / rk_rate,
+            target_vs_scipy=300,
+            target_vs_rk4=5,
+            met=bool(
+                r["cases_per_s"] / sc >= 300 and r["cases_per_s"] / rk_rate >= 5 and err <= 1e-3
+            ),
+        )
     both = [r for r in metrics["landing_jax"] if r.get("devices", 1) > 1 and "error" not in r]
     if both and big:
         r = max(both, key=lambda r: r["n"])
         out["smooth_batch_both_cores"] = dict(
-            n=r["n"], devices=r["devices"], cases_per_s=r["cases_per_s"],
-            vs_scipy=r["cases_per_s"] / sc, vs_rk4=r["cases_per_s"] / rk_rate,
-            target_vs_scipy=300, target_vs_rk4=5,
+            n=r["n"],
+            devices=r["devices"],
+            cases_per_s=r["cases_per_s"],
+            vs_scipy=r["cases_per_s"] / sc,
+            vs_rk4=r["cases_per_s"] / rk_rate,
+            target_vs_scipy=300,
+            target_vs_rk4=5,
             met=bool(r["cases_per_s"] / sc >= 300 and r["cases_per_s"] / rk_rate >= 5),
-        )  # fmt: skip
+        )
     g = metrics["gradient"]
     if "gradient_over_forward" in g:
         out["gradient"] = dict(
-            n=g["runs"][0]["n"], gradient_over_forward=g["gradient_over_forward"],
-            speedup_vs_scipy_fd=g["speedup_vs_scipy_fd"], target_ratio=4, target_speedup=500,
+            n=g["runs"][0]["n"],
+            gradient_over_forward=g["gradient_over_forward"],
+            speedup_vs_scipy_fd=g["speedup_vs_scipy_fd"],
+            target_ratio=4,
+            target_speedup=500,
             met=bool(g["gradient_over_forward"] <= 4 and g["speedup_vs_scipy_fd"] >= 500),
-        )  # fmt: skip
+        )
     n_mem = max(r["n"] for r in g["runs"]) if g["runs"] else 0  # the memory target's size
-    mem = [r for r in g["runs"] if "error" not in r and r.get("peak_rss_mb") is not None
-           and r["n"] == n_mem]  # fmt: skip
+    mem = [
+        r
+        for r in g["runs"]
+        if "error" not in r and r.get("peak_rss_mb") is not None and r["n"] == n_mem
+    ]
     if mem:
         r = mem[0]
-        out["gradient_memory"] = dict(n=r["n"], peak_rss_mb=r["peak_rss_mb"], target_mb=4096,
-                                      chunk=r.get("chunk"), met=bool(r["peak_rss_mb"] < 4096))  # fmt: skip
+        out["gradient_memory"] = dict(
+            n=r["n"],
+            peak_rss_mb=r["peak_rss_mb"],
+            target_mb=4096,
+            chunk=r.get("chunk"),
+            met=bool(r["peak_rss_mb"] < 4096),
+        )
     elif g["runs"] and "error" in g["runs"][-1]:
         out["gradient_memory"] = dict(n=g["runs"][-1]["n"], error=g["runs"][-1]["error"], met=False)
     ratio = metrics["scaling"]["per_case_ratio_max_over_min"]
     if ratio is not None:
-        out["flat_per_case"] = dict(ratio=ratio, target=2, met=bool(ratio <= 2),
-                                    sizes=[r["n"] for r in metrics["scaling"]["chunked"]])  # fmt: skip
+        out["flat_per_case"] = dict(
+            ratio=ratio,
+            target=2,
+            met=bool(ratio <= 2),
+            sizes=[r["n"] for r in metrics["scaling"]["chunked"]],
+        )
     return out
 
 
 def _write_table(path, rows, _io):
-    cols = ("impl", "mode", "what", "n", "chunk", "duration_s", "compile_s", "run_s", "cases_per_s",
-            "peak_rss_mb")  # fmt: skip
+    cols = (
+        "impl",
+        "mode",
+        "what",
+        "n",
+        "chunk",
+        "duration_s",
+        "compile_s",
+        "run_s",
+        "cases_per_s",
+        "peak_rss_mb",
+    )
 
     def cell(r, c):
         v = r.get(c)
-        return math.nan if v is None and c not in ("impl", "mode", "what") else ("" if v is None else v)
+        return (
+            math.nan
+            if v is None and c not in ("impl", "mode", "what")
+            else ("" if v is None else v)
+        )
 
     _io.write_csv(path, {c: np.array([cell(r, c) for r in rows], dtype=object) for c in cols})
 
@@ -934,23 +1251,39 @@ def _figure(metrics, rows, path, _io):
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
     T = metrics["config"]["duration_s"]
     # time vs cases
-    lj_s = sorted((r["n"], r["run_s"]) for r in metrics["landing_jax"]
-                  if r.get("what") == "forward" and r.get("mode") == "smooth" and not r.get("chunk")
-                  and "error" not in r and r.get("max_steps") == metrics["config"]["max_steps"])  # fmt: skip
-    lj_e = sorted((r["n"], r["run_s"]) for r in metrics["landing_jax"]
-                  if r.get("what") == "forward" and r.get("mode") == "exact" and "error" not in r)
+    lj_s = sorted(
+        (r["n"], r["run_s"])
+        for r in metrics["landing_jax"]
+        if r.get("what") == "forward"
+        and r.get("mode") == "smooth"
+        and not r.get("chunk")
+        and "error" not in r
+        and r.get("max_steps") == metrics["config"]["max_steps"]
+    )
+    lj_e = sorted(
+        (r["n"], r["run_s"])
+        for r in metrics["landing_jax"]
+        if r.get("what") == "forward" and r.get("mode") == "exact" and "error" not in r
+    )
     ch = sorted((r["n"], r["run_s"]) for r in metrics["scaling"]["chunked"] if "error" not in r)
     rk = sorted((x["n"], x["run_s"]) for x in metrics["rk4"]["runs"] if x["accuracy"] == "target")
-    for data, style, label in ((lj_s, "o-", "landing_jax smooth (vmap)"),
-                               (ch, "s--", f"landing_jax smooth, chunks of {metrics['scaling']['chunk_size']}"),
-                               (lj_e, "^-", "landing_jax exact (vmap; chunked at the top)"),
-                               (rk, "d-", "B: NumPy RK4 (1e-3 accuracy)")):  # fmt: skip
+    for data, style, label in (
+        (lj_s, "o-", "landing_jax smooth (vmap)"),
+        (ch, "s--", f"landing_jax smooth, chunks of {metrics['scaling']['chunk_size']}"),
+        (lj_e, "^-", "landing_jax exact (vmap; chunked at the top)"),
+        (rk, "d-", "B: NumPy RK4 (1e-3 accuracy)"),
+    ):
         if data:
             ax1.loglog(*zip(*data), style, label=label)
     sc = metrics["scipy"]["per_case_s"]
     ns = np.array([1, max([n for n, _ in ch + lj_s] or [10_000])])
-    ax1.loglog(ns, ns * sc, "k:", label=f"A: SciPy loop ({metrics['scipy']['per_case_s'] * 1e3:.0f} ms/case, "
-               f"measured on {metrics['scipy']['cases_measured']})")  # fmt: skip
+    ax1.loglog(
+        ns,
+        ns * sc,
+        "k:",
+        label=f"A: SciPy loop ({metrics['scipy']['per_case_s'] * 1e3:.0f} ms/case, "
+        f"measured on {metrics['scipy']['cases_measured']})",
+    )
     ax1.set_xlabel("number of cases")
     ax1.set_ylabel("run time after compile (s)")
     ax1.set_title(f"time vs cases (T = {T} s)")
@@ -959,11 +1292,18 @@ def _figure(metrics, rows, path, _io):
     # time vs duration
     dur = metrics["scaling"]["duration"]
     nd = dur[0]["landing_jax"].get("n", 0) if dur else 0
-    d_lj = [(e["duration_s"], e["landing_jax"]["run_s"]) for e in dur if "error" not in e["landing_jax"]]
+    d_lj = [
+        (e["duration_s"], e["landing_jax"]["run_s"]) for e in dur if "error" not in e["landing_jax"]
+    ]
     d_rk = [(e["duration_s"], e["rk4"]["run_s"]) for e in dur if "rk4" in e]
-    d_sc = [(e["duration_s"], e["scipy"]["per_case_s"] * nd) for e in dur if "per_case_s" in e["scipy"]]
-    for data, style, label in ((d_lj, "o-", "landing_jax smooth"), (d_rk, "d-", "B: NumPy RK4"),
-                               (d_sc, "k:", "A: SciPy loop (extrapolated per case)")):  # fmt: skip
+    d_sc = [
+        (e["duration_s"], e["scipy"]["per_case_s"] * nd) for e in dur if "per_case_s" in e["scipy"]
+    ]
+    for data, style, label in (
+        (d_lj, "o-", "landing_jax smooth"),
+        (d_rk, "d-", "B: NumPy RK4"),
+        (d_sc, "k:", "A: SciPy loop (extrapolated per case)"),
+    ):
         if data:
             ax2.loglog(*zip(*data), style, label=label)
     ax2.set_xlabel("simulated duration (s)")
@@ -978,29 +1318,49 @@ def _figure(metrics, rows, path, _io):
 
 
 def _summary(metrics) -> str:
-    lines = ["", "implementation                      mode    cases   compile s     run s     cases/s   peak RSS MB"]
+    lines = [
+        "",
+        "implementation                      mode    cases   compile s     run s     cases/s"
+        "   peak RSS MB",
+    ]
     sc = metrics["scipy"]
-    lines.append(f"{'A: SciPy ' + sc['method'] + ' loop':<36}{'exact':<8}{sc['cases_measured']:<8}"
-                 f"{'-':>9}{sc['per_case_s'] * sc['cases_measured']:>11.3f}{sc['cases_per_s']:>12.1f}")  # fmt: skip
+    lines.append(
+        f"{'A: SciPy ' + sc['method'] + ' loop':<36}{'exact':<8}{sc['cases_measured']:<8}"
+        f"{'-':>9}{sc['per_case_s'] * sc['cases_measured']:>11.3f}{sc['cases_per_s']:>12.1f}"
+    )
     for x in metrics["rk4"]["runs"]:
-        lines.append(f"{'B: NumPy RK4 K=' + str(x['n_steps']) + ' (' + x['accuracy'] + ')':<36}{'smooth':<8}"
-                     f"{x['n']:<8}{'-':>9}{x['run_s']:>11.3f}{x['cases_per_s']:>12.1f}")  # fmt: skip
+        lines.append(
+            f"{'B: NumPy RK4 K=' + str(x['n_steps']) + ' (' + x['accuracy'] + ')':<36}{'smooth':<8}"
+            f"{x['n']:<8}{'-':>9}{x['run_s']:>11.3f}{x['cases_per_s']:>12.1f}"
+        )
     for r in metrics["landing_jax"] + metrics["scaling"]["chunked"]:
         if "error" in r:
             lines.append(f"landing_jax {r['what']} {r.get('mode')} n={r.get('n')}: FAILED")
             continue
         name = "landing_jax " + r["what"] + (f" chunk {r['chunk']}" if r.get("chunk") else "")
         mem = r.get("peak_rss_mb")
-        lines.append(f"{name:<36}{r['mode']:<8}{r['n']:<8}{r['compile_s']:>9.2f}{r['run_s']:>11.3f}"
-                     f"{r['cases_per_s']:>12.1f}{'' if mem is None else format(mem, '14.0f')}")  # fmt: skip
+        lines.append(
+            f"{name:<36}{r['mode']:<8}{r['n']:<8}{r['compile_s']:>9.2f}{r['run_s']:>11.3f}"
+            f"{r['cases_per_s']:>12.1f}{'' if mem is None else format(mem, '14.0f')}"
+        )
     lines.append("")
     for k, v in metrics["targets"].items():
-        lines.append(f"target {k}: {'MET' if v.get('met') else 'MISSED'}  " + json.dumps(
-            {a: (float(f'{b:.4g}') if isinstance(b, float) else b) for a, b in v.items() if a != "met"}))
+        lines.append(
+            f"target {k}: {'MET' if v.get('met') else 'MISSED'}  "
+            + json.dumps(
+                {
+                    a: (float(f"{b:.4g}") if isinstance(b, float) else b)
+                    for a, b in v.items()
+                    if a != "met"
+                }
+            )
+        )
     for k, v in metrics["checks"].items():
-        lines.append(f"check {k}: {'PASSED' if v['passed'] else 'FAILED'}  max error "
-                     f"{v['max_relative_error']:.2e} (tolerance {v['tolerance']:.0e}; cases over: "
-                     f"{v['cases_over_tolerance']})")  # fmt: skip
+        lines.append(
+            f"check {k}: {'PASSED' if v['passed'] else 'FAILED'}  max error "
+            f"{v['max_relative_error']:.2e} (tolerance {v['tolerance']:.0e}; cases over: "
+            f"{v['cases_over_tolerance']})"
+        )
     return "\n".join(lines)
 
 
@@ -1008,10 +1368,13 @@ def _summary(metrics) -> str:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m landing_jax.experiments.benchmark",
-                                description=__doc__.split("\n")[0])  # fmt: skip
+    p = argparse.ArgumentParser(
+        prog="python -m landing_jax.experiments.benchmark", description=__doc__.split("\n")[0]
+    )
     p.add_argument("--config", type=Path, default=DEFAULT_CONFIG)
-    p.add_argument("--out", type=Path, default=None, help="output folder (default runs/benchmark[-quick])")
+    p.add_argument(
+        "--out", type=Path, default=None, help="output folder (default runs/benchmark[-quick])"
+    )
     p.add_argument("--quick", action="store_true", help="smoke run of every stage (< ~60 s)")
     p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)

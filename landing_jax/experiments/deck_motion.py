@@ -88,24 +88,37 @@ def _schemas():
         )
 
     main = {
-        "n_phases": Key(int, 72, lambda v: v >= 2,
-                        "an integer >= 2 (touchdown phases over 360 deg)"),
+        "n_phases": Key(
+            int, 72, lambda v: v >= 2, "an integer >= 2 (touchdown phases over 360 deg)"
+        ),
         "cases_per_sea_state": Key(int, 400, lambda v: v >= 1, "a positive number of cases"),
-        "sea_states": Key(list, [3, 4, 5, 6], sea_states_ok,
-                          "a non-empty list of distinct sea states from 3, 4, 5, 6"),
+        "sea_states": Key(
+            list,
+            [3, 4, 5, 6],
+            sea_states_ok,
+            "a non-empty list of distinct sea states from 3, 4, 5, 6",
+        ),
         "sea_parameters": choice("range", ("range", "nominal")),
         "generator": choice("monte_carlo", ("monte_carlo", "latin_hypercube")),
-        "time_offset_range_s": Key(list, [0.0, 600.0], range_ok,
-                                   "[lo, hi] in s with lo <= hi (touchdown time in the ship's "
-                                   "motion)"),
+        "time_offset_range_s": Key(
+            list,
+            [0.0, 600.0],
+            range_ok,
+            "[lo, hi] in s with lo <= hi (touchdown time in the ship's motion)",
+        ),
         "seed": seed(None, " (default: the top-level seed, or 0)"),
         "chunk_size": Key(int, 256, lambda v: v >= 1, "a positive number of cases per chunk"),
         "sweep_period_s": positive(None, " (s; default: the common period of the moving axes)"),
-        "spot_heave_sweep": Key(bool, True, None, "true or false (also sweep the landing spot's "
-                                "vertical motion as pure heave, the deck's rotation removed)"),
+        "spot_heave_sweep": Key(
+            bool,
+            True,
+            None,
+            "true or false (also sweep the landing spot's "
+            "vertical motion as pure heave, the deck's rotation removed)",
+        ),
         "figures": Key(bool, True, None, "true or false"),
         "sinusoid": Key(dict, {}, None, "a table [deck_motion.sinusoid]"),
-    }  # fmt: skip
+    }
     sinusoid = {}
     for axis, unit in (("heave", "ft"), ("pitch", "deg"), ("roll", "deg")):
         sinusoid[f"{axis}_amplitude_{unit}"] = non_negative(
@@ -113,8 +126,9 @@ def _schemas():
         )
         sinusoid[f"{axis}_period_s"] = period(_SINUSOID_DEFAULTS[f"{axis}_period_s"])
         sinusoid[f"{axis}_phase_deg"] = number(_SINUSOID_DEFAULTS[f"{axis}_phase_deg"])
-    sinusoid["touchdown_aft_ft"] = number(None, expected="a number (ft aft of the ship's motion "
-                                                         "centre; default: [deck]'s)")  # fmt: skip
+    sinusoid["touchdown_aft_ft"] = number(
+        None, expected="a number (ft aft of the ship's motion centre; default: [deck]'s)"
+    )
     sinusoid["touchdown_starboard_ft"] = number(None, expected="a number (ft; default: [deck]'s)")
     return main, sinusoid
 
@@ -138,14 +152,17 @@ def _resolve(raw: dict, source: str):
     if dk["model"] != "spectral":
         raise ConfigError(
             f"{where(source, 'deck', 'model')} = {dk['model']!r}: a deck_motion experiment needs "
-            "model = \"spectral\" (the ship whose sea-state motion is simulated; give a "
+            'model = "spectral" (the ship whose sea-state motion is simulated; give a '
             "sea_state too); the sinusoidal deck is [deck_motion.sinusoid]"
         )
     for key in ("touchdown_aft_ft", "touchdown_starboard_ft"):
         if sin[key] is None:
             sin[key] = float(dk[key])
-    moving = [a for a, u in (("heave", "ft"), ("pitch", "deg"), ("roll", "deg"))
-              if sin[f"{a}_amplitude_{u}"] > 0]  # fmt: skip
+    moving = [
+        a
+        for a, u in (("heave", "ft"), ("pitch", "deg"), ("roll", "deg"))
+        if sin[f"{a}_amplitude_{u}"] > 0
+    ]
     periods = sorted({sin[f"{a}_period_s"] for a in moving}) or [sin["heave_period_s"]]
     if dm["sweep_period_s"] is None:
         if len(periods) > 1:
@@ -181,8 +198,9 @@ def _check_sizes(sim, dm, source):
     key = "n_phases" if phases > seas else "cases_per_sea_state"
     check_memory({"cases": case_floats(sim, n_comp)}, n, source, (SECTION, key, dm[key]))
     floats = landing_floats(sim.settings, ac.n_gears, ac.gear.two_mass, n_comp, grid=False)
-    check_memory(floats, min(dm["chunk_size"], n), source,
-                 (SECTION, "chunk_size", dm["chunk_size"]))  # fmt: skip
+    check_memory(
+        floats, min(dm["chunk_size"], n), source, (SECTION, "chunk_size", dm["chunk_size"])
+    )
 
 
 def check(raw: dict, source: str) -> dict:
@@ -224,13 +242,21 @@ def spot_heave_deck(sin: dict, time_offset_s=0.0):
     r = math.radians
     aft, stbd = sin["touchdown_aft_ft"], sin["touchdown_starboard_ft"]
     return lj.Deck.sinusoidal(
-        heave_amplitude_ft=[sin["heave_amplitude_ft"], aft * r(sin["pitch_amplitude_deg"]),
-                            stbd * r(sin["roll_amplitude_deg"])],
+        heave_amplitude_ft=[
+            sin["heave_amplitude_ft"],
+            aft * r(sin["pitch_amplitude_deg"]),
+            stbd * r(sin["roll_amplitude_deg"]),
+        ],
         heave_period_s=[sin["heave_period_s"], sin["pitch_period_s"], sin["roll_period_s"]],
-        heave_phase_rad=[r(sin["heave_phase_deg"]), r(sin["pitch_phase_deg"]),
-                         r(sin["roll_phase_deg"])],
-        touchdown_aft_ft=aft, touchdown_starboard_ft=stbd, time_offset_s=time_offset_s,
-    )  # fmt: skip
+        heave_phase_rad=[
+            r(sin["heave_phase_deg"]),
+            r(sin["pitch_phase_deg"]),
+            r(sin["roll_phase_deg"]),
+        ],
+        touchdown_aft_ft=aft,
+        touchdown_starboard_ft=stbd,
+        time_offset_s=time_offset_s,
+    )
 
 
 def phase_grid(n_phases: int, sweep_period_s: float):
@@ -259,8 +285,9 @@ def still_cases(touchdown, n_components: int):
     import landing_jax as lj
     from landing_jax import pad_components
 
-    return lj.CaseBatch(_broadcast(touchdown, 1),
-                        _broadcast(pad_components(lj.Deck.still(), n_components), 1))  # fmt: skip
+    return lj.CaseBatch(
+        _broadcast(touchdown, 1), _broadcast(pad_components(lj.Deck.still(), n_components), 1)
+    )
 
 
 def sea_state_batch(sim, dm: dict, sea_state: int):
@@ -282,9 +309,15 @@ def sea_state_batch(sim, dm: dict, sea_state: int):
     else:
         ranges.update(hs_ft=preset.hs_ft, modal_period_s=preset.modal_period_s)
     return generate_cases(
-        ranges, dm["cases_per_sea_state"], dm["seed"], dm["generator"], "spectral", None,
-        ship_from_config(dk), dk["n_components"],
-    )  # fmt: skip
+        ranges,
+        dm["cases_per_sea_state"],
+        dm["seed"],
+        dm["generator"],
+        "spectral",
+        None,
+        ship_from_config(dk),
+        dk["n_components"],
+    )
 
 
 def _concat(batches):
@@ -343,15 +376,21 @@ def _sweep_metrics(names, phase_deg, force, f_still, cols, dm) -> dict:
     out = {
         "n_phases": int(len(phase_deg)),
         "sweep_period_s": float(dm["sweep_period_s"]),
-        "deck_velocity_ft_s": {"min": float(np.min(cols["deck_velocity_ft_s"])),
-                               "max": float(np.max(cols["deck_velocity_ft_s"]))},
+        "deck_velocity_ft_s": {
+            "min": float(np.min(cols["deck_velocity_ft_s"])),
+            "max": float(np.max(cols["deck_velocity_ft_s"])),
+        },
         "relative_sink_ft_s": {"min": float(np.min(rel)), "max": float(np.max(rel))},
-        "relative_roll_deg": {"min": float(np.min(cols["relative_roll_deg"])),
-                              "max": float(np.max(cols["relative_roll_deg"]))},
-        "relative_pitch_deg": {"min": float(np.min(cols["relative_pitch_deg"])),
-                               "max": float(np.max(cols["relative_pitch_deg"]))},
+        "relative_roll_deg": {
+            "min": float(np.min(cols["relative_roll_deg"])),
+            "max": float(np.max(cols["relative_roll_deg"])),
+        },
+        "relative_pitch_deg": {
+            "min": float(np.min(cols["relative_pitch_deg"])),
+            "max": float(np.max(cols["relative_pitch_deg"])),
+        },
         "peak_force_lb": {},
-    }  # fmt: skip
+    }
     for i, g in enumerate(names):
         f = force[:, i]
         out["peak_force_lb"][g] = {
@@ -376,17 +415,20 @@ def _sea_state_metrics(names, sea_states, cols, loads, f_still) -> dict:
         seas[str(s)] = {
             "count": int(m.sum()),
             "peak_force_lb": {g: _pct(force[m, i]) for i, g in enumerate(names)},
-            "p99_over_still": {g: float(np.percentile(force[m, i], 99) / f_still[i])
-                               for i, g in enumerate(names)},  # fmt: skip
+            "p99_over_still": {
+                g: float(np.percentile(force[m, i], 99) / f_still[i]) for i, g in enumerate(names)
+            },
             "relative_sink_ft_s": _pct(cols["relative_sink_ft_s"][m]),
             "deck_velocity_ft_s": _pct(cols["deck_velocity_ft_s"][m]),
             "abs_deck_roll_deg": _pct(np.abs(cols["deck_roll_deg"][m])),
             "peak_load_factor": _pct(np.asarray(loads.peak_load_factor)[m]),
             "correlation_with_relative_sink": {
-                g: _corr(force[m, i], cols["relative_sink_ft_s"][m]) for i, g in enumerate(names)},
+                g: _corr(force[m, i], cols["relative_sink_ft_s"][m]) for i, g in enumerate(names)
+            },
             "correlation_with_relative_roll": {
-                g: _corr(force[m, i], cols["relative_roll_deg"][m]) for i, g in enumerate(names)},
-        }  # fmt: skip
+                g: _corr(force[m, i], cols["relative_roll_deg"][m]) for i, g in enumerate(names)
+            },
+        }
     return seas
 
 
@@ -423,12 +465,20 @@ def phase_figure(names, phase_deg, force, f_still, cols, sink, spot_force=None, 
     force, f_still = np.asarray(force, float) / k, np.asarray(f_still, float) / k
     up = -np.asarray(cols["deck_velocity_ft_s"], float)
     fig, ax = plt.subplots(2, 2, figsize=(13.0, 8.0), gridspec_kw={"width_ratios": [1.6, 1]})
-    _phase_panel(ax[0, 0], names, phase_deg, force, f_still, up,
-                 "sinusoidal deck (heave, pitch, roll)")  # fmt: skip
+    _phase_panel(
+        ax[0, 0], names, phase_deg, force, f_still, up, "sinusoidal deck (heave, pitch, roll)"
+    )
     if spot_force is not None:
         spot_force = np.asarray(spot_force, float) / k
-        _phase_panel(ax[1, 0], names, phase_deg, spot_force, f_still, up,
-                     "the spot's vertical motion only (deck rotation removed)")  # fmt: skip
+        _phase_panel(
+            ax[1, 0],
+            names,
+            phase_deg,
+            spot_force,
+            f_still,
+            up,
+            "the spot's vertical motion only (deck rotation removed)",
+        )
     else:
         ax[1, 0].set_axis_off()
     ax[1, 0].set_xlabel("touchdown phase in the ship's motion (deg)")
@@ -477,9 +527,16 @@ def sea_state_figure(names, sea_states, cols, loads, f_still, sink, title=""):
     panels.append((cols["relative_sink_ft_s"], sink, "relative sink speed (ft/s)", "C7"))
     for ax, (y, ref, label, color) in zip(axes[0], panels):
         data = [np.asarray(y)[m] for m in masks]
-        ax.boxplot(data, positions=pos, whis=(1, 99), widths=0.55, patch_artist=True,
-                   boxprops=dict(facecolor=color, alpha=0.35), medianprops=dict(color="k"),
-                   flierprops=dict(marker=".", ms=2, alpha=0.4))  # fmt: skip
+        ax.boxplot(
+            data,
+            positions=pos,
+            whis=(1, 99),
+            widths=0.55,
+            patch_artist=True,
+            boxprops=dict(facecolor=color, alpha=0.35),
+            medianprops=dict(color="k"),
+            flierprops=dict(marker=".", ms=2, alpha=0.4),
+        )
         ax.plot(pos, [np.percentile(d, 99) for d in data], "D", color=color, ms=4, label="p99")
         ax.axhline(ref, color="k", ls="--", lw=0.9, label="still deck")
         ax.set_xticks(pos)
@@ -515,22 +572,33 @@ def run(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     period, sin = dm["sweep_period_s"], dm["sinusoid"]
     phase_deg, offsets = phase_grid(n_ph, period)
 
-    groups = {"still": still_cases(sim.touchdown, n_comp),
-              "sinusoidal": phase_cases(sim.touchdown, sinusoidal_deck(sin), n_ph, period, n_comp)}
+    groups = {
+        "still": still_cases(sim.touchdown, n_comp),
+        "sinusoidal": phase_cases(sim.touchdown, sinusoidal_deck(sin), n_ph, period, n_comp),
+    }
     if dm["spot_heave_sweep"]:
-        groups["spot_heave"] = phase_cases(sim.touchdown, spot_heave_deck(sin), n_ph, period,
-                                           n_comp)  # fmt: skip
+        groups["spot_heave"] = phase_cases(
+            sim.touchdown, spot_heave_deck(sin), n_ph, period, n_comp
+        )
     seas = [sea_state_batch(sim, dm, s) for s in sea_states]
     groups["sea_states"] = _concat(seas)
     cases = _concat(list(groups.values()))
     n = cases.n_cases
     chunk = min(dm["chunk_size"], n)
     if progress:
-        print(f"deck_motion: {n} cases (1 still, {n_ph} phases x {len(groups) - 2} sinusoidal "
-              f"decks, {len(sea_states)} sea states x {per}) in chunks of {chunk}", flush=True)
+        print(
+            f"deck_motion: {n} cases (1 still, {n_ph} phases x {len(groups) - 2} sinusoidal "
+            f"decks, {len(sea_states)} sea states x {per}) in chunks of {chunk}",
+            flush=True,
+        )
     t0 = time.perf_counter()
-    loads = lj.batch_loads(sim.aircraft, cases, sim.settings, chunk_size=chunk,
-                           progress="deck_motion" if progress else False)  # fmt: skip
+    loads = lj.batch_loads(
+        sim.aircraft,
+        cases,
+        sim.settings,
+        chunk_size=chunk,
+        progress="deck_motion" if progress else False,
+    )
     jax.block_until_ready(loads.peak_force_lb)
     elapsed = time.perf_counter() - t0
     from landing_jax import require_ok
@@ -546,14 +614,20 @@ def run(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
         start = stop
     f_still = np.asarray(part_loads["still"].peak_force_lb)[0]
 
-    phase_cols = {"phase_deg": phase_deg, "time_offset_s": offsets, **part_state["sinusoidal"],
-                  **loads_columns(part_loads["sinusoidal"], names)}  # fmt: skip
+    phase_cols = {
+        "phase_deg": phase_deg,
+        "time_offset_s": offsets,
+        **part_state["sinusoidal"],
+        **loads_columns(part_loads["sinusoidal"], names),
+    }
     if "spot_heave" in groups:
         spot = part_loads["spot_heave"]
         for i, g in enumerate(names):
             phase_cols[f"spot_heave_{g}_peak_force_lb"] = np.asarray(spot.peak_force_lb)[:, i]
-    ss_cols = {"sea_state": np.repeat(np.asarray(sea_states), per),
-               "case": np.tile(np.arange(per), len(sea_states))}  # fmt: skip
+    ss_cols = {
+        "sea_state": np.repeat(np.asarray(sea_states), per),
+        "case": np.tile(np.arange(per), len(sea_states)),
+    }
     for key in ("hs_ft", "modal_period_s", "time_offset_s"):
         ss_cols[key] = np.concatenate([np.asarray(b.parameters[key], float) for b in seas])
     ss_cols.update(part_state["sea_states"])
@@ -571,41 +645,73 @@ def run(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
             "time_of_peak_force_s": _gear_dict(names, np.asarray(still.time_of_peak_force_s)[0]),
             "peak_load_factor": float(np.asarray(still.peak_load_factor)[0]),
         },
-        "sinusoidal": _sweep_metrics(names, phase_deg, np.asarray(
-            part_loads["sinusoidal"].peak_force_lb), f_still, part_state["sinusoidal"], dm),
-    }  # fmt: skip
+        "sinusoidal": _sweep_metrics(
+            names,
+            phase_deg,
+            np.asarray(part_loads["sinusoidal"].peak_force_lb),
+            f_still,
+            part_state["sinusoidal"],
+            dm,
+        ),
+    }
     if "spot_heave" in groups:
-        metrics["spot_heave"] = _sweep_metrics(names, phase_deg, np.asarray(
-            part_loads["spot_heave"].peak_force_lb), f_still, part_state["spot_heave"], dm)
-    metrics["sea_states"] = _sea_state_metrics(names, sea_states, ss_cols,
-                                               part_loads["sea_states"], f_still)  # fmt: skip
+        metrics["spot_heave"] = _sweep_metrics(
+            names,
+            phase_deg,
+            np.asarray(part_loads["spot_heave"].peak_force_lb),
+            f_still,
+            part_state["spot_heave"],
+            dm,
+        )
+    metrics["sea_states"] = _sea_state_metrics(
+        names, sea_states, ss_cols, part_loads["sea_states"], f_still
+    )
     metrics["max_solver_steps"] = int(np.max(np.asarray(loads.n_steps)))
     _io.write_json(out / "metrics.json", metrics)
 
     if dm["figures"]:
         name = raw.get("name", Path(source).stem)
         spot_force = part_loads["spot_heave"].peak_force_lb if "spot_heave" in groups else None
-        title = (f"{name}: sink {sink:g} ft/s; deck heave {sin['heave_amplitude_ft']:g} ft, pitch "
-                 f"{sin['pitch_amplitude_deg']:g} deg, roll {sin['roll_amplitude_deg']:g} deg, "
-                 f"period {period:g} s; spot {sin['touchdown_aft_ft']:g} ft aft")
+        title = (
+            f"{name}: sink {sink:g} ft/s; deck heave {sin['heave_amplitude_ft']:g} ft, pitch "
+            f"{sin['pitch_amplitude_deg']:g} deg, roll {sin['roll_amplitude_deg']:g} deg, "
+            f"period {period:g} s; spot {sin['touchdown_aft_ft']:g} ft aft"
+        )
         _io.save_figure(
-            phase_figure(names, phase_deg, part_loads["sinusoidal"].peak_force_lb, f_still,
-                         part_state["sinusoidal"], sink, spot_force, title),
+            phase_figure(
+                names,
+                phase_deg,
+                part_loads["sinusoidal"].peak_force_lb,
+                f_still,
+                part_state["sinusoidal"],
+                sink,
+                spot_force,
+                title,
+            ),
             out / "deck_motion_phase.png",
-        )  # fmt: skip
+        )
         _io.save_figure(
-            sea_state_figure(names, sea_states, ss_cols, part_loads["sea_states"], f_still, sink,
-                             f"{name}: {per} touchdowns per sea state (sink {sink:g} ft/s, own "
-                             "sea and random touchdown time each)"),
+            sea_state_figure(
+                names,
+                sea_states,
+                ss_cols,
+                part_loads["sea_states"],
+                f_still,
+                sink,
+                f"{name}: {per} touchdowns per sea state (sink {sink:g} ft/s, own "
+                "sea and random touchdown time each)",
+            ),
             out / "deck_motion_sea_states.png",
-        )  # fmt: skip
+        )
     if progress:
         fs = metrics["still"]["peak_force_lb"]
         print("still deck peak loads (lbf): " + ", ".join(f"{g} {v:.0f}" for g, v in fs.items()))
         for key in ("sinusoidal", "spot_heave"):
             for g, m in metrics.get(key, {}).get("peak_force_lb", {}).items():
-                print(f"{key} {g}: {m['min']:.0f}-{m['max']:.0f} lbf (max at "
-                      f"{m['phase_of_max_deg']:g} deg)")  # fmt: skip
+                print(
+                    f"{key} {g}: {m['min']:.0f}-{m['max']:.0f} lbf (max at "
+                    f"{m['phase_of_max_deg']:g} deg)"
+                )
         for s, m in metrics["sea_states"].items():
             p99 = ", ".join(f"{g} {v['p99']:.0f}" for g, v in m["peak_force_lb"].items())
             print(f"SS{s} p99 (lbf): {p99}")

@@ -55,21 +55,26 @@ from landing_jax.io.schema import ConfigError, Key, validate, where
 KIND = "drop_test"
 SECTION = "drop_test"
 TEXTBOOK_EFFICIENCY_BAND = (0.75, 0.90)
-EFFICIENCY_SOURCE = ("Currey, Aircraft Landing Gear Design: Principles and Practices (AIAA, "
-                     "1988), ch. 5; Conway, Landing Gear Design (1958): oleo-pneumatic "
-                     "shock-absorber efficiency 0.75-0.90")  # fmt: skip
+EFFICIENCY_SOURCE = (
+    "Currey, Aircraft Landing Gear Design: Principles and Practices (AIAA, "
+    "1988), ch. 5; Conway, Landing Gear Design (1958): oleo-pneumatic "
+    "shock-absorber efficiency 0.75-0.90"
+)
 
 
 def _rates_ok(v):
-    return all(isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
-               and x > 0 for x in v)  # fmt: skip
+    return all(
+        isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) and x > 0
+        for x in v
+    )
 
 
 SCHEMA = {
-    "sink_rates_ft_s": Key(list, [], _rates_ok,
-                           "a list of positive sink rates (ft/s), dropped besides [touchdown]'s"),
+    "sink_rates_ft_s": Key(
+        list, [], _rates_ok, "a list of positive sink rates (ft/s), dropped besides [touchdown]'s"
+    ),
     "figures": Key(bool, True, None, "true or false"),
-}  # fmt: skip
+}
 """`[drop_test]`: further sink rates to drop at (the design drop is `[touchdown]`'s), figures."""
 
 TINY = {"solver": {"n_output": 801}, "drop_test": {"sink_rates_ft_s": []}}
@@ -90,30 +95,41 @@ def _resolve(raw: dict, source: str):
     r = sim.resolved
     names = list(r["gear"])
     if len(names) != 1:
-        raise ConfigError(f"{source}: [gear.*]: a drop test drops one gear; got {len(names)} "
-                          f"({', '.join(names)})")  # fmt: skip
+        raise ConfigError(
+            f"{source}: [gear.*]: a drop test drops one gear; got {len(names)} ({', '.join(names)})"
+        )
     name = names[0]
     g = r["gear"][name]
     if g["model"] != "oleo":
-        raise ConfigError(f"{where(source, f'gear.{name}', 'model')} = {g['model']!r}: a drop "
-                          "test needs model = \"oleo\" (its air spring gives the efficiency's "
-                          "reference curve)")  # fmt: skip
+        raise ConfigError(
+            f"{where(source, f'gear.{name}', 'model')} = {g['model']!r}: a drop "
+            'test needs model = "oleo" (its air spring gives the efficiency\'s '
+            "reference curve)"
+        )
     for key in ("x_ft", "y_ft"):
         if g[key] != 0.0:
-            raise ConfigError(f"{where(source, f'gear.{name}', key)} = {g[key]!r}: the "
-                              "dropped gear sits under the CG (0.0): a vertical drop")  # fmt: skip
+            raise ConfigError(
+                f"{where(source, f'gear.{name}', key)} = {g[key]!r}: the "
+                "dropped gear sits under the CG (0.0): a vertical drop"
+            )
     if r["deck"]["model"] != "still":
-        raise ConfigError(f"{where(source, 'deck', 'model')} = {r['deck']['model']!r}: a drop "
-                          "test is onto a still platform (model = \"still\")")  # fmt: skip
+        raise ConfigError(
+            f"{where(source, 'deck', 'model')} = {r['deck']['model']!r}: a drop "
+            'test is onto a still platform (model = "still")'
+        )
     td = r["touchdown"]
     for key in ("pitch_deg", "roll_deg", "pitch_rate_deg_s", "roll_rate_deg_s", "gap_ft"):
         if td[key] != 0.0:
-            raise ConfigError(f"{where(source, 'touchdown', key)} = {td[key]!r}: a drop test is "
-                              "level and starts at contact (0.0)")  # fmt: skip
+            raise ConfigError(
+                f"{where(source, 'touchdown', key)} = {td[key]!r}: a drop test is "
+                "level and starts at contact (0.0)"
+            )
     if not td["sink_rate_ft_s"] > 0:
-        raise ConfigError(f"{where(source, 'touchdown', 'sink_rate_ft_s')} = "
-                          f"{td['sink_rate_ft_s']!r}: a drop test needs a positive sink "
-                          "rate")  # fmt: skip
+        raise ConfigError(
+            f"{where(source, 'touchdown', 'sink_rate_ft_s')} = "
+            f"{td['sink_rate_ft_s']!r}: a drop test needs a positive sink "
+            "rate"
+        )
     rates = sorted({float(td["sink_rate_ft_s"]), *map(float, dt["sink_rates_ft_s"])})
     dt = dict(dt, sink_rates_ft_s=rates, design_sink_rate_ft_s=float(td["sink_rate_ft_s"]))
     return sim, dt
@@ -145,10 +161,11 @@ def gear_numbers(sim) -> dict:
     ac = sim.aircraft
     gear = ac.gear
     g = next(iter(sim.resolved["gear"].values()))
-    p0, v0, area, stroke = (g[k] for k in ("air_precharge_psi", "air_volume_in3",
-                                           "piston_area_in2", "stroke_ft"))  # fmt: skip
+    p0, v0, area, stroke = (
+        g[k] for k in ("air_precharge_psi", "air_volume_in3", "piston_area_in2", "stroke_ft")
+    )
     sprung = float(ac.weight_lb) - g["unsprung_weight_lb"]
-    air = lambda s: _f(gear.air_force_lb(np.full(1, s)))  # noqa: E731
+    air = lambda s: _f(gear.air_force_lb(np.full(1, s)))
     static = bisect_root(lambda s: air(s) - sprung, 0.0, stroke) if air(stroke) > sprung else None
     full = air(stroke)
     k_c, k_r = gear.orifice_coefficients_lb_s2_ft2(np.zeros(1))
@@ -204,8 +221,10 @@ def analyse_drop(sim, traj, sink_rate_ft_s) -> tuple[dict, dict]:
     i_m = int(np.argmax(s))  # max stroke: the first compression's (later bounces are smaller)
     j_m = int(np.argmax(z))  # max CG travel
     if max(i_m, j_m) >= len(t) - 1:
-        raise ValueError(f"drop at {v} ft/s: the stroke still grows at the end of the run "
-                         f"(t = {t[-1]} s); raise [solver] duration_s")  # fmt: skip
+        raise ValueError(
+            f"drop at {v} ft/s: the stroke still grows at the end of the run "
+            f"(t = {t[-1]} s); raise [solver] duration_s"
+        )
     c = slice(0, i_m + 1)  # compression: first contact (t = 0) to max stroke
     s0, s_max = s[0], s[i_m]
     w_strut = _trapezoid(f_s[c], s[c])
@@ -224,7 +243,8 @@ def analyse_drop(sim, traj, sink_rate_ft_s) -> tuple[dict, dict]:
     w_grav = (weight - w_u - lift * weight) * (z[i_m] - z[0]) + w_u * (u[i_m] - u[0])
     residual = (w_strut + w_tyre + ke_m - ke0 - w_grav) / ke0
     stored = _f(gear.strut_potential_ft_lb(np.full(1, s_max))) - _f(
-        gear.strut_potential_ft_lb(np.full(1, s0)))  # fmt: skip
+        gear.strut_potential_ft_lb(np.full(1, s0))
+    )
 
     # rebound
     after = np.flatnonzero(s[i_m:] <= 0.0)
@@ -305,23 +325,45 @@ def load_stroke_figure(sim, drops, title=""):
     colors = plt.cm.viridis(np.linspace(0.0, 0.85, len(drops)))
     for col, (cols, m) in zip(colors, drops):
         i_m = int(np.argmax(cols["stroke_ft"]))
-        end = len(cols["stroke_ft"]) if m["time_of_top_out_s"] is None else int(
-            np.searchsorted(cols["time_s"], m["time_of_top_out_s"])) + 1  # fmt: skip
-        lab = (f"{m['sink_rate_ft_s']:g} ft/s: η_s = {m['strut_efficiency']:.3f}"
-               + (" (bottomed)" if m["bottomed"] else ""))  # fmt: skip
-        a.plot(cols["stroke_ft"][: i_m + 1], cols["strut_force_lb"][: i_m + 1] / 1e3, color=col,
-               lw=2, label=lab)  # fmt: skip
-        a.plot(cols["stroke_ft"][i_m:end], cols["strut_force_lb"][i_m:end] / 1e3, color=col,
-               lw=0.8)  # fmt: skip
-        a.plot(cols["stroke_ft"][k := int(np.argmax(cols["strut_force_lb"][: i_m + 1]))],
-               cols["strut_force_lb"][k] / 1e3, "o", color=col, ms=4)  # fmt: skip
+        end = (
+            len(cols["stroke_ft"])
+            if m["time_of_top_out_s"] is None
+            else int(np.searchsorted(cols["time_s"], m["time_of_top_out_s"])) + 1
+        )
+        lab = f"{m['sink_rate_ft_s']:g} ft/s: η_s = {m['strut_efficiency']:.3f}" + (
+            " (bottomed)" if m["bottomed"] else ""
+        )
+        a.plot(
+            cols["stroke_ft"][: i_m + 1],
+            cols["strut_force_lb"][: i_m + 1] / 1e3,
+            color=col,
+            lw=2,
+            label=lab,
+        )
+        a.plot(cols["stroke_ft"][i_m:end], cols["strut_force_lb"][i_m:end] / 1e3, color=col, lw=0.8)
+        a.plot(
+            cols["stroke_ft"][k := int(np.argmax(cols["strut_force_lb"][: i_m + 1]))],
+            cols["strut_force_lb"][k] / 1e3,
+            "o",
+            color=col,
+            ms=4,
+        )
         j_m = int(np.argmax(cols["cg_travel_ft"]))
-        b.plot(cols["cg_travel_ft"][: j_m + 1], cols["ground_force_lb"][: j_m + 1] / 1e3,
-               color=col, lw=2, label=f"{m['sink_rate_ft_s']:g} ft/s: η_g = "
-               f"{m['gear_efficiency']:.3f}")  # fmt: skip
+        b.plot(
+            cols["cg_travel_ft"][: j_m + 1],
+            cols["ground_force_lb"][: j_m + 1] / 1e3,
+            color=col,
+            lw=2,
+            label=f"{m['sink_rate_ft_s']:g} ft/s: η_g = {m['gear_efficiency']:.3f}",
+        )
     grid = np.linspace(0.0, stroke, 200)
-    a.plot(grid, np.asarray(gear.air_force_lb(grid[:, None]))[:, 0] / 1e3, "k--", lw=1.2,
-           label="air spring F_air(s)")  # fmt: skip
+    a.plot(
+        grid,
+        np.asarray(gear.air_force_lb(grid[:, None]))[:, 0] / 1e3,
+        "k--",
+        lw=1.2,
+        label="air spring F_air(s)",
+    )
     a.axvline(stroke, color="0.5", ls=":", lw=1)
     a.text(stroke, a.get_ylim()[1] * 0.97, " S", va="top", color="0.4")
     a.set_xlabel("strut stroke s (ft)")
@@ -352,12 +394,18 @@ def history_figure(sim, drops, title=""):
     colors = plt.cm.viridis(np.linspace(0.0, 0.85, len(drops)))
     for col, (cols, m) in zip(colors, drops):
         v = m["sink_rate_ft_s"]
-        a.plot(cols["time_s"], cols["strut_force_lb"] / 1e3, color=col, lw=1.5,
-               label=f"{v:g} ft/s strut")  # fmt: skip
+        a.plot(
+            cols["time_s"],
+            cols["strut_force_lb"] / 1e3,
+            color=col,
+            lw=1.5,
+            label=f"{v:g} ft/s strut",
+        )
         a.plot(cols["time_s"], cols["ground_force_lb"] / 1e3, color=col, lw=0.8, ls="--")
         b.plot(cols["time_s"], cols["stroke_ft"], color=col, lw=1.5, label=f"{v:g} ft/s stroke")
-        b.plot(cols["time_s"], np.maximum(cols["tyre_deflection_ft"], 0.0), color=col, lw=0.8,
-               ls="--")  # fmt: skip
+        b.plot(
+            cols["time_s"], np.maximum(cols["tyre_deflection_ft"], 0.0), color=col, lw=0.8, ls="--"
+        )
     a.plot([], [], "k--", lw=0.8, label="ground (tyre) force")
     b.plot([], [], "k--", lw=0.8, label="tyre deflection (0: wheel off the ground)")
     b.axhline(stroke, color="0.5", ls=":", lw=1)
@@ -388,13 +436,16 @@ def run(raw: dict, source: str, out_dir: Path, progress: bool = True) -> dict:
         drops.append((cols, m))
         _io.write_csv(out / csv_name(v), cols)
         if progress:
-            print(f"drop {v:g} ft/s: strut efficiency {m['strut_efficiency']:.4f}, gear "
-                  f"{m['gear_efficiency']:.4f}; peak strut {m['peak_strut_force_lb']:,.0f} lbf at "
-                  f"{100 * m['peak_stroke_fraction']:.0f}% of the stroke, ground "
-                  f"{m['peak_ground_force_lb']:,.0f} lbf (n = {m['load_factor']:.2f}); max stroke "
-                  f"{m['max_stroke_ft']:.4f} ft{' BOTTOMED' if m['bottomed'] else ''}; energy "
-                  f"residual {m['energy_ft_lb']['residual_relative']:.1e} "
-                  f"({m['n_steps']} steps)", flush=True)  # fmt: skip
+            print(
+                f"drop {v:g} ft/s: strut efficiency {m['strut_efficiency']:.4f}, gear "
+                f"{m['gear_efficiency']:.4f}; peak strut {m['peak_strut_force_lb']:,.0f} lbf at "
+                f"{100 * m['peak_stroke_fraction']:.0f}% of the stroke, ground "
+                f"{m['peak_ground_force_lb']:,.0f} lbf (n = {m['load_factor']:.2f}); max stroke "
+                f"{m['max_stroke_ft']:.4f} ft{' BOTTOMED' if m['bottomed'] else ''}; energy "
+                f"residual {m['energy_ft_lb']['residual_relative']:.1e} "
+                f"({m['n_steps']} steps)",
+                flush=True,
+            )
     design = next(m for _, m in drops if m["sink_rate_ft_s"] == dt["design_sink_rate_ft_s"])
     lo, hi = TEXTBOOK_EFFICIENCY_BAND
     metrics = {
@@ -407,10 +458,10 @@ def run(raw: dict, source: str, out_dir: Path, progress: bool = True) -> dict:
         "textbook_efficiency_source": EFFICIENCY_SOURCE,
         "efficiency_definitions": {
             "strut_efficiency": "integral F_strut ds / (F_strut,max (s_max - s_0)) over the "
-                                "compression (contact to max stroke)",
+            "compression (contact to max stroke)",
             "gear_efficiency": "integral F_ground dz / (F_ground,max z_max), z the CG's travel "
-                               "from contact to its maximum (strut and tyre in series)",
-        },  # fmt: skip
+            "from contact to its maximum (strut and tyre in series)",
+        },
         "design_sink_rate_ft_s": dt["design_sink_rate_ft_s"],
         "design": design,
         "drops": [m for _, m in drops],

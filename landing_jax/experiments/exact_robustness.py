@@ -34,9 +34,12 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 WIDE_RANGES = dict(
-    sink_rate_ft_s=(0.5, 30.0), pitch_deg=(-10.0, 10.0), roll_deg=(-10.0, 10.0),
-    pitch_rate_deg_s=(-5.0, 5.0), roll_rate_deg_s=(-5.0, 5.0),
-)  # fmt: skip
+    sink_rate_ft_s=(0.5, 30.0),
+    pitch_deg=(-10.0, 10.0),
+    roll_deg=(-10.0, 10.0),
+    pitch_rate_deg_s=(-5.0, 5.0),
+    roll_rate_deg_s=(-5.0, 5.0),
+)
 
 
 def case_sets(n: int, seed: int) -> dict:
@@ -54,8 +57,9 @@ def case_sets(n: int, seed: int) -> dict:
     ss5 = lj.sea_state_cases(half, seed=seed, sea_state=5, **WIDE_RANGES)
     ss6 = lj.sea_state_cases(n - half, seed=seed + 1, sea_state=6, **WIDE_RANGES)
     wide = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), ss5, ss6)
-    damped = eqx.tree_at(lambda a: a.gear.damping_lb_s_ft, lj.kolar2003(),
-                         jnp.asarray([3000.0, 3000.0, 1500.0]))  # fmt: skip
+    damped = eqx.tree_at(
+        lambda a: a.gear.damping_lb_s_ft, lj.kolar2003(), jnp.asarray([3000.0, 3000.0, 1500.0])
+    )
     raw = read_config(ROOT / "experiments" / "sweep_ss5.toml")
     raw["cases"] = dict(raw["cases"], count=n, seed=seed)
     study = case_study_from_config(raw, "sweep_ss5.toml", sections=("sweep",))
@@ -108,10 +112,18 @@ def main(argv=None) -> int:
         wall = time.perf_counter() - t0
         failed = sum(reasons.values())
         total_failed += failed
-        summary[name] = dict(cases=cases.n_cases, failed=failed, reasons=dict(reasons),
-                             wall_s=round(wall, 1), max_steps_used=max(steps, default=0))
-        print(f"{name}: {failed} of {cases.n_cases} failed ({args.contact}, finder {args.finder}), "
-              f"{wall:.1f} s (with compile)", flush=True)  # fmt: skip
+        summary[name] = dict(
+            cases=cases.n_cases,
+            failed=failed,
+            reasons=dict(reasons),
+            wall_s=round(wall, 1),
+            max_steps_used=max(steps, default=0),
+        )
+        print(
+            f"{name}: {failed} of {cases.n_cases} failed ({args.contact}, finder {args.finder}), "
+            f"{wall:.1f} s (with compile)",
+            flush=True,
+        )
     run = dict(contact=args.contact, duration_s=args.duration, finder=args.finder, seed=args.seed)
     print(json.dumps(dict(settings=run, sets=summary)))
     return 1 if total_failed else 0

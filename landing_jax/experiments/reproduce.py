@@ -64,12 +64,22 @@ STATE_KEYS = ("z_ft", "theta_rad", "phi_rad", "z_dot_ft_s", "theta_dot_rad_s", "
 PAPER_EIGENVALUE = "3106"  # "omega1 = 3106 rad/sec": the non-zero eigenvalue of phase I
 PAPER_TAU1_S = "0.008"  # section 3 and Fig. 4 ("t1 = 0.008 secs.")
 PAPER_TAU2_S = "0.186"  # Fig. 7 ("zero cross-over at t = 0.186 sec")
-PAPER_STATE_TAU1 = dict(z_in="1.9215", theta_rad="0.1211", phi_rad="0.0517",
-                        z_dot_in_s="219.84", theta_dot_rad_s="-0.1984",
-                        phi_dot_rad_s="-3.2858")  # fmt: skip  # eq. (10)
-PAPER_STATE_TAU2 = dict(z_in="1.0069", theta_rad="-0.0419", phi_rad="0.000",
-                        z_dot_in_s="12.368", theta_dot_rad_s="-0.8243",
-                        phi_dot_rad_s="-0.00609")  # fmt: skip  # eq. (11)
+PAPER_STATE_TAU1 = dict(
+    z_in="1.9215",
+    theta_rad="0.1211",
+    phi_rad="0.0517",
+    z_dot_in_s="219.84",
+    theta_dot_rad_s="-0.1984",
+    phi_dot_rad_s="-3.2858",
+)  # eq. (10)
+PAPER_STATE_TAU2 = dict(
+    z_in="1.0069",
+    theta_rad="-0.0419",
+    phi_rad="0.000",
+    z_dot_in_s="12.368",
+    theta_dot_rad_s="-0.8243",
+    phi_dot_rad_s="-0.00609",
+)  # eq. (11)
 
 
 # --- configuration -------------------------------------------------------------------------
@@ -86,7 +96,7 @@ def _check_model(sim, source: str) -> None:
     settings, resolved = sim.settings, sim.resolved
     if settings.contact != "exact":
         raise ConfigError(
-            f'{where(source, "solver", "contact")} = {settings.contact!r}: the reproduction '
+            f"{where(source, 'solver', 'contact')} = {settings.contact!r}: the reproduction "
             'locates each phase change exactly; set contact = "exact"'
         )
     if resolved["deck"]["model"] != "still":
@@ -210,8 +220,14 @@ def _state_dict(y) -> dict:
 def _paper_units(y) -> dict:
     """A state in the paper's units for eqs. (10) and (11): inches, radians."""
     y = np.asarray(y, float)
-    return dict(z_in=12 * y[0], theta_rad=y[1], phi_rad=y[2], z_dot_in_s=12 * y[3],
-                theta_dot_rad_s=y[4], phi_dot_rad_s=y[5])  # fmt: skip
+    return dict(
+        z_in=12 * y[0],
+        theta_rad=y[1],
+        phi_rad=y[2],
+        z_dot_in_s=12 * y[3],
+        theta_dot_rad_s=y[4],
+        phi_dot_rad_s=y[5],
+    )
 
 
 def _log(progress, msg):
@@ -299,12 +315,15 @@ def _cross_check(phases, traj, modal) -> dict:
         "max_abs_first_contact_difference_s": float(
             np.max(np.abs(first[both] - modal.first_contact_s[both]), initial=0.0)
         ),
-        "same_gears_touch": bool(np.array_equal(np.isfinite(first),
-                                                np.isfinite(modal.first_contact_s))),  # fmt: skip
-        "max_rel_peak_force_difference": float(np.max(
-            np.abs(f_exact[touched] / modal.peak_force_lb[touched] - 1), initial=0.0)),  # fmt: skip
-        "max_rel_peak_stroke_difference": float(np.max(
-            np.abs(s_exact[touched] / modal.peak_stroke_ft[touched] - 1), initial=0.0)),
+        "same_gears_touch": bool(
+            np.array_equal(np.isfinite(first), np.isfinite(modal.first_contact_s))
+        ),
+        "max_rel_peak_force_difference": float(
+            np.max(np.abs(f_exact[touched] / modal.peak_force_lb[touched] - 1), initial=0.0)
+        ),
+        "max_rel_peak_stroke_difference": float(
+            np.max(np.abs(s_exact[touched] / modal.peak_stroke_ft[touched] - 1), initial=0.0)
+        ),
     }
 
 
@@ -315,7 +334,7 @@ def _by_gear(names, values):
 def _taus(names, first):
     """tau1, tau2: first contacts of the second and third gear of the paper's sequence."""
     lm, n = names.index("left_main"), names.index("nose")
-    f = lambda v: float(v) if np.isfinite(v) else None  # noqa: E731
+    f = lambda v: float(v) if np.isfinite(v) else None
     return f(first[lm]), f(first[n])
 
 
@@ -326,6 +345,7 @@ def _attitude_study(aircraft, touchdown, modal, settings, scan, simulate_exact):
     """Roll from tau1; the highest pitch with a nose touchdown, and the latest tau2."""
     import equinox as eqx
     import jax.numpy as jnp
+
     import landing_jax as lj
 
     names = aircraft.gear_names
@@ -345,8 +365,10 @@ def _attitude_study(aircraft, touchdown, modal, settings, scan, simulate_exact):
     fitted = eqx.tree_at(lambda t: t.roll_rad, touchdown, jnp.asarray(phi0, float))
     w0 = g @ np.asarray(fitted.initial_state(), float)[:3]
     if not (w0[rm] > w0[lm] and w0[rm] > w0[n]):
-        return {"skipped": f"the roll for the paper's tau1 ({math.degrees(phi0):.4f} deg) does "
-                           "not put the right main lowest at this pitch"}, None
+        return {
+            "skipped": f"the roll for the paper's tau1 ({math.degrees(phi0):.4f} deg) does "
+            "not put the right main lowest at this pitch"
+        }, None
     traj = simulate_exact(fitted)
     modal_fit = lj.modal_landing(aircraft, fitted, settings.duration_s, scan_step_s=scan)
     first = np.asarray(traj.loads.first_contact_s, float)
@@ -447,6 +469,7 @@ def run(raw: dict, source: str, out_dir: Path, progress: bool = True) -> dict:
     """Run the reproduction; write metrics.json, phases.csv, history.csv and figures."""
     import equinox as eqx
     import jax.numpy as jnp
+
     import landing_jax as lj
     from landing_jax.io.outputs import history_columns
 
@@ -484,8 +507,11 @@ def run(raw: dict, source: str, out_dir: Path, progress: bool = True) -> dict:
     k_rm = float(aircraft.gear.stiffness_lb_ft[rm])
     x_rm, y_rm = float(aircraft.gear_x_ft[rm]), float(aircraft.gear_y_ft[rm])
     # k (1/m + b^2/I_yy + (c/2)^2/I_xx): the one mode of a single gear
-    lam1_closed = k_rm * (1 / float(aircraft.mass_slug) + x_rm**2 / float(aircraft.iyy_slug_ft2)
-                          + y_rm**2 / float(aircraft.ixx_slug_ft2))
+    lam1_closed = k_rm * (
+        1 / float(aircraft.mass_slug)
+        + x_rm**2 / float(aircraft.iyy_slug_ft2)
+        + y_rm**2 / float(aircraft.ixx_slug_ft2)
+    )
 
     # the state just after the left main and the nose touch (primary attitude)
     def state_when(gear):
@@ -505,14 +531,14 @@ def run(raw: dict, source: str, out_dir: Path, progress: bool = True) -> dict:
     state_tau1_fit = None
     if r["attitude_study"]:
         _log(progress, "  attitude study: roll from the paper's tau1, latest nose touchdown")
-        study, state_tau1_fit = _attitude_study(aircraft, touchdown, modal, settings, scan,
-                                                simulate_exact)  # fmt: skip
+        study, state_tau1_fit = _attitude_study(
+            aircraft, touchdown, modal, settings, scan, simulate_exact
+        )
 
     damped = None
     traj_d = None
     if r["damped"]:
-        c = [r["damping_nose_lb_s_ft"] if n == "nose" else r["damping_main_lb_s_ft"]
-             for n in names]  # fmt: skip
+        c = [r["damping_nose_lb_s_ft"] if n == "nose" else r["damping_main_lb_s_ft"] for n in names]
         ac_d = eqx.tree_at(lambda a: a.gear.damping_lb_s_ft, aircraft, jnp.asarray(c, float))
         _log(progress, f"  damped run: c = {dict(zip(names, c))} lbf s/ft (exact mode only)")
         traj_d = simulate_exact(touchdown, ac_d)
@@ -530,7 +556,7 @@ def run(raw: dict, source: str, out_dir: Path, progress: bool = True) -> dict:
             ),
             "peak_load_factor": float(traj_d.loads.peak_load_factor),
             "note": "a linear damper pushes c v at the instant of touchdown (the right main: "
-                    f"{c[rm] * sink:.0f} lbf at t = 0); no modal cross-check (undamped only)",
+            f"{c[rm] * sink:.0f} lbf at t = 0); no modal cross-check (undamped only)",
             "contact_changes": [
                 {"t_s": float(t), "in_contact_after": [n for n, a in zip(names, act) if a]}
                 for t, act in zip(ev[ok], np.asarray(traj_d.contact_change_active)[ok])
@@ -540,9 +566,19 @@ def run(raw: dict, source: str, out_dir: Path, progress: bool = True) -> dict:
     y_tau1 = state_tau1 if state_tau1_fit is None else state_tau1_fit
     impulse = None if y_tau1 is None else _impulse_check(aircraft, y_tau1, sink, lam1)
     comparison = _comparison(
-        lam1, tau1, tau2, state_tau1, state_tau2, roll_cross, pitch_cross, study,
-        state_tau1_fit, impulse, aircraft, touchdown,
-    )  # fmt: skip
+        lam1,
+        tau1,
+        tau2,
+        state_tau1,
+        state_tau2,
+        roll_cross,
+        pitch_cross,
+        study,
+        state_tau1_fit,
+        impulse,
+        aircraft,
+        touchdown,
+    )
     metrics = {
         "kind": KIND,
         "choices": _choices(resolved, aircraft),
@@ -566,7 +602,7 @@ def run(raw: dict, source: str, out_dir: Path, progress: bool = True) -> dict:
             "roll_zero_crossing_s": roll_cross,
             "pitch_zero_crossing_s": pitch_cross,
             "note": "the paper ends phase I when the roll crosses zero (Fig. 4) and phase II "
-                    "when the pitch does (Fig. 7); here phases end when a gear's stroke does",
+            "when the pitch does (Fig. 7); here phases end when a gear's stroke does",
         },
         "modal_cross_check": cross,
         "phase_sequence": {
@@ -575,7 +611,7 @@ def run(raw: dict, source: str, out_dir: Path, progress: bool = True) -> dict:
             "first_three_match": [set(p["in_contact"]) for p in phases[:3]]
             == [set(SEQUENCE[:k]) for k in (1, 2, 3)],
             "note": "the paper stops at its third phase (all three gears); the undamped "
-                    "aircraft then rebounds, the gears leaving the deck one by one",
+            "aircraft then rebounds, the gears leaving the deck one by one",
         },
         "phases": phases,
         "attitude_study": study,
@@ -598,18 +634,29 @@ def run(raw: dict, source: str, out_dir: Path, progress: bool = True) -> dict:
     hist = {"phase": np.searchsorted(events, np.asarray(traj.time_s), side="right"), **hist}
     _io.write_csv(out / "history.csv", hist)
     if r["figures"]:
-        fig = phases_figure(traj, modal, phases, r["phase_plot_points"],
-                            aircraft.gear_matrix(), aircraft.gear.stiffness_lb_ft)
+        fig = phases_figure(
+            traj,
+            modal,
+            phases,
+            r["phase_plot_points"],
+            aircraft.gear_matrix(),
+            aircraft.gear.stiffness_lb_ft,
+        )
         _io.save_figure(fig, out / "kolar2003_phases.png")
-        _io.save_figure(landing_figure(traj, phases, float(PAPER_TAU1_S),
-                                       float(PAPER_TAU2_S)),
-                        out / "kolar2003_landing.png")  # fmt: skip
+        _io.save_figure(
+            landing_figure(traj, phases, float(PAPER_TAU1_S), float(PAPER_TAU2_S)),
+            out / "kolar2003_landing.png",
+        )
         if traj_d is not None:
-            _io.save_figure(damped_figure(traj, traj_d, damped["damping_lb_s_ft"]),
-                            out / "kolar2003_damped.png")
+            _io.save_figure(
+                damped_figure(traj, traj_d, damped["damping_lb_s_ft"]), out / "kolar2003_damped.png"
+            )
     s = metrics["comparison_summary"]
-    _log(progress, f"  phase I eigenvalue {lam1:.2f} (rad/s)^2 (paper 3106); "
-                   f"{s['matches']} of {s['rows']} paper numbers match to its rounding")
+    _log(
+        progress,
+        f"  phase I eigenvalue {lam1:.2f} (rad/s)^2 (paper 3106); "
+        f"{s['matches']} of {s['rows']} paper numbers match to its rounding",
+    )
     return metrics
 
 
@@ -620,13 +667,13 @@ def _choices(resolved, aircraft) -> dict:
         "pitch_deg": td["pitch_deg"],
         "roll_deg": td["roll_deg"],
         "attitude": "from [touchdown]: the paper gives no touchdown attitude, only that the "
-                    "right main touches first, then the left main, then the nose",
+        "right main touches first, then the left main, then the nose",
         "damping": "none (the paper gives no damping values)",
         "lift_ratio": float(aircraft.lift_ratio),
         "gravity": "balanced by lift (the paper's eq. 9 has no gravity term)",
         "kinematics": "small angles, linearised (the paper's)",
         "tau_definition": "tau1, tau2: first contact of the left main and of the nose (stroke "
-                          "crosses zero), measured from the right main's touchdown",
+        "crosses zero), measured from the right main's touchdown",
         "match_rule": "|landing_jax - paper| <= half a unit of the paper's last printed digit",
         "damped_run": bool(r["damped"]),
     }
@@ -638,8 +685,9 @@ def _phase_columns(phases, names) -> dict:
         "in_contact": np.array(["+".join(p["in_contact"]) or "none" for p in phases], object),
         "t_start_s": np.array([p["t_start_s"] for p in phases]),
         "t_end_s": np.array([p["t_end_s"] for p in phases]),
-        "t_end_modal_s": np.array([p["modal"]["t_end_s"] if p["modal"] else np.nan
-                                   for p in phases]),  # fmt: skip
+        "t_end_modal_s": np.array(
+            [p["modal"]["t_end_s"] if p["modal"] else np.nan for p in phases]
+        ),
     }
     for j in range(3):
         cols[f"eigenvalue_{j + 1}_rad2_s2"] = np.array(
@@ -660,21 +708,38 @@ def _phase_columns(phases, names) -> dict:
 # --- the comparison with the paper -----------------------------------------------------------
 
 
-def _comparison(lam1, tau1, tau2, state_tau1, state_tau2, roll_cross, pitch_cross, study,
-                state_tau1_fit, impulse, aircraft, touchdown) -> list[dict]:  # fmt: skip
+def _comparison(
+    lam1,
+    tau1,
+    tau2,
+    state_tau1,
+    state_tau2,
+    roll_cross,
+    pitch_cross,
+    study,
+    state_tau1_fit,
+    impulse,
+    aircraft,
+    touchdown,
+) -> list[dict]:
     """Every number the paper prints that the model computes, with a note on each."""
     pitch = round(math.degrees(float(touchdown.pitch_rad)), 9)
     roll = round(math.degrees(float(touchdown.roll_rad)), 9)
     case = f"pitch {pitch:g} deg, roll {roll:g} deg ([touchdown])"
     rows = []
-    rows.append(_row(
-        "phase I (right main alone): non-zero eigenvalue of M^-1 K", "(rad/s)^2",
-        PAPER_EIGENVALUE, lam1,
-        "the paper prints it as 'omega1 = 3106 rad/sec'; it is "
-        f"omega^2, so omega = {math.sqrt(lam1):.2f} rad/s ({math.sqrt(lam1) / 2 / math.pi:.2f} "
-        "Hz). Independent of the attitude.",
-        "section 3", "any attitude",
-    ))  # fmt: skip
+    rows.append(
+        _row(
+            "phase I (right main alone): non-zero eigenvalue of M^-1 K",
+            "(rad/s)^2",
+            PAPER_EIGENVALUE,
+            lam1,
+            "the paper prints it as 'omega1 = 3106 rad/sec'; it is "
+            f"omega^2, so omega = {math.sqrt(lam1):.2f} rad/s ({math.sqrt(lam1) / 2 / math.pi:.2f} "
+            "Hz). Independent of the attitude.",
+            "section 3",
+            "any attitude",
+        )
+    )
     fit = study or {}
     roll_fit = fit.get("roll_deg_for_paper_tau1")
     latest = fit.get("tau2_latest_s")
@@ -682,13 +747,24 @@ def _comparison(lam1, tau1, tau2, state_tau1, state_tau2, roll_cross, pitch_cros
     tau1_note = (
         "the paper gives no attitude. tau1 depends on the roll only (phase I's motion relative "
         "to touchdown does not depend on the attitude)"
-        + (f"; roll {roll_fit:.4f} deg gives tau1 = {fit['tau1_exact_s']:.6f} s "
-           "(attitude_study)" if roll_fit is not None else "")
+        + (
+            f"; roll {roll_fit:.4f} deg gives tau1 = {fit['tau1_exact_s']:.6f} s (attitude_study)"
+            if roll_fit is not None
+            else ""
+        )
         + "."
-    )  # fmt: skip
-    rows.append(_row("tau1: left main touchdown", "s", PAPER_TAU1_S, tau1,
-                     f"at the configured roll {roll:g} deg; " + tau1_note,
-                     "section 3, Fig. 4", case))  # fmt: skip
+    )
+    rows.append(
+        _row(
+            "tau1: left main touchdown",
+            "s",
+            PAPER_TAU1_S,
+            tau1,
+            f"at the configured roll {roll:g} deg; " + tau1_note,
+            "section 3, Fig. 4",
+            case,
+        )
+    )
     if latest is not None:
         tau2_why = (
             f" No attitude reproduces 0.186 s: with the roll fitted to tau1 the nose touches "
@@ -696,86 +772,131 @@ def _comparison(lam1, tau1, tau2, state_tau1, state_tau2, roll_cross, pitch_cros
             f"({fit['tau2_latest_after_phase_II_start_s']:.4f} s after phase II starts, if "
             "Fig. 7 counts from there); above it the undamped aircraft rebounds off the mains "
             "and the nose never touches (lift = weight, no gravity, as in the paper)."
-        )  # fmt: skip
+        )
     else:
         tau2_why = ""
-    rows.append(_row("tau2: nose touchdown", "s", PAPER_TAU2_S, tau2,
-                     "the paper reads 0.186 s as the pitch zero crossing of Fig. 7 (not a "
-                     "stroke crossing, see the next rows)." + tau2_why,
-                     "Fig. 7", case))  # fmt: skip
-    rows.append(_row(
-        "roll zero crossing (the paper's end-of-phase-I criterion)", "s", PAPER_TAU1_S,
-        roll_cross,
-        "the paper ends phase I when the roll reaches zero, a rigid-gear reading of the left "
-        "main's touchdown; with compliant gear the right main is compressed when the left "
-        "main touches, so the roll is still positive then (phi = stroke_RM / c), and it "
-        "crosses zero later.",
-        "Fig. 4", case,
-    ))  # fmt: skip
-    rows.append(_row(
-        "pitch zero crossing (the paper's end-of-phase-II criterion)", "s", PAPER_TAU2_S,
-        pitch_cross,
-        "the paper ends phase II when the pitch reaches zero; at a nose touchdown with both "
-        "mains compressed theta = mean main stroke / (a + b) > 0, so here the pitch crosses "
-        "zero after the nose touches, during the rebound.",
-        "Fig. 7", case,
-    ))  # fmt: skip
+    rows.append(
+        _row(
+            "tau2: nose touchdown",
+            "s",
+            PAPER_TAU2_S,
+            tau2,
+            "the paper reads 0.186 s as the pitch zero crossing of Fig. 7 (not a "
+            "stroke crossing, see the next rows)." + tau2_why,
+            "Fig. 7",
+            case,
+        )
+    )
+    rows.append(
+        _row(
+            "roll zero crossing (the paper's end-of-phase-I criterion)",
+            "s",
+            PAPER_TAU1_S,
+            roll_cross,
+            "the paper ends phase I when the roll reaches zero, a rigid-gear reading of the left "
+            "main's touchdown; with compliant gear the right main is compressed when the left "
+            "main touches, so the roll is still positive then (phi = stroke_RM / c), and it "
+            "crosses zero later.",
+            "Fig. 4",
+            case,
+        )
+    )
+    rows.append(
+        _row(
+            "pitch zero crossing (the paper's end-of-phase-II criterion)",
+            "s",
+            PAPER_TAU2_S,
+            pitch_cross,
+            "the paper ends phase II when the pitch reaches zero; at a nose touchdown with both "
+            "mains compressed theta = mean main stroke / (a + b) > 0, so here the pitch crosses "
+            "zero after the nose touches, during the rebound.",
+            "Fig. 7",
+            case,
+        )
+    )
     # state (10), at tau1: with the roll fitted to the paper's tau1, z and the rates at tau1 do
     # not depend on the attitude at all, and phi only through that roll
     y1 = state_tau1_fit if state_tau1_fit is not None else state_tau1
-    case1 = (f"pitch {pitch:g} deg, roll {roll_fit:.4f} deg (roll fitted to the paper's tau1)"
-             if state_tau1_fit is not None else case)  # fmt: skip
+    case1 = (
+        f"pitch {pitch:g} deg, roll {roll_fit:.4f} deg (roll fitted to the paper's tau1)"
+        if state_tau1_fit is not None
+        else case
+    )
     if y1 is not None:
         ours = _paper_units(y1)
         notes = _notes_state10(aircraft, ours, impulse, pmax, float(touchdown.sink_rate_ft_s))
         for key, text in PAPER_STATE_TAU1.items():
-            rows.append(_row(f"state at tau1 (eq. 10): {_label(key)}", _unit(key), text,
-                             ours[key], notes[key], "eq. (10)", case1))  # fmt: skip
+            rows.append(
+                _row(
+                    f"state at tau1 (eq. 10): {_label(key)}",
+                    _unit(key),
+                    text,
+                    ours[key],
+                    notes[key],
+                    "eq. (10)",
+                    case1,
+                )
+            )
     if state_tau2 is not None:
         ours = _paper_units(state_tau2)
         notes = _notes_state11(aircraft, ours)
         for key, text in PAPER_STATE_TAU2.items():
-            rows.append(_row(f"state at tau2 (eq. 11): {_label(key)}", _unit(key), text,
-                             ours[key], notes[key], "eq. (11)", case))  # fmt: skip
+            rows.append(
+                _row(
+                    f"state at tau2 (eq. 11): {_label(key)}",
+                    _unit(key),
+                    text,
+                    ours[key],
+                    notes[key],
+                    "eq. (11)",
+                    case,
+                )
+            )
     return rows
 
 
 def _notes_state10(aircraft, ours, impulse, pmax, sink) -> dict:
     tau1 = float(PAPER_TAU1_S)
-    c = float(aircraft.gear_y_ft[aircraft.gear_index("right_main")]
-              - aircraft.gear_y_ft[aircraft.gear_index("left_main")])  # fmt: skip
+    c = float(
+        aircraft.gear_y_ft[aircraft.gear_index("right_main")]
+        - aircraft.gear_y_ft[aircraft.gear_index("left_main")]
+    )
     p = {k: float(v) for k, v in PAPER_STATE_TAU1.items()}
     j_ours = impulse["landing_jax_lb_s"]
     j_paper = impulse["paper_from_z_dot_lb_s"]
     t_paper = impulse["time_right_main_gives_paper_impulse_s"]
-    when = (f"; the right main's spring delivers that much only at t = {t_paper:.4f} s"
-            if t_paper is not None else "")  # fmt: skip
+    when = (
+        f"; the right main's spring delivers that much only at t = {t_paper:.4f} s"
+        if t_paper is not None
+        else ""
+    )
     rates = (
         f"in phase I the right main's impulse J sets all three rates. The paper's z_dot and "
         f"phi_dot both imply J = {j_paper:.0f} lbf s (they agree with each other to "
         f"{abs(impulse['paper_from_phi_dot_lb_s'] / j_paper - 1):.1%}), "
         f"{j_paper / j_ours:.1f} times the {j_ours:.0f} lbf s of a 300,000 lbf/ft spring by "
         f"tau1{when}. Independent of the attitude once tau1 is fixed."
-    )  # fmt: skip
-    bound = (f" (the nose touches only below {pmax:.3f} deg, attitude_study)"
-             if pmax is not None else "")  # fmt: skip
+    )
+    bound = (
+        f" (the nose touches only below {pmax:.3f} deg, attitude_study)" if pmax is not None else ""
+    )
     return {
         "z_in": "once tau1 is fixed, z(tau1) does not depend on the attitude. By tau1 the "
-                f"spring has barely slowed the sink (z = {ours['z_in']:.3f} in against "
-                f"v tau1 = {12 * sink * tau1:.3f} in of free fall); the paper's value needs "
-                f"{12 * sink * tau1 - p['z_in']:.2f} in more, of the order of its rates' "
-                "larger impulse (below).",
+        f"spring has barely slowed the sink (z = {ours['z_in']:.3f} in against "
+        f"v tau1 = {12 * sink * tau1:.3f} in of free fall); the paper's value needs "
+        f"{12 * sink * tau1 - p['z_in']:.2f} in more, of the order of its rates' "
+        "larger impulse (below).",
         "theta_rad": "theta(tau1) is the touchdown pitch (it changes by ~1e-4 rad in phase I); "
-                     f"the paper's {p['theta_rad']} rad = {math.degrees(p['theta_rad']):.2f} "
-                     "deg would be its touchdown pitch, at which the nose of the undamped "
-                     f"aircraft never touches{bound}.",
+        f"the paper's {p['theta_rad']} rad = {math.degrees(p['theta_rad']):.2f} "
+        "deg would be its touchdown pitch, at which the nose of the undamped "
+        f"aircraft never touches{bound}.",
         "phi_rad": "at the left main's touchdown phi = stroke_RM / c > 0, fixed by tau1; the "
-                   f"paper's phi would need {c * p['phi_rad']:.2f} ft of right-main stroke, "
-                   f"while its own z is {p['z_in']} in.",
+        f"paper's phi would need {c * p['phi_rad']:.2f} ft of right-main stroke, "
+        f"while its own z is {p['z_in']} in.",
         "z_dot_in_s": rates,
         "theta_dot_rad_s": rates + " The paper's theta_dot implies "
-                           f"J = {impulse['paper_from_theta_dot_lb_s']:.0f} lbf s, "
-                           "inconsistent with its own z_dot and phi_dot.",
+        f"J = {impulse['paper_from_theta_dot_lb_s']:.0f} lbf s, "
+        "inconsistent with its own z_dot and phi_dot.",
         "phi_dot_rad_s": rates,
     }
 
@@ -788,11 +909,11 @@ def _notes_state11(aircraft, ours) -> dict:
     return {
         "z_in": common,
         "theta_rad": "at a nose touchdown with both mains compressed, theta = mean main stroke "
-                     f"/ (a + b) > 0 (ours: {ours['theta_rad']:.4f} rad); the paper's "
-                     f"{p['theta_rad']} rad would put the mains {-p['theta_rad'] * a_plus_b:.2f} "
-                     "ft above the deck on average, i.e. off it during its own phase II.",
+        f"/ (a + b) > 0 (ours: {ours['theta_rad']:.4f} rad); the paper's "
+        f"{p['theta_rad']} rad would put the mains {-p['theta_rad'] * a_plus_b:.2f} "
+        "ft above the deck on average, i.e. off it during its own phase II.",
         "phi_rad": "the paper prints 0.000; here the two mains' strokes differ at the nose's "
-                   "touchdown, so phi != 0. " + common,
+        "touchdown, so phi != 0. " + common,
         "z_dot_in_s": common,
         "theta_dot_rad_s": common,
         "phi_dot_rad_s": common,
@@ -800,13 +921,25 @@ def _notes_state11(aircraft, ours) -> dict:
 
 
 def _label(key):
-    return {"z_in": "z", "theta_rad": "theta", "phi_rad": "phi", "z_dot_in_s": "z_dot",
-            "theta_dot_rad_s": "theta_dot", "phi_dot_rad_s": "phi_dot"}[key]  # fmt: skip
+    return {
+        "z_in": "z",
+        "theta_rad": "theta",
+        "phi_rad": "phi",
+        "z_dot_in_s": "z_dot",
+        "theta_dot_rad_s": "theta_dot",
+        "phi_dot_rad_s": "phi_dot",
+    }[key]
 
 
 def _unit(key):
-    return {"z_in": "in", "theta_rad": "rad", "phi_rad": "rad", "z_dot_in_s": "in/s",
-            "theta_dot_rad_s": "rad/s", "phi_dot_rad_s": "rad/s"}[key]  # fmt: skip
+    return {
+        "z_in": "in",
+        "theta_rad": "rad",
+        "phi_rad": "rad",
+        "z_dot_in_s": "in/s",
+        "theta_dot_rad_s": "rad/s",
+        "phi_dot_rad_s": "rad/s",
+    }[key]
 
 
 # --- figures -------------------------------------------------------------------------------
@@ -850,8 +983,9 @@ def phases_figure(traj, modal, phases, n_points, gear_matrix, stiffness_lb_ft):
         ax[0].plot(t_grid[sel], 12 * q[sel, 0], color="k", **ms)
         for j, n in enumerate(names):
             c = _GEAR_COLOURS.get(n, f"C{j + 4}")
-            ax[0].plot(tt, 12 * strokes[:, j], color=c, lw=1, ls="--",
-                       label=f"stroke {_SHORT.get(n, n)}")
+            ax[0].plot(
+                tt, 12 * strokes[:, j], color=c, lw=1, ls="--", label=f"stroke {_SHORT.get(n, n)}"
+            )
             ax[4].plot(tt, forces[:, j] / 1000, color=c, label=n)
             ax[4].plot(t_grid[sel], force_g[sel, j] / 1000, color=c, **ms)
             ax[0].plot(t_grid[sel], 12 * stroke_g[sel, j], color=c, **ms)
@@ -867,20 +1001,33 @@ def phases_figure(traj, modal, phases, n_points, gear_matrix, stiffness_lb_ft):
         ax[3].plot(t_grid[sel], qd[sel, 1], color="C1", **ms)
         ax[3].plot(t_grid[sel], qd[sel, 2], color="C4", **ms)
         title = _PHASE_NAMES[col] if col < 3 else f"phase {col}"
-        ax[0].set_title(f"{title}: {_set_label(ph['in_contact'])} in contact\n"
-                        f"t = {t0:.4f} to {t1:.4f} s", fontsize=10)
+        ax[0].set_title(
+            f"{title}: {_set_label(ph['in_contact'])} in contact\nt = {t0:.4f} to {t1:.4f} s",
+            fontsize=10,
+        )
         for a in ax:
             a.grid(alpha=0.3)
             a.set_xlim(t0, t1)
             a.tick_params(labelsize=8)
         ax[4].set_xlabel("time from touchdown (s)")
         if col == 0:
-            for a, lab in zip(ax, ("displacement (in)", "angle (rad)", "heave rate (in/s)",
-                                   "angular rate (rad/s)", "gear load (1000 lbf)")):
+            for a, lab in zip(
+                ax,
+                (
+                    "displacement (in)",
+                    "angle (rad)",
+                    "heave rate (in/s)",
+                    "angular rate (rad/s)",
+                    "gear load (1000 lbf)",
+                ),
+            ):
                 a.set_ylabel(lab)
                 a.legend(fontsize=7, loc="best")
-    fig.suptitle("Kolar (2003) Figs. 2-12 reproduced: undamped, still deck, sink 24.6 ft/s "
-                 "(lines: modal closed form; dots: landing_jax exact mode)", fontsize=10)
+    fig.suptitle(
+        "Kolar (2003) Figs. 2-12 reproduced: undamped, still deck, sink 24.6 ft/s "
+        "(lines: modal closed form; dots: landing_jax exact mode)",
+        fontsize=10,
+    )
     fig.tight_layout()
     return fig
 
@@ -909,14 +1056,27 @@ def landing_figure(traj, phases, tau1_paper, tau2_paper):
     ax[2].plot(t, 12 * qd[:, 0], "k", label="heave rate ż")
     ax[3].plot(t, qd[:, 1], "C1", label="pitch rate θ̇")
     ax[3].plot(t, qd[:, 2], "C4", label="roll rate φ̇")
-    for a, lab in zip(ax, ("displacement (in)", "angle (rad)", "heave rate (in/s)",
-                           "angular rate (rad/s)", "gear load (1000 lbf)")):
+    for a, lab in zip(
+        ax,
+        (
+            "displacement (in)",
+            "angle (rad)",
+            "heave rate (in/s)",
+            "angular rate (rad/s)",
+            "gear load (1000 lbf)",
+        ),
+    ):
         a.set_ylabel(lab)
         a.grid(alpha=0.3)
         for i, ph in enumerate(phases):
             if ph["in_contact"]:
-                a.axvspan(ph["t_start_s"], min(ph["t_end_s"], t_max),
-                          color=f"C{len(ph['in_contact'])}", alpha=0.08, lw=0)
+                a.axvspan(
+                    ph["t_start_s"],
+                    min(ph["t_end_s"], t_max),
+                    color=f"C{len(ph['in_contact'])}",
+                    alpha=0.08,
+                    lw=0,
+                )
             a.axvline(ph["t_start_s"], color="0.5", lw=0.6, ls="--")
         for tp, lab, ls in ((tau1_paper, "paper τ1", ":"), (tau2_paper, "paper τ2", "-.")):
             if tp <= t[-1]:
@@ -925,11 +1085,17 @@ def landing_figure(traj, phases, tau1_paper, tau2_paper):
     top = ax[0].get_ylim()[1]
     for ph in phases:
         mid = 0.5 * (ph["t_start_s"] + min(ph["t_end_s"], t_max))
-        ax[0].text(mid, top, _set_label(ph["in_contact"]), ha="center", va="bottom",
-                   fontsize=7, rotation=90 if ph["duration_s"] < 0.02 * t_max else 0)
+        ax[0].text(
+            mid,
+            top,
+            _set_label(ph["in_contact"]),
+            ha="center",
+            va="bottom",
+            fontsize=7,
+            rotation=90 if ph["duration_s"] < 0.02 * t_max else 0,
+        )
     ax[4].set_xlabel("time from touchdown (s)")
-    ax[0].set_title("Kolar (2003) landing, undamped, exact contact: phases shaded\n\n",
-                    fontsize=10)
+    ax[0].set_title("Kolar (2003) landing, undamped, exact contact: phases shaded\n\n", fontsize=10)
     ax[4].set_xlim(0, t_max)
     fig.tight_layout()
     return fig
@@ -944,21 +1110,22 @@ def damped_figure(traj, traj_d, damping):
         t = np.asarray(tr.time_s)
         for j, n in enumerate(names):
             c = _GEAR_COLOURS.get(n, f"C{j + 4}")
-            ax[0].plot(t, np.asarray(tr.force_lb)[:, j] / 1000, color=c, ls=ls,
-                       label=f"{n}, {tag}")
+            ax[0].plot(t, np.asarray(tr.force_lb)[:, j] / 1000, color=c, ls=ls, label=f"{n}, {tag}")
             ax[1].plot(t, 12 * np.asarray(tr.stroke_ft)[:, j], color=c, ls=ls)
     ax[1].axhline(0, color="0.5", lw=0.6)
     ax[0].set_ylabel("gear load (1000 lbf)")
     ax[1].set_ylabel("stroke (in; < 0: off the deck)")
     ax[1].set_xlabel("time from touchdown (s)")
     cs = ", ".join(f"{_SHORT.get(n, n)} {v:g}" for n, v in damping.items())
-    ax[0].set_title(f"undamped (the paper) vs damped (c = {cs} lbf s/ft), exact contact",
-                    fontsize=10)
+    ax[0].set_title(
+        f"undamped (the paper) vs damped (c = {cs} lbf s/ft), exact contact", fontsize=10
+    )
     for a in ax:
         a.grid(alpha=0.3)
     ax[0].legend(fontsize=7, ncol=2)
-    ends = [float(e) for tr in (traj, traj_d) for e in np.asarray(tr.contact_change_s)
-            if np.isfinite(e)]  # fmt: skip
+    ends = [
+        float(e) for tr in (traj, traj_d) for e in np.asarray(tr.contact_change_s) if np.isfinite(e)
+    ]
     if ends:
         ax[1].set_xlim(0, min(float(traj.time_s[-1]), 1.4 * max(ends)))
     fig.tight_layout()

@@ -23,16 +23,26 @@ import landing_jax as lj  # noqa: E402
 from landing_jax.io.files import save_figure  # noqa: E402
 from landing_jax.io.plots import pyplot as _plt  # noqa: E402
 
-ac0 = eqx.tree_at(lambda a: a.gear.damping_lb_s_ft, lj.kolar2003(), jnp.asarray([3000.0, 3000.0, 1500.0]))
+ac0 = eqx.tree_at(
+    lambda a: a.gear.damping_lb_s_ft, lj.kolar2003(), jnp.asarray([3000.0, 3000.0, 1500.0])
+)
 td = lj.Touchdown.from_degrees(24.6, 3.0, 2.0)
 st = lj.SolverSettings(contact="exact", duration_s=1.0, max_contact_changes=16)
 runs = {}
-for label, h, kin in (("linear", 0.0, "linear"), ("rigid_h0", 0.0, "rigid"), ("rigid_h5", 5.0, "rigid")):
+for label, h, kin in (
+    ("linear", 0.0, "linear"),
+    ("rigid_h0", 0.0, "rigid"),
+    ("rigid_h5", 5.0, "rigid"),
+):
     ac = eqx.tree_at(lambda a: a.gear_height_ft, ac0, jnp.full(3, h))
     runs[label] = lj.simulate(ac, td, None, st.replace(kinematics=kin))
 # the linear model ignores the height: check it
-lin5 = lj.landing_loads(eqx.tree_at(lambda a: a.gear_height_ft, ac0, jnp.full(3, 5.0)), td, None, st)
-assert np.array_equal(np.asarray(lin5.peak_force_lb), np.asarray(runs["linear"].loads.peak_force_lb))
+lin5 = lj.landing_loads(
+    eqx.tree_at(lambda a: a.gear_height_ft, ac0, jnp.full(3, 5.0)), td, None, st
+)
+assert np.array_equal(
+    np.asarray(lin5.peak_force_lb), np.asarray(runs["linear"].loads.peak_force_lb)
+)
 
 out = {}
 for label, tr in runs.items():
@@ -49,7 +59,10 @@ print()
 names = runs["linear"].gear_names
 for i, n in enumerate(names):
     a, b, c = (out[k]["peak_force_lb"][i] for k in ("linear", "rigid_h0", "rigid_h5"))
-    print(f"{n:11s} {a:10.0f} {b:10.0f} ({100 * (b / a - 1):+.2f}%) {c:10.0f} ({100 * (c / a - 1):+.2f}%)")
+    print(
+        f"{n:11s} {a:10.0f} {b:10.0f} ({100 * (b / a - 1):+.2f}%)"
+        f" {c:10.0f} ({100 * (c / a - 1):+.2f}%)"
+    )
 
 plt = _plt()
 fig, ax = plt.subplots(1, 1, figsize=(7.5, 4.2))
@@ -58,8 +71,13 @@ for label, style in (("linear", "--"), ("rigid_h5", "-")):
     tr = runs[label]
     t, f = np.asarray(tr.time_s), np.asarray(tr.force_lb)
     for i, n in enumerate(names):
-        ax.plot(t, f[:, i] / 1000, style, color=colors[n],
-                label=f"{n} ({'linear' if label == 'linear' else 'rigid, gear 5 ft below CG'})")
+        ax.plot(
+            t,
+            f[:, i] / 1000,
+            style,
+            color=colors[n],
+            label=f"{n} ({'linear' if label == 'linear' else 'rigid, gear 5 ft below CG'})",
+        )
 ax.set_xlim(0.0, 0.15)
 ax.set_xlabel("time from touchdown (s); all gears off the deck after 0.1 s, 1 s simulated")
 ax.set_ylabel("gear load (1000 lbf)")
@@ -69,6 +87,14 @@ ax.legend(fontsize=7, ncol=2)
 fig.tight_layout()
 save_figure(fig, "docs/figures/rigid_vs_linear_loads.png")
 for k in out:
-    print(k, "stroke_in", np.round(out[k]["peak_stroke_in"], 3).tolist(), "t_peak_s",
-          np.round(out[k]["time_of_peak_s"], 4).tolist(), "first_contact_s",
-          np.round(out[k]["first_contact_s"], 4).tolist(), "nz", round(out[k]["peak_load_factor"], 3))
+    print(
+        k,
+        "stroke_in",
+        np.round(out[k]["peak_stroke_in"], 3).tolist(),
+        "t_peak_s",
+        np.round(out[k]["time_of_peak_s"], 4).tolist(),
+        "first_contact_s",
+        np.round(out[k]["first_contact_s"], 4).tolist(),
+        "nz",
+        round(out[k]["peak_load_factor"], 3),
+    )

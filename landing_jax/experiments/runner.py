@@ -89,8 +89,14 @@ def _simulate_run(raw, source, out_dir, progress=True, resume=False):
 
     sim = simulation_from_config(raw, source)
     traj = simulate(sim.aircraft, sim.touchdown, sim.deck, sim.settings)
-    metrics = write_landing(out_dir, traj, sim.settings, title=raw.get("name", Path(source).stem),
-                            stroke_ft=sim.stroke_ft, two_mass=sim.aircraft.gear.two_mass)
+    metrics = write_landing(
+        out_dir,
+        traj,
+        sim.settings,
+        title=raw.get("name", Path(source).stem),
+        stroke_ft=sim.stroke_ft,
+        two_mass=sim.aircraft.gear.two_mass,
+    )
     print(f"peak forces (lbf): {metrics['peak_force_lb']}")
     return metrics
 
@@ -179,8 +185,9 @@ def experiment_kind(raw: dict, source: str) -> str:
 
         close = difflib.get_close_matches(str(kind), list(KINDS), n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise ConfigError(f"{source}: kind = {kind!r}: expected one of "
-                          f"{', '.join(map(repr, KINDS))}{hint}")  # fmt: skip
+        raise ConfigError(
+            f"{source}: kind = {kind!r}: expected one of {', '.join(map(repr, KINDS))}{hint}"
+        )
     return kind
 
 
@@ -215,9 +222,10 @@ def plan(config: str | Path, out: str | Path | None = None, runs_dir: str | Path
         shown = repr(name)
         if len(shown) > 60:
             shown = f"{shown[:40]}... ({len(name)} characters)"
-        origin = "" if "name" in raw else " (from the file name; set name = \"...\")"
-        raise ConfigError(f"{source}: name = {shown}{origin}: expected a folder-safe string: "
-                          f"{NAME_RULE}")  # fmt: skip
+        origin = "" if "name" in raw else ' (from the file name; set name = "...")'
+        raise ConfigError(
+            f"{source}: name = {shown}{origin}: expected a folder-safe string: {NAME_RULE}"
+        )
     resolved = KINDS[kind].check(raw, str(source))
     full = dict(resolved)
     full.setdefault("kind", kind)
@@ -229,8 +237,9 @@ def plan(config: str | Path, out: str | Path | None = None, runs_dir: str | Path
 
 def _git(*args) -> str | None:
     try:
-        r = subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True,
-                           timeout=20)  # fmt: skip
+        r = subprocess.run(
+            ["git", "-C", str(ROOT), *args], capture_output=True, text=True, timeout=20
+        )
     except (OSError, subprocess.SubprocessError):
         return None
     return r.stdout.strip() if r.returncode == 0 else None
@@ -251,8 +260,20 @@ def environment() -> dict:
 
     commit = _git("rev-parse", "HEAD")
     status = _git("status", "--porcelain", "--untracked-files=no")
-    dists = ("landing_jax", "jax", "jaxlib", "diffrax", "equinox", "optimistix", "lineax", "optax",
-             "numpy", "scipy", "matplotlib", "tqdm")  # fmt: skip
+    dists = (
+        "landing_jax",
+        "jax",
+        "jaxlib",
+        "diffrax",
+        "equinox",
+        "optimistix",
+        "lineax",
+        "optax",
+        "numpy",
+        "scipy",
+        "matplotlib",
+        "tqdm",
+    )
     return {
         "packages": {d: _version(d) for d in dists},
         "python": sys.version.split()[0],
@@ -313,11 +334,17 @@ def _logging_to(path: Path):
 
 
 def _now() -> str:
-    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    return datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
 
 
-def run_experiment(config, out=None, force: bool = False, resume: bool = False,
-                   progress: bool = True, runs_dir="runs") -> tuple[Path, dict]:  # fmt: skip
+def run_experiment(
+    config,
+    out=None,
+    force: bool = False,
+    resume: bool = False,
+    progress: bool = True,
+    runs_dir="runs",
+) -> tuple[Path, dict]:
     """Validate, then run the experiment `config` into its run folder; return (folder, metrics).
 
     Raises `ConfigError` (bad config; before anything runs or is written), `OutPathError`
@@ -334,32 +361,53 @@ def run_experiment(config, out=None, force: bool = False, resume: bool = False,
     if resume and _runs.read_marker(out_dir) is not None:
         old = out_dir / "env.json"  # written before the run starts, with the hash
         if not old.exists() or json.loads(old.read_text()).get("config_hash") != p.config_hash:
-            raise ConfigError(f"{out_dir}: holds a run of another config; --resume needs "
-                              "the same config (or drop --resume and use --force)")  # fmt: skip
-    with _runs.run_folder(out_dir, "run", force=force, resume=resume,
-                          resumable=kind.resumable) as folder:  # fmt: skip
+            raise ConfigError(
+                f"{out_dir}: holds a run of another config; --resume needs "
+                "the same config (or drop --resume and use --force)"
+            )
+    with _runs.run_folder(
+        out_dir, "run", force=force, resume=resume, resumable=kind.resumable
+    ) as folder:
         _io.write_atomic(out_dir / "config.toml", p.source.read_bytes())
-        resolved = {"kind": p.kind, "name": p.name, "config_hash": p.config_hash,
-                    "source": str(p.source), "config": p.resolved}  # fmt: skip
+        resolved = {
+            "kind": p.kind,
+            "name": p.name,
+            "config_hash": p.config_hash,
+            "source": str(p.source),
+            "config": p.resolved,
+        }
         env = environment()
-        env.update(command=sys.argv, started=_now(), finished=None, status="running", error=None,
-                   wall_s=None, resumed=resume, config_hash=p.config_hash)  # fmt: skip
+        env.update(
+            command=sys.argv,
+            started=_now(),
+            finished=None,
+            status="running",
+            error=None,
+            wall_s=None,
+            resumed=resume,
+            config_hash=p.config_hash,
+        )
         _io.write_json(out_dir / "env.json", env)
         t0 = time.perf_counter()
 
         def on_end(status, error):  # env.json says how the run ended, also after Ctrl-C
-            env.update(status=status, error=error, wall_s=time.perf_counter() - t0,
-                       finished=_now() if status == "finished" else None)  # fmt: skip
+            env.update(
+                status=status,
+                error=error,
+                wall_s=time.perf_counter() - t0,
+                finished=_now() if status == "finished" else None,
+            )
             _io.write_json(out_dir / "env.json", env)
 
         folder.on_end = on_end
         folder.record(out_dir / "log.txt")
         with _logging_to(out_dir / "log.txt"):
-            print(f"[{_now()}] landing-jax run {p.source} -> {out_dir} (kind {p.kind}, "
-                  f"config {p.config_hash[:10]}{', resumed' if resume else ''})")  # fmt: skip
+            print(
+                f"[{_now()}] landing-jax run {p.source} -> {out_dir} (kind {p.kind}, "
+                f"config {p.config_hash[:10]}{', resumed' if resume else ''})"
+            )
             try:
-                metrics = kind.run(p.raw, str(p.source), out_dir, progress=progress,
-                                   resume=resume)  # fmt: skip
+                metrics = kind.run(p.raw, str(p.source), out_dir, progress=progress, resume=resume)
             except KeyboardInterrupt:
                 print(f"[{_now()}] interrupted")
                 raise

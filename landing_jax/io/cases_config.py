@@ -8,8 +8,14 @@ import math
 from typing import Any
 
 from .._batch import CaseBatch
-from .._cases import (DECK_COMMON_PARAMETERS, DECK_PARAMETERS, GENERATORS, SINUSOIDAL_PARAMETERS,
-                      TOUCHDOWN_PARAMETERS, generate_cases)  # fmt: skip
+from .._cases import (
+    DECK_COMMON_PARAMETERS,
+    DECK_PARAMETERS,
+    GENERATORS,
+    SINUSOIDAL_PARAMETERS,
+    TOUCHDOWN_PARAMETERS,
+    generate_cases,
+)
 from .._spectral import DEFAULT_COMPONENTS, ShipRAO, sea_state_preset
 from .schema import ConfigError, Key, check_value, choice, seed, validate, where
 
@@ -63,11 +69,14 @@ def _ranges_from_config(c, td, dk, source):
             from .schema import unknown_key_error
 
             raise unknown_key_error(source, "cases.ranges", name, allowed)
-        number = lambda x: isinstance(x, int | float) and not isinstance(x, bool)  # noqa: E731
+        number = lambda x: isinstance(x, int | float) and not isinstance(x, bool)
         ok_pair = (
-            isinstance(spec, list) and len(spec) == 2 and all(number(x) for x in spec)
-            and all(math.isfinite(x) for x in spec) and spec[0] <= spec[1]
-        )  # fmt: skip
+            isinstance(spec, list)
+            and len(spec) == 2
+            and all(number(x) for x in spec)
+            and all(math.isfinite(x) for x in spec)
+            and spec[0] <= spec[1]
+        )
         ok_num = number(spec) and math.isfinite(spec)
         if not (ok_pair or ok_num):
             shown = repr(spec) if len(repr(spec)) <= 80 else repr(spec)[:60] + "..."
@@ -90,11 +99,13 @@ def _ranges_from_config(c, td, dk, source):
 
             raise unknown_key_error(source, "cases.levels", name, allowed)
         if not (isinstance(lv, int) and not isinstance(lv, bool) and lv >= 1):
-            raise ConfigError(f"{where(source, 'cases', f'levels.{name}')} = {lv!r}: expected an "
-                              "integer >= 1")  # fmt: skip
+            raise ConfigError(
+                f"{where(source, 'cases', f'levels.{name}')} = {lv!r}: expected an integer >= 1"
+            )
         if not isinstance(ranges.get(name), tuple):
-            raise ConfigError(f"{where(source, 'cases', f'levels.{name}')}: {name} has no range in "
-                              "[cases.ranges]")  # fmt: skip
+            raise ConfigError(
+                f"{where(source, 'cases', f'levels.{name}')}: {name} has no range in [cases.ranges]"
+            )
     return ranges
 
 
@@ -118,15 +129,16 @@ def case_study_from_config(raw: dict, source: str = "<config>", sections=()) -> 
     c = validate(raw.get("cases", {}), CASES_SCHEMA, source, "cases")
     td, dk = sim.resolved["touchdown"], sim.resolved["deck"]
     if c["sea_state"] is not None and dk["model"] != "spectral":
-        raise ConfigError(f"{where(source, 'cases', 'sea_state')}: needs [deck] model = \"spectral\"")
+        raise ConfigError(f'{where(source, "cases", "sea_state")}: needs [deck] model = "spectral"')
     ranges = _ranges_from_config(c, td, dk, source)
     if c["seed"] is None:
         from .config import config_seed
 
         c["seed"] = config_seed(raw, source)
     if c["generator"] != "grid" and c["count"] is None:
-        raise ConfigError(f"{where(source, 'cases', 'count')}: missing; expected a positive "
-                          "number of cases")  # fmt: skip
+        raise ConfigError(
+            f"{where(source, 'cases', 'count')}: missing; expected a positive number of cases"
+        )
     ship, n_comp = ShipRAO(), DEFAULT_COMPONENTS
     if dk["model"] == "spectral":
         from .deck_config import ship_from_config
@@ -144,8 +156,11 @@ def case_study_from_config(raw: dict, source: str = "<config>", sections=()) -> 
         )
     except ValueError as e:
         raise ConfigError(f"{where(source, 'cases')}: {e}") from None
-    resolved = dict(c, count=cases.n_cases, ranges={k: list(v) if isinstance(v, tuple) else v
-                                                    for k, v in ranges.items()})  # fmt: skip
+    resolved = dict(
+        c,
+        count=cases.n_cases,
+        ranges={k: list(v) if isinstance(v, tuple) else v for k, v in ranges.items()},
+    )
     return CaseStudy(sim, cases, c["chunk_size"], resolved)
 
 
@@ -169,19 +184,25 @@ def check_case_count(sim, ranges: dict, c: dict, source: str, count_at=("cases",
         n = math.prod(levels)
         at = ("cases", "levels", c["levels"])
         if c["count"] is not None and c["count"] != n:
-            raise ConfigError(f"{where(source, 'cases', 'count')} = {c['count']}: a grid of "
-                              f"{levels} levels has {n} cases, not count = {c['count']}")
+            raise ConfigError(
+                f"{where(source, 'cases', 'count')} = {c['count']}: a grid of "
+                f"{levels} levels has {n} cases, not count = {c['count']}"
+            )
     else:
         n = c["count"]
         at = (*count_at, n)
     check_memory({"cases": case_floats(sim, n_comp)}, n, source, at)
     floats = landing_floats(sim.settings, ac.n_gears, ac.gear.two_mass, n_comp, grid=False)
     chunk = min(c["chunk_size"], n)
-    check_memory(floats, chunk, source, ("cases", "chunk_size", c["chunk_size"]),
-                 dict(sim.resolved["solver"], n_components=n_comp))  # fmt: skip
+    check_memory(
+        floats,
+        chunk,
+        source,
+        ("cases", "chunk_size", c["chunk_size"]),
+        dict(sim.resolved["solver"], n_components=n_comp),
+    )
 
 
 def cases_from_config(raw: dict, source: str = "<config>") -> CaseBatch:
     """The `CaseBatch` of a config's `[cases]` + `[deck]` (+ `[touchdown]` fixed values)."""
     return case_study_from_config(raw, source, sections=("sensitivity", "sweep")).cases
-

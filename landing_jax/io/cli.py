@@ -27,11 +27,11 @@ def _configure_jax():
 
 
 def _cmd_simulate(args) -> int:
+    from .._simulate import simulate
     from . import files as _io
     from .config import read_config, simulation_from_config
     from .outputs import write_landing
     from .runs import run_folder
-    from .._simulate import simulate
 
     raw = read_config(args.config)
     sim = simulation_from_config(raw, source=str(args.config))
@@ -39,8 +39,14 @@ def _cmd_simulate(args) -> int:
     with run_folder(out, "simulate", force=args.force):
         traj = simulate(sim.aircraft, sim.touchdown, sim.deck, sim.settings)
         _io.write_json(out / "resolved.json", sim.resolved)
-        metrics = write_landing(out, traj, sim.settings, title=Path(args.config).stem,
-                                stroke_ft=sim.stroke_ft, two_mass=sim.aircraft.gear.two_mass)
+        metrics = write_landing(
+            out,
+            traj,
+            sim.settings,
+            title=Path(args.config).stem,
+            stroke_ft=sim.stroke_ft,
+            two_mass=sim.aircraft.gear.two_mass,
+        )
     _print_summary(metrics)
     print(f"wrote {out}/metrics.json, history.csv, landing.png")
     return 0
@@ -51,8 +57,11 @@ def _print_summary(metrics):
     print(f"{'gear':<12}{'peak force (lbf)':>18}{'max stroke (in)':>17}{'first contact (s)':>19}")
     for g, f in metrics["peak_force_lb"].items():
         s, t = metrics["max_stroke_ft"][g], metrics["first_contact_s"][g]
-        fmt = lambda v, spec: "never" if v is None else format(v, spec)  # noqa: E731
-        print(f"{g:<12}{fmt(f, '18.1f')}{fmt(None if s is None else 12 * s, '17.3f')}{fmt(t, '19.5f')}")
+        fmt = lambda v, spec: "never" if v is None else format(v, spec)
+        print(
+            f"{g:<12}{fmt(f, '18.1f')}{fmt(None if s is None else 12 * s, '17.3f')}"
+            f"{fmt(t, '19.5f')}"
+        )
 
 
 COMMANDS = {"simulate": (_cmd_simulate, "simulate one landing from a config")}
@@ -66,8 +75,11 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help=COMMANDS["simulate"][1])
     s.add_argument("config", type=Path)
     s.add_argument("--out", type=Path, required=True, help="output folder")
-    s.add_argument("--force", action="store_true",
-                   help="replace an earlier run in --out (only the files it wrote)")
+    s.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an earlier run in --out (only the files it wrote)",
+    )
     for register in _command_registrars():
         register(sub)
     return p

@@ -36,10 +36,11 @@ from . import files as _io
 from .schema import Key, validate
 
 SWEEP_SCHEMA = {
-    "sensitivity_cases": Key(int, 16, lambda v: v >= 0,
-                             "a number of cases >= 0 for the elasticity heat map (0: none)"),
+    "sensitivity_cases": Key(
+        int, 16, lambda v: v >= 0, "a number of cases >= 0 for the elasticity heat map (0: none)"
+    ),
     "figures": Key(bool, True, None, "true or false"),
-}  # fmt: skip
+}
 """`[sweep]`: how many of the cases feed the sweep's elasticity heat map; figures on/off."""
 SENSITIVITY_SCHEMA = {
     "count": Key(int, None, lambda v: v >= 1, "a positive number of cases (default: all)"),
@@ -70,13 +71,14 @@ def check_sensitivity_config(raw: dict, source: str = "<config>"):
     study = _study(raw, source)
     s = validate(raw.get("sensitivity", {}), SENSITIVITY_SCHEMA, source, "sensitivity")
     if study.simulation.settings.contact != "smooth":
-        raise ConfigError(f"{source}: [solver] contact: sensitivities need contact = \"smooth\"")
+        raise ConfigError(f'{source}: [solver] contact: sensitivities need contact = "smooth"')
     return study, s
 
 
 def deck_velocity_at_spot(deck) -> jax.Array:
     """Vertical velocity (ft/s, down positive) of the deck at the landing spot at t = 0, per
     case: it adds to the relative sink speed (sink - this)."""
+
     def one(d):
         _, v = d.surface_ft(0.0, jnp.zeros(1), jnp.zeros(1))
         return v[0]
@@ -131,15 +133,16 @@ def _results(loads):
     case, and the stroke and times of a gear that never touched; `ok` (n,), `touched` (n, G)."""
     ok = np.asarray(loads.status) == _status.Status.ok
     touched = np.asarray(loads.touched) & ok[:, None]
-    null = lambda x, keep: np.where(keep, np.asarray(x, float), np.nan)  # noqa: E731
+    null = lambda x, keep: np.where(keep, np.asarray(x, float), np.nan)
     return dict(
-        ok=ok, touched=touched,
+        ok=ok,
+        touched=touched,
         peak_force_lb=null(loads.peak_force_lb, ok[:, None]),
         peak_stroke_ft=null(loads.peak_stroke_ft, touched),
         first_contact_s=null(loads.first_contact_s, touched),
         time_of_peak_force_s=null(loads.time_of_peak_force_s, touched),
         peak_load_factor=null(loads.peak_load_factor, ok),
-    )  # fmt: skip
+    )
 
 
 def sweep_metrics(cols, loads, gear_names, stroke_ft=None) -> dict:
@@ -162,7 +165,7 @@ def sweep_metrics(cols, loads, gear_names, stroke_ft=None) -> dict:
             "parameters": {k: float(cols[k][w]) for k in param_names},
         }
     influence = {k: _spearman(np.asarray(cols[k])[ok], worst_per_case[ok]) for k in param_names}
-    at_full = lambda i: int(np.sum(stroke[:, i] >= stroke_ft[i]))  # noqa: E731  (NaN: False)
+    at_full = lambda i: int(np.sum(stroke[:, i] >= stroke_ft[i]))  # (NaN: False)
     return {
         "count": int(force.shape[0]),
         "failed": int(np.sum(~ok)),
@@ -174,9 +177,17 @@ def sweep_metrics(cols, loads, gear_names, stroke_ft=None) -> dict:
         "worst_case": worst,
         "spearman_worst_load_vs_parameter": influence,
         "max_solver_steps": int(np.max(np.asarray(loads.n_steps))),
-        **({} if stroke_ft is None else {"cases_at_full_stroke": {
-            n: None if stroke_ft[i] is None else at_full(i) for i, n in enumerate(gear_names)}}),
-    }  # fmt: skip
+        **(
+            {}
+            if stroke_ft is None
+            else {
+                "cases_at_full_stroke": {
+                    n: None if stroke_ft[i] is None else at_full(i)
+                    for i, n in enumerate(gear_names)
+                }
+            }
+        ),
+    }
 
 
 def loads_columns(loads, gear_names) -> dict[str, np.ndarray]:
@@ -212,8 +223,9 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     _io.write_json(out / "resolved.json", resolved)
     chunk = min(study.chunk_size, cases.n_cases)
     t0 = time.perf_counter()
-    loads = batch_loads(sim.aircraft, cases, sim.settings, chunk_size=chunk,
-                        progress="sweep" if progress else False)  # fmt: skip
+    loads = batch_loads(
+        sim.aircraft, cases, sim.settings, chunk_size=chunk, progress="sweep" if progress else False
+    )
     jax.block_until_ready(loads.peak_force_lb)
     elapsed = time.perf_counter() - t0
     cols = case_columns(cases)
@@ -227,17 +239,26 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
 
         force_ok = np.asarray(loads.peak_force_lb)[ok]
         _io.save_figure(peak_load_histograms(force_ok, names, title), out / "peak_load_hist.png")
-        ranked = sorted(((k, v) for k, v in metrics["spearman_worst_load_vs_parameter"].items()
-                         if v is not None), key=lambda kv: -abs(kv[1]))  # fmt: skip
+        ranked = sorted(
+            (
+                (k, v)
+                for k, v in metrics["spearman_worst_load_vs_parameter"].items()
+                if v is not None
+            ),
+            key=lambda kv: -abs(kv[1]),
+        )
         top = [k for k, _ in ranked[:3]]
         cols_ok = {k: np.asarray(v)[ok] for k, v in cols.items()}
-        _io.save_figure(load_vs_parameters(cols_ok, force_ok, names, top, title),
-                        out / "peak_load_vs_parameters.png")  # fmt: skip
+        _io.save_figure(
+            load_vs_parameters(cols_ok, force_ok, names, top, title),
+            out / "peak_load_vs_parameters.png",
+        )
         _worst_case_figure(sim, cases, metrics["worst_case"]["case"], out / "worst_case.png")
     n_sens = min(sw["sensitivity_cases"], cases.n_cases)
     if n_sens and sim.settings.contact == "smooth":
-        sens = batch_sensitivities(sim.aircraft, cases.slice(0, n_sens), sim.settings,
-                                   chunk_size=min(n_sens, 32))  # fmt: skip
+        sens = batch_sensitivities(
+            sim.aircraft, cases.slice(0, n_sens), sim.settings, chunk_size=min(n_sens, 32)
+        )
         mean_e = _nanmean(np.asarray(sens.force_elasticity))
         metrics["mean_force_elasticity"] = {
             g: dict(zip(sens.parameter_names, map(float, mean_e[i]))) for i, g in enumerate(names)
@@ -247,13 +268,20 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
             from .plots_batch import elasticity_heatmap
 
             _io.save_figure(
-                elasticity_heatmap(mean_e, names, sens.parameter_names,
-                                   f"mean elasticity of peak load over {n_sens} cases"),
+                elasticity_heatmap(
+                    mean_e,
+                    names,
+                    sens.parameter_names,
+                    f"mean elasticity of peak load over {n_sens} cases",
+                ),
                 out / "elasticity_heatmap.png",
-            )  # fmt: skip
+            )
     _io.write_json(out / "metrics.json", metrics)
-    _log(progress, f"{cases.n_cases} cases in {elapsed:.2f} s (including compilation): "
-                   f"{cases.n_cases / elapsed:.0f} cases/s")  # fmt: skip
+    _log(
+        progress,
+        f"{cases.n_cases} cases in {elapsed:.2f} s (including compilation): "
+        f"{cases.n_cases / elapsed:.0f} cases/s",
+    )
     _warn_failed(loads.status, "sweep")
     return metrics
 
@@ -264,8 +292,11 @@ def _warn_failed(status, what):
 
     text = _status.summary(status)
     if text:
-        print(f"landing-jax {what}: warning: {text}; their results are null (cases.csv "
-              "`status` column)", file=sys.stderr)  # fmt: skip
+        print(
+            f"landing-jax {what}: warning: {text}; their results are null (cases.csv "
+            "`status` column)",
+            file=sys.stderr,
+        )
 
 
 def _nanmean(x):
@@ -277,8 +308,8 @@ def _nanmean(x):
 
 
 def _worst_case_figure(sim, cases, i, path):
-    from .plots import landing_figure
     from .._simulate import simulate
+    from .plots import landing_figure
 
     td, dk = cases.case(i)
     traj = simulate(sim.aircraft, td, dk, sim.settings)
@@ -301,9 +332,11 @@ def sensitivity_columns(sens) -> dict[str, np.ndarray]:
         "peak_stroke_ft": np.where(touched, stroke, np.nan),
     }
     tables = (
-        ("d_force", sens.d_force_d_param), ("elasticity_force", sens.force_elasticity),
-        ("d_stroke", sens.d_stroke_d_param), ("elasticity_stroke", sens.stroke_elasticity),
-    )  # fmt: skip
+        ("d_force", sens.d_force_d_param),
+        ("elasticity_force", sens.force_elasticity),
+        ("d_stroke", sens.d_stroke_d_param),
+        ("elasticity_stroke", sens.stroke_elasticity),
+    )
     for prefix, arr in tables:
         a = np.where(ok[:, None], np.asarray(arr).reshape(n * n_g, n_p), np.nan)
         for j, p in enumerate(sens.parameter_names):
@@ -313,8 +346,8 @@ def sensitivity_columns(sens) -> dict[str, np.ndarray]:
 
 def run_sensitivity(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     """Jacobians of peak load and stroke for the config's cases; CSVs, metrics, heat map."""
-    from .plots_batch import elasticity_heatmap
     from .._sensitivity import batch_sensitivities
+    from .plots_batch import elasticity_heatmap
 
     study, s = check_sensitivity_config(raw, source)
     sim, cases = study.simulation, study.cases
@@ -323,9 +356,13 @@ def run_sensitivity(raw: dict, source: str, out_dir, progress: bool = True) -> d
     out = Path(out_dir)
     _io.write_json(out / "resolved.json", dict(sim.resolved, cases=study.resolved, sensitivity=s))
     t0 = time.perf_counter()
-    sens = batch_sensitivities(sim.aircraft, cases, sim.settings,
-                               chunk_size=min(s["chunk_size"], cases.n_cases),
-                               progress="sensitivity" if progress else False)  # fmt: skip
+    sens = batch_sensitivities(
+        sim.aircraft,
+        cases,
+        sim.settings,
+        chunk_size=min(s["chunk_size"], cases.n_cases),
+        progress="sensitivity" if progress else False,
+    )
     elapsed = time.perf_counter() - t0
     names, pnames = sens.gear_names, sens.parameter_names
     _io.write_csv(out / "jacobians.csv", sensitivity_columns(sens))
@@ -338,9 +375,11 @@ def run_sensitivity(raw: dict, source: str, out_dir, progress: bool = True) -> d
     for j, p in enumerate(pnames):
         summary[f"stroke.{p}"] = mean_s[:, j]
     _io.write_csv(out / "elasticity_mean.csv", summary)
-    table = lambda m: {g: dict(zip(pnames, map(float, m[i]))) for i, g in enumerate(names)}  # noqa: E731
-    dominant = {g: pnames[int(np.nanargmax(np.abs(mean_f[i])))] if np.isfinite(mean_f[i]).any()
-                else None for i, g in enumerate(names)}  # fmt: skip
+    table = lambda m: {g: dict(zip(pnames, map(float, m[i]))) for i, g in enumerate(names)}
+    dominant = {
+        g: pnames[int(np.nanargmax(np.abs(mean_f[i])))] if np.isfinite(mean_f[i]).any() else None
+        for i, g in enumerate(names)
+    }
     metrics = {
         "count": cases.n_cases,
         "failed": int(np.sum(np.asarray(sens.status) != _status.Status.ok)),
@@ -353,12 +392,15 @@ def run_sensitivity(raw: dict, source: str, out_dir, progress: bool = True) -> d
     }
     _io.write_json(out / "metrics.json", metrics)
     _io.save_figure(
-        elasticity_heatmap(mean_f, names, pnames,
-                           f"mean d ln F_peak / d ln p over {cases.n_cases} cases"),
+        elasticity_heatmap(
+            mean_f, names, pnames, f"mean d ln F_peak / d ln p over {cases.n_cases} cases"
+        ),
         out / "elasticity_heatmap.png",
-    )  # fmt: skip
-    _log(progress, f"sensitivities of {cases.n_cases} cases in {elapsed:.2f} s "
-                   "(including compilation)")  # fmt: skip
+    )
+    _log(
+        progress,
+        f"sensitivities of {cases.n_cases} cases in {elapsed:.2f} s (including compilation)",
+    )
     _warn_failed(sens.status, "sensitivity")
     return metrics
 

@@ -22,12 +22,25 @@ from .._aircraft import TRICYCLE, Aircraft, kolar2003, tricycle_layout
 from .._deck import Deck
 from .._gear import LinearGear
 from .._oleo import ATMOSPHERE_PSI, OIL_DENSITY_SLUG_FT3, OleoGear, kolar2003_oleo
-from .._tyre import LinearTyre, TableTyre
-from .schema import (ConfigError, ConfigWarning, Key, bounded, check_value, choice, non_negative,
-                      number, period, positive, seed, validate, where)
-from .deck_config import SPECTRAL_DECK_SCHEMA, deck_from_config
 from .._settings import CONTACT_MODES, DEFAULT_CONTACT_WIDTH_FT, KINEMATICS, SolverSettings
 from .._touchdown import Touchdown
+from .._tyre import LinearTyre, TableTyre
+from .deck_config import SPECTRAL_DECK_SCHEMA, deck_from_config
+from .schema import (
+    ConfigError,
+    ConfigWarning,
+    Key,
+    bounded,
+    check_value,
+    choice,
+    non_negative,
+    number,
+    period,
+    positive,
+    seed,
+    validate,
+    where,
+)
 
 PRESETS = {"kolar2003": kolar2003, "kolar2003_oleo": kolar2003_oleo}
 
@@ -45,23 +58,35 @@ AIRCRAFT_SCHEMA = {
     "ixz_slug_ft2": number(expected="a number (slug ft^2, product of inertia, body x fwd z down)"),
 }
 GEAR_MODELS = ("linear", "oleo")
-_num_list = lambda what: Key(list, None, lambda v: len(v) >= 2 and all(  # noqa: E731
-    isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v),
-    f"a list of at least 2 numbers ({what})")  # fmt: skip
+_num_list = lambda what: Key(
+    list,
+    None,
+    lambda v: (
+        len(v) >= 2
+        and all(
+            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v
+        )
+    ),
+    f"a list of at least 2 numbers ({what})",
+)
 LINEAR_GEAR_SCHEMA = {
     "stiffness_lb_ft": positive(unit=" (lbf/ft)"),
     "damping_lb_s_ft": non_negative(unit=" (lbf s/ft)"),
 }
 OLEO_GEAR_SCHEMA = {  # model = "oleo" (landing_jax/_oleo.py); the preset kolar2003_oleo fills them
-    "air_precharge_psi": number(None, lambda v: v > ATMOSPHERE_PSI,
-                                f"an absolute pressure above atmospheric, {ATMOSPHERE_PSI} psia"),
+    "air_precharge_psi": number(
+        None,
+        lambda v: v > ATMOSPHERE_PSI,
+        f"an absolute pressure above atmospheric, {ATMOSPHERE_PSI} psia",
+    ),
     "air_volume_in3": positive(unit=" (in^3, air at full extension)"),
     "piston_area_in2": positive(unit=" (in^2)"),
     "orifice_diameter_in": positive(unit=" (in, compression orifice)"),
     "rebound_orifice_diameter_in": positive(unit=" (in; default the compression orifice's)"),
     "discharge_coefficient": number(None, lambda v: 0 < v <= 1, "a coefficient in (0, 1]"),
-    "polytropic_exponent": number(None, lambda v: 1 <= v <= 1.4,
-                                  "an exponent in [1, 1.4] (1 isothermal, 1.4 adiabatic)"),
+    "polytropic_exponent": number(
+        None, lambda v: 1 <= v <= 1.4, "an exponent in [1, 1.4] (1 isothermal, 1.4 adiabatic)"
+    ),
     "oil_density_slug_ft3": positive(unit=" (slug/ft^3)"),
     "seal_friction_lb": non_negative(unit=" (lbf)"),
     "unsprung_weight_lb": positive(unit=" (lbf; wheel, axle, piston)"),
@@ -75,10 +100,14 @@ OLEO_GEAR_SCHEMA = {  # model = "oleo" (landing_jax/_oleo.py); the preset kolar2
     "air_spring": choice(None, ("polytropic", "linear")),
 }
 OLEO_DEFAULTS = dict(
-    discharge_coefficient=0.8, polytropic_exponent=1.1, oil_density_slug_ft3=OIL_DENSITY_SLUG_FT3,
-    seal_friction_lb=0.0, stop_stiffness_lb_ft=2.0e6, air_spring="polytropic",
+    discharge_coefficient=0.8,
+    polytropic_exponent=1.1,
+    oil_density_slug_ft3=OIL_DENSITY_SLUG_FT3,
+    seal_friction_lb=0.0,
+    stop_stiffness_lb_ft=2.0e6,
+    air_spring="polytropic",
     tyre_damping_lb_s_ft=0.0,
-)  # fmt: skip
+)
 GEAR_SCHEMA = {
     "model": choice(None, GEAR_MODELS),
     **LINEAR_GEAR_SCHEMA,
@@ -95,12 +124,20 @@ MAX_SINK_RATE_FT_S = 50.0
 SMALL_ANGLE_DEG = 15.0
 """Largest touchdown |pitch|, |roll| the linear (small-angle) kinematics is trusted with: there
 1 - cos 15 deg = 3.4% and 1 - sin(15 deg)/(15 deg) = 1.1%."""
-_RATE = dict(check=lambda v: abs(v) <= 90, expected="a rate in deg/s, |rate| <= 90",
-             why="an aircraft touches down rotating at a few deg/s")  # fmt: skip
+_RATE = dict(
+    check=lambda v: abs(v) <= 90,
+    expected="a rate in deg/s, |rate| <= 90",
+    why="an aircraft touches down rotating at a few deg/s",
+)
 TOUCHDOWN_SCHEMA = {
-    "sink_rate_ft_s": bounded(24.6, 0.0, MAX_SINK_RATE_FT_S, " (ft/s, down)",
-                              why="beyond any aircraft: carrier landings reach ~25 ft/s, the "
-                                  "crash-impact case of MIL-STD-1290 is 42 ft/s"),
+    "sink_rate_ft_s": bounded(
+        24.6,
+        0.0,
+        MAX_SINK_RATE_FT_S,
+        " (ft/s, down)",
+        why="beyond any aircraft: carrier landings reach ~25 ft/s, the "
+        "crash-impact case of MIL-STD-1290 is 42 ft/s",
+    ),
     "pitch_deg": number(0.0, lambda v: abs(v) < 45, "a pitch in degrees, |pitch| < 45"),
     "roll_deg": number(0.0, lambda v: abs(v) < 45, "a roll in degrees, |roll| < 45"),
     "pitch_rate_deg_s": number(0.0, **_RATE),
@@ -116,33 +153,56 @@ for _axis, _unit in _DECK_AXES:
 DECK_SCHEMA.update(
     touchdown_aft_ft=number(0.0, expected="a number (ft aft of the ship's motion centre)"),
     touchdown_starboard_ft=number(0.0),
-    time_offset_s=number(0.0, lambda v: abs(v) <= 1e6, "a time in s into the ship's motion at "
-                         "touchdown, |time| <= 1e6",
-                         why="beyond it float64 time is coarser than the solver's steps"),
+    time_offset_s=number(
+        0.0,
+        lambda v: abs(v) <= 1e6,
+        "a time in s into the ship's motion at touchdown, |time| <= 1e6",
+        why="beyond it float64 time is coarser than the solver's steps",
+    ),
 )
 _SINUSOIDAL_KEYS = tuple(k for k in DECK_SCHEMA if k.startswith(("heave_", "pitch_", "roll_")))
 DECK_SCHEMA.update(SPECTRAL_DECK_SCHEMA)  # model = "spectral" (deck_config.py)
-_LOOSE = ("looser tolerances make the answer meaningless (rtol = atol = 0.9 gave a 2.77 Mlbf "
-          "peak against 172,631 lbf)")
+_LOOSE = (
+    "looser tolerances make the answer meaningless (rtol = atol = 0.9 gave a 2.77 Mlbf "
+    "peak against 172,631 lbf)"
+)
 SOLVER_SCHEMA = {
-    "duration_s": bounded(1.0, 1e-3, 60.0, " (s)",
-                          why="a gear's first compression lasts 10-200 ms and a landing is over "
-                              "within seconds; the model has no rollout (no friction or lateral "
-                              "tyre forces)"),
+    "duration_s": bounded(
+        1.0,
+        1e-3,
+        60.0,
+        " (s)",
+        why="a gear's first compression lasts 10-200 ms and a landing is over "
+        "within seconds; the model has no rollout (no friction or lateral "
+        "tyre forces)",
+    ),
     "contact": choice("smooth", CONTACT_MODES),
     "contact_width_ft": positive(DEFAULT_CONTACT_WIDTH_FT, " (ft)"),
-    "rtol": number(None, lambda v: 1e-14 <= v <= 1e-3, "a tolerance in [1e-14, 1e-3]",
-                   why=_LOOSE + "; tighter than 1e-14 is below float64 round-off"),
+    "rtol": number(
+        None,
+        lambda v: 1e-14 <= v <= 1e-3,
+        "a tolerance in [1e-14, 1e-3]",
+        why=_LOOSE + "; tighter than 1e-14 is below float64 round-off",
+    ),
     "atol": bounded(None, 0.0, 1e-3, lo_open=True, why=_LOOSE),
     "max_steps": Key(int, 2048, lambda v: v >= 16, "an integer >= 16"),
     "max_contact_changes": Key(int, 8, lambda v: v >= 1, "an integer >= 1"),
     "n_output": Key(int, 501, lambda v: v >= 2, "an integer >= 2"),
-    "smooth_peak_temperature": bounded(1e-3, 0.0, 0.1, lo_open=True,
-                                       why="the smooth peak lies within T/2 of the peak: a larger "
-                                           "T averages the load curve instead"),
+    "smooth_peak_temperature": bounded(
+        1e-3,
+        0.0,
+        0.1,
+        lo_open=True,
+        why="the smooth peak lies within T/2 of the peak: a larger "
+        "T averages the load curve instead",
+    ),
     "kinematics": choice("linear", KINEMATICS),
-    "checkpoints": Key(int, None, lambda v: v >= 1, "an integer >= 1 (reverse-mode checkpoints; "
-                       "max_steps: fastest gradients)"),
+    "checkpoints": Key(
+        int,
+        None,
+        lambda v: v >= 1,
+        "an integer >= 1 (reverse-mode checkpoints; max_steps: fastest gradients)",
+    ),
 }
 
 TOP_LEVEL = {"extends", "kind", "name", "description", "seed", "gear"}
@@ -191,8 +251,10 @@ def _read_toml(path: Path) -> dict:
             raise ConfigError(f"{path}: config file not found")
         size = path.stat().st_size
         if size > MAX_CONFIG_BYTES:
-            raise ConfigError(f"{path}: {size} bytes; a config is a small text file (at most "
-                              f"{MAX_CONFIG_BYTES} bytes)")  # fmt: skip
+            raise ConfigError(
+                f"{path}: {size} bytes; a config is a small text file (at most "
+                f"{MAX_CONFIG_BYTES} bytes)"
+            )
         data = path.read_bytes()
     except ConfigError:
         raise
@@ -204,8 +266,10 @@ def _read_toml(path: Path) -> dict:
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as e:
-        raise ConfigError(f"{path}: not UTF-8 text (byte 0x{data[e.start]:02x} at offset "
-                          f"{e.start}); TOML files are UTF-8: save it as UTF-8") from None
+        raise ConfigError(
+            f"{path}: not UTF-8 text (byte 0x{data[e.start]:02x} at offset "
+            f"{e.start}); TOML files are UTF-8: save it as UTF-8"
+        ) from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
@@ -233,8 +297,9 @@ def read_config(path: str | Path) -> dict:
         except (OSError, ValueError, RuntimeError) as e:
             raise ConfigError(f"{at}: not a usable path ({e})") from None
         if target in seen:
-            raise ConfigError(f"{at} makes a cycle ({' -> '.join(p.name for p in seen)} -> "
-                              f"{target.name})")  # fmt: skip
+            raise ConfigError(
+                f"{at} makes a cycle ({' -> '.join(p.name for p in seen)} -> {target.name})"
+            )
         if len(seen) >= MAX_EXTENDS:
             raise ConfigError(f"{at}: the extends chain is longer than {MAX_EXTENDS} files")
         if not exists:
@@ -296,16 +361,23 @@ def _aircraft(raw: dict, source: str) -> tuple[Aircraft, dict, dict]:
     if base is not None:
         a, b, c = 12.2867, 1.6167, 12.7933  # the preset's layout (kolar2003)
         defaults = dict(
-            weight_lb=float(base.weight_lb), ixx_slug_ft2=float(base.ixx_slug_ft2),
-            iyy_slug_ft2=float(base.iyy_slug_ft2), nose_arm_ft=a, main_arm_ft=b, track_ft=c,
-            izz_slug_ft2=float(base.izz_slug_ft2), ixz_slug_ft2=float(base.ixz_slug_ft2),
-        )  # fmt: skip
+            weight_lb=float(base.weight_lb),
+            ixx_slug_ft2=float(base.ixx_slug_ft2),
+            iyy_slug_ft2=float(base.iyy_slug_ft2),
+            nose_arm_ft=a,
+            main_arm_ft=b,
+            track_ft=c,
+            izz_slug_ft2=float(base.izz_slug_ft2),
+            ixz_slug_ft2=float(base.ixz_slug_ft2),
+        )
         for k, v in defaults.items():
             if ac[k] is None:
                 ac[k] = v
     for k in ("weight_lb", "ixx_slug_ft2", "iyy_slug_ft2"):
         if ac[k] is None:
-            raise ConfigError(f"{where(source, 'aircraft', k)}: missing (no preset to take it from)")
+            raise ConfigError(
+                f"{where(source, 'aircraft', k)}: missing (no preset to take it from)"
+            )
     if ac["izz_slug_ft2"] is None:
         ac["izz_slug_ft2"] = ac["ixx_slug_ft2"] + ac["iyy_slug_ft2"]
     if ac["ixz_slug_ft2"] is None:
@@ -332,14 +404,17 @@ def _aircraft(raw: dict, source: str) -> tuple[Aircraft, dict, dict]:
                 f"{where(source, section, 'model')}: {g_model!r}, but [{model_from}] is "
                 f"{model!r}; every gear of an aircraft has the same model"
             )
-        own, other = ((LINEAR_GEAR_SCHEMA, OLEO_GEAR_SCHEMA) if g_model == "linear"
-                      else (OLEO_GEAR_SCHEMA, LINEAR_GEAR_SCHEMA))  # fmt: skip
+        own, other = (
+            (LINEAR_GEAR_SCHEMA, OLEO_GEAR_SCHEMA)
+            if g_model == "linear"
+            else (OLEO_GEAR_SCHEMA, LINEAR_GEAR_SCHEMA)
+        )
         for key in other:
             if key in table:
                 theirs = "oleo" if g_model == "linear" else "linear"
                 raise ConfigError(
                     f"{where(source, section, key)}: a key of {theirs} gear; this gear's model "
-                    f"is {g_model!r} (set model = \"{theirs}\" to use it)"
+                    f'is {g_model!r} (set model = "{theirs}" to use it)'
                 )
         g = {k: v for k, v in g.items() if k not in other}
         g["model"] = g_model
@@ -350,10 +425,13 @@ def _aircraft(raw: dict, source: str) -> tuple[Aircraft, dict, dict]:
         if g["height_ft"] is None:
             g["height_ft"] = 0.0
         if g_model == "linear":
-            _linear_gear_keys(g, base if in_base and preset_model == "linear" else None, j, source, section)
+            _linear_gear_keys(
+                g, base if in_base and preset_model == "linear" else None, j, source, section
+            )
         else:
-            _oleo_gear_keys(g, table, base if in_base and preset_model == "oleo" else None, j,
-                            source, section)  # fmt: skip
+            _oleo_gear_keys(
+                g, table, base if in_base and preset_model == "oleo" else None, j, source, section
+            )
         for axis, idx in (("x_ft", 0), ("y_ft", 1)):
             if g[axis] is None:
                 if layout is None or name not in layout:
@@ -364,7 +442,7 @@ def _aircraft(raw: dict, source: str) -> tuple[Aircraft, dict, dict]:
                     )
                 g[axis] = layout[name][idx]
         gears[name] = g
-    arr = lambda key: jnp.asarray([gears[n][key] for n in names], float)  # noqa: E731
+    arr = lambda key: jnp.asarray([gears[n][key] for n in names], float)
     if model == "linear":
         gear = LinearGear(arr("stiffness_lb_ft"), arr("damping_lb_s_ft"))
     else:
@@ -411,14 +489,28 @@ def _linear_gear_keys(g, base, j, source, section):
 
 
 _OLEO_ARRAYS = (
-    "air_precharge_psi", "air_volume_in3", "piston_area_in2", "orifice_diameter_in",
-    "rebound_orifice_diameter_in", "discharge_coefficient", "polytropic_exponent",
-    "oil_density_slug_ft3", "seal_friction_lb", "stroke_ft", "unsprung_weight_lb",
+    "air_precharge_psi",
+    "air_volume_in3",
+    "piston_area_in2",
+    "orifice_diameter_in",
+    "rebound_orifice_diameter_in",
+    "discharge_coefficient",
+    "polytropic_exponent",
+    "oil_density_slug_ft3",
+    "seal_friction_lb",
+    "stroke_ft",
+    "unsprung_weight_lb",
     "stop_stiffness_lb_ft",
-)  # fmt: skip
+)
 """The (G,) fields of `OleoGear` that are config keys of the same name."""
-_OLEO_REQUIRED = ("air_precharge_psi", "air_volume_in3", "piston_area_in2",
-                  "orifice_diameter_in", "unsprung_weight_lb", "stroke_ft")  # fmt: skip
+_OLEO_REQUIRED = (
+    "air_precharge_psi",
+    "air_volume_in3",
+    "piston_area_in2",
+    "orifice_diameter_in",
+    "unsprung_weight_lb",
+    "stroke_ft",
+)
 
 
 def _oleo_gear_keys(g, table, base, j, source, section):
@@ -432,15 +524,19 @@ def _oleo_gear_keys(g, table, base, j, source, section):
         if g["tyre_stiffness_lb_ft"] is None and not has_table:
             g["tyre_stiffness_lb_ft"] = float(og.tyre.stiffness_scale_lb_ft()[j])
         if g["tyre_damping_lb_s_ft"] is None:
-            g["tyre_damping_lb_s_ft"] = float(jnp.broadcast_to(og.tyre.damping_lb_s_ft, og.stroke_ft.shape)[j])
+            g["tyre_damping_lb_s_ft"] = float(
+                jnp.broadcast_to(og.tyre.damping_lb_s_ft, og.stroke_ft.shape)[j]
+            )
         g["air_spring"] = g["air_spring"] or og.air_spring
     for key, value in OLEO_DEFAULTS.items():
         if g[key] is None:
             g[key] = value
     for key in _OLEO_REQUIRED:
         if g[key] is None:
-            raise ConfigError(f"{where(source, section, key)}: missing; an oleo gear needs "
-                              + ", ".join(_OLEO_REQUIRED))  # fmt: skip
+            raise ConfigError(
+                f"{where(source, section, key)}: missing; an oleo gear needs "
+                + ", ".join(_OLEO_REQUIRED)
+            )
     if g["rebound_orifice_diameter_in"] is None:
         g["rebound_orifice_diameter_in"] = g["orifice_diameter_in"]
     swept = g["piston_area_in2"] * g["stroke_ft"] * 12.0
@@ -453,15 +549,20 @@ def _oleo_gear_keys(g, table, base, j, source, section):
     tab = _both(g, source, section, "tyre_deflection_ft", "tyre_force_lb", "a tyre table")
     if tab[0] is not None:
         if g["tyre_stiffness_lb_ft"] is not None and "tyre_stiffness_lb_ft" in table:
-            raise ConfigError(f"{where(source, section, 'tyre_stiffness_lb_ft')}: give a tyre "
-                              "stiffness or a table (tyre_deflection_ft, tyre_force_lb), not both")  # fmt: skip
+            raise ConfigError(
+                f"{where(source, section, 'tyre_stiffness_lb_ft')}: give a tyre "
+                "stiffness or a table (tyre_deflection_ft, tyre_force_lb), not both"
+            )
         g["tyre_stiffness_lb_ft"] = None
-        _check_table(source, section, "tyre_deflection_ft", tab[0], "tyre_force_lb", tab[1],
-                     from_zero=True)  # fmt: skip
+        _check_table(
+            source, section, "tyre_deflection_ft", tab[0], "tyre_force_lb", tab[1], from_zero=True
+        )
     elif g["tyre_stiffness_lb_ft"] is None:
-        raise ConfigError(f"{where(source, section, 'tyre_stiffness_lb_ft')}: missing; an oleo "
-                          "gear needs a tyre: tyre_stiffness_lb_ft, or tyre_deflection_ft and "
-                          "tyre_force_lb")  # fmt: skip
+        raise ConfigError(
+            f"{where(source, section, 'tyre_stiffness_lb_ft')}: missing; an oleo "
+            "gear needs a tyre: tyre_stiffness_lb_ft, or tyre_deflection_ft and "
+            "tyre_force_lb"
+        )
     pin = _both(g, source, section, "pin_stroke_ft", "pin_diameter_in", "a metering pin")
     if pin[0] is not None:
         _check_table(source, section, "pin_stroke_ft", pin[0], "pin_diameter_in", pin[1])
@@ -477,29 +578,34 @@ def _both(g, source, section, xkey, ykey, what):
     """(g[xkey], g[ykey]), both given or both None, else a ConfigError naming the missing one."""
     x, y = g[xkey], g[ykey]
     if (x is None) != (y is None):
-        raise ConfigError(f"{where(source, section, ykey if y is None else xkey)}: missing; "
-                          f"{what} needs both {xkey} and {ykey}")  # fmt: skip
+        raise ConfigError(
+            f"{where(source, section, ykey if y is None else xkey)}: missing; "
+            f"{what} needs both {xkey} and {ykey}"
+        )
     return x, y
 
 
 def _check_table(source, section, xkey, x, ykey, y, from_zero=False):
     if len(x) != len(y):
-        raise ConfigError(f"{where(source, section, ykey)}: {len(y)} values for {len(x)} "
-                          f"{xkey} points")  # fmt: skip
+        raise ConfigError(
+            f"{where(source, section, ykey)}: {len(y)} values for {len(x)} {xkey} points"
+        )
     if any(b <= a for a, b in zip(x, x[1:])):
         raise ConfigError(f"{where(source, section, xkey)} = {x}: expected increasing values")
     if from_zero:
         if x[0] != 0 or y[0] != 0:
-            raise ConfigError(f"{where(source, section, xkey)}: the table must start at "
-                              f"deflection 0 with force 0 (got {x[0]}, {y[0]})")  # fmt: skip
+            raise ConfigError(
+                f"{where(source, section, xkey)}: the table must start at "
+                f"deflection 0 with force 0 (got {x[0]}, {y[0]})"
+            )
         if any(b <= a for a, b in zip(y, y[1:])):
             raise ConfigError(f"{where(source, section, ykey)} = {y}: expected increasing forces")
 
 
 def _oleo_gear(gears: dict, names, source) -> OleoGear:
     """The `OleoGear` of resolved oleo gear tables (tables padded to a common form)."""
-    f = lambda v: jnp.asarray(v, dtype=float)  # noqa: E731
-    arr = lambda key: f([gears[n][key] for n in names])  # noqa: E731
+    f = lambda v: jnp.asarray(v, dtype=float)
+    arr = lambda key: f([gears[n][key] for n in names])
     tables = [gears[n]["tyre_deflection_ft"] for n in names]
     if any(t is not None for t in tables):
         lengths = {len(t) for t in tables if t is not None}
@@ -518,7 +624,9 @@ def _oleo_gear(gears: dict, names, source) -> OleoGear:
                 rows.append((x, [g["tyre_stiffness_lb_ft"] * v for v in x]))
             else:
                 rows.append((g["tyre_deflection_ft"], g["tyre_force_lb"]))
-        tyre = TableTyre(f([r[0] for r in rows]), f([r[1] for r in rows]), arr("tyre_damping_lb_s_ft"))
+        tyre = TableTyre(
+            f([r[0] for r in rows]), f([r[1] for r in rows]), arr("tyre_damping_lb_s_ft")
+        )
     else:
         tyre = LinearTyre(arr("tyre_stiffness_lb_ft"), arr("tyre_damping_lb_s_ft"))
     pins = [gears[n]["pin_stroke_ft"] for n in names]
@@ -526,20 +634,31 @@ def _oleo_gear(gears: dict, names, source) -> OleoGear:
     if any(p is not None for p in pins):
         lengths = {len(p) for p in pins if p is not None}
         if len(lengths) > 1:
-            raise ConfigError(f"{source}: every gear's metering pin table (pin_stroke_ft) needs "
-                              "the same number of points")  # fmt: skip
+            raise ConfigError(
+                f"{source}: every gear's metering pin table (pin_stroke_ft) needs "
+                "the same number of points"
+            )
         k = lengths.pop()
-        pin_s = f([gears[n]["pin_stroke_ft"] or [gears[n]["stroke_ft"] * i / (k - 1)
-                                                 for i in range(k)] for n in names])  # fmt: skip
+        pin_s = f(
+            [
+                gears[n]["pin_stroke_ft"] or [gears[n]["stroke_ft"] * i / (k - 1) for i in range(k)]
+                for n in names
+            ]
+        )
         pin_d = f([gears[n]["pin_diameter_in"] or [0.0] * k for n in names])
     kinds = {gears[n]["air_spring"] for n in names}
     if len(kinds) > 1:
-        raise ConfigError(f"{source}: [gear.*] air_spring: every gear needs the same air spring "
-                          f"law, got {sorted(kinds)}")  # fmt: skip
+        raise ConfigError(
+            f"{source}: [gear.*] air_spring: every gear needs the same air spring "
+            f"law, got {sorted(kinds)}"
+        )
     return OleoGear(
         **{k: arr(k) for k in _OLEO_ARRAYS},
-        tyre=tyre, pin_stroke_ft=pin_s, pin_diameter_in=pin_d, air_spring=kinds.pop(),
-    )  # fmt: skip
+        tyre=tyre,
+        pin_stroke_ft=pin_s,
+        pin_diameter_in=pin_d,
+        air_spring=kinds.pop(),
+    )
 
 
 def _deck(raw: dict, source: str) -> tuple[Deck, dict]:
@@ -562,7 +681,7 @@ def _deck(raw: dict, source: str) -> tuple[Deck, dict]:
             if d[key] != 0:
                 raise ConfigError(
                     f"{where(source, 'deck', key)} = {d[key]!r}: a still deck has no motion; "
-                    "set model = \"sinusoidal\""
+                    'set model = "sinusoidal"'
                 )
     return sinusoidal_deck_from_table(d), d
 
@@ -573,23 +692,29 @@ def sinusoidal_deck_from_table(d: dict, time_offset_s=None) -> Deck:
     `time_offset_s` overrides the table's (which is then optional)."""
     rad = math.radians
     return Deck.sinusoidal(
-        heave_amplitude_ft=d["heave_amplitude_ft"], heave_period_s=d["heave_period_s"],
+        heave_amplitude_ft=d["heave_amplitude_ft"],
+        heave_period_s=d["heave_period_s"],
         heave_phase_rad=rad(d["heave_phase_deg"]),
-        pitch_amplitude_rad=rad(d["pitch_amplitude_deg"]), pitch_period_s=d["pitch_period_s"],
+        pitch_amplitude_rad=rad(d["pitch_amplitude_deg"]),
+        pitch_period_s=d["pitch_period_s"],
         pitch_phase_rad=rad(d["pitch_phase_deg"]),
-        roll_amplitude_rad=rad(d["roll_amplitude_deg"]), roll_period_s=d["roll_period_s"],
+        roll_amplitude_rad=rad(d["roll_amplitude_deg"]),
+        roll_period_s=d["roll_period_s"],
         roll_phase_rad=rad(d["roll_phase_deg"]),
-        touchdown_aft_ft=d["touchdown_aft_ft"], touchdown_starboard_ft=d["touchdown_starboard_ft"],
+        touchdown_aft_ft=d["touchdown_aft_ft"],
+        touchdown_starboard_ft=d["touchdown_starboard_ft"],
         time_offset_s=d["time_offset_s"] if time_offset_s is None else time_offset_s,
-    )  # fmt: skip
+    )
 
 
 def settings_from_config(raw: dict, source: str) -> tuple[SolverSettings, dict]:
     s = validate(raw.get("solver", {}), SOLVER_SCHEMA, source, "solver")
     if s["checkpoints"] is not None and s["checkpoints"] > s["max_steps"]:
-        raise ConfigError(f"{where(source, 'solver', 'checkpoints')} = {s['checkpoints']}: "
-                          f"expected at most max_steps = {s['max_steps']} (more checkpoints "
-                          "than steps only cost memory)")  # fmt: skip
+        raise ConfigError(
+            f"{where(source, 'solver', 'checkpoints')} = {s['checkpoints']}: "
+            f"expected at most max_steps = {s['max_steps']} (more checkpoints "
+            "than steps only cost memory)"
+        )
     try:
         return SolverSettings(**s), s
     except ValueError as e:
@@ -608,8 +733,9 @@ def _gib(n_bytes: float) -> str:
     return f"{n_bytes:.0f} B"
 
 
-def landing_floats(settings: SolverSettings, n_gears: int, two_mass: bool, n_components: int,
-                   grid: bool = True) -> dict[str, int]:  # fmt: skip
+def landing_floats(
+    settings: SolverSettings, n_gears: int, two_mass: bool, n_components: int, grid: bool = True
+) -> dict[str, int]:
     """Floats one landing holds on the device, by the key that sets them (an estimate): the
     rows kept for peak finding, (max_steps + 1) x (t + 4 channels per gear, 6 for two-mass
     gear) per contact phase (max_contact_changes + 1 in exact mode); with `grid` (`simulate`),
@@ -626,8 +752,14 @@ def landing_floats(settings: SolverSettings, n_gears: int, two_mass: bool, n_com
     }
 
 
-def check_memory(floats: dict[str, int], n_cases: int, source: str, cases_at: tuple | None = None,
-                 values: dict | None = None, blame: tuple | None = None):  # fmt: skip
+def check_memory(
+    floats: dict[str, int],
+    n_cases: int,
+    source: str,
+    cases_at: tuple | None = None,
+    values: dict | None = None,
+    blame: tuple | None = None,
+):
     """Refuse a config whose landings (`floats` per case, from `landing_floats`, times
     `n_cases`) would need more than `MEMORY_LIMIT_BYTES`. The error names the key that asks for
     the most (its value from `values`), or `blame` = (section, key, value); `cases_at` =
@@ -641,7 +773,7 @@ def check_memory(floats: dict[str, int], n_cases: int, source: str, cases_at: tu
             f"{where(source, section, key)} = {value}: {n_cases} cases x {_gib(per_case)} per "
             f"case would need ~{_gib(per_case * n_cases)} of memory, above the "
             f"{_gib(MEMORY_LIMIT_BYTES)} limit; use fewer cases"
-        )  # fmt: skip
+        )
     term = max(floats, key=floats.get)  # the key that asks for the most
     section, key = ("deck" if term == "n_components" else "solver"), term
     at = where(source, section, key) + (f" = {values[key]}" if key in (values or {}) else "")
@@ -652,7 +784,7 @@ def check_memory(floats: dict[str, int], n_cases: int, source: str, cases_at: tu
     raise ConfigError(
         f"{at}: one landing would hold ~{_gib(per_case)} (of which {term}: {floats[term]:.3g} "
         f"floats of 8 bytes){cases}, above the {_gib(MEMORY_LIMIT_BYTES)} limit; lower {key}"
-    )  # fmt: skip
+    )
 
 
 def static_deflection_ft(aircraft: Aircraft) -> float:
@@ -671,14 +803,17 @@ def _check_contact_width(sim_settings, aircraft, strokes, source):
     limit = min([0.5 * deflection] + [0.1 * s for s in given])
     if sim_settings.contact == "smooth" and width > limit:
         stroke = " and a tenth of the smallest stroke_ft" if given else ""
-        stiffness = ("tyre_stiffness_lb_ft (or tyre table) sum" if aircraft.gear.two_mass
-                     else "stiffness_lb_ft sum")
+        stiffness = (
+            "tyre_stiffness_lb_ft (or tyre table) sum"
+            if aircraft.gear.two_mass
+            else "stiffness_lb_ft sum"
+        )
         raise ConfigError(
             f"{where(source, 'solver', 'contact_width_ft')} = {width!r}: expected at most "
             f"{limit:.3g} ft, half the static deflection ({deflection:.3g} ft: [aircraft] "
             f"weight_lb / the gears' {stiffness}){stroke}: the smooth switch's peak-load error "
             "grows as width^2 (1.7e-3 at 0.01 ft on the paper's gear, -48% at 100 ft)"
-        )  # fmt: skip
+        )
 
 
 def check_attitude(value_deg: float, kinematics: str, source: str, section: str, key: str):
@@ -691,8 +826,10 @@ def check_attitude(value_deg: float, kinematics: str, source: str, section: str,
             f"{where(source, section, key)} = {value_deg!r}: beyond the {SMALL_ANGLE_DEG:g} deg "
             "the small-angle (linear) kinematics can claim (its error is 1 - cos: 3.4% at 15 deg, "
             f"{100 * (1 - math.cos(math.radians(value_deg))):.2g}% here); set [solver] "
-            "kinematics = \"rigid\"", ConfigWarning, stacklevel=3,
-        )  # fmt: skip
+            'kinematics = "rigid"',
+            ConfigWarning,
+            stacklevel=3,
+        )
 
 
 def simulation_from_config(raw: dict, source: str = "<config>", sections=None) -> Simulation:
@@ -700,7 +837,9 @@ def simulation_from_config(raw: dict, source: str = "<config>", sections=None) -
 
     `sections`: the top-level sections allowed besides the model's (default: none more).
     """
-    allowed = TOP_LEVEL | set(SECTIONS) if sections is None else TOP_LEVEL | set(SECTIONS) | set(sections)
+    allowed = (
+        TOP_LEVEL | set(SECTIONS) if sections is None else TOP_LEVEL | set(SECTIONS) | set(sections)
+    )
     check_sections(raw, source, allowed)
     for key, spec in TOP_LEVEL_SCHEMA.items():
         if key in raw:
@@ -708,9 +847,13 @@ def simulation_from_config(raw: dict, source: str = "<config>", sections=None) -
     aircraft, ac, gears = _aircraft(raw, source)
     td = validate(raw.get("touchdown", {}), TOUCHDOWN_SCHEMA, source, "touchdown")
     touchdown = Touchdown.from_degrees(
-        td["sink_rate_ft_s"], td["pitch_deg"], td["roll_deg"],
-        td["pitch_rate_deg_s"], td["roll_rate_deg_s"], td["gap_ft"],
-    )  # fmt: skip
+        td["sink_rate_ft_s"],
+        td["pitch_deg"],
+        td["roll_deg"],
+        td["pitch_rate_deg_s"],
+        td["roll_rate_deg_s"],
+        td["gap_ft"],
+    )
     deck, dk = _deck(raw, source)
     settings, sv = settings_from_config(raw, source)
     for key in ("pitch_deg", "roll_deg"):
@@ -718,8 +861,12 @@ def simulation_from_config(raw: dict, source: str = "<config>", sections=None) -
     strokes = [g["stroke_ft"] for g in gears.values()]
     _check_contact_width(settings, aircraft, strokes, source)
     n_comp = dk["n_components"] if dk["model"] == "spectral" else 1
-    check_memory(landing_floats(settings, aircraft.n_gears, aircraft.gear.two_mass, n_comp), 1,
-                 source, values=dict(sv, n_components=n_comp))  # fmt: skip
+    check_memory(
+        landing_floats(settings, aircraft.n_gears, aircraft.gear.two_mass, n_comp),
+        1,
+        source,
+        values=dict(sv, n_components=n_comp),
+    )
     resolved = {k: raw[k] for k in ("kind", "name", "description", "seed") if k in raw}
     resolved.update(aircraft=ac, gear=gears, touchdown=td, deck=dk, solver=sv)
     extra = {n: {"stroke_ft": g["stroke_ft"]} for n, g in gears.items()}

@@ -6,8 +6,15 @@ from __future__ import annotations
 import jax
 
 from .._deck import Deck
-from .._spectral import (DEFAULT_COMPONENTS, KNOT_FT_S, MAX_COMPONENTS, MAX_HS_FT, SEA_STATES,
-                         ShipRAO, spectral_deck)  # fmt: skip
+from .._spectral import (
+    DEFAULT_COMPONENTS,
+    KNOT_FT_S,
+    MAX_COMPONENTS,
+    MAX_HS_FT,
+    SEA_STATES,
+    ShipRAO,
+    spectral_deck,
+)
 from .schema import ConfigError, Key, bounded, non_negative, number, period, positive, seed, where
 
 
@@ -15,14 +22,24 @@ def _spectral_schema():
     d = ShipRAO()
     return {
         "sea_state": Key(int, None, lambda v: v in SEA_STATES, "a sea state 3, 4, 5 or 6"),
-        "hs_ft": bounded(None, 0.0, MAX_HS_FT, " (ft, significant wave height)", lo_open=True,
-                         why="the highest significant wave heights measured at sea are ~19 m "
-                             "(62 ft); sea state 9 begins at 14 m"),
+        "hs_ft": bounded(
+            None,
+            0.0,
+            MAX_HS_FT,
+            " (ft, significant wave height)",
+            lo_open=True,
+            why="the highest significant wave heights measured at sea are ~19 m "
+            "(62 ft); sea state 9 begins at 14 m",
+        ),
         "modal_period_s": period(None, " (s, modal period of the wave spectrum)"),
-        "n_components": Key(int, DEFAULT_COMPONENTS, lambda v: 1 <= v <= MAX_COMPONENTS,
-                            f"an integer in [1, {MAX_COMPONENTS}]",
-                            why=f"{MAX_COMPONENTS} bins split the band [0.5, 4] w_p finer than "
-                                "1e-3 w_p; more only cost every solver step (3 sines each)"),
+        "n_components": Key(
+            int,
+            DEFAULT_COMPONENTS,
+            lambda v: 1 <= v <= MAX_COMPONENTS,
+            f"an integer in [1, {MAX_COMPONENTS}]",
+            why=f"{MAX_COMPONENTS} bins split the band [0.5, 4] w_p finer than "
+            "1e-3 w_p; more only cost every solver step (3 sines each)",
+        ),
         "phase_seed": seed(None, " (default: the top-level seed)"),
         "heading_deg": number(d.heading_deg, expected="a wave heading in deg (180 = head seas)"),
         "ship_speed_kn": non_negative(10.0, " (knots)"),
@@ -48,13 +65,18 @@ def ship_from_config(d: dict) -> ShipRAO:
     """A ShipRAO from a validated [deck] table."""
     f = float
     return ShipRAO(
-        length_ft=f(d["ship_length_ft"]), beam_ft=f(d["ship_beam_ft"]),
-        draft_ft=f(d["ship_draft_ft"]), heave_period_s=f(d["heave_natural_period_s"]),
-        pitch_period_s=f(d["pitch_natural_period_s"]), roll_period_s=f(d["roll_natural_period_s"]),
-        heave_damping=f(d["heave_damping_ratio"]), pitch_damping=f(d["pitch_damping_ratio"]),
-        roll_damping=f(d["roll_damping_ratio"]), heading_deg=f(d["heading_deg"]),
+        length_ft=f(d["ship_length_ft"]),
+        beam_ft=f(d["ship_beam_ft"]),
+        draft_ft=f(d["ship_draft_ft"]),
+        heave_period_s=f(d["heave_natural_period_s"]),
+        pitch_period_s=f(d["pitch_natural_period_s"]),
+        roll_period_s=f(d["roll_natural_period_s"]),
+        heave_damping=f(d["heave_damping_ratio"]),
+        pitch_damping=f(d["pitch_damping_ratio"]),
+        roll_damping=f(d["roll_damping_ratio"]),
+        heading_deg=f(d["heading_deg"]),
         speed_ft_s=f(d["ship_speed_kn"]) * KNOT_FT_S,
-    )  # fmt: skip
+    )
 
 
 def deck_from_config(d: dict, seed: int, source: str) -> Deck:
@@ -66,10 +88,18 @@ def deck_from_config(d: dict, seed: int, source: str) -> Deck:
         tp = preset.modal_period_s if tp is None else tp
     for key, v in (("hs_ft", hs), ("modal_period_s", tp)):
         if v is None:
-            raise ConfigError(f"{where(source, 'deck', key)}: missing; a spectral deck needs "
-                              "hs_ft and modal_period_s, or a sea_state")  # fmt: skip
+            raise ConfigError(
+                f"{where(source, 'deck', key)}: missing; a spectral deck needs "
+                "hs_ft and modal_period_s, or a sea_state"
+            )
     phase_seed = seed if d["phase_seed"] is None else d["phase_seed"]
     return spectral_deck(
-        jax.random.key(phase_seed), hs, tp, ship_from_config(d), d["n_components"],
-        d["touchdown_aft_ft"], d["touchdown_starboard_ft"], d["time_offset_s"],
-    )  # fmt: skip
+        jax.random.key(phase_seed),
+        hs,
+        tp,
+        ship_from_config(d),
+        d["n_components"],
+        d["touchdown_aft_ft"],
+        d["touchdown_starboard_ft"],
+        d["time_offset_s"],
+    )

@@ -38,20 +38,34 @@ def landing_metrics(traj, settings, stroke_ft=None, two_mass=False) -> dict:
                 {
                     "t_s": float(t),
                     "in_contact_after": [n for n, a in zip(names, act) if a],
-                    "state": dict(zip(("z_ft", "theta_rad", "phi_rad", "z_dot_ft_s",
-                                       "theta_dot_rad_s", "phi_dot_rad_s"), map(float, y))),  # fmt: skip
+                    "state": dict(
+                        zip(
+                            (
+                                "z_ft",
+                                "theta_rad",
+                                "phi_rad",
+                                "z_dot_ft_s",
+                                "theta_dot_rad_s",
+                                "phi_dot_rad_s",
+                            ),
+                            map(float, y),
+                        )
+                    ),
                 }
             )
     extra = {}
     if stroke_ft is not None:
         s, peak = np.asarray(traj.stroke_ft), np.asarray(L.peak_stroke_ft)
-        extra["bottomed"] = {n: None if stroke_ft[i] is None or not touched[i]
-                             else bool(peak[i] >= stroke_ft[i]) for i, n in enumerate(names)}
+        extra["bottomed"] = {
+            n: None if stroke_ft[i] is None or not touched[i] else bool(peak[i] >= stroke_ft[i])
+            for i, n in enumerate(names)
+        }
     if stroke_ft is not None and two_mass:
         # back at (or beyond) top-out after having compressed by more than 0.01 ft
         compressed = np.cumsum(s > 0.01, axis=0) > 0
-        extra["topped_out"] = {n: bool(np.any(s[compressed[:, i], i] <= 0))
-                               for i, n in enumerate(names)}  # fmt: skip
+        extra["topped_out"] = {
+            n: bool(np.any(s[compressed[:, i], i] <= 0)) for i, n in enumerate(names)
+        }
     return {
         **extra,
         "contact": settings.contact,
@@ -76,9 +90,13 @@ def history_columns(traj, two_mass=False) -> dict[str, np.ndarray]:
     q, qd = np.asarray(traj.q), np.asarray(traj.q_dot)
     cols = {
         "time_s": np.asarray(traj.time_s),
-        "z_ft": q[:, 0], "theta_rad": q[:, 1], "phi_rad": q[:, 2],
-        "z_dot_ft_s": qd[:, 0], "theta_dot_rad_s": qd[:, 1], "phi_dot_rad_s": qd[:, 2],
-    }  # fmt: skip
+        "z_ft": q[:, 0],
+        "theta_rad": q[:, 1],
+        "phi_rad": q[:, 2],
+        "z_dot_ft_s": qd[:, 0],
+        "theta_dot_rad_s": qd[:, 1],
+        "phi_dot_rad_s": qd[:, 2],
+    }
     for i, n in enumerate(traj.gear_names):
         cols[f"{n}_stroke_ft"] = np.asarray(traj.stroke_ft)[:, i]
         cols[f"{n}_stroke_rate_ft_s"] = np.asarray(traj.stroke_rate_ft_s)[:, i]
@@ -90,8 +108,7 @@ def history_columns(traj, two_mass=False) -> dict[str, np.ndarray]:
     return cols
 
 
-def write_landing(out_dir, traj, settings, title: str = "", stroke_ft=None,
-                  two_mass=False) -> dict:  # fmt: skip
+def write_landing(out_dir, traj, settings, title: str = "", stroke_ft=None, two_mass=False) -> dict:
     """Write metrics.json, history.csv and landing.png into `out_dir`; return the metrics.
     A two-mass gear's history adds each strut's force and tyre's deflection."""
     from .plots import landing_figure

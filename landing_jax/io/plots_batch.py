@@ -56,9 +56,18 @@ def elasticity_heatmap(elasticity, gear_names, parameter_names, title: str = "")
     fig, ax = plt.subplots(figsize=(1.0 + 0.85 * len(parameter_names), 1.6 + 0.5 * len(gear_names)))
     im = ax.imshow(e, cmap="RdBu_r", vmin=-lim, vmax=lim, aspect="auto")
     ax.set_xticks(range(len(parameter_names)))
-    ax.set_xticklabels([p.replace("_lb_ft", "").replace("_lb_s_ft", "").replace("_slug_ft2", "")
-                        .replace("_lb", "") for p in parameter_names], rotation=45, ha="right",
-                       fontsize=8)  # fmt: skip
+    ax.set_xticklabels(
+        [
+            p.replace("_lb_ft", "")
+            .replace("_lb_s_ft", "")
+            .replace("_slug_ft2", "")
+            .replace("_lb", "")
+            for p in parameter_names
+        ],
+        rotation=45,
+        ha="right",
+        fontsize=8,
+    )
     ax.set_yticks(range(len(gear_names)))
     ax.set_yticklabels(gear_names, fontsize=8)
     for i in range(e.shape[0]):

@@ -59,7 +59,7 @@ class OutPathError(OSError):
 
 
 def _now() -> str:
-    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    return datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
 
 
 def read_marker(path: str | Path) -> dict | None:
@@ -100,8 +100,9 @@ def _occupied(path: Path, state: dict, resumable: bool) -> str:
     status = state.get("status")
     resume = "--resume to continue it or " if resumable else ""
     if status == "finished":
-        return (f"{path}: already holds a run; use --force to replace it"
-                + (" or --resume to continue it" if resumable else ""))  # fmt: skip
+        return f"{path}: already holds a run; use --force to replace it" + (
+            " or --resume to continue it" if resumable else ""
+        )
     how = {
         "running": f"started {state.get('started')} and never finished: killed, or still running",
         "interrupted": "interrupted",
@@ -190,8 +191,14 @@ def _remove_listed(path: Path, files: list[str]) -> None:
             d.rmdir()  # only if empty
 
 
-def claim(out: str | Path, command: str, *, force: bool = False, resume: bool = False,
-          resumable: bool = False) -> RunFolder:  # fmt: skip
+def claim(
+    out: str | Path,
+    command: str,
+    *,
+    force: bool = False,
+    resume: bool = False,
+    resumable: bool = False,
+) -> RunFolder:
     """Claim `out` for `command` (see the module docstring); raises `OutPathError`,
     `FileExistsError` or `ConfigError` (`force` with `resume`) before anything is changed."""
     if force and resume:
@@ -207,15 +214,22 @@ def claim(out: str | Path, command: str, *, force: bool = False, resume: bool = 
                 f"{path}: not empty and not a run folder (no {MARKER} marker: landing-jax did "
                 "not create it); refusing to write into it, even with --force; choose another "
                 "--out"
-            )  # fmt: skip
+            )
         if resume:
             files = list(old["files"])
         elif force:
             _remove_listed(path, old["files"])
         else:
             raise FileExistsError(_occupied(path, old, resumable))
-    state = dict(landing_jax_run=1, command=command, status="running", started=_now(),
-                 ended=None, error=None, files=files)  # fmt: skip
+    state = dict(
+        landing_jax_run=1,
+        command=command,
+        status="running",
+        started=_now(),
+        ended=None,
+        error=None,
+        files=files,
+    )
     folder = RunFolder(path, state, created, fresh=old is None)
     try:
         path.mkdir(parents=True, exist_ok=True)
@@ -247,29 +261,42 @@ def run_folder(out, command: str, **kw):
 # --- run-time failures ------------------------------------------------------------------------
 
 _HINTS = (
-    ("maximum number of solver steps",
-     "the ODE solver used all [solver] max_steps before [solver] duration_s; raise "
-     "[solver] max_steps (or shorten duration_s)"),
-    ("maximum number of steps was reached in the nonlinear solver",
-     "a root find inside the solve ran out of steps (exact contact: an event could not be "
-     "located); try [solver] contact = \"smooth\", or report the case"),
-    ("minimum step size was reached",
-     "the ODE solver's step fell below its minimum: the problem is too stiff for [solver] "
-     "rtol/atol; check the gear and deck parameters"),
-    ("more contact changes than solver.max_contact_changes",
-     "exact contact: the gears started or stopped pushing more often than [solver] "
-     "max_contact_changes allows; raise [solver] max_contact_changes"),
-    ("a contact change was missed",
-     "exact contact missed a contact change; use [solver] contact = \"smooth\" for this case, "
-     "and please report it"),
-    ("non-finite gear force or stroke",
-     "the solve produced NaN or inf gear forces or strokes; check the [gear] and "
-     "[touchdown] values"),
-    ("non-finite (nan or inf)",
-     "a parameter is NaN or infinite; check the config's numbers"),
-    ("resource_exhausted",
-     "out of memory; lower [cases] chunk_size, [solver] n_output or max_steps"),
-)  # fmt: skip
+    (
+        "maximum number of solver steps",
+        "the ODE solver used all [solver] max_steps before [solver] duration_s; raise "
+        "[solver] max_steps (or shorten duration_s)",
+    ),
+    (
+        "maximum number of steps was reached in the nonlinear solver",
+        "a root find inside the solve ran out of steps (exact contact: an event could not be "
+        'located); try [solver] contact = "smooth", or report the case',
+    ),
+    (
+        "minimum step size was reached",
+        "the ODE solver's step fell below its minimum: the problem is too stiff for [solver] "
+        "rtol/atol; check the gear and deck parameters",
+    ),
+    (
+        "more contact changes than solver.max_contact_changes",
+        "exact contact: the gears started or stopped pushing more often than [solver] "
+        "max_contact_changes allows; raise [solver] max_contact_changes",
+    ),
+    (
+        "a contact change was missed",
+        'exact contact missed a contact change; use [solver] contact = "smooth" for this case, '
+        "and please report it",
+    ),
+    (
+        "non-finite gear force or stroke",
+        "the solve produced NaN or inf gear forces or strokes; check the [gear] and "
+        "[touchdown] values",
+    ),
+    ("non-finite (nan or inf)", "a parameter is NaN or infinite; check the config's numbers"),
+    (
+        "resource_exhausted",
+        "out of memory; lower [cases] chunk_size, [solver] n_output or max_steps",
+    ),
+)
 """(text in the solver's message, lower case) -> what to change, naming the config key."""
 
 

@@ -64,25 +64,34 @@ MIN_PERIOD_S = 1.0
 
 def period(default=None, unit="") -> Key:
     """A period of ship or sea motion (s), at least `MIN_PERIOD_S`."""
-    why = ("ships heave, pitch and roll with periods of 3-30 s; a shorter period is not ship "
-           "motion, and near the solver's step the deck moves through the gear within one step "
-           "(a 1e-6 s period let the aircraft tunnel through it)")
-    return number(default, lambda v: v >= MIN_PERIOD_S, f"a period >= {MIN_PERIOD_S:g} s{unit}",
-                  why=why)
+    why = (
+        "ships heave, pitch and roll with periods of 3-30 s; a shorter period is not ship "
+        "motion, and near the solver's step the deck moves through the gear within one step "
+        "(a 1e-6 s period let the aircraft tunnel through it)"
+    )
+    return number(
+        default, lambda v: v >= MIN_PERIOD_S, f"a period >= {MIN_PERIOD_S:g} s{unit}", why=why
+    )
 
 
 def seed(default=None, what="", required=False) -> Key:
     """An integer seed in [0, MAX_SEED]."""
-    return Key(int, default, lambda v: 0 <= v <= MAX_SEED,
-               f"an integer seed in [0, 2**32 - 1 = {MAX_SEED}]{what}", required)  # fmt: skip
+    return Key(
+        int,
+        default,
+        lambda v: 0 <= v <= MAX_SEED,
+        f"an integer seed in [0, 2**32 - 1 = {MAX_SEED}]{what}",
+        required,
+    )
 
 
 def bounded(default, lo, hi, unit="", why="", lo_open=False) -> Key:
     """A number in [lo, hi] (or (lo, hi] with `lo_open`), `why` saying where the limits come
     from."""
     ok = (lambda v: lo < v <= hi) if lo_open else (lambda v: lo <= v <= hi)
-    return number(default, ok, f"a number in {'(' if lo_open else '['}{lo:g}, {hi:g}]{unit}",
-                  why=why)  # fmt: skip
+    return number(
+        default, ok, f"a number in {'(' if lo_open else '['}{lo:g}, {hi:g}]{unit}", why=why
+    )
 
 
 def _type_ok(kind, value) -> bool:
@@ -94,8 +103,14 @@ def _type_ok(kind, value) -> bool:
 
 
 def _type_words(kind) -> str:
-    return {_NUMBER: "a number", int: "an integer", str: "a string", bool: "true or false",
-            list: "a list", dict: "a table"}.get(kind, str(kind))  # fmt: skip
+    return {
+        _NUMBER: "a number",
+        int: "an integer",
+        str: "a string",
+        bool: "true or false",
+        list: "a list",
+        dict: "a table",
+    }.get(kind, str(kind))
 
 
 def where(source: str, section: str | None, key: str | None = None) -> str:
@@ -109,7 +124,8 @@ def unknown_key_error(source, section, key, known) -> ConfigError:
     near = difflib.get_close_matches(key, list(known), n=1)
     hint = f" (did you mean {near[0]!r}?)" if near else ""
     return ConfigError(
-        f"{where(source, section)}: unknown key {key!r}{hint}; known keys: {', '.join(sorted(known))}"
+        f"{where(source, section)}: unknown key {key!r}{hint}; "
+        f"known keys: {', '.join(sorted(known))}"
     )
 
 
@@ -132,15 +148,18 @@ def check_value(spec: Key, value: Any, source: str, section: str, key: str):
             hint = f"; TOML reads {value!r} as a float: write it as an integer (1_000_000)"
         raise ConfigError(
             f"{at} = {_show(value)}: expected {_type_words(spec.kind)}"
-            + (f" ({spec.expected})" if spec.expected else "") + hint
+            + (f" ({spec.expected})" if spec.expected else "")
+            + hint
         )
     if spec.kind == _NUMBER:
         if not math.isfinite(value):
             raise ConfigError(f"{at} = {_show(value)}: expected a finite number")
         value = float(value)
     if spec.kind is int and not -MAX_INT - 1 <= value <= MAX_INT:
-        raise ConfigError(f"{at} = {_show(value)}: expected {spec.expected or 'an integer'}; "
-                          "larger than any 64-bit integer")  # fmt: skip
+        raise ConfigError(
+            f"{at} = {_show(value)}: expected {spec.expected or 'an integer'}; "
+            "larger than any 64-bit integer"
+        )
     if spec.check is not None and not spec.check(value):
         why = f": {spec.why}" if spec.why else ""
         raise ConfigError(f"{at} = {_show(value)}: expected {spec.expected}{why}")
@@ -158,7 +177,10 @@ def validate(table: Any, schema: dict[str, Key], source: str, section: str) -> d
     for key, spec in schema.items():
         if key not in table:
             if spec.required:
-                raise ConfigError(f"{where(source, section, key)}: missing; expected {spec.expected or _type_words(spec.kind)}")
+                raise ConfigError(
+                    f"{where(source, section, key)}: missing; "
+                    f"expected {spec.expected or _type_words(spec.kind)}"
+                )
             out[key] = spec.default
             continue
         out[key] = check_value(spec, table[key], source, section, key)
