@@ -422,6 +422,12 @@ def _solve(aircraft, touchdown, deck, settings, grid):
 
 
 @eqx.filter_jit
+def _landing_loads(aircraft, touchdown, deck, settings) -> Loads:
+    """The compiled solve, with no host callback in it (so JAX's persistent compilation cache
+    can store it): failures are in `Loads.status`, raised by the caller."""
+    return _solve(aircraft, touchdown, deck, settings, None)[1]
+
+
 def landing_loads(
     aircraft: Aircraft,
     touchdown: Touchdown,
@@ -439,11 +445,10 @@ def landing_loads(
     **Returns:** [`Loads`][]. With `throw`, a failed solve raises an `EquinoxRuntimeError` with
     its [`Status`][]'s message (`batch_loads` uses `throw=False`: a status per case).
     """
-    loads = _solve(aircraft, touchdown, deck, settings, None)[1]
+    loads = _landing_loads(aircraft, touchdown, deck, settings)
     return _status.raise_if_failed(loads, loads.status) if throw else loads
 
 
-@eqx.filter_jit
 def simulate(
     aircraft: Aircraft,
     touchdown: Touchdown,
@@ -458,6 +463,13 @@ def simulate(
     solve raises, as `landing_loads` does; with `throw=False` its `loads.status` says so (its
     histories are whatever the solver reached, not results).
     """
+    traj = _trajectory(aircraft, touchdown, deck, settings)
+    return _status.raise_if_failed(traj, traj.loads.status) if throw else traj
+
+
+@eqx.filter_jit
+def _trajectory(aircraft, touchdown, deck, settings) -> Trajectory:
+    """The compiled `simulate`, with no host callback (as `_landing_loads`)."""
     grid = jnp.linspace(0.0, settings.duration_s, settings.n_output)
     landing, loads, grid_y, events = _solve(aircraft, touchdown, deck, settings, grid)
     if events is None:
@@ -499,4 +511,4 @@ def simulate(
         loads=loads,
         gear_names=aircraft.gear_names,
     )
-    return _status.raise_if_failed(traj, loads.status) if throw else traj
+    return traj

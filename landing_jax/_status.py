@@ -15,6 +15,7 @@ import enum
 
 import diffrax
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -105,7 +106,17 @@ def first_failure(statuses):
 
 
 def raise_if_failed(x, status):
-    """`x`, with an `EquinoxRuntimeError` carrying the status's message unless it is `ok`."""
+    """`x`, with an `EquinoxRuntimeError` carrying the status's message unless it is `ok`.
+
+    A concrete `status` (a call outside any trace) is checked here, on the host; a traced one
+    (inside the caller's jit, vmap or grad) through `eqx.error_if`, which raises when the
+    compiled program runs.
+    """
+    if not isinstance(status, jax.core.Tracer):
+        failed = Status(int(status))
+        if failed != Status.ok:
+            raise eqx.EquinoxRuntimeError(failed.message)
+        return x
     for s in Status:
         if s != Status.ok:
             x = eqx.error_if(x, status == s, s.message)

@@ -15,3 +15,14 @@ def kolar():
     import landing_jax as lj
 
     return lj.kolar2003()
+
+
+def pytest_configure(config):
+    """`LANDING_JAX_COMPILE_PROFILE=FILE`: record each test's tracing/lowering/compile seconds."""
+    import os
+
+    path = os.environ.get("LANDING_JAX_COMPILE_PROFILE")
+    if path:
+        from compile_profile import CompileProfile
+
+        config.pluginmanager.register(CompileProfile(path), "landing_jax_compile_profile")

@@ -236,14 +236,9 @@ def test_a_missed_contact_change_raises_instead_of_tunnelling(tiny_run, model, m
     phase = read_csv(out / "phase_sweep.csv")
     deck = dm.sinusoidal_deck(resolved["sinusoid"], time_offset_s=phase["time_offset_s"][5])
     monkeypatch.setattr(_simulate, "_EVENT_HYSTERESIS_FT", 0.0)
-    jax.clear_caches()
-    try:
-        with pytest.raises(Exception, match="a contact change was missed"):
-            jax.block_until_ready(
-                lj.landing_loads(
-                    sim.aircraft, sim.touchdown, deck, sim.settings.replace(contact="exact")
-                )
-            )
-    finally:
-        monkeypatch.undo()
-        jax.clear_caches()
+    # the constant is read when a solve is traced: settings no other call uses (one more step
+    # allowed, never reached) make the compiled-function cache trace this solve anew, with the
+    # patched constant, and keep it apart from every other solve (no cache to clear)
+    settings = sim.settings.replace(contact="exact", max_steps=sim.settings.max_steps + 1)
+    with pytest.raises(Exception, match="a contact change was missed"):
+        jax.block_until_ready(lj.landing_loads(sim.aircraft, sim.touchdown, deck, settings))

@@ -1,0 +1,81 @@
+"""Opt-in profile of where the suite's time goes: JAX tracing, lowering and XLA compilation.
+
+`LANDING_JAX_COMPILE_PROFILE=FILE python -m pytest -q` appends one JSON line per test to
+FILE.<worker> with the seconds the test spent in each of JAX's compile stages (union of the
+stages' time spans, so nested traces are not counted twice), the number of programs it compiled,
+and its wall time. `python tests/compile_profile.py FILE` sums them (docs/development.md).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from collections import defaultdict
+
+STAGES = {
+    "/jax/core/compile/jaxpr_trace_duration": "trace_s",
+    "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower_s",
+    "/jax/core/compile/backend_compile_duration": "compile_s",
+}
+
+
+def _union_s(spans):
+    total, end = 0.0, float("-inf")
+    for a, b in sorted(spans):
+        if b > end:
+            total += b - max(a, end)
+            end = b
+    return total
+
+
+class CompileProfile:
+    """A pytest plugin: register with `config.pluginmanager.register(CompileProfile(path))`."""
+
+    def __init__(self, path):
+        worker = os.environ.get("PYTEST_XDIST_WORKER", "main")
+        self.path = f"{path}.{worker}"
+        self.spans = defaultdict(list)
+        from jax._src import monitoring
+
+        monitoring.register_event_time_span_listener(self._record)
+
+    def _record(self, event, start, end, **kwargs):
+        if event in STAGES:
+            self.spans[STAGES[event]].append((start, end))
+
+    def pytest_runtest_logstart(self, nodeid, location):
+        self.spans.clear()
+        self.start = time.time()
+
+    def pytest_runtest_logfinish(self, nodeid, location):
+        row = {"test": nodeid, "wall_s": round(time.time() - self.start, 3)}
+        for stage in STAGES.values():
+            row[stage] = round(_union_s(self.spans[stage]), 3)
+        row["programs"] = len(self.spans["compile_s"])
+        with open(self.path, "a") as f:
+            f.write(json.dumps(row) + "\n")
+
+
+def summary(prefix, top=40):
+    import glob
+
+    rows = [json.loads(line) for p in glob.glob(prefix + ".*") for line in open(p)]
+    keys = ["wall_s", "trace_s", "lower_s", "compile_s", "programs"]
+    totals = {k: sum(r[k] for r in rows) for k in keys}
+    print(f"{len(rows)} tests; " + ", ".join(f"{k} {v:.0f}" for k, v in totals.items()))
+    by_file = defaultdict(lambda: defaultdict(float))
+    for r in rows:
+        for k in keys:
+            by_file[r["test"].split("::")[0]][k] += r[k]
+    print(f"{'file':42s}" + "".join(f"{k:>10s}" for k in keys))
+    for f, v in sorted(by_file.items(), key=lambda kv: -kv[1]["wall_s"]):
+        print(f"{f:42s}" + "".join(f"{v[k]:10.0f}" for k in keys))
+    print()
+    for r in sorted(rows, key=lambda r: -r["wall_s"])[:top]:
+        print(f"{r['test'][:90]:90s}" + "".join(f"{r[k]:8.1f}" for k in keys))
+
+
+if __name__ == "__main__":
+    summary(sys.argv[1])
