@@ -72,6 +72,8 @@ class Section:
     """Words for a default that the key's `default` does not hold (None: set elsewhere)."""
     units: bool = True
     """False where the keys name parameters, not quantities (`[cases.levels]`)."""
+    type_words: str = ""
+    """The type of every key, where it is not the schema's (`[cases.ranges]`: a pair)."""
 
 
 def _attr(module: str, *names: str):
@@ -221,6 +223,17 @@ def sections() -> list[Section]:
             "value (fixed); each endpoint passes the [touchdown] or [deck] key's check; "
             "unnamed parameters keep their [touchdown]/[deck] value",
             case_model,
+            {
+                k: (
+                    "[cases] sea_state's range, else [deck]'s"
+                    if k in ("hs_ft", "modal_period_s")
+                    else "[touchdown]'s value"
+                    if k in config.TOUCHDOWN_SCHEMA
+                    else "[deck]'s value"
+                )
+                for k in ranges
+            },
+            type_words="[lo, hi] or number",
         ),
         Section(
             "cases.levels",
@@ -373,7 +386,7 @@ def table(section: Section) -> list[str]:
     for key, spec in section.schema.items():
         cells = (
             f"`{key}`",
-            _TYPES.get(spec.kind, str(spec.kind)),
+            section.type_words or _TYPES.get(spec.kind, str(spec.kind)),
             (unit(key) if section.units else "") or "—",
             default_words(section, key, spec),
             accepts(spec, said.get(spec.why)),
@@ -488,7 +501,11 @@ def render() -> str:
         lines.append(f"| `{kind}` | {names} |")
     lines += ["", "## Sections left out", "", *left_out(), ""]
     for s in secs:
-        lines += [f"## [{s.path}]", "", s.about[0].upper() + s.about[1:] + ".", "", *table(s), ""]
+        lines += [f"## [{s.path}]", "", s.about[0].upper() + s.about[1:] + ".", ""]
+        for line in left_out():
+            if line.startswith(f"- `[{s.path}]`"):
+                lines += [line[2:], ""]
+        lines += [*table(s), ""]
         if s.path == "gear.NAME":
             lines += [
                 "### Preset values",
