@@ -206,3 +206,10 @@ def test_layout_names_every_module():
         for file in sorted((ROOT / package).glob("*.py")):
             row = f"| `{file.stem}` |"
             assert row in tables[package], f"docs/layout.md: {package} lists no {row}"
+
+
+def test_readme_example_config_is_the_file_it_names():
+    text = _text(ROOT / "README.md")
+    name = re.search(r"## Worked example\s+`(experiments/[\w.-]+\.toml)`", text).group(1)
+    block = re.search(r"```toml\n(.*?)```", text, flags=re.S).group(1)
+    assert tomllib.loads(block) == read_config(ROOT / name), f"README's example is not {name}"
