@@ -36,7 +36,7 @@ UNITS = (
     ("_deg_s", "deg/s"),
     ("_in3", "in³"),
     ("_in2", "in²"),
-    ("_psi", "psi"),
+    ("_psi", "psia (absolute)"),
     ("_ft", "ft"),
     ("_lb", "lbf"),
     ("_in", "in"),
