@@ -22,7 +22,6 @@ that step's update is kept or checkpointed.
 
 from __future__ import annotations
 
-import collections
 import dataclasses
 import functools
 import io
@@ -46,9 +45,6 @@ from ._objective import ObjectiveSpec
 
 OPTIMIZERS = ("adam", "adamw", "sgd", "rmsprop", "adabelief")
 SCHEDULES = ("constant", "cosine", "exponential", "warmup_cosine")
-
-TRACE_COUNT: collections.Counter = collections.Counter()
-"""How many times each jitted function has been traced (the recompile guard reads it)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -217,9 +213,9 @@ def _lagrangian(design, problem, multipliers, mu):
 
 
 @eqx.filter_jit
+@eqx.debug.assert_max_traces(max_traces=None)  # counts traces: eqx.debug.get_num_traces(step)
 def step(problem: Problem, loop: LoopSpec, state: OptState) -> tuple[OptState, dict]:
     """One augmented-Lagrangian step (pure; see the module docstring). Returns (state, report)."""
-    TRACE_COUNT["step"] += 1  # runs only while tracing
     optimizer = make_optimizer(loop)
     (value, terms), grad = jax.value_and_grad(_lagrangian, has_aux=True)(
         state.design, problem, state.multipliers, state.penalty

@@ -7,6 +7,7 @@ whole module: every run below reuses it, which the recompile guard checks.
 import json
 import tomllib
 
+import equinox as eqx
 import jax
 import numpy as np
 import pytest
@@ -76,9 +77,9 @@ def built():
 @pytest.fixture(scope="module")
 def uninterrupted(built):
     _, problem, loop = built
-    before = _loop.TRACE_COUNT["step"]
+    before = eqx.debug.get_num_traces(_loop.step)
     res = opt.run(problem, loop, progress=False)
-    return res, _loop.TRACE_COUNT["step"] - before
+    return res, eqx.debug.get_num_traces(_loop.step) - before
 
 
 def test_step_compiles_once(uninterrupted):
@@ -118,7 +119,7 @@ def test_resume_reproduces_uninterrupted_run(built, uninterrupted, tmp_path):
     _, problem, loop = built
     ref, _ = uninterrupted
     ckpt = tmp_path / "ckpt.npz"
-    before = _loop.TRACE_COUNT["step"]
+    before = eqx.debug.get_num_traces(_loop.step)
 
     def interrupt(i, row):
         if i == 3:
@@ -136,7 +137,7 @@ def test_resume_reproduces_uninterrupted_run(built, uninterrupted, tmp_path):
     for a, b in zip(jax.tree.leaves(res.state), jax.tree.leaves(ref.state)):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
     assert res.best_step == ref.best_step
-    assert _loop.TRACE_COUNT["step"] == before  # no recompilation across runs
+    assert eqx.debug.get_num_traces(_loop.step) == before  # no recompilation across runs
     with pytest.raises(ValueError, match="another problem"):
         opt.run(problem, loop, checkpoint_path=ckpt, resume=True, progress=False, fingerprint="b")
 
@@ -146,10 +147,10 @@ def test_command_line(built, uninterrupted, tmp_path):
 
     cfg = tmp_path / "tiny.toml"
     cfg.write_text(CONFIG)
-    before = _loop.TRACE_COUNT["step"]
+    before = eqx.debug.get_num_traces(_loop.step)
     out = tmp_path / "run"
     assert main(["optimize", str(cfg), "--out", str(out), "--no-progress"]) == 0
-    assert _loop.TRACE_COUNT["step"] == before  # same problem structure: the cached step
+    assert eqx.debug.get_num_traces(_loop.step) == before  # same problem structure: the cached step
     for f in (
         "design.json",
         "history.csv",
@@ -251,7 +252,6 @@ def test_failed_training_case_is_refused(built, uninterrupted):
     """A NaN sink rate in training case 2: the step still differentiates through the batch (a
     finite gradient, the status in its report, no recompilation), and `run` refuses at the first
     iterate, naming how many cases failed and why."""
-    import equinox as eqx
     import jax.numpy as jnp
 
     import landing_jax as lj
@@ -259,7 +259,7 @@ def test_failed_training_case_is_refused(built, uninterrupted):
     _, problem, loop = built
     sink = problem.cases.touchdown.sink_rate_ft_s
     bad = eqx.tree_at(lambda p: p.cases.touchdown.sink_rate_ft_s, problem, sink.at[2].set(jnp.nan))
-    before = _loop.TRACE_COUNT["step"]
+    before = eqx.debug.get_num_traces(_loop.step)
     _, report = _loop.step(bad, loop, _loop.init_state(bad, loop))
     assert np.asarray(report["status"]).tolist() == [0, 0, int(lj.Status.non_finite_touchdown), 0]
     assert np.isfinite(float(report["grad_norm"])) and float(report["grad_norm"]) > 0
@@ -269,4 +269,4 @@ def test_failed_training_case_is_refused(built, uninterrupted):
         r"failed \(non_finite_touchdown: 1; cases 2\)",
     ):
         opt.run(bad, loop, progress=False)
-    assert _loop.TRACE_COUNT["step"] == before
+    assert eqx.debug.get_num_traces(_loop.step) == before
