@@ -178,7 +178,7 @@ def wave_components(key, hs_ft, modal_period_s, n_components: int = DEFAULT_COMP
     dw = (hi - lo) / n_components
     k_jitter, k_phase = jax.random.split(key)
     u = jax.random.uniform(k_jitter, (n_components,), dtype=float)
-    omega = lo + (jnp.arange(n_components) + u) * dw
+    omega = lo + (jnp.arange(n_components, dtype=u.dtype) + u) * dw
     amplitude = jnp.sqrt(2.0 * wave_spectrum(omega, hs_ft, modal_period_s) * dw)
     phase = jax.random.uniform(k_phase, (n_components,), dtype=float, maxval=2.0 * jnp.pi)
     return omega, amplitude, phase
