@@ -25,8 +25,6 @@ import math
 
 import numpy as np
 
-from landing_jax import CaseBatch, SolverSettings, batch_loads, require_ok
-
 
 def _drop_factors(zeta: float) -> tuple[float, float]:
     """(g, h): delta_max = (v / omega) g(zeta), F_peak = m v omega h(zeta), 0 < zeta < 1.
@@ -70,19 +68,6 @@ def linear_drop_optimum() -> dict:
     z = 0.5 * (lo + hi)
     gh = f(z)
     return {"damping_ratio": z, "efficiency": 1.0 / (2.0 * gh), "force_factor": gh}
-
-
-def batch_peaks(aircraft, cases: CaseBatch, settings: SolverSettings, chunk_size=None) -> dict:
-    """Exact peaks of every case (host arrays): force (N, G), stroke (N, G), load factor (N,).
-    Raises `FailedCasesError` if any case fails to solve."""
-    loads = batch_loads(aircraft, cases, settings, chunk_size=chunk_size)
-    require_ok(loads.status, "batch_peaks")
-    return {
-        "peak_force_lb": np.asarray(loads.peak_force_lb),
-        "peak_stroke_ft": np.asarray(loads.peak_stroke_ft),
-        "peak_load_factor": np.asarray(loads.peak_load_factor),
-        "first_contact_s": np.asarray(loads.first_contact_s),
-    }
 
 
 def efficiencies(traj, stroke_ft, two_mass: bool = False) -> dict:

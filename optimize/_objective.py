@@ -13,7 +13,7 @@ allowable), r_ni = P_ni / R_i for case n and gear i. Three aggregates:
 
 P_ni is the smooth-in-time peak `Loads.smooth_peak_force_lb` (`peak = "smooth"`) or the exact
 Hermite peak `Loads.peak_force_lb` (`peak = "exact"`; differentiable almost everywhere by the
-envelope theorem). Whatever the gradient sees, `exact_terms` reports the non-smooth values.
+envelope theorem). Whatever the gradient sees, `exact_objective` reports the non-smooth value.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from landing_jax import GRAVITY_FT_S2, Aircraft, Loads  # noqa: F401
+from landing_jax import Aircraft, Loads
 
 OBJECTIVES = ("max", "mean", "cvar")
 PEAKS = ("smooth", "exact")
@@ -107,13 +107,3 @@ def exact_objective(loads: Loads, reference_lb, spec: ObjectiveSpec):
     if spec.kind == "mean":
         return jnp.mean(per_case)
     return _top_mean(per_case, spec.cvar_alpha)
-
-
-def exact_terms(loads: Loads, reference_lb) -> dict:
-    """Non-smooth summaries: worst normalised load, worst peak per gear (lbf), the case of it."""
-    r = loads.peak_force_lb / reference_lb
-    return {
-        "worst_ratio": jnp.max(r),
-        "worst_peak_force_lb": jnp.max(loads.peak_force_lb, axis=0),
-        "worst_case": jnp.argmax(loads.peak_force_lb, axis=0),
-    }

@@ -46,7 +46,6 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_CONFIG = ROOT / "experiments" / "benchmark.toml"
-GEAR_PARAMETERS = ("stiffness_lb_ft", "damping_lb_s_ft")
 
 # ----------------------------------------------------------------------------------------------
 # Config
@@ -184,10 +183,6 @@ def make_cases(bench: dict, n: int, seed: int):
     import landing_jax as lj
 
     if bench["generator"] == "sea_state":
-        if not hasattr(lj, "sea_state_cases"):
-            raise RuntimeError(
-                "generator = 'sea_state' needs landing_jax.sea_state_cases (issue 4)"
-            )
         return lj.sea_state_cases(n, seed, sea_state=bench["sea_state"])
     keys = (
         "sink_rate_ft_s",
