@@ -1,4 +1,4 @@
-"""Rigid aircraft: mass properties and gear layout (DESIGN.md, "Units and signs").
+"""Rigid aircraft: mass properties and gear layout (docs/conventions.md, "Units and signs").
 
 State q = (z, theta, phi) of the CG: heave down, pitch nose-up, roll right-wing-down (ft, rad).
 Gear i at body position (x_i forward of the CG, y_i to starboard) moves down by

@@ -1,4 +1,4 @@
-"""Deck motion (DESIGN.md, "Deck").
+"""Deck motion (docs/conventions.md, "Units and signs": the deck).
 
 Ship heave h (ft, down), pitch theta_s (rad, bow-up) and roll phi_s (rad, starboard-down), each a
 sum of sinusoids  A_k sin(2 pi (t + t_off) / T_k + psi_k). The deck surface under gear i moves

@@ -1,4 +1,4 @@
-"""optimize: robust gear sizing with optax (issue 5).
+"""optimize: robust gear sizing with optax.
 
 space = design_space(aircraft)                       # the gear's DESIGN_PARAMETERS:
                                                      # groups, bounds, free/fixed

@@ -1,4 +1,4 @@
-"""Robust peak-load objectives over a batch of cases (DESIGN.md, "Peak loads").
+"""Robust peak-load objectives over a batch of cases (docs/conventions.md, "Peak loads").
 
 Each gear's peak load is normalised by a reference R_i (its static load share, or a given
 allowable), r_ni = P_ni / R_i for case n and gear i. Three aggregates:

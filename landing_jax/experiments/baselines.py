@@ -1,7 +1,7 @@
 """What a gear engineer would write instead of landing_jax: the benchmark's two baselines.
 
-Both implement the model of DESIGN.md from scratch in NumPy/SciPy (nothing from `landing_jax`
-but the input numbers is used, so they are independent checks of the library):
+Both implement the model of docs/conventions.md from scratch in NumPy/SciPy (nothing from
+`landing_jax` but the input numbers is used, so they are independent checks of the library):
 
     M q_ddot = -sum_i F_i g_i + (m g (1 - lift_ratio), 0, 0),   M = diag(m, I_yy, I_xx),
     g_i = (1, -x_i, y_i),   delta_i = g_i . q - d_i(t) - D0,

@@ -1,4 +1,4 @@
-"""Benchmark: landing_jax against what a gear engineer would use instead (issue 6).
+"""Benchmark: landing_jax against what a gear engineer would use instead.
 
     python -m landing_jax.experiments.benchmark [--config experiments/benchmark.toml] [--out DIR]
                                                 [--quick]

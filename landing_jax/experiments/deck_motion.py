@@ -8,10 +8,11 @@ One touchdown (the `[touchdown]` section: the paper's 24.6 ft/s sink) lands
 
 (a) on a still deck (the reference);
 (b) on a sinusoidal deck, `[deck_motion.sinusoid]`: ship heave, pitch and roll, each
-    A sin(2 pi t / T + psi) (DESIGN.md, "Deck"), with the landing spot `touchdown_aft_ft` aft of
-    the ship's motion centre; the touchdown phase phi is swept over [0, 360) deg in `n_phases`
-    equal steps through the deck's time offset t_off = phi / 360 * T_sweep (T_sweep: the common
-    period of the moving axes, or `sweep_period_s`), so phi is the heave phase at touchdown when
+    A sin(2 pi t / T + psi) (docs/conventions.md, "Units and signs": the deck), with the
+    landing spot `touchdown_aft_ft` aft of the ship's motion centre; the touchdown phase phi
+    is swept over [0, 360) deg in `n_phases` equal steps through the deck's time offset
+    t_off = phi / 360 * T_sweep (T_sweep: the common period of the moving axes, or
+    `sweep_period_s`), so phi is the heave phase at touchdown when
     `heave_phase_deg` = 0. With `spot_heave_sweep` the sweep is repeated on the landing spot's
     vertical motion alone, as pure heave (the deck's rotation removed): it separates the effect
     of the relative sink speed from that of the deck's tilt, which changes the gaps and so the
@@ -235,7 +236,7 @@ def sinusoidal_deck(sin: dict, time_offset_s=0.0):
 
 def spot_heave_deck(sin: dict, time_offset_s=0.0):
     """The landing spot's vertical motion under the sinusoidal deck, as pure heave (no deck
-    rotation): d_spot(t) = h(t) + L theta_s(t) + S phi_s(t) (DESIGN.md's d_i at the spot,
+    rotation): d_spot(t) = h(t) + L theta_s(t) + S phi_s(t) (the conventions' d_i at the spot,
     X = -L, Y = S), three heave components. Same spot velocity, no relative attitude change."""
     import landing_jax as lj
 

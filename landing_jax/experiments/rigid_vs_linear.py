@@ -1,4 +1,4 @@
-"""Numbers and figure for the README's rigid-kinematics section (issue 7).
+"""Numbers and figure for the README's rigid-kinematics section.
 
 Paper's aircraft (kolar2003), damping 3000/3000/1500 lbf s/ft (mains/nose), 24.6 ft/s, 3 deg pitch
 nose-up, 2 deg roll right-wing-down, still deck, exact contact, 1.0 s: linear kinematics vs

@@ -1,5 +1,5 @@
 """Figures of case batches: peak-load histograms, load against case parameters, elasticity
-heat maps. (The worst case's time history reuses `_plots.landing_figure`.)"""
+heat maps. (The worst case's time history reuses `plots.landing_figure`.)"""
 
 from __future__ import annotations
 
