@@ -24,6 +24,12 @@ TRICYCLE = ("left_main", "right_main", "nose")
 """The paper's gear names, in the order used for its tricycle layout."""
 
 
+def perpendicular_axis_izz(ixx_slug_ft2, iyy_slug_ft2):
+    """The default yaw inertia I_zz = I_xx + I_yy (slug ft^2): the perpendicular-axis theorem of
+    a flat body (mass in the x-y plane), used where no I_zz is given (the paper gives none)."""
+    return ixx_slug_ft2 + iyy_slug_ft2
+
+
 class Aircraft(eqx.Module):
     """A rigid aircraft (heave, pitch, roll) on any number of gears.
 
@@ -41,8 +47,7 @@ class Aircraft(eqx.Module):
       z (ft), shape (G,); default 0 (the paper's linear model has no height).
     - `strut_rake_rad`, `strut_cant_rad`: strut axis tilt from body z, wheel end forward (rake)
       and to starboard (cant), shape (G,); default 0 (strut vertical in the body).
-    - `izz_slug_ft2`: yaw inertia (slug ft^2); default I_xx + I_yy (perpendicular-axis
-      estimate for a flat body; the paper gives none).
+    - `izz_slug_ft2`: yaw inertia (slug ft^2); default [`perpendicular_axis_izz`][].
     - `ixz_slug_ft2`: product of inertia I_xz = integral of x z dm (slug ft^2, body x forward,
       z down); default 0.
 
@@ -69,7 +74,9 @@ class Aircraft(eqx.Module):
             if getattr(self, name) is None:
                 setattr(self, name, zeros())
         if self.izz_slug_ft2 is None:
-            self.izz_slug_ft2 = jnp.asarray(self.ixx_slug_ft2, float) + self.iyy_slug_ft2
+            self.izz_slug_ft2 = perpendicular_axis_izz(
+                jnp.asarray(self.ixx_slug_ft2, float), self.iyy_slug_ft2
+            )
         if self.ixz_slug_ft2 is None:
             self.ixz_slug_ft2 = jnp.zeros_like(jnp.asarray(self.ixx_slug_ft2, float))
 
@@ -121,8 +128,8 @@ def tricycle_layout(nose_arm_ft, main_arm_ft, track_ft):
     return x, y
 
 
-KOLAR2003_IZZ_SLUG_FT2 = 5_200.0 + 19_000.0
-"""I_zz of the preset: the paper gives none; I_xx + I_yy (perpendicular-axis estimate)."""
+KOLAR2003_LAYOUT_FT = {"nose_arm_ft": 12.2867, "main_arm_ft": 1.6167, "track_ft": 12.7933}
+"""The paper's tricycle layout a, b, c (ft), as [`tricycle_layout`][] takes them."""
 
 
 def kolar2003(damping_lb_s_ft: float = 0.0, gear_height_ft: float = 0.0) -> Aircraft:
@@ -136,7 +143,7 @@ def kolar2003(damping_lb_s_ft: float = 0.0, gear_height_ft: float = 0.0) -> Airc
     paper gives none; default 0), struts vertical in the body, I_zz = I_xx + I_yy (not in the
     paper), I_xz = 0.
     """
-    x, y = tricycle_layout(12.2867, 1.6167, 12.7933)
+    x, y = tricycle_layout(**KOLAR2003_LAYOUT_FT)
     n = len(TRICYCLE)
     # strongly typed leaves (dtype given), as a config-built aircraft has: one compiled
     # simulation serves both
@@ -156,6 +163,6 @@ def kolar2003(damping_lb_s_ft: float = 0.0, gear_height_ft: float = 0.0) -> Airc
         gear_height_ft=f([float(gear_height_ft)] * n),
         strut_rake_rad=f([0.0] * n),
         strut_cant_rad=f([0.0] * n),
-        izz_slug_ft2=f(KOLAR2003_IZZ_SLUG_FT2),
+        izz_slug_ft2=None,  # perpendicular_axis_izz(I_xx, I_yy)
         ixz_slug_ft2=f(0.0),
     )

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
+from typing import Any
 
 CONTACT_MODES = ("smooth", "exact")
 KINEMATICS = ("linear", "rigid")
@@ -12,6 +14,27 @@ DEFAULT_CONTACT_WIDTH_FT = 1e-3
 
 DEFAULT_RTOL = {"smooth": 1e-7, "exact": 1e-10}
 DEFAULT_ATOL = {"smooth": 1e-9, "exact": 1e-12}
+
+_words = lambda options: "one of " + ", ".join(map(repr, options))
+_tolerance = (lambda v: 0 < v < 1, "a tolerance in (0, 1)")
+
+FIELD_RULES: dict[str, tuple[Callable[[Any], bool], str]] = {
+    "duration_s": (lambda v: v > 0, "a positive number of seconds"),
+    "contact": (lambda v: v in CONTACT_MODES, _words(CONTACT_MODES)),
+    "contact_width_ft": (lambda v: v > 0, "a positive width in ft"),
+    "rtol": _tolerance,
+    "atol": _tolerance,
+    "max_steps": (lambda v: int(v) >= 16, "an integer >= 16"),
+    "max_contact_changes": (lambda v: int(v) >= 1, "an integer >= 1"),
+    "n_output": (lambda v: int(v) >= 2, "an integer >= 2"),
+    "smooth_peak_temperature": (lambda v: v > 0, "a positive number"),
+    "kinematics": (lambda v: v in KINEMATICS, _words(KINEMATICS)),
+    "checkpoints": (lambda v: int(v) >= 1, "an integer >= 1, or None"),
+}
+"""Each field's rule, in field order: (test of a value, words for what it expects). A field
+whose default is None (`rtol`, `atol`, `checkpoints`) may also be None. `SolverSettings`
+checks these; the config's `[solver]` schema (`landing_jax.io.config.SOLVER_SCHEMA`) checks
+the same rules, narrowing the ranges of duration, tolerances and temperature for configs."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -50,31 +73,13 @@ class SolverSettings:
     checkpoints: int | None = None
 
     def __post_init__(self):
-        def bad(key, value, expected):
-            raise ValueError(f"solver.{key} = {value!r}: expected {expected}")
-
-        if self.contact not in CONTACT_MODES:
-            bad("contact", self.contact, f"one of {CONTACT_MODES}")
-        if self.kinematics not in KINEMATICS:
-            bad("kinematics", self.kinematics, f"one of {KINEMATICS}")
-        if not self.duration_s > 0:
-            bad("duration_s", self.duration_s, "a positive number of seconds")
-        if not self.contact_width_ft > 0:
-            bad("contact_width_ft", self.contact_width_ft, "a positive width in ft")
-        for key in ("rtol", "atol"):
-            v = getattr(self, key)
-            if v is not None and not (0 < v < 1):
-                bad(key, v, "a tolerance in (0, 1)")
-        if int(self.max_steps) < 16:
-            bad("max_steps", self.max_steps, "an integer >= 16")
-        if int(self.max_contact_changes) < 1:
-            bad("max_contact_changes", self.max_contact_changes, "an integer >= 1")
-        if int(self.n_output) < 2:
-            bad("n_output", self.n_output, "an integer >= 2")
-        if self.checkpoints is not None and int(self.checkpoints) < 1:
-            bad("checkpoints", self.checkpoints, "an integer >= 1, or None")
-        if not self.smooth_peak_temperature > 0:
-            bad("smooth_peak_temperature", self.smooth_peak_temperature, "a positive number")
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if value is None and field.default is None:
+                continue
+            ok, expected = FIELD_RULES[field.name]
+            if not ok(value):
+                raise ValueError(f"solver.{field.name} = {value!r}: expected {expected}")
 
     @property
     def tolerances(self) -> tuple[float, float]:

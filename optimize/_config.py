@@ -81,11 +81,6 @@ OPTIMIZE_SCHEMA: dict[str, Key] = {
 
 _PARAM = choice("free", ("free", "fixed"))
 
-CONFIG_DEFAULT_BOUNDS: dict[str, tuple[float, float]] = dict(
-    DEFAULT_BOUNDS, stiffness_lb_ft=(1e4, 1e7), damping_lb_s_ft=(10.0, 1e6)
-)
-"""`[design]` default bounds (lo, hi) of each parameter when the config gives none."""
-
 _START_MAY_BE_ZERO = ("damping_lb_s_ft",)  # a fixed undamped gear
 
 
@@ -241,7 +236,7 @@ def design_from_config(raw: dict, source: str, aircraft):
     defaults = {}
     for f in fields:
         lo_key, hi_key = bound_keys(f)
-        dlo, dhi = CONFIG_DEFAULT_BOUNDS.get(f, (None, None))
+        dlo, dhi = DEFAULT_BOUNDS.get(f, (None, None))
         lo = d[lo_key] if d[lo_key] is not None else dlo
         hi = d[hi_key] if d[hi_key] is not None else dhi
         if lo is None or hi is None:

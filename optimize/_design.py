@@ -29,20 +29,18 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from landing_jax import ATMOSPHERE_PSI, Aircraft, LinearGear, OleoGear
-
-GEAR_MODELS: dict[str, type] = {"linear": LinearGear, "oleo": OleoGear}
-"""Config name (`[gear.X] model`) of each gear law that can be sized."""
+from landing_jax import ATMOSPHERE_PSI, Aircraft
+from landing_jax.io.config import GEAR_MODELS, gear_model
 
 DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
-    "stiffness_lb_ft": (1e3, 1e7),
-    "damping_lb_s_ft": (1.0, 1e6),
+    "stiffness_lb_ft": (1e4, 1e7),
+    "damping_lb_s_ft": (10.0, 1e6),
     "air_precharge_psi": (20.0, 3000.0),  # absolute: must stay above the atmosphere
     "air_volume_in3": (10.0, 2000.0),
     "orifice_diameter_in": (0.05, 3.0),
 }
-"""Bounds (lo, hi) of `design_space` when none are given (the `[design]` defaults are in
-`_config.py`)."""
+"""Bounds (lo, hi) of each parameter when none are given: of `design_space`, and of the
+`[design]` section (`_config.py`)."""
 
 FLOORS: dict[str, tuple[float, str]] = {
     "air_precharge_psi": (ATMOSPHERE_PSI, "above the atmosphere, 14.696 psia"),
@@ -72,14 +70,6 @@ def split_parameter(field: str) -> tuple[str, str]:
     if i == len(words):
         raise ValueError(f"design parameter {field!r} carries no unit in its name")
     return "_".join(words[:i]), "_".join(words[i:])
-
-
-def gear_model(gear) -> str:
-    """The config name of a gear law (`"linear"`, `"oleo"`; else the class name)."""
-    for name, cls in GEAR_MODELS.items():
-        if type(gear) is cls:
-            return name
-    return type(gear).__name__
 
 
 def model_of_parameter(name: str) -> str | None:

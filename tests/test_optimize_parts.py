@@ -27,6 +27,19 @@ def _loads(peak, smooth=None, stroke=None, nz=None):
     )
 
 
+def test_default_bounds_are_one_table_for_the_api_and_the_config(kolar):
+    """Bounds left out take the same defaults in `design_space` and in `[design]`:
+    stiffness [1e4, 1e7] lbf/ft, damping [10, 1e6] lbf s/ft, for every group."""
+    from optimize import _config
+
+    want = [[[1e4, 1e7]] * 2, [[10.0, 1e6]] * 2]  # (parameter, group, (lo, hi))
+    api = opt.design_space(kolar)
+    config, _ = _config.design_from_config({}, "t.toml", kolar)
+    for space in (api, config):
+        assert space.parameters == ("stiffness_lb_ft", "damping_lb_s_ft")
+        assert [np.asarray(b).tolist() for b in space.bounds] == want
+
+
 def test_design_bounds_tying_and_fixed(kolar):
     space = opt.design_space(
         kolar,

@@ -17,7 +17,17 @@ from .._cases import (
     generate_cases,
 )
 from .._spectral import DEFAULT_COMPONENTS, ShipRAO, sea_state_preset
-from .schema import ConfigError, Key, check_value, choice, seed, validate, where
+from .schema import (
+    ConfigError,
+    Key,
+    check_value,
+    choice,
+    is_finite_number,
+    is_range,
+    seed,
+    validate,
+    where,
+)
 
 CASES_SCHEMA: dict[str, Key] = {
     "generator": choice("monte_carlo", GENERATORS),
@@ -69,15 +79,8 @@ def _ranges_from_config(c, td, dk, source):
             from .schema import unknown_key_error
 
             raise unknown_key_error(source, "cases.ranges", name, allowed)
-        number = lambda x: isinstance(x, int | float) and not isinstance(x, bool)
-        ok_pair = (
-            isinstance(spec, list)
-            and len(spec) == 2
-            and all(number(x) for x in spec)
-            and all(math.isfinite(x) for x in spec)
-            and spec[0] <= spec[1]
-        )
-        ok_num = number(spec) and math.isfinite(spec)
+        ok_pair = is_range(spec)
+        ok_num = is_finite_number(spec)
         if not (ok_pair or ok_num):
             shown = repr(spec) if len(repr(spec)) <= 80 else repr(spec)[:60] + "..."
             raise ConfigError(

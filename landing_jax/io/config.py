@@ -18,11 +18,18 @@ from typing import Any
 
 import jax.numpy as jnp
 
-from .._aircraft import TRICYCLE, Aircraft, kolar2003, tricycle_layout
+from .._aircraft import (
+    KOLAR2003_LAYOUT_FT,
+    TRICYCLE,
+    Aircraft,
+    kolar2003,
+    perpendicular_axis_izz,
+    tricycle_layout,
+)
 from .._deck import Deck
 from .._gear import LinearGear
 from .._oleo import ATMOSPHERE_PSI, OIL_DENSITY_SLUG_FT3, OleoGear, kolar2003_oleo
-from .._settings import CONTACT_MODES, DEFAULT_CONTACT_WIDTH_FT, KINEMATICS, SolverSettings
+from .._settings import FIELD_RULES, SolverSettings
 from .._touchdown import Touchdown
 from .._tyre import LinearTyre, TableTyre
 from .deck_config import SPECTRAL_DECK_SCHEMA, deck_from_config
@@ -33,6 +40,7 @@ from .schema import (
     bounded,
     check_value,
     choice,
+    is_finite_number,
     non_negative,
     number,
     period,
@@ -57,16 +65,22 @@ AIRCRAFT_SCHEMA = {
     "izz_slug_ft2": positive(unit=" (slug ft^2)"),
     "ixz_slug_ft2": number(expected="a number (slug ft^2, product of inertia, body x fwd z down)"),
 }
-GEAR_MODELS = ("linear", "oleo")
+GEAR_MODELS: dict[str, type] = {"linear": LinearGear, "oleo": OleoGear}
+"""Config name (`[gear.X] model`) of each gear law."""
+
+
+def gear_model(gear) -> str:
+    """The config name of a gear law (`"linear"`, `"oleo"`; else the class name)."""
+    for name, cls in GEAR_MODELS.items():
+        if type(gear) is cls:
+            return name
+    return type(gear).__name__
+
+
 _num_list = lambda what: Key(
     list,
     None,
-    lambda v: (
-        len(v) >= 2
-        and all(
-            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v
-        )
-    ),
+    lambda v: len(v) >= 2 and all(map(is_finite_number, v)),
     f"a list of at least 2 numbers ({what})",
 )
 LINEAR_GEAR_SCHEMA = {
@@ -166,9 +180,19 @@ _LOOSE = (
     "looser tolerances make the answer meaningless (rtol = atol = 0.9 gave a 2.77 Mlbf "
     "peak against 172,631 lbf)"
 )
-SOLVER_SCHEMA = {
+_SOLVER_DEFAULTS = SolverSettings()
+
+
+def _solver_key(field: str, kind, expected: str = "") -> Key:
+    """The `[solver]` key of a `SolverSettings` field: its default and its rule
+    (`FIELD_RULES`), in the config's words where `expected` is given."""
+    check, words = FIELD_RULES[field]
+    return Key(kind, getattr(_SOLVER_DEFAULTS, field), check, expected or words)
+
+
+SOLVER_SCHEMA = {  # the settings' rules; duration, tolerances and temperature narrowed for configs
     "duration_s": bounded(
-        1.0,
+        _SOLVER_DEFAULTS.duration_s,
         1e-3,
         60.0,
         " (s)",
@@ -176,31 +200,30 @@ SOLVER_SCHEMA = {
         "within seconds; the model has no rollout (no friction or lateral "
         "tyre forces)",
     ),
-    "contact": choice("smooth", CONTACT_MODES),
-    "contact_width_ft": positive(DEFAULT_CONTACT_WIDTH_FT, " (ft)"),
+    "contact": _solver_key("contact", str),
+    "contact_width_ft": _solver_key("contact_width_ft", "number", "a positive number (ft)"),
     "rtol": number(
-        None,
+        _SOLVER_DEFAULTS.rtol,
         lambda v: 1e-14 <= v <= 1e-3,
         "a tolerance in [1e-14, 1e-3]",
         why=_LOOSE + "; tighter than 1e-14 is below float64 round-off",
     ),
-    "atol": bounded(None, 0.0, 1e-3, lo_open=True, why=_LOOSE),
-    "max_steps": Key(int, 2048, lambda v: v >= 16, "an integer >= 16"),
-    "max_contact_changes": Key(int, 8, lambda v: v >= 1, "an integer >= 1"),
-    "n_output": Key(int, 501, lambda v: v >= 2, "an integer >= 2"),
+    "atol": bounded(_SOLVER_DEFAULTS.atol, 0.0, 1e-3, lo_open=True, why=_LOOSE),
+    "max_steps": _solver_key("max_steps", int),
+    "max_contact_changes": _solver_key("max_contact_changes", int),
+    "n_output": _solver_key("n_output", int),
     "smooth_peak_temperature": bounded(
-        1e-3,
+        _SOLVER_DEFAULTS.smooth_peak_temperature,
         0.0,
         0.1,
         lo_open=True,
         why="the smooth peak lies within T/2 of the peak: a larger "
         "T averages the load curve instead",
     ),
-    "kinematics": choice("linear", KINEMATICS),
-    "checkpoints": Key(
+    "kinematics": _solver_key("kinematics", str),
+    "checkpoints": _solver_key(
+        "checkpoints",
         int,
-        None,
-        lambda v: v >= 1,
         "an integer >= 1 (reverse-mode checkpoints; max_steps: fastest gradients)",
     ),
 }
@@ -353,20 +376,47 @@ class Simulation:
 
 
 def _aircraft(raw: dict, source: str) -> tuple[Aircraft, dict, dict]:
+    """(Aircraft, resolved [aircraft] table, resolved [gear.NAME] tables) of a config."""
     ac = validate(raw.get("aircraft", {}), AIRCRAFT_SCHEMA, source, "aircraft")
     gear_tables = raw.get("gear", {})
     if not isinstance(gear_tables, dict):
         raise ConfigError(f"{source}: gear: expected [gear.NAME] tables")
+    base = _mass_properties(ac, source)
+    names = list(base.gear_names) if base is not None else []
+    names += [n for n in gear_tables if n not in names]
+    if not names:
+        raise ConfigError(f"{source}: no gear: give [aircraft] preset or [gear.NAME] tables")
+    layout = _tricycle_positions(ac)
+    preset_model = None if base is None else gear_model(base.gear)
+    gears, model, model_from = {}, None, None
+    for name in names:
+        section = f"gear.{name}"
+        table = gear_tables.get(name, {})
+        g = validate(table, GEAR_SCHEMA, source, section)
+        g["model"] = g["model"] or preset_model or "linear"
+        if model is None:
+            model, model_from = g["model"], section
+        elif g["model"] != model:
+            raise ConfigError(
+                f"{where(source, section, 'model')}: {g['model']!r}, but [{model_from}] is "
+                f"{model!r}; every gear of an aircraft has the same model"
+            )
+        gears[name] = _gear_keys(name, g, table, base, preset_model, layout, source)
+    aircraft = _build_aircraft(ac, gears, names, model, source)
+    return aircraft, ac, gears
+
+
+def _mass_properties(ac: dict, source: str) -> Aircraft | None:
+    """Fill the validated [aircraft] table's mass properties and layout in place: from the
+    preset, else I_zz by `perpendicular_axis_izz` and I_xz = 0. Returns the preset's aircraft
+    (None without a preset)."""
     base = PRESETS[ac["preset"]]() if ac["preset"] else None
     if base is not None:
-        a, b, c = 12.2867, 1.6167, 12.7933  # the preset's layout (kolar2003)
         defaults = dict(
             weight_lb=float(base.weight_lb),
             ixx_slug_ft2=float(base.ixx_slug_ft2),
             iyy_slug_ft2=float(base.iyy_slug_ft2),
-            nose_arm_ft=a,
-            main_arm_ft=b,
-            track_ft=c,
+            **KOLAR2003_LAYOUT_FT,  # the presets' layout (both are the paper's aircraft)
             izz_slug_ft2=float(base.izz_slug_ft2),
             ixz_slug_ft2=float(base.ixz_slug_ft2),
         )
@@ -379,69 +429,70 @@ def _aircraft(raw: dict, source: str) -> tuple[Aircraft, dict, dict]:
                 f"{where(source, 'aircraft', k)}: missing (no preset to take it from)"
             )
     if ac["izz_slug_ft2"] is None:
-        ac["izz_slug_ft2"] = ac["ixx_slug_ft2"] + ac["iyy_slug_ft2"]
+        ac["izz_slug_ft2"] = perpendicular_axis_izz(ac["ixx_slug_ft2"], ac["iyy_slug_ft2"])
     if ac["ixz_slug_ft2"] is None:
         ac["ixz_slug_ft2"] = 0.0
-    names = list(base.gear_names) if base is not None else []
-    names += [n for n in gear_tables if n not in names]
-    if not names:
-        raise ConfigError(f"{source}: no gear: give [aircraft] preset or [gear.NAME] tables")
-    layout = None
-    if all(ac[k] is not None for k in ("nose_arm_ft", "main_arm_ft", "track_ft")):
-        x3, y3 = tricycle_layout(ac["nose_arm_ft"], ac["main_arm_ft"], ac["track_ft"])
-        layout = {n: (float(x), float(y)) for n, x, y in zip(TRICYCLE, x3, y3)}
-    preset_model = None if base is None else ("oleo" if base.gear.two_mass else "linear")
-    gears, model, model_from = {}, None, None
-    for name in names:
-        section = f"gear.{name}"
-        table = gear_tables.get(name, {})
-        g = validate(table, GEAR_SCHEMA, source, section)
-        g_model = g["model"] or preset_model or "linear"
-        if model is None:
-            model, model_from = g_model, section
-        elif g_model != model:
+    return base
+
+
+def _tricycle_positions(ac: dict) -> dict[str, tuple[float, float]] | None:
+    """{tricycle gear name: (x_ft, y_ft)} from [aircraft] nose_arm_ft, main_arm_ft, track_ft;
+    None unless all three are given."""
+    if not all(ac[k] is not None for k in ("nose_arm_ft", "main_arm_ft", "track_ft")):
+        return None
+    x3, y3 = tricycle_layout(ac["nose_arm_ft"], ac["main_arm_ft"], ac["track_ft"])
+    return {n: (float(x), float(y)) for n, x, y in zip(TRICYCLE, x3, y3)}
+
+
+def _gear_keys(name, g, table, base, preset_model, layout, source) -> dict:
+    """A validated [gear.NAME] table `g` (its `model` resolved) with every key of its model
+    filled in: from the preset where the gear is one of the preset's, else the defaults; the
+    position from the tricycle layout where not given. A key of the other model (in the raw
+    `table`) is an error."""
+    section = f"gear.{name}"
+    g_model = g["model"]
+    own, other = (
+        (LINEAR_GEAR_SCHEMA, OLEO_GEAR_SCHEMA)
+        if g_model == "linear"
+        else (OLEO_GEAR_SCHEMA, LINEAR_GEAR_SCHEMA)
+    )
+    for key in other:
+        if key in table:
+            theirs = "oleo" if g_model == "linear" else "linear"
             raise ConfigError(
-                f"{where(source, section, 'model')}: {g_model!r}, but [{model_from}] is "
-                f"{model!r}; every gear of an aircraft has the same model"
+                f"{where(source, section, key)}: a key of {theirs} gear; this gear's model "
+                f'is {g_model!r} (set model = "{theirs}" to use it)'
             )
-        own, other = (
-            (LINEAR_GEAR_SCHEMA, OLEO_GEAR_SCHEMA)
-            if g_model == "linear"
-            else (OLEO_GEAR_SCHEMA, LINEAR_GEAR_SCHEMA)
+    g = {k: v for k, v in g.items() if k not in other}
+    in_base = base is not None and name in base.gear_names
+    j = base.gear_index(name) if in_base else None
+    if in_base and g["height_ft"] is None:
+        g["height_ft"] = float(base.gear_height_ft[j])
+    if g["height_ft"] is None:
+        g["height_ft"] = 0.0
+    if g_model == "linear":
+        _linear_gear_keys(
+            g, base if in_base and preset_model == "linear" else None, j, source, section
         )
-        for key in other:
-            if key in table:
-                theirs = "oleo" if g_model == "linear" else "linear"
+    else:
+        _oleo_gear_keys(
+            g, table, base if in_base and preset_model == "oleo" else None, j, source, section
+        )
+    for axis, idx in (("x_ft", 0), ("y_ft", 1)):
+        if g[axis] is None:
+            if layout is None or name not in layout:
                 raise ConfigError(
-                    f"{where(source, section, key)}: a key of {theirs} gear; this gear's model "
-                    f'is {g_model!r} (set model = "{theirs}" to use it)'
+                    f"{where(source, section, axis)}: missing; gear {name!r} needs its "
+                    "position (x_ft, y_ft), or a tricycle name (left_main, right_main, nose) "
+                    "with [aircraft] nose_arm_ft, main_arm_ft, track_ft"
                 )
-        g = {k: v for k, v in g.items() if k not in other}
-        g["model"] = g_model
-        in_base = base is not None and name in base.gear_names
-        j = base.gear_index(name) if in_base else None
-        if in_base and g["height_ft"] is None:
-            g["height_ft"] = float(base.gear_height_ft[j])
-        if g["height_ft"] is None:
-            g["height_ft"] = 0.0
-        if g_model == "linear":
-            _linear_gear_keys(
-                g, base if in_base and preset_model == "linear" else None, j, source, section
-            )
-        else:
-            _oleo_gear_keys(
-                g, table, base if in_base and preset_model == "oleo" else None, j, source, section
-            )
-        for axis, idx in (("x_ft", 0), ("y_ft", 1)):
-            if g[axis] is None:
-                if layout is None or name not in layout:
-                    raise ConfigError(
-                        f"{where(source, section, axis)}: missing; gear {name!r} needs its "
-                        "position (x_ft, y_ft), or a tricycle name (left_main, right_main, nose) "
-                        "with [aircraft] nose_arm_ft, main_arm_ft, track_ft"
-                    )
-                g[axis] = layout[name][idx]
-        gears[name] = g
+            g[axis] = layout[name][idx]
+    return g
+
+
+def _build_aircraft(ac: dict, gears: dict, names: list, model: str, source: str) -> Aircraft:
+    """The Aircraft of the resolved tables (gear arrays in `names` order); an oleo aircraft
+    must outweigh its gears' unsprung weights."""
     arr = lambda key: jnp.asarray([gears[n][key] for n in names], float)
     if model == "linear":
         gear = LinearGear(arr("stiffness_lb_ft"), arr("damping_lb_s_ft"))
@@ -469,7 +520,7 @@ def _aircraft(raw: dict, source: str) -> tuple[Aircraft, dict, dict]:
                 f"{where(source, 'aircraft', 'weight_lb')} = {ac['weight_lb']}: must exceed the "
                 f"gears' unsprung weights ([gear.*] unsprung_weight_lb), {weight} lbf in all"
             )
-    return aircraft, ac, gears
+    return aircraft
 
 
 def _linear_gear_keys(g, base, j, source, section):

@@ -42,6 +42,22 @@ class Key:
     why: str = ""  # the reason for the check's limits, added to the error message
 
 
+def is_number(x) -> bool:
+    """True for an int or a float, not a bool (TOML's true/false are no numbers)."""
+    return isinstance(x, int | float) and not isinstance(x, bool)
+
+
+def is_finite_number(x) -> bool:
+    """True for a number (`is_number`) that is neither NaN nor +-inf: the one test of a config
+    number, whether a key's value, a list's entry or a range's endpoint."""
+    return is_number(x) and math.isfinite(x)
+
+
+def is_range(v) -> bool:
+    """True for a list [lo, hi] of two finite numbers with lo <= hi."""
+    return isinstance(v, list) and len(v) == 2 and all(map(is_finite_number, v)) and v[0] <= v[1]
+
+
 def number(default=None, check=None, expected="a number", required=False, why="") -> Key:
     return Key(_NUMBER, default, check, expected, required, why)
 
@@ -96,7 +112,7 @@ def bounded(default, lo, hi, unit="", why="", lo_open=False) -> Key:
 
 def _type_ok(kind, value) -> bool:
     if kind == _NUMBER:
-        return isinstance(value, int | float) and not isinstance(value, bool)
+        return is_number(value)
     if kind is int:
         return isinstance(value, int) and not isinstance(value, bool)
     return isinstance(value, kind)
@@ -152,7 +168,7 @@ def check_value(spec: Key, value: Any, source: str, section: str, key: str):
             + hint
         )
     if spec.kind == _NUMBER:
-        if not math.isfinite(value):
+        if not is_finite_number(value):
             raise ConfigError(f"{at} = {_show(value)}: expected a finite number")
         value = float(value)
     if spec.kind is int and not -MAX_INT - 1 <= value <= MAX_INT:
