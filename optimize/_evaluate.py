@@ -7,7 +7,8 @@ Principles and Practices", ch. 5):
 
 with E_i the work the deck does on gear i up to its maximum stroke (t*), F_peak its peak load and
 S_i = delta_max,i the stroke it uses. A constant force E/S absorbs E within S with the smallest
-peak, so eta <= 1. `eta_available` uses the available stroke `stroke_ft` instead of the used one.
+peak, so eta <= 1. eta_available (`efficiency_available`) uses the available stroke
+`stroke_ft` instead of the used one.
 A gear's efficiency is reported in its design case: the case of the batch where its peak load is
 largest.
 

@@ -24,7 +24,7 @@ import numpy as np
 
 from landing_jax import map_chunks, require_ok
 from landing_jax.io import files as _io
-from landing_jax.io.schema import ConfigError, where
+from landing_jax.io.schema import ConfigError, is_finite_number, where
 
 from . import _config as _cfg
 from ._compare import compare_from_config
@@ -113,28 +113,7 @@ def build_problem(raw: dict, source: str):
                 f"{where(source, f'gear.{n}', 'stroke_ft')}: missing; optimize "
                 "needs every gear's available stroke (ft)"
             )
-    if o["reference"] == "static":
-        ref = static_load_lb(aircraft)
-    else:
-        al = o["allowable_lb"]
-        for k, v in al.items():
-            if k not in names:
-                raise ConfigError(
-                    f"{where(source, 'optimize', f'allowable_lb.{k}')}: no gear "
-                    f"named {k!r}; gears are {', '.join(names)}"
-                )
-            if not (isinstance(v, int | float) and not isinstance(v, bool) and v > 0):
-                raise ConfigError(
-                    f"{where(source, 'optimize', f'allowable_lb.{k}')} = {v!r}: "
-                    "expected a positive load (lbf)"
-                )
-        missing = [n for n in names if n not in al]
-        if missing:
-            raise ConfigError(
-                f"{where(source, 'optimize', 'allowable_lb')}: missing gears "
-                f'{missing} (reference = "allowable")'
-            )
-        ref = np.asarray([al[n] for n in names], float)
+    ref = _reference_lb(o, aircraft, source)
     space, design_resolved = _cfg.design_from_config(raw, source, aircraft)
     train = _cases(raw, source)
     heldout_count = o["heldout_count"] or train.n_cases
@@ -165,6 +144,33 @@ def build_problem(raw: dict, source: str):
         loop,
         dict(sim=sim, options=o, heldout=heldout, resolved=resolved, compare=compare),
     )
+
+
+def _reference_lb(o: dict, aircraft, source: str) -> np.ndarray:
+    """Each gear's reference load R_i (lbf): its static load share (`reference = "static"`),
+    or `[optimize.allowable_lb]`, which must name every gear and only those."""
+    if o["reference"] == "static":
+        return static_load_lb(aircraft)
+    names = aircraft.gear_names
+    al = o["allowable_lb"]
+    for k, v in al.items():
+        if k not in names:
+            raise ConfigError(
+                f"{where(source, 'optimize', f'allowable_lb.{k}')}: no gear "
+                f"named {k!r}; gears are {', '.join(names)}"
+            )
+        if not (is_finite_number(v) and v > 0):
+            raise ConfigError(
+                f"{where(source, 'optimize', f'allowable_lb.{k}')} = {v!r}: "
+                "expected a positive load (lbf)"
+            )
+    missing = [n for n in names if n not in al]
+    if missing:
+        raise ConfigError(
+            f"{where(source, 'optimize', 'allowable_lb')}: missing gears "
+            f'{missing} (reference = "allowable")'
+        )
+    return np.asarray([al[n] for n in names], float)
 
 
 _trajectories_jit = eqx.filter_jit(batch_trajectories)
@@ -238,8 +244,6 @@ def run_optimize(
     horizon and the checkpoint stays valid). Raises `ConfigError` on a bad config before anything
     is traced.
     """
-    from . import _plots
-
     if max_iter is not None and max_iter < 1:
         raise ConfigError(f"--max-iter {max_iter}: expected a positive number of steps")
     out = Path(out_dir)
@@ -247,8 +251,26 @@ def run_optimize(
     if max_iter is not None:
         loop = dataclasses.replace(loop, max_iter=max_iter, schedule_steps=loop.max_iter)
     extras["loop"] = loop
-    names = problem.aircraft.gear_names
     _io.write_json(out / "resolved.json", extras["resolved"])
+    result = _optimise(problem, loop, out, resume, progress, _fingerprint(raw), _callback)
+    designs = {
+        "baseline": problem.aircraft,
+        "optimized": problem.space.apply(problem.aircraft, result.design),
+    }
+    if extras["compare"] is not None:
+        designs["compare"] = extras["compare"][1]
+    metrics, data = _evaluate_all(problem, extras, designs)
+    _summarise(metrics, problem, extras, result, designs)
+    _io.write_json(out / "metrics.json", metrics)
+    _io.write_json(out / "design.json", _design_json(problem, result, designs["optimized"]))
+    _io.write_csv(out / "history.csv", _history_columns(result, problem))
+    _figures(out, problem, extras, result, designs, data, metrics)
+    return metrics
+
+
+def _optimise(problem, loop, out: Path, resume, progress, fingerprint, callback):
+    """The optax loop (`run`), checkpointing into out/checkpoint.npz; prints its wall time
+    with `progress` (not in metrics.json: re-runs stay byte-identical). Returns its result."""
     t0 = time.perf_counter()
     result = run(
         problem,
@@ -256,23 +278,23 @@ def run_optimize(
         checkpoint_path=out / "checkpoint.npz",
         resume=resume,
         progress=progress,
-        fingerprint=_fingerprint(raw),
-        callback=_callback,
+        fingerprint=fingerprint,
+        callback=callback,
     )
-    wall_opt = time.perf_counter() - t0  # printed, not in metrics.json (byte-identical re-runs)
+    wall_opt = time.perf_counter() - t0
     if progress:
         print(f"optimisation: {result.n_steps} steps in {wall_opt:.1f} s")
-    space = problem.space
-    baseline = problem.aircraft
-    optimized = space.apply(baseline, result.design)
-    designs = {"baseline": baseline, "optimized": optimized}
-    if extras["compare"] is not None:
-        designs["compare"] = extras["compare"][1]
-    metrics, data = _evaluate_all(problem, extras, designs)
+    return result
+
+
+def _summarise(metrics: dict, problem, extras, result, designs) -> None:
+    """Add to the per-design metrics the comparison's label, `improvement` (relative change
+    of the worst peak), the linear gear's drop optimum, `design` and `optimization`."""
     if "compare" in metrics:
         metrics["compare"] = dict(label=extras["compare"][0], **metrics["compare"])
     best = result.history[result.best_step]
-
+    space, names = problem.space, problem.aircraft.gear_names
+    baseline, optimized = designs["baseline"], designs["optimized"]
     bm, om = metrics["baseline"], metrics["optimized"]
     change = lambda b: (
         om[b]["worst_peak_force_lb_overall"] / bm[b]["worst_peak_force_lb_overall"] - 1.0
@@ -302,6 +324,7 @@ def run_optimize(
             for i, n in enumerate(names)
         },
     }
+    loop = extras["loop"]
     metrics["optimization"] = {
         "steps": result.n_steps,
         "selected_step": result.best_step,
@@ -317,8 +340,14 @@ def run_optimize(
         },
         "eval_contact": extras["options"]["eval_contact"],
     }
-    _io.write_json(out / "metrics.json", metrics)
 
+
+def _design_json(problem, result, optimized) -> dict:
+    """design.json: units, the gear model, each group's values and bounds, and per gear the
+    optimized and baseline parameters, stroke and reference load (and, for linear gear, the
+    damping ratio against the static mass share)."""
+    space, baseline, names = problem.space, problem.aircraft, problem.aircraft.gear_names
+    model = gear_model(baseline.gear)
     units = {
         split_parameter(p)[0]: UNIT_LABELS.get(split_parameter(p)[1], split_parameter(p)[1])
         for p in space.parameters
@@ -337,7 +366,7 @@ def run_optimize(
             ref = float(problem.reference_lb[i])
             entry["damping_ratio_vs_static_mass"] = float(c / (2 * np.sqrt(k * ref / 32.174)))
         gears[n] = entry
-    design_json = {
+    return {
         "units": dict(units, stroke="ft", load="lbf"),
         "gear_model": model,
         "groups": space.as_dict(result.design),
@@ -345,8 +374,12 @@ def run_optimize(
         "selected_step": result.best_step,
         "feasible_on_train": result.feasible,
     }
-    _io.write_json(out / "design.json", design_json)
 
+
+def _history_columns(result, problem) -> dict[str, np.ndarray]:
+    """history.csv's columns: one row per step; per-group parameters as `<group>_<field>`,
+    other per-gear entries as `<key>_<gear>` (the unconstrained `u_*` left out)."""
+    space, names = problem.space, problem.aircraft.gear_names
     cols: dict[str, list] = {"step": list(range(len(result.history)))}
     for k in result.history[0]:
         if k.startswith("u_"):
@@ -359,10 +392,17 @@ def run_optimize(
                 cols[f"{lab}_{k}" if param else f"{k}_{lab}"] = [r[k][j] for r in result.history]
         else:
             cols[k] = [r[k] for r in result.history]
-    _io.write_csv(out / "history.csv", {k: np.asarray(v) for k, v in cols.items()})
+    return {k: np.asarray(v) for k, v in cols.items()}
 
+
+def _figures(out: Path, problem, extras, result, designs, data, metrics) -> None:
+    """convergence.png, peak_distributions.png (and _vs_compare), worst_case_history.png."""
+    from . import _plots
+
+    names = problem.aircraft.gear_names
+    n_heldout = metrics["baseline"]["heldout"]["n_cases"]
     _io.save_figure(
-        _plots.convergence_figure(result.history, loop.constraint_tol, result.best_step),
+        _plots.convergence_figure(result.history, extras["loop"].constraint_tol, result.best_step),
         out / "convergence.png",
     )
     ph = {d: data[(d, "heldout")]["peaks"]["peak_force_lb"] for d in designs}
@@ -371,7 +411,7 @@ def run_optimize(
             names,
             ph["baseline"],
             ph["optimized"],
-            f"held-out peak loads ({bm['heldout']['n_cases']} cases)",
+            f"held-out peak loads ({n_heldout} cases)",
         ),
         out / "peak_distributions.png",
     )
@@ -381,7 +421,7 @@ def run_optimize(
                 names,
                 ph["compare"],
                 ph["optimized"],
-                f"held-out peak loads ({bm['heldout']['n_cases']} cases)",
+                f"held-out peak loads ({n_heldout} cases)",
                 labels=(extras["compare"][0], "optimized"),
             ),
             out / "peak_distributions_vs_compare.png",
@@ -399,4 +439,3 @@ def run_optimize(
             )
         )
     _io.save_figure(_plots.worst_case_figure(names, panels), out / "worst_case_history.png")
-    return metrics

@@ -10,6 +10,7 @@ JAX work done after every check; `_no_drawing` replaces it, so no test compiles 
 
 import contextlib
 import copy
+import dataclasses
 import json
 import math
 import re
@@ -25,9 +26,17 @@ from hypothesis import strategies as st
 
 import landing_jax as lj
 from landing_jax import ConfigWarning
+from landing_jax.experiments import benchmark, drop_test
 from landing_jax.experiments.runner import KINDS, experiment_kind
 from landing_jax.io import cases_config as _cases
-from landing_jax.io.config import MEMORY_LIMIT_BYTES, read_config, simulation_from_config
+from landing_jax.io.config import (
+    MEMORY_LIMIT_BYTES,
+    SOLVER_SCHEMA,
+    read_config,
+    settings_from_config,
+    simulation_from_config,
+)
+from landing_jax.io.schema import ConfigError, is_finite_number, is_range, validate
 
 ROOT = Path(__file__).resolve().parents[1]
 SRC = "fuzz.toml"
@@ -423,6 +432,50 @@ def test_python_api_keeps_its_checks():
         lj.SolverSettings(rtol=2.0)
     with pytest.raises(ValueError, match=r"solver\.max_steps = 8"):
         lj.SolverSettings(max_steps=8)
+
+
+REFUSED_BY_SETTINGS = {
+    "duration_s": -1.0,
+    "contact": "exakt",
+    "contact_width_ft": 0.0,
+    "rtol": 2.0,
+    "atol": 0.0,
+    "max_steps": 8,
+    "max_contact_changes": 0,
+    "n_output": 1,
+    "smooth_peak_temperature": 0.0,
+    "kinematics": "bent",
+    "checkpoints": 0,
+}
+"""For every SolverSettings field, a value its own rule refuses."""
+
+
+def test_solver_schema_takes_the_settings_defaults_and_rules():
+    """One source of truth: each [solver] key defaults to the SolverSettings field's default,
+    and a value the settings refuse, the config refuses too, naming the key."""
+    fields = [f.name for f in dataclasses.fields(lj.SolverSettings)]
+    assert sorted(fields) == sorted(SOLVER_SCHEMA) == sorted(REFUSED_BY_SETTINGS)
+    default = lj.SolverSettings()
+    for key, bad in REFUSED_BY_SETTINGS.items():
+        assert SOLVER_SCHEMA[key].default == getattr(default, key)
+        with pytest.raises(ValueError, match=rf"solver\.{key} = "):
+            lj.SolverSettings(**{key: bad})
+        with pytest.raises(ConfigError, match=rf"t\.toml: \[solver\] {key} = "):
+            settings_from_config({"solver": {key: bad}}, "t.toml")
+
+
+@pytest.mark.parametrize("value", [math.inf, -math.inf, math.nan, True])
+def test_one_finite_number_rule_for_keys_lists_and_ranges(value):
+    """`is_finite_number`, the one test of a config number: a scalar key, a list's entry
+    (drop_test's sink rates) and a range's endpoint (the benchmark's) are refused alike;
+    finite numbers pass."""
+    assert not is_finite_number(value) and not is_range([0.0, value])
+    assert is_finite_number(1) and is_finite_number(-2.5) and is_range([1, 2.5])
+    assert not is_range([2.0, 1.0]) and not is_range([1.0]) and not is_range((0.0, 1.0))
+    with pytest.raises(ConfigError, match=r"\[drop_test\] sink_rates_ft_s"):
+        validate({"sink_rates_ft_s": [10.0, value]}, drop_test.SCHEMA, "t.toml", "drop_test")
+    with pytest.raises(ConfigError, match=r"\[benchmark\] sink_rate_ft_s = "):
+        validate({"sink_rate_ft_s": [10.0, value]}, benchmark._schema(), "t.toml", "benchmark")
 
 
 def test_every_experiment_config_is_within_the_limits():

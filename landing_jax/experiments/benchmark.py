@@ -32,6 +32,7 @@ Timings are wall-clock and depend on the machine and its load; they are not dete
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import functools
 import json
 import math
@@ -40,7 +41,9 @@ import resource
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -52,7 +55,7 @@ DEFAULT_CONFIG = ROOT / "experiments" / "benchmark.toml"
 
 
 def _schema():
-    from landing_jax.io.schema import Key, choice, positive
+    from landing_jax.io.schema import Key, choice, is_finite_number, is_range, positive
 
     def ints(default, empty=False):
         ok = lambda v: all(isinstance(x, int) and x >= 1 for x in v) and (empty or len(v) > 0)
@@ -61,12 +64,11 @@ def _schema():
         )
 
     def floats(default):
-        ok = lambda v: all(isinstance(x, int | float) and x > 0 for x in v)
+        ok = lambda v: all(is_finite_number(x) and x > 0 for x in v)
         return Key(list, default, ok, "a list of positive numbers ([] skips the stage)")
 
     def pair(default):
-        ok = lambda v: len(v) == 2 and all(isinstance(x, int | float) for x in v) and v[0] <= v[1]
-        return Key(list, default, ok, "[low, high] with low <= high")
+        return Key(list, default, is_range, "[low, high] with low <= high")
 
     def count(default, zero=False):
         if zero:
@@ -355,11 +357,9 @@ def _settings(sim, bench, mode, duration_s=None, max_steps=None):
 
 def worker(raw: dict, source: str, spec: dict, quick: bool = False) -> dict:
     """Run one measurement described by `spec`; returns a JSON-able dict of numbers."""
-    import equinox as eqx
     import jax
 
     jax.config.update("jax_enable_x64", True)
-    import landing_jax as lj
 
     sim, bench = resolve(raw, source, quick)
     seed = int(raw.get("seed", 0))
@@ -368,57 +368,12 @@ def worker(raw: dict, source: str, spec: dict, quick: bool = False) -> dict:
         sim, bench, spec.get("mode", "smooth"), spec.get("duration_s"), spec.get("max_steps")
     )
     cases = make_cases(bench, n, seed)
-    ac = sim.aircraft
     jax.block_until_ready(cases)
     rss0 = _rss_mb()
     res = dict(spec, duration_s=settings.duration_s, max_steps=settings.max_steps)
-    chunk = spec.get("chunk")
-    if what == "single":
-        td, dk = cases.case(0)
-        fn = lambda: lj.landing_loads(ac, td, dk, settings)
-        first, best, runs, out = _time_calls(fn, max(bench["repeats"], 10))
-        steps = np.asarray(out.n_steps)
-    elif what == "forward":
-        if spec.get("devices", 1) > 1:  # both cores: cases sharded over host devices
-            assert jax.device_count() == spec["devices"], jax.devices()
-            mesh = lj.case_mesh()
-            fn = lambda: lj.batch_loads(ac, cases, settings, chunk_size=chunk, mesh=mesh)
-        elif chunk is None:  # one vmap under one jit: the library's own batch, jitted
-            batch_jit = eqx.filter_jit(lj.batch_loads)
-            fn = lambda: batch_jit(ac, cases, settings)
-        else:
-            fn = lambda: lj.batch_loads(ac, cases, settings, chunk_size=chunk)
-        first, best, runs, out = _time_calls(fn, bench["repeats"])
-        steps = np.asarray(out.n_steps)
-        res["peak_force_lb_head"] = np.asarray(out.peak_force_lb[: min(n, 256)]).tolist()
-    elif what == "gradient":
-        theta = design_of(ac)
-        args = (ac, cases, settings, bench["gradient_temperature"], bench["reference_force_lb"])
-        fwd = jax.jit(lambda th: robust_objective(th, *args))
-        grad = jax.jit(jax.grad(lambda th: robust_objective(th, *args)))
-        if spec.get("forward", True):
-            f_first, f_best, f_runs, value = _time_calls(lambda: fwd(theta), bench["repeats"])
-            res.update(
-                forward_compile_s=max(f_first - f_best, 0.0),
-                forward_run_s=f_best,
-                forward_runs_s=f_runs,
-                objective_lb=float(value),
-            )
-        rss_mid = _rss_mb()
-        if chunk:  # bounded memory: chunked forward for the weights, reverse pass per chunk
-            fn = lambda: chunked_robust_gradient(theta, *args, chunk)[1]
-        else:
-            fn = lambda: grad(theta)
-        first, best, runs, g = _time_calls(fn, bench["repeats"])
-        res.update(gradient=np.asarray(g).tolist(), rss_before_gradient_mb=rss_mid)
-        steps = None
-    elif what == "solve_only":  # profile: the integration loop alone, no per-step rows
-        jitted = eqx.filter_jit(jax.vmap(lambda td, dk: _solve_only(ac, td, dk, settings)))
-        fn = lambda: jitted(cases.touchdown, cases.deck)
-        first, best, runs, out = _time_calls(fn, bench["repeats"])
-        steps = np.asarray(out)
-    else:
+    if what not in _MEASUREMENTS:
         raise ValueError(f"unknown measurement {what!r}")
+    first, best, runs, steps = _MEASUREMENTS[what](sim.aircraft, cases, settings, bench, res)
     res.update(
         compile_s=max(first - best, 0.0),
         first_call_s=first,
@@ -431,6 +386,92 @@ def worker(raw: dict, source: str, spec: dict, quick: bool = False) -> dict:
     if steps is not None:
         res.update(steps_mean=float(np.mean(steps)), steps_max=int(np.max(steps)))
     return res
+
+
+def _measure_single(ac, cases, settings, bench, res):
+    """One case through `landing_loads`: (first call s, best later call s, later calls,
+    solver steps); at least 10 repeats."""
+    import landing_jax as lj
+
+    td, dk = cases.case(0)
+    fn = lambda: lj.landing_loads(ac, td, dk, settings)
+    first, best, runs, out = _time_calls(fn, max(bench["repeats"], 10))
+    return first, best, runs, np.asarray(out.n_steps)
+
+
+def _measure_forward(ac, cases, settings, bench, res):
+    """The batch through `batch_loads`: one jitted vmap, chunked (`chunk`), or sharded over
+    `devices` host devices; adds the first 256 peaks to `res` (checked against the
+    reference by the caller). Returns (first, best, runs, solver steps)."""
+    import equinox as eqx
+    import jax
+
+    import landing_jax as lj
+
+    chunk = res.get("chunk")
+    if res.get("devices", 1) > 1:  # both cores: cases sharded over host devices
+        assert jax.device_count() == res["devices"], jax.devices()
+        mesh = lj.case_mesh()
+        fn = lambda: lj.batch_loads(ac, cases, settings, chunk_size=chunk, mesh=mesh)
+    elif chunk is None:  # one vmap under one jit: the library's own batch, jitted
+        batch_jit = eqx.filter_jit(lj.batch_loads)
+        fn = lambda: batch_jit(ac, cases, settings)
+    else:
+        fn = lambda: lj.batch_loads(ac, cases, settings, chunk_size=chunk)
+    first, best, runs, out = _time_calls(fn, bench["repeats"])
+    res["peak_force_lb_head"] = np.asarray(out.peak_force_lb[: min(cases.n_cases, 256)]).tolist()
+    return first, best, runs, np.asarray(out.n_steps)
+
+
+def _measure_gradient(ac, cases, settings, bench, res):
+    """The robust objective's forward pass (unless `forward = false`) and its gradient by
+    reverse mode (chunked with `chunk`); adds the forward timings, the objective, the gradient
+    and the memory before the gradient to `res`. Returns (first, best, runs, None)."""
+    import jax
+
+    theta = design_of(ac)
+    args = (ac, cases, settings, bench["gradient_temperature"], bench["reference_force_lb"])
+    fwd = jax.jit(lambda th: robust_objective(th, *args))
+    grad = jax.jit(jax.grad(lambda th: robust_objective(th, *args)))
+    if res.get("forward", True):
+        f_first, f_best, f_runs, value = _time_calls(lambda: fwd(theta), bench["repeats"])
+        res.update(
+            forward_compile_s=max(f_first - f_best, 0.0),
+            forward_run_s=f_best,
+            forward_runs_s=f_runs,
+            objective_lb=float(value),
+        )
+    rss_mid = _rss_mb()
+    chunk = res.get("chunk")
+    if chunk:  # bounded memory: chunked forward for the weights, reverse pass per chunk
+        fn = lambda: chunked_robust_gradient(theta, *args, chunk)[1]
+    else:
+        fn = lambda: grad(theta)
+    first, best, runs, g = _time_calls(fn, bench["repeats"])
+    res.update(gradient=np.asarray(g).tolist(), rss_before_gradient_mb=rss_mid)
+    return first, best, runs, None
+
+
+def _measure_solve_only(ac, cases, settings, bench, res):
+    """The integration loop alone (`_solve_only`, vmapped and jitted): no per-step rows, no
+    peaks. Returns (first, best, runs, solver steps)."""
+    import equinox as eqx
+    import jax
+
+    jitted = eqx.filter_jit(jax.vmap(lambda td, dk: _solve_only(ac, td, dk, settings)))
+    fn = lambda: jitted(cases.touchdown, cases.deck)
+    first, best, runs, out = _time_calls(fn, bench["repeats"])
+    return first, best, runs, np.asarray(out)
+
+
+_MEASUREMENTS = {
+    "single": _measure_single,
+    "forward": _measure_forward,
+    "gradient": _measure_gradient,
+    "solve_only": _measure_solve_only,  # profile: the integration loop alone
+}
+"""`worker`'s measurements by `spec["what"]`: (aircraft, cases, settings, bench, result dict
+to add to) -> (first call s, best later call s, later calls, solver steps or None)."""
 
 
 def _solve_only(aircraft, touchdown, deck, settings):
@@ -584,6 +625,43 @@ def rhs_flops(sim, cases) -> dict:
 # The run
 
 
+@dataclasses.dataclass
+class _Run:
+    """What every stage of one benchmark run shares: the config, the model, the cases (jax
+    and NumPy), the baselines' model, the log and the rows of benchmark.csv (appended to)."""
+
+    raw: dict
+    source: str
+    sim: Any
+    bench: dict
+    cases: Any
+    model: Any
+    np_cases: Any
+    log: Callable
+    rows: list = dataclasses.field(default_factory=list)
+
+    @property
+    def n(self) -> int:
+        """Cases drawn (the largest batch of any stage)."""
+        return self.bench["n_cases"]
+
+    @property
+    def duration_s(self) -> float:
+        return self.sim.settings.duration_s
+
+    @property
+    def width_ft(self) -> float:
+        return self.sim.settings.contact_width_ft
+
+    @property
+    def scipy_kw(self) -> dict:
+        return dict(rtol=self.bench["scipy_rtol"], atol=self.bench["scipy_atol"])
+
+    def measure(self, **spec) -> dict:
+        """`measure` of one landing_jax measurement `spec`."""
+        return measure(self.raw, self.source, spec, self.bench, self.log)
+
+
 def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=None) -> dict:
     """Run the whole benchmark; write metrics.json, benchmark.csv, benchmark.png in `out_dir`.
 
@@ -593,7 +671,6 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
     import jax
 
     jax.config.update("jax_enable_x64", True)
-    import landing_jax as lj
     from landing_jax.io import files as _io
 
     from . import baselines as B
@@ -604,17 +681,15 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
     sim, bench = resolve(raw, source, quick)
     log = print if progress else (lambda *a, **k: None)
     seed = int(raw.get("seed", 0))
-    T = sim.settings.duration_s
-    N = bench["n_cases"]
-    cases_all = make_cases(bench, N, seed)
+    cases_all = make_cases(bench, bench["n_cases"], seed)
     model = B.Model.from_aircraft(sim.aircraft)
-    np_cases = B.Cases.from_batch(cases_all)
+    run = _Run(raw, source, sim, bench, cases_all, model, B.Cases.from_batch(cases_all), log)
     metrics: dict = dict(
         config=dict(
             source=str(source),
             seed=seed,
-            n_cases=N,
-            duration_s=T,
+            n_cases=run.n,
+            duration_s=run.duration_s,
             quick=bench["quick"],
             generator=bench["generator"],
             damping_lb_s_ft=np.asarray(sim.aircraft.gear.damping_lb_s_ft).tolist(),
@@ -623,39 +698,52 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
         ),
         caveat="Wall-clock timings on a shared machine; re-take on a quiet machine.",
     )
-    rows = []
-    checks = {}
+    ref = _reference_stage(run, metrics)
+    scipy, checks = _scipy_stage(run, ref)
+    metrics["scipy"] = scipy
+    metrics["rk4"] = _rk4_stage(run, ref)
+    metrics["landing_jax"] = _forward_stage(run, ref)
+    metrics["gradient"] = _gradient_stage(run, scipy)
+    metrics["scaling"] = _scaling_stage(run, scipy["method"], metrics["rk4"]["steps_for_target"])
+    metrics["profile"] = _profile_stage(run)
+    metrics["floor"] = _floor_stage(run, metrics)
+    metrics["targets"] = _targets(metrics, bench)
+    metrics["checks"] = checks
+    metrics["elapsed_s"] = time.perf_counter() - t_start
+    _io.write_json(out_dir / "metrics.json", metrics)
+    _write_table(out_dir / "benchmark.csv", run.rows, _io)
+    _figure(metrics, run.rows, out_dir / "benchmark.png", _io)
+    log(_summary(metrics))
+    log(
+        f"wrote {out_dir}/metrics.json, benchmark.csv, benchmark.png ({metrics['elapsed_s']:.0f} s)"
+    )
+    return metrics
 
-    # -- reference: landing_jax exact, one case at a time (jit once, loop) -----------------------
-    log(f"[1/8] exact reference, one case at a time ({bench['agreement_cases']} cases)")
+
+def _reference_stage(run: _Run, metrics: dict) -> dict:
+    """[1/8] landing_jax exact mode one case at a time (jitted once, looped) at tight
+    tolerances (the reference), at its default tolerances, and smooth mode. Adds their cost
+    and accuracy to `metrics`; returns the peaks (`exact_ref` (tight), `exact_default`,
+    `smooth_ref`, (n_ref, G)), `n_ref` and `smooth_err`."""
+    from . import baselines as B
+
+    sim, bench = run.sim, run.bench
+    run.log(f"[1/8] exact reference, one case at a time ({bench['agreement_cases']} cases)")
     n_ref = max(
         bench["agreement_cases"],
         bench["calibration_cases"],
         bench["scipy_cases"],
         bench["fd_check_cases"],
     )
-    n_ref = min(n_ref, N)
+    n_ref = min(n_ref, run.n)
     s_exact = _settings(sim, bench, "exact")
     s_smooth = _settings(sim, bench, "smooth")
     # the reference is exact mode at tight tolerances; default-tolerance exact is checked against it
     s_tight = s_exact.replace(rtol=1e-12, atol=1e-14, max_steps=4 * s_exact.max_steps)
 
-    def loop(settings):
-        out = []
-        t_after_compile = time.perf_counter()
-        for i in range(n_ref):
-            out.append(
-                np.asarray(
-                    lj.landing_loads(sim.aircraft, *cases_all.case(i), settings).peak_force_lb
-                )
-            )
-            if i == 0:
-                t_after_compile = time.perf_counter()
-        return np.array(out), (time.perf_counter() - t_after_compile) / max(n_ref - 1, 1)
-
-    exact_ref, _ = loop(s_tight)
-    exact_default, t_loop = loop(s_exact)
-    smooth_ref, _ = loop(s_smooth)
+    exact_ref, _ = _one_by_one(run, s_tight, n_ref)
+    exact_default, t_loop = _one_by_one(run, s_exact, n_ref)
+    smooth_ref, _ = _one_by_one(run, s_smooth, n_ref)
     smooth_err = B.relative_error(smooth_ref, exact_ref)
     default_err = B.relative_error(exact_default, exact_ref)
     metrics["landing_jax_exact_loop"] = dict(
@@ -672,19 +760,51 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
             _per_case_error(exact_default, exact_ref) > 1e-4
         ).tolist(),
     }
-    log(
+    run.log(
         f"  exact one-by-one: {t_loop * 1e3:.2f} ms/case; vs tight exact: smooth {smooth_err:.2e}, "
         f"default-tolerance exact {default_err:.2e}"
     )
+    return dict(
+        exact_ref=exact_ref,
+        exact_default=exact_default,
+        smooth_ref=smooth_ref,
+        n_ref=n_ref,
+        smooth_err=smooth_err,
+    )
 
-    # -- baseline A: SciPy --------------------------------------------------------------------
-    log(f"[2/8] baseline A: SciPy solve_ivp (methods {bench['scipy_methods']})")
-    sc_kw = dict(rtol=bench["scipy_rtol"], atol=bench["scipy_atol"])
+
+def _one_by_one(run: _Run, settings, n: int) -> tuple[np.ndarray, float]:
+    """(peaks (n, G) of the first n cases by the jitted `landing_loads` in a Python loop,
+    seconds per case after the first, which compiles)."""
+    import landing_jax as lj
+
+    out = []
+    t_after_compile = time.perf_counter()
+    for i in range(n):
+        out.append(
+            np.asarray(
+                lj.landing_loads(run.sim.aircraft, *run.cases.case(i), settings).peak_force_lb
+            )
+        )
+        if i == 0:
+            t_after_compile = time.perf_counter()
+    return np.array(out), (time.perf_counter() - t_after_compile) / max(n - 1, 1)
+
+
+def _scipy_stage(run: _Run, ref: dict) -> tuple[dict, dict]:
+    """[2/8] baseline A, SciPy `solve_ivp` with contact events: each method on a few cases,
+    then the fastest on `scipy_cases`. Returns (metrics["scipy"], the checks of its agreement
+    with landing_jax exact mode, default and tight tolerances)."""
+    from . import baselines as B
+
+    bench, N, T, sc_kw = run.bench, run.n, run.duration_s, run.scipy_kw
+    exact_ref = ref["exact_ref"]
+    run.log(f"[2/8] baseline A: SciPy solve_ivp (methods {bench['scipy_methods']})")
     methods = {}
     for meth in bench["scipy_methods"]:
         m = min(bench["scipy_method_cases"], N)
         t = time.perf_counter()
-        a = B.scipy_loop(model, np_cases, T, idx=range(m), method=meth, **sc_kw)
+        a = B.scipy_loop(run.model, run.np_cases, T, idx=range(m), method=meth, **sc_kw)
         dt = (time.perf_counter() - t) / m
         methods[meth] = dict(
             per_case_s=dt,
@@ -692,30 +812,24 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
             n_rhs_mean=float(a["n_rhs"].mean()),
             error_vs_exact=B.relative_error(a["peak_force_lb"], exact_ref[:m]),
         )
-        log(
+        run.log(
             f"  {meth}: {dt * 1e3:.1f} ms/case, {methods[meth]['n_rhs_mean']:.0f} RHS/case, "
             f"error vs exact {methods[meth]['error_vs_exact']:.1e}"
         )
     best_method = min(methods, key=lambda k: methods[k]["per_case_s"])
     m = min(bench["scipy_cases"], N)
     t = time.perf_counter()
-    scipy_a = B.scipy_loop(model, np_cases, T, idx=range(m), method=best_method, **sc_kw)
+    scipy_a = B.scipy_loop(run.model, run.np_cases, T, idx=range(m), method=best_method, **sc_kw)
     scipy_case_s = (time.perf_counter() - t) / m
-    for name, ref in (
-        ("scipy_agrees_with_exact", exact_default),
-        ("scipy_agrees_with_tight_exact", exact_ref),
-    ):
-        err = B.relative_error(scipy_a["peak_force_lb"], ref[:m])
-        per = _per_case_error(scipy_a["peak_force_lb"], ref[:m])
-        checks[name] = dict(
-            passed=bool(err <= bench["agreement_rtol"]),
-            max_relative_error=err,
-            tolerance=bench["agreement_rtol"],
-            cases=m,
-            cases_over_tolerance=np.flatnonzero(per > bench["agreement_rtol"]).tolist(),
+    checks = {
+        name: _agreement(scipy_a["peak_force_lb"], reference[:m], bench["agreement_rtol"])
+        for name, reference in (
+            ("scipy_agrees_with_exact", ref["exact_default"]),
+            ("scipy_agrees_with_tight_exact", exact_ref),
         )
+    }
     agree_err = checks["scipy_agrees_with_exact"]["max_relative_error"]
-    metrics["scipy"] = dict(
+    scipy = dict(
         method=best_method,
         methods=methods,
         per_case_s=scipy_case_s,
@@ -729,7 +843,7 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
         atol=bench["scipy_atol"],
         note=f"measured on the first {m} cases, per-case cost extrapolated linearly",
     )
-    rows.append(
+    run.rows.append(
         dict(
             impl="scipy",
             mode="exact",
@@ -740,30 +854,55 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
             duration_s=T,
         )
     )
-    log(
+    run.log(
         f"  {best_method} on {m} cases: {scipy_case_s * 1e3:.1f} ms/case; agreement with exact "
         f"{agree_err:.1e} (tolerance {bench['agreement_rtol']:.0e})"
     )
+    return scipy, checks
 
-    # -- baseline B: RK4 NumPy ------------------------------------------------------------------
-    log("[3/8] baseline B: fixed-step RK4 over the batch, step chosen by measurement")
+
+def _agreement(peaks, reference, tolerance) -> dict:
+    """The check that `peaks` agree with `reference` (n, G) to `tolerance` (relative)."""
+    from . import baselines as B
+
+    err = B.relative_error(peaks, reference)
+    per = _per_case_error(peaks, reference)
+    return dict(
+        passed=bool(err <= tolerance),
+        max_relative_error=err,
+        tolerance=tolerance,
+        cases=len(reference),
+        cases_over_tolerance=np.flatnonzero(per > tolerance).tolist(),
+    )
+
+
+def _rk4_stage(run: _Run, ref: dict) -> dict:
+    """[3/8] baseline B, fixed-step NumPy RK4 of the smooth model: the halving ladder of
+    steps on the calibration cases, the step that meets the accuracy target (and the one
+    matched to twice landing_jax smooth mode's error), each timed on its batches. Returns
+    metrics["rk4"]."""
+    from . import baselines as B
+
+    bench, N, T = run.bench, run.n, run.duration_s
+    run.log("[3/8] baseline B: fixed-step RK4 over the batch, step chosen by measurement")
     nc = min(bench["calibration_cases"], N)
-    calib = np_cases.take(np.arange(nc))
+    calib = run.np_cases.take(np.arange(nc))
     ladder = []
     for K in sorted(bench["rk4_steps"]):
         t = time.perf_counter()
-        b = B.rk4_peak_loads(model, calib, T, K, sim.settings.contact_width_ft)
-        err = B.relative_error(b["peak_force_lb"], exact_ref[:nc])
+        b = B.rk4_peak_loads(run.model, calib, T, K, run.width_ft)
+        err = B.relative_error(b["peak_force_lb"], ref["exact_ref"][:nc])
         ladder.append(
             dict(n_steps=K, dt_s=T / K, error_vs_exact=err, calibration_s=time.perf_counter() - t)
         )
-        log(f"  K={K:6d} dt={T / K:.2e} s: error vs exact {err:.2e}")
+        run.log(f"  K={K:6d} dt={T / K:.2e} s: error vs exact {err:.2e}")
     target = bench["accuracy_target"]
 
     def pick(tol):
         ok = [r for r in ladder if r["error_vs_exact"] <= tol]
         return ok[0]["n_steps"] if ok else None
 
+    smooth_err = ref["smooth_err"]
     k_target = pick(target)
     k_matched = pick(max(2 * smooth_err, 1e-12))
     rk4 = dict(
@@ -777,17 +916,17 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
     )
     for label, K in (("target", k_target), ("matched", k_matched)):
         if K is None:
-            log(f"  no RK4 step in the ladder reaches the {label} accuracy")
+            run.log(f"  no RK4 step in the ladder reaches the {label} accuracy")
             continue
         sizes = bench["rk4_cases"] if label == "target" else [min(bench["rk4_cases"][:2][-1], N)]
         for n in sizes:
             n = min(n, N)
-            sub = np_cases.take(np.arange(n))
+            sub = run.np_cases.take(np.arange(n))
             t = time.perf_counter()
-            B.rk4_peak_loads(model, sub, T, K, sim.settings.contact_width_ft)
+            B.rk4_peak_loads(run.model, sub, T, K, run.width_ft)
             dt = time.perf_counter() - t
             rk4["runs"].append(dict(accuracy=label, n_steps=K, n=n, run_s=dt, cases_per_s=n / dt))
-            rows.append(
+            run.rows.append(
                 dict(
                     impl=f"rk4_{label}",
                     mode="smooth",
@@ -798,69 +937,57 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
                     duration_s=T,
                 )
             )
-            log(f"  RK4 ({label}, K={K}) on {n} cases: {dt:.2f} s, {n / dt:.0f} cases/s")
-    metrics["rk4"] = rk4
+            run.log(f"  RK4 ({label}, K={K}) on {n} cases: {dt:.2f} s, {n / dt:.0f} cases/s")
+    return rk4
 
-    # -- landing_jax forward: one case and batches --------------------------------------------
-    log(
+
+def _forward_stage(run: _Run, ref: dict) -> list:
+    """[4/8] landing_jax forward passes: one case (smooth, exact), vmapped smooth and exact
+    batches, chunked exact, and smooth sharded over one device per core; each batch's peaks
+    checked against the one-by-one exact reference. Returns metrics["landing_jax"]."""
+    from . import baselines as B
+
+    bench, N = run.bench, run.n
+    run.log(
         "[4/8] landing_jax forward passes (fresh process each)"
         if bench["subprocess"]
         else "[4/8] landing_jax forward passes (in process)"
     )
-    lj_runs = []
-    for mode in ("smooth", "exact"):
-        lj_runs.append(measure(raw, source, dict(what="single", mode=mode, n=1), bench, log))
+    lj_runs = [run.measure(what="single", mode=mode, n=1) for mode in ("smooth", "exact")]
     for n in bench["batch_sizes"]:
-        lj_runs.append(
-            measure(raw, source, dict(what="forward", mode="smooth", n=min(n, N)), bench, log)
-        )
+        lj_runs.append(run.measure(what="forward", mode="smooth", n=min(n, N)))
     for n in bench["exact_batch_sizes"]:
-        lj_runs.append(
-            measure(raw, source, dict(what="forward", mode="exact", n=min(n, N)), bench, log)
-        )
+        lj_runs.append(run.measure(what="forward", mode="exact", n=min(n, N)))
     if bench["exact_chunked_cases"]:
         lj_runs.append(
-            measure(
-                raw,
-                source,
-                dict(
-                    what="forward",
-                    mode="exact",
-                    n=min(bench["exact_chunked_cases"], N),
-                    chunk=bench["exact_chunk_size"],
-                ),
-                bench,
-                log,
+            run.measure(
+                what="forward",
+                mode="exact",
+                n=min(bench["exact_chunked_cases"], N),
+                chunk=bench["exact_chunk_size"],
             )
         )
     if bench["sharded_cases"] and bench["subprocess"]:
-        n_sh = min(bench["sharded_cases"], N)
         lj_runs.append(
-            measure(
-                raw,
-                source,
-                dict(
-                    what="forward",
-                    mode="smooth",
-                    n=n_sh,
-                    chunk=bench["chunk_size"],
-                    devices=os.cpu_count() or 1,
-                ),
-                bench,
-                log,
+            run.measure(
+                what="forward",
+                mode="smooth",
+                n=min(bench["sharded_cases"], N),
+                chunk=bench["chunk_size"],
+                devices=os.cpu_count() or 1,
             )
         )
-    # correctness of the vmapped passes against the one-by-one exact reference
-    for r in lj_runs:
+    exact_ref = ref["exact_ref"]
+    for r in lj_runs:  # correctness of the vmapped passes against the one-by-one reference
         if "peak_force_lb_head" in r:
-            head = np.asarray(r["peak_force_lb_head"])[:n_ref]
+            head = np.asarray(r["peak_force_lb_head"])[: ref["n_ref"]]
             r["error_vs_exact_one_by_one"] = B.relative_error(head, exact_ref[: len(head)])
             per = _per_case_error(head, exact_ref[: len(head)])
             r["cases_checked"], r["cases_over_1e-3"] = len(head), int(np.sum(per > 1e-3))
             r.pop("peak_force_lb_head")
     for r in lj_runs:
         if "error" not in r:
-            rows.append(
+            run.rows.append(
                 dict(
                     impl="landing_jax",
                     mode=r["mode"],
@@ -875,44 +1002,42 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
                     devices=r.get("devices", 1),
                 )
             )
-    metrics["landing_jax"] = lj_runs
+    return lj_runs
 
-    # -- gradient --------------------------------------------------------------------------------
-    log("[5/8] gradient of the robust objective (reverse mode) vs SciPy central differences")
-    grad_runs = [
-        measure(raw, source, dict(what="gradient", n=min(bench["gradient_cases"], N)), bench, log)
-    ]
+
+def _gradient_stage(run: _Run, scipy: dict) -> dict:
+    """[5/8] the gradient of the robust objective by reverse mode (and, for the memory
+    target, on `gradient_memory_cases`, chunked where one pass would not fit), against
+    SciPy central differences (extrapolated cost; checked on `fd_check_cases`). Returns
+    metrics["gradient"]."""
+    bench, N = run.bench, run.n
+    run.log("[5/8] gradient of the robust objective (reverse mode) vs SciPy central differences")
+    grad_runs = [run.measure(what="gradient", n=min(bench["gradient_cases"], N))]
     n_mem = min(bench["gradient_memory_cases"], N)
     if n_mem and n_mem != bench["gradient_cases"]:
         rss = grad_runs[0].get("peak_rss_mb")
         projected = None if rss is None else rss * n_mem / grad_runs[0]["n"]
         if projected is not None and projected > bench["gradient_memory_limit_mb"]:
-            log(f"  gradient n={n_mem} in one pass: projected {projected:.0f} MB; chunked instead")
+            run.log(
+                f"  gradient n={n_mem} in one pass: projected {projected:.0f} MB; chunked instead"
+            )
             grad_runs.append(
-                measure(
-                    raw,
-                    source,
-                    dict(what="gradient", n=n_mem, forward=False, chunk=bench["chunk_size"]),
-                    bench,
-                    log,
-                )
+                run.measure(what="gradient", n=n_mem, forward=False, chunk=bench["chunk_size"])
             )
         else:
-            grad_runs.append(
-                measure(raw, source, dict(what="gradient", n=n_mem, forward=False), bench, log)
-            )
-    P = 2 * sim.aircraft.n_gears
+            grad_runs.append(run.measure(what="gradient", n=n_mem, forward=False))
+    P = 2 * run.sim.aircraft.n_gears
     g0 = grad_runs[0]
     grad = dict(runs=grad_runs, n_parameters=P)
     if "error" not in g0:
-        fd_s = (2 * P + 1) * g0["n"] * scipy_case_s
+        fd_s = (2 * P + 1) * g0["n"] * scipy["per_case_s"]
         grad.update(
             gradient_over_forward=g0["run_s"] / g0["forward_run_s"],
             scipy_fd_s_extrapolated=fd_s,
             scipy_fd_solves=(2 * P + 1) * g0["n"],
             speedup_vs_scipy_fd=fd_s / g0["run_s"],
         )
-        log(
+        run.log(
             f"  gradient / forward = {grad['gradient_over_forward']:.2f}; SciPy FD "
             f"({2 * P + 1} x {g0['n']} solves, extrapolated) {fd_s:.0f} s -> "
             f"{grad['speedup_vs_scipy_fd']:.0f}x"
@@ -921,25 +1046,34 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
     nfd = min(bench["fd_check_cases"], N)
     if nfd:
         grad["fd_check"] = _fd_check(
-            sim, bench, cases_all, model, np_cases, nfd, T, best_method, sc_kw
+            run.sim,
+            bench,
+            run.cases,
+            run.model,
+            run.np_cases,
+            nfd,
+            run.duration_s,
+            scipy["method"],
+            run.scipy_kw,
         )
-        log(
+        run.log(
             f"  FD check on {nfd} cases: SciPy FD vs jax.grad, max relative difference "
             f"{grad['fd_check']['max_relative_difference']:.2e} (exact-peak objective), "
             f"{grad['fd_check']['max_relative_difference_smooth_peak']:.2e} (smooth-peak objective)"
         )
-    metrics["gradient"] = grad
+    return grad
 
-    # -- scaling with cases (chunked) and duration ------------------------------------------------
-    log("[6/8] scaling: chunked batches and simulated duration")
+
+def _scaling_stage(run: _Run, best_method: str, k_target) -> dict:
+    """[6/8] scaling: chunked smooth batches against the number of cases, and landing_jax,
+    RK4 (the target step, scaled with the duration) and SciPy against the simulated
+    duration. Returns metrics["scaling"]."""
+    from . import baselines as B
+
+    bench, N, T = run.bench, run.n, run.duration_s
+    run.log("[6/8] scaling: chunked batches and simulated duration")
     chunked = [
-        measure(
-            raw,
-            source,
-            dict(what="forward", mode="smooth", n=n, chunk=bench["chunk_size"]),
-            bench,
-            log,
-        )
+        run.measure(what="forward", mode="smooth", n=n, chunk=bench["chunk_size"])
         for n in bench["chunked_cases"]
     ]
     per_case = [
@@ -952,7 +1086,7 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
     )
     for r in chunked:
         if "error" not in r:
-            rows.append(
+            run.rows.append(
                 dict(
                     impl="landing_jax",
                     mode="smooth",
@@ -970,64 +1104,59 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
     nd = min(bench["duration_cases"], N)
     ns = min(bench["duration_scipy_cases"], N)
     for d in bench["durations_s"]:
-        r = measure(
-            raw, source, dict(what="forward", mode="smooth", n=nd, duration_s=d), bench, log
-        )
+        r = run.measure(what="forward", mode="smooth", n=nd, duration_s=d)
         entry = dict(duration_s=d, landing_jax=r)
         if k_target is not None:
             K = max(int(round(k_target * d / T)), 1)
             t = time.perf_counter()
-            B.rk4_peak_loads(
-                model, np_cases.take(np.arange(nd)), d, K, sim.settings.contact_width_ft
-            )
+            B.rk4_peak_loads(run.model, run.np_cases.take(np.arange(nd)), d, K, run.width_ft)
             entry["rk4"] = dict(n=nd, n_steps=K, run_s=time.perf_counter() - t)
         t = time.perf_counter()
         try:
-            B.scipy_loop(model, np_cases, d, idx=range(ns), method=best_method, **sc_kw)
+            B.scipy_loop(
+                run.model, run.np_cases, d, idx=range(ns), method=best_method, **run.scipy_kw
+            )
             entry["scipy"] = dict(n=ns, per_case_s=(time.perf_counter() - t) / ns)
         except RuntimeError as e:
             entry["scipy"] = dict(n=ns, error=str(e))
         dur.append(entry)
-        log(
+        run.log(
             f"  T={d}: RK4 {entry.get('rk4', {}).get('run_s', math.nan):.2f} s on {nd}; SciPy "
             f"{entry['scipy'].get('per_case_s', math.nan) * 1e3:.1f} ms/case"
         )
     scaling["duration"] = dur
-    metrics["scaling"] = scaling
+    return scaling
 
-    # -- profile: where the batched time goes (SaveAt rows scale with max_steps) -----------------
-    log("[7/8] profile: batched smooth pass against max_steps (rows saved per step)")
-    npf = min(bench["profile_cases"], N)
+
+def _profile_stage(run: _Run) -> list:
+    """[7/8] where the batched time goes: the smooth pass against max_steps (the rows it saves
+    per step), and the integration loop alone. Returns metrics["profile"]."""
+    bench = run.bench
+    run.log("[7/8] profile: batched smooth pass against max_steps (rows saved per step)")
+    npf = min(bench["profile_cases"], run.n)
     prof = [
-        measure(raw, source, dict(what="forward", mode="smooth", n=npf, max_steps=ms), bench, log)
+        run.measure(what="forward", mode="smooth", n=npf, max_steps=ms)
         for ms in bench["profile_max_steps"]
     ]
     if bench["profile_max_steps"]:
-        prof.append(measure(raw, source, dict(what="solve_only", mode="smooth", n=npf), bench, log))
-    metrics["profile"] = prof
+        prof.append(run.measure(what="solve_only", mode="smooth", n=npf))
+    return prof
 
-    # -- floor -----------------------------------------------------------------------------------
-    log("[8/8] arithmetic floor")
-    rates = machine_rates(bench["quick"])
-    flops = rhs_flops(sim, cases_all)
-    metrics["floor"] = _floor(metrics, rates, flops, k_target, T)
-    for k, v in metrics["floor"]["implementations"].items():
-        log(
+
+def _floor_stage(run: _Run, metrics: dict) -> dict:
+    """[8/8] the arithmetic floor of each implementation measured above (`_floor`): the
+    machine's attainable rate and the FLOPs of one right-hand side. Returns metrics["floor"]."""
+    run.log("[8/8] arithmetic floor")
+    rates = machine_rates(run.bench["quick"])
+    flops = rhs_flops(run.sim, run.cases)
+    k_target = metrics["rk4"]["steps_for_target"]
+    floor = _floor(metrics, rates, flops, k_target, run.duration_s)
+    for k, v in floor["implementations"].items():
+        run.log(
             f"  {k:<28} {v['flops_per_case']:10.3g} FLOP/case  floor {v['floor_s_per_case']:.2e} s"
             f"  measured {v['measured_s_per_case']:.2e} s  ({v['times_floor']:.0f}x floor)"
         )
-
-    metrics["targets"] = _targets(metrics, bench)
-    metrics["checks"] = checks
-    metrics["elapsed_s"] = time.perf_counter() - t_start
-    _io.write_json(out_dir / "metrics.json", metrics)
-    _write_table(out_dir / "benchmark.csv", rows, _io)
-    _figure(metrics, rows, out_dir / "benchmark.png", _io)
-    log(_summary(metrics))
-    log(
-        f"wrote {out_dir}/metrics.json, benchmark.csv, benchmark.png ({metrics['elapsed_s']:.0f} s)"
-    )
-    return metrics
+    return floor
 
 
 def _per_case_error(peaks, reference):

@@ -71,21 +71,22 @@ TINY = {
 
 
 def _schemas():
-    from landing_jax.io.schema import Key, choice, non_negative, number, period, positive, seed
+    from landing_jax.io.schema import (
+        Key,
+        choice,
+        is_range,
+        non_negative,
+        number,
+        period,
+        positive,
+        seed,
+    )
 
     def sea_states_ok(v):
         return (
             len(v) > 0
             and all(isinstance(s, int) and not isinstance(s, bool) and 3 <= s <= 6 for s in v)
             and len(set(v)) == len(v)
-        )
-
-    def range_ok(v):
-        return (
-            len(v) == 2
-            and all(isinstance(x, int | float) and not isinstance(x, bool) for x in v)
-            and all(math.isfinite(x) for x in v)
-            and v[0] <= v[1]
         )
 
     main = {
@@ -104,7 +105,7 @@ def _schemas():
         "time_offset_range_s": Key(
             list,
             [0.0, 600.0],
-            range_ok,
+            is_range,
             "[lo, hi] in s with lo <= hi (touchdown time in the ship's motion)",
         ),
         "seed": seed(None, " (default: the top-level seed, or 0)"),
@@ -557,22 +558,35 @@ def sea_state_figure(names, sea_states, cols, loads, f_still, sink, title=""):
 def run(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     """Run the experiment; write metrics.json, phase_sweep.csv, sea_states.csv and the figures
     into `out_dir`; return the metrics."""
-    import jax
-
-    import landing_jax as lj
     from landing_jax.io import files as _io
-    from landing_jax.io.cli_batch import loads_columns
 
     sim, dm = _resolve(raw, source)
     out = Path(out_dir)
-    names = sim.aircraft.gear_names
+    groups, seas = _case_groups(sim, dm)
+    cases = _concat(list(groups.values()))
+    loads, elapsed = _solve(sim, dm, groups, cases, progress)
     td = sim.resolved["touchdown"]
-    n_comp = sim.resolved["deck"]["n_components"]
-    sink = float(td["sink_rate_ft_s"])
-    n_ph, sea_states, per = dm["n_phases"], list(dm["sea_states"]), dm["cases_per_sea_state"]
-    period, sin = dm["sweep_period_s"], dm["sinusoid"]
-    phase_deg, offsets = phase_grid(n_ph, period)
+    state = touchdown_deck_state(cases, td["pitch_deg"], td["roll_deg"])
+    state["relative_sink_ft_s"] = float(td["sink_rate_ft_s"]) - state["deck_velocity_ft_s"]
+    part_loads, part_state = _split_groups(groups, loads, state)
+    phase_cols, ss_cols = _tables(sim, dm, seas, part_loads, part_state)
+    _io.write_csv(out / "phase_sweep.csv", phase_cols)
+    _io.write_csv(out / "sea_states.csv", ss_cols)
+    metrics = _metrics(sim, dm, part_loads, part_state, ss_cols)
+    metrics["max_solver_steps"] = int(np.max(np.asarray(loads.n_steps)))
+    _io.write_json(out / "metrics.json", metrics)
+    if dm["figures"]:
+        _figures(raw, source, out, sim, dm, part_loads, part_state, ss_cols)
+    if progress:
+        _print_summary(metrics, cases.n_cases, elapsed)
+    return metrics
 
+
+def _case_groups(sim, dm) -> tuple[dict, list]:
+    """({group: CaseBatch} in order still, sinusoidal, (spot_heave), sea_states; the
+    per-sea-state batches)."""
+    n_comp = sim.resolved["deck"]["n_components"]
+    n_ph, period, sin = dm["n_phases"], dm["sweep_period_s"], dm["sinusoid"]
     groups = {
         "still": still_cases(sim.touchdown, n_comp),
         "sinusoidal": phase_cases(sim.touchdown, sinusoidal_deck(sin), n_ph, period, n_comp),
@@ -581,15 +595,26 @@ def run(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
         groups["spot_heave"] = phase_cases(
             sim.touchdown, spot_heave_deck(sin), n_ph, period, n_comp
         )
-    seas = [sea_state_batch(sim, dm, s) for s in sea_states]
+    seas = [sea_state_batch(sim, dm, s) for s in dm["sea_states"]]
     groups["sea_states"] = _concat(seas)
-    cases = _concat(list(groups.values()))
+    return groups, seas
+
+
+def _solve(sim, dm, groups, cases, progress):
+    """(Loads of every case, wall time s): one chunked `batch_loads`; every case must solve
+    (the statistics need them all)."""
+    import jax
+
+    import landing_jax as lj
+    from landing_jax import require_ok
+
     n = cases.n_cases
     chunk = min(dm["chunk_size"], n)
     if progress:
         print(
-            f"deck_motion: {n} cases (1 still, {n_ph} phases x {len(groups) - 2} sinusoidal "
-            f"decks, {len(sea_states)} sea states x {per}) in chunks of {chunk}",
+            f"deck_motion: {n} cases (1 still, {dm['n_phases']} phases x {len(groups) - 2} "
+            f"sinusoidal decks, {len(dm['sea_states'])} sea states x "
+            f"{dm['cases_per_sea_state']}) in chunks of {chunk}",
             flush=True,
         )
     t0 = time.perf_counter()
@@ -602,26 +627,37 @@ def run(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     )
     jax.block_until_ready(loads.peak_force_lb)
     elapsed = time.perf_counter() - t0
-    from landing_jax import require_ok
-
     require_ok(loads.status, "deck_motion")  # its statistics need every case
-    state = touchdown_deck_state(cases, td["pitch_deg"], td["roll_deg"])
-    state["relative_sink_ft_s"] = sink - state["deck_velocity_ft_s"]
+    return loads, elapsed
+
+
+def _split_groups(groups, loads, state) -> tuple[dict, dict]:
+    """({group: host Loads}, {group: deck-state columns}): the batch cut back into its groups."""
+    import jax
+
     part_loads, part_state, start = {}, {}, 0
     for key, g in groups.items():
         stop = start + g.n_cases
         part_loads[key] = jax.tree.map(lambda x, a=start, b=stop: np.asarray(x)[a:b], loads)
         part_state[key] = {k: v[start:stop] for k, v in state.items()}
         start = stop
-    f_still = np.asarray(part_loads["still"].peak_force_lb)[0]
+    return part_loads, part_state
 
+
+def _tables(sim, dm, seas, part_loads, part_state) -> tuple[dict, dict]:
+    """The columns of phase_sweep.csv (one row per phase) and sea_states.csv (one per case)."""
+    from landing_jax.io.cli_batch import loads_columns
+
+    names = sim.aircraft.gear_names
+    sea_states, per = list(dm["sea_states"]), dm["cases_per_sea_state"]
+    phase_deg, offsets = phase_grid(dm["n_phases"], dm["sweep_period_s"])
     phase_cols = {
         "phase_deg": phase_deg,
         "time_offset_s": offsets,
         **part_state["sinusoidal"],
         **loads_columns(part_loads["sinusoidal"], names),
     }
-    if "spot_heave" in groups:
+    if "spot_heave" in part_loads:
         spot = part_loads["spot_heave"]
         for i, g in enumerate(names):
             phase_cols[f"spot_heave_{g}_peak_force_lb"] = np.asarray(spot.peak_force_lb)[:, i]
@@ -633,88 +669,97 @@ def run(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
         ss_cols[key] = np.concatenate([np.asarray(b.parameters[key], float) for b in seas])
     ss_cols.update(part_state["sea_states"])
     ss_cols.update(loads_columns(part_loads["sea_states"], names))
-    _io.write_csv(out / "phase_sweep.csv", phase_cols)
-    _io.write_csv(out / "sea_states.csv", ss_cols)
+    return phase_cols, ss_cols
 
+
+def _metrics(sim, dm, part_loads, part_state, ss_cols) -> dict:
+    """metrics.json (but `max_solver_steps`): the still deck's peaks, each phase sweep's
+    statistics against them, and each sea state's."""
+    names = sim.aircraft.gear_names
+    phase_deg, _ = phase_grid(dm["n_phases"], dm["sweep_period_s"])
     still = part_loads["still"]
+    f_still = np.asarray(still.peak_force_lb)[0]
     metrics = {
         "gear_names": list(names),
-        "sink_rate_ft_s": sink,
+        "sink_rate_ft_s": float(sim.resolved["touchdown"]["sink_rate_ft_s"]),
         "still": {
             "peak_force_lb": _gear_dict(names, f_still),
             "peak_stroke_ft": _gear_dict(names, np.asarray(still.peak_stroke_ft)[0]),
             "time_of_peak_force_s": _gear_dict(names, np.asarray(still.time_of_peak_force_s)[0]),
             "peak_load_factor": float(np.asarray(still.peak_load_factor)[0]),
         },
-        "sinusoidal": _sweep_metrics(
-            names,
-            phase_deg,
-            np.asarray(part_loads["sinusoidal"].peak_force_lb),
-            f_still,
-            part_state["sinusoidal"],
-            dm,
-        ),
     }
-    if "spot_heave" in groups:
-        metrics["spot_heave"] = _sweep_metrics(
-            names,
-            phase_deg,
-            np.asarray(part_loads["spot_heave"].peak_force_lb),
-            f_still,
-            part_state["spot_heave"],
-            dm,
-        )
-    metrics["sea_states"] = _sea_state_metrics(
-        names, sea_states, ss_cols, part_loads["sea_states"], f_still
-    )
-    metrics["max_solver_steps"] = int(np.max(np.asarray(loads.n_steps)))
-    _io.write_json(out / "metrics.json", metrics)
-
-    if dm["figures"]:
-        name = raw.get("name", Path(source).stem)
-        spot_force = part_loads["spot_heave"].peak_force_lb if "spot_heave" in groups else None
-        title = (
-            f"{name}: sink {sink:g} ft/s; deck heave {sin['heave_amplitude_ft']:g} ft, pitch "
-            f"{sin['pitch_amplitude_deg']:g} deg, roll {sin['roll_amplitude_deg']:g} deg, "
-            f"period {period:g} s; spot {sin['touchdown_aft_ft']:g} ft aft"
-        )
-        _io.save_figure(
-            phase_figure(
+    for key in ("sinusoidal", "spot_heave"):
+        if key in part_loads:
+            metrics[key] = _sweep_metrics(
                 names,
                 phase_deg,
-                part_loads["sinusoidal"].peak_force_lb,
+                np.asarray(part_loads[key].peak_force_lb),
                 f_still,
-                part_state["sinusoidal"],
-                sink,
-                spot_force,
-                title,
-            ),
-            out / "deck_motion_phase.png",
-        )
-        _io.save_figure(
-            sea_state_figure(
-                names,
-                sea_states,
-                ss_cols,
-                part_loads["sea_states"],
-                f_still,
-                sink,
-                f"{name}: {per} touchdowns per sea state (sink {sink:g} ft/s, own "
-                "sea and random touchdown time each)",
-            ),
-            out / "deck_motion_sea_states.png",
-        )
-    if progress:
-        fs = metrics["still"]["peak_force_lb"]
-        print("still deck peak loads (lbf): " + ", ".join(f"{g} {v:.0f}" for g, v in fs.items()))
-        for key in ("sinusoidal", "spot_heave"):
-            for g, m in metrics.get(key, {}).get("peak_force_lb", {}).items():
-                print(
-                    f"{key} {g}: {m['min']:.0f}-{m['max']:.0f} lbf (max at "
-                    f"{m['phase_of_max_deg']:g} deg)"
-                )
-        for s, m in metrics["sea_states"].items():
-            p99 = ", ".join(f"{g} {v['p99']:.0f}" for g, v in m["peak_force_lb"].items())
-            print(f"SS{s} p99 (lbf): {p99}")
-        print(f"{n} cases in {elapsed:.1f} s (including compilation)", flush=True)
+                part_state[key],
+                dm,
+            )
+    metrics["sea_states"] = _sea_state_metrics(
+        names, list(dm["sea_states"]), ss_cols, part_loads["sea_states"], f_still
+    )
     return metrics
+
+
+def _figures(raw, source, out, sim, dm, part_loads, part_state, ss_cols) -> None:
+    """deck_motion_phase.png (the sweeps against the phase) and deck_motion_sea_states.png."""
+    from landing_jax.io import files as _io
+
+    names = sim.aircraft.gear_names
+    sink = float(sim.resolved["touchdown"]["sink_rate_ft_s"])
+    sin, period, per = dm["sinusoid"], dm["sweep_period_s"], dm["cases_per_sea_state"]
+    phase_deg, _ = phase_grid(dm["n_phases"], period)
+    f_still = np.asarray(part_loads["still"].peak_force_lb)[0]
+    name = raw.get("name", Path(source).stem)
+    spot_force = part_loads["spot_heave"].peak_force_lb if "spot_heave" in part_loads else None
+    title = (
+        f"{name}: sink {sink:g} ft/s; deck heave {sin['heave_amplitude_ft']:g} ft, pitch "
+        f"{sin['pitch_amplitude_deg']:g} deg, roll {sin['roll_amplitude_deg']:g} deg, "
+        f"period {period:g} s; spot {sin['touchdown_aft_ft']:g} ft aft"
+    )
+    _io.save_figure(
+        phase_figure(
+            names,
+            phase_deg,
+            part_loads["sinusoidal"].peak_force_lb,
+            f_still,
+            part_state["sinusoidal"],
+            sink,
+            spot_force,
+            title,
+        ),
+        out / "deck_motion_phase.png",
+    )
+    _io.save_figure(
+        sea_state_figure(
+            names,
+            list(dm["sea_states"]),
+            ss_cols,
+            part_loads["sea_states"],
+            f_still,
+            sink,
+            f"{name}: {per} touchdowns per sea state (sink {sink:g} ft/s, own "
+            "sea and random touchdown time each)",
+        ),
+        out / "deck_motion_sea_states.png",
+    )
+
+
+def _print_summary(metrics: dict, n: int, elapsed: float) -> None:
+    """The still deck's peaks, each sweep's range, each sea state's p99, the wall time."""
+    fs = metrics["still"]["peak_force_lb"]
+    print("still deck peak loads (lbf): " + ", ".join(f"{g} {v:.0f}" for g, v in fs.items()))
+    for key in ("sinusoidal", "spot_heave"):
+        for g, m in metrics.get(key, {}).get("peak_force_lb", {}).items():
+            print(
+                f"{key} {g}: {m['min']:.0f}-{m['max']:.0f} lbf (max at "
+                f"{m['phase_of_max_deg']:g} deg)"
+            )
+    for s, m in metrics["sea_states"].items():
+        p99 = ", ".join(f"{g} {v['p99']:.0f}" for g, v in m["peak_force_lb"].items())
+        print(f"SS{s} p99 (lbf): {p99}")
+    print(f"{n} cases in {elapsed:.1f} s (including compilation)", flush=True)

@@ -50,7 +50,7 @@ from pathlib import Path
 import numpy as np
 
 from landing_jax.io import files as _io
-from landing_jax.io.schema import ConfigError, Key, validate, where
+from landing_jax.io.schema import ConfigError, Key, is_finite_number, validate, where
 
 KIND = "drop_test"
 SECTION = "drop_test"
@@ -63,10 +63,7 @@ EFFICIENCY_SOURCE = (
 
 
 def _rates_ok(v):
-    return all(
-        isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) and x > 0
-        for x in v
-    )
+    return all(is_finite_number(x) and x > 0 for x in v)
 
 
 SCHEMA = {
@@ -196,64 +193,130 @@ def simulate_drop(sim, sink_rate_ft_s):
 
 def analyse_drop(sim, traj, sink_rate_ft_s) -> tuple[dict, dict]:
     """(columns for the CSV, metrics) of one drop's trajectory (module docstring)."""
-    from landing_jax import GRAVITY_FT_S2
-
-    ac = sim.aircraft
-    gear = ac.gear
-    t = np.asarray(traj.time_s, float)
-    s = np.asarray(traj.stroke_ft[:, 0], float)
-    s_dot = np.asarray(traj.stroke_rate_ft_s[:, 0], float)
-    f_s = np.asarray(traj.strut_force_lb[:, 0], float)
-    f_g = np.asarray(traj.force_lb[:, 0], float)
-    tyre = np.asarray(traj.tyre_deflection_ft[:, 0], float)
-    z = np.asarray(traj.q[:, 0], float)
-    z_dot = np.asarray(traj.q_dot[:, 0], float)
-    u_dot = z_dot - s_dot  # the wheel's velocity: s = z - u + s_0 (gear under the CG)
-    air = np.asarray(gear.air_force_lb(s[:, None]), float)[:, 0]
-    stroke_avail = float(gear.stroke_ft[0])
-    weight = float(ac.weight_lb)
-    w_u = float(gear.unsprung_weight_lb[0])
-    m, m_u = weight / GRAVITY_FT_S2, w_u / GRAVITY_FT_S2
-    m_s = m - m_u
-    lift = float(ac.lift_ratio)
+    x = _drop_signals(sim, traj)
     v = float(sink_rate_ft_s)
+    at = _drop_instants(x, v)
+    energy = _drop_energy(sim, x, at, v)
+    metrics = _drop_metrics(sim, x, at, energy["strut_work"], v)
+    metrics["energy_ft_lb"] = energy
+    metrics.update(
+        solver_peak_ground_force_lb=float(traj.loads.peak_force_lb[0]),
+        solver_peak_stroke_ft=float(traj.loads.peak_stroke_ft[0]),
+        n_steps=int(traj.loads.n_steps),
+    )
+    columns = {
+        "time_s": x["t"],
+        "stroke_ft": x["s"],
+        "strut_force_lb": x["f_s"],
+        "ground_force_lb": x["f_g"],
+        "tyre_deflection_ft": x["tyre"],
+        "cg_travel_ft": x["z"] - x["z"][0],
+        "air_spring_force_lb": x["air"],
+    }
+    return columns, metrics
 
-    i_m = int(np.argmax(s))  # max stroke: the first compression's (later bounces are smaller)
-    j_m = int(np.argmax(z))  # max CG travel
+
+def _drop_signals(sim, traj) -> dict[str, np.ndarray]:
+    """The drop's time histories (host float64) of its one gear: time `t`, stroke `s` and
+    its rate `s_dot`, strut and ground forces `f_s`, `f_g`, tyre deflection `tyre`, CG travel
+    `z` and its rate `z_dot`, the wheel's velocity `u_dot` and the air spring's force `air`."""
+    x = {
+        "t": np.asarray(traj.time_s, float),
+        "s": np.asarray(traj.stroke_ft[:, 0], float),
+        "s_dot": np.asarray(traj.stroke_rate_ft_s[:, 0], float),
+        "f_s": np.asarray(traj.strut_force_lb[:, 0], float),
+        "f_g": np.asarray(traj.force_lb[:, 0], float),
+        "tyre": np.asarray(traj.tyre_deflection_ft[:, 0], float),
+        "z": np.asarray(traj.q[:, 0], float),
+        "z_dot": np.asarray(traj.q_dot[:, 0], float),
+    }
+    x["u_dot"] = x["z_dot"] - x["s_dot"]  # the wheel's velocity: s = z - u + s_0 (gear under CG)
+    x["air"] = np.asarray(sim.aircraft.gear.air_force_lb(x["s"][:, None]), float)[:, 0]
+    return x
+
+
+def _drop_instants(x: dict, v: float) -> dict[str, int | None]:
+    """Sample indices: max stroke (the first compression's; later bounces are smaller), max CG
+    travel, peak strut and ground force (the whole run's: a bottomed strut peaks as its stop
+    rings, just after the max-stroke instant), top-out and lift-off on the rebound (None if
+    not reached). The run must go past the max stroke."""
+    t, s, z, f_g = x["t"], x["s"], x["z"], x["f_g"]
+    i_m = int(np.argmax(s))
+    j_m = int(np.argmax(z))
     if max(i_m, j_m) >= len(t) - 1:
         raise ValueError(
             f"drop at {v} ft/s: the stroke still grows at the end of the run "
             f"(t = {t[-1]} s); raise [solver] duration_s"
         )
+    after = np.flatnonzero(s[i_m:] <= 0.0)
+    off = np.flatnonzero(f_g[i_m:] <= 0.0)
+    return {
+        "max_stroke": i_m,
+        "max_cg": j_m,
+        "peak_strut": int(np.argmax(x["f_s"])),
+        "peak_ground": int(np.argmax(f_g)),
+        "top_out": i_m + int(after[0]) if after.size else None,
+        "lift_off": i_m + int(off[0]) if off.size else None,
+    }
+
+
+def _drop_energy(sim, x: dict, at: dict, v: float) -> dict[str, float]:
+    """The energy balance from first contact (t = 0) to max stroke t_m (ft lbf): kinetic
+    energy, work of weight less lift, strut work (stored in the air spring, dissipated), tyre
+    work, and the residual relative to the kinetic energy at contact."""
+    from landing_jax import GRAVITY_FT_S2
+
+    ac, gear = sim.aircraft, sim.aircraft.gear
+    s, f_s, f_g, tyre, z = x["s"], x["f_s"], x["f_g"], x["tyre"], x["z"]
+    i_m = at["max_stroke"]
     c = slice(0, i_m + 1)  # compression: first contact (t = 0) to max stroke
     s0, s_max = s[0], s[i_m]
+    weight = float(ac.weight_lb)
+    w_u = float(gear.unsprung_weight_lb[0])
+    m, m_u = weight / GRAVITY_FT_S2, w_u / GRAVITY_FT_S2
+    m_s = m - m_u
+    lift = float(ac.lift_ratio)
     w_strut = _trapezoid(f_s[c], s[c])
-    k_pk = int(np.argmax(f_s))  # the peaks are the whole run's (a bottomed strut peaks
-    g_pk = int(np.argmax(f_g))  # as its stop rings, just after the max-stroke instant)
-    f_pk = f_s[k_pk]
-    eta_s = w_strut / (np.max(f_s[c]) * (s_max - s0))
-    cg = slice(0, j_m + 1)
-    eta_g = _trapezoid(f_g[cg], z[cg]) / (np.max(f_g[cg]) * (z[j_m] - z[0]))
-
-    # energy balance at t_m
     w_tyre = _trapezoid(f_g[c], tyre[c])
     ke0 = 0.5 * m * v * v
-    ke_m = 0.5 * m_s * z_dot[i_m] ** 2 + 0.5 * m_u * u_dot[i_m] ** 2
+    ke_m = 0.5 * m_s * x["z_dot"][i_m] ** 2 + 0.5 * m_u * x["u_dot"][i_m] ** 2
     u = tyre  # the wheel's coordinate on a still deck (u(0) = 0)
     w_grav = (weight - w_u - lift * weight) * (z[i_m] - z[0]) + w_u * (u[i_m] - u[0])
     residual = (w_strut + w_tyre + ke_m - ke0 - w_grav) / ke0
     stored = _f(gear.strut_potential_ft_lb(np.full(1, s_max))) - _f(
         gear.strut_potential_ft_lb(np.full(1, s0))
     )
+    return {
+        "kinetic_at_contact": ke0,
+        "work_of_weight_less_lift": float(w_grav),
+        "strut_work": w_strut,
+        "strut_stored": stored,
+        "strut_dissipated": w_strut - stored,
+        "tyre_work": w_tyre,
+        "kinetic_at_max_stroke": float(ke_m),
+        "residual_relative": float(residual),
+    }
 
-    # rebound
-    after = np.flatnonzero(s[i_m:] <= 0.0)
-    top = i_m + int(after[0]) if after.size else None
-    off = np.flatnonzero(f_g[i_m:] <= 0.0)
-    lift_off = i_m + int(off[0]) if off.size else None
+
+def _drop_metrics(sim, x: dict, at: dict, w_strut: float, v: float) -> dict:
+    """The drop's efficiencies, peaks, strokes and rebound instants (metrics.json's entry but
+    the energy balance and the solver's own peaks)."""
+    gear = sim.aircraft.gear
+    t, s, s_dot, f_s, f_g, air = x["t"], x["s"], x["s_dot"], x["f_s"], x["f_g"], x["air"]
+    tyre, z, z_dot = x["tyre"], x["z"], x["z_dot"]
+    i_m, j_m, k_pk, g_pk = at["max_stroke"], at["max_cg"], at["peak_strut"], at["peak_ground"]
+    top, lift_off = at["top_out"], at["lift_off"]
+    stroke_avail = float(gear.stroke_ft[0])
+    weight = float(sim.aircraft.weight_lb)
+    c = slice(0, i_m + 1)  # compression: first contact (t = 0) to max stroke
+    s0, s_max = s[0], s[i_m]
+    f_pk = f_s[k_pk]
+    eta_s = w_strut / (np.max(f_s[c]) * (s_max - s0))
+    cg = slice(0, j_m + 1)
+    eta_g = _trapezoid(f_g[cg], z[cg]) / (np.max(f_g[cg]) * (z[j_m] - z[0]))
     seal = float(gear.seal_friction_lb[0]) * math.tanh(s_dot[k_pk] / gear.friction_velocity_ft_s)
     lo, hi = TEXTBOOK_EFFICIENCY_BAND
-    metrics = {
+    return {
         "sink_rate_ft_s": v,
         "strut_efficiency": eta_s,
         "gear_efficiency": eta_g,
@@ -280,30 +343,7 @@ def analyse_drop(sim, traj, sink_rate_ft_s) -> tuple[dict, dict]:
         "time_of_top_out_s": None if top is None else float(t[top]),
         "rebound_speed_at_top_out_ft_s": None if top is None else float(-z_dot[top]),
         "time_of_lift_off_s": None if lift_off is None else float(t[lift_off]),
-        "energy_ft_lb": {
-            "kinetic_at_contact": ke0,
-            "work_of_weight_less_lift": float(w_grav),
-            "strut_work": w_strut,
-            "strut_stored": stored,
-            "strut_dissipated": w_strut - stored,
-            "tyre_work": w_tyre,
-            "kinetic_at_max_stroke": float(ke_m),
-            "residual_relative": float(residual),
-        },
-        "solver_peak_ground_force_lb": float(traj.loads.peak_force_lb[0]),
-        "solver_peak_stroke_ft": float(traj.loads.peak_stroke_ft[0]),
-        "n_steps": int(traj.loads.n_steps),
     }
-    columns = {
-        "time_s": t,
-        "stroke_ft": s,
-        "strut_force_lb": f_s,
-        "ground_force_lb": f_g,
-        "tyre_deflection_ft": tyre,
-        "cg_travel_ft": z - z[0],
-        "air_spring_force_lb": air,
-    }
-    return columns, metrics
 
 
 def csv_name(sink_rate_ft_s) -> str:

@@ -376,13 +376,45 @@ def _attitude_study(aircraft, touchdown, modal, settings, scan, simulate_exact):
     k_after = int(np.flatnonzero(np.isfinite(np.asarray(traj.contact_change_s)))[0])
     state_tau1 = np.asarray(traj.contact_change_state, float)[k_after]
 
-    # The highest pitch at which the nose still touches (roll fixed by tau1), by bisection on
-    # the modal solution over the simulated duration.
+    result = _highest_nose_pitch(aircraft, fitted, settings.duration_s, scan)
+    return {
+        "method": (
+            "phase I motion relative to touchdown is independent of the attitude, so the "
+            "paper's tau1 fixes the roll: phi0 = (dw_LM(tau1) - gap) / c at the given pitch; "
+            "then bisection on the pitch for the highest one at which the nose touches within "
+            "duration_s (modal solution)"
+        ),
+        "paper_tau1_s": tau1,
+        "pitch_deg": round(math.degrees(theta0), 12),
+        "roll_deg_for_paper_tau1": math.degrees(phi0),
+        "tau1_exact_s": tau1_exact,
+        "tau1_modal_s": float(modal_fit.first_contact_s[lm]),
+        "tau2_exact_s": tau2_exact,
+        "tau2_modal_s": float(modal_fit.first_contact_s[n]),
+        "state_at_tau1": _state_dict(state_tau1),
+        **result,
+    }, state_tau1
+
+
+def _highest_nose_pitch(aircraft, fitted, duration_s, scan) -> dict:
+    """The highest pitch at which the nose still touches within `duration_s` (the roll of
+    `fitted` held), by bisection on the modal solution, and the latest tau2 it gives; above
+    it, how the aircraft rebounds off the mains. None each if the nose does not touch at
+    `fitted`'s pitch, or still touches at 30 deg."""
+    import equinox as eqx
+    import jax.numpy as jnp
+
+    import landing_jax as lj
+
+    names = aircraft.gear_names
+    _, lm, n = (names.index(x) for x in SEQUENCE)
+    g = np.asarray(aircraft.gear_matrix(), float)
+
     def nose_touch(pitch_rad):
         td = eqx.tree_at(lambda t: t.pitch_rad, fitted, jnp.asarray(pitch_rad, float))
-        return lj.modal_landing(aircraft, td, settings.duration_s, scan_step_s=scan)
+        return lj.modal_landing(aircraft, td, duration_s, scan_step_s=scan)
 
-    lo = theta0
+    lo = float(fitted.pitch_rad)
     m_lo = nose_touch(lo)
     result = {"pitch_max_for_nose_contact_deg": None, "tau2_latest_s": None}
     if np.isfinite(m_lo.first_contact_s[n]):
@@ -413,23 +445,7 @@ def _attitude_study(aircraft, touchdown, modal, settings, scan, simulate_exact):
                 "above_bound_gear_rates_after_rebound_ft_s": _by_gear(names, rates),
                 "above_bound_nose_never_returns": bool(not last.in_contact and rates[n] < 0),
             }
-    return {
-        "method": (
-            "phase I motion relative to touchdown is independent of the attitude, so the "
-            "paper's tau1 fixes the roll: phi0 = (dw_LM(tau1) - gap) / c at the given pitch; "
-            "then bisection on the pitch for the highest one at which the nose touches within "
-            "duration_s (modal solution)"
-        ),
-        "paper_tau1_s": tau1,
-        "pitch_deg": round(math.degrees(theta0), 12),
-        "roll_deg_for_paper_tau1": math.degrees(phi0),
-        "tau1_exact_s": tau1_exact,
-        "tau1_modal_s": float(modal_fit.first_contact_s[lm]),
-        "tau2_exact_s": tau2_exact,
-        "tau2_modal_s": float(modal_fit.first_contact_s[n]),
-        "state_at_tau1": _state_dict(state_tau1),
-        **result,
-    }, state_tau1
+    return result
 
 
 def _impulse_check(aircraft, tau1_ours_state, sink, lam1):
@@ -467,130 +483,172 @@ def _impulse_check(aircraft, tau1_ours_state, sink, lam1):
 
 def run(raw: dict, source: str, out_dir: Path, progress: bool = True) -> dict:
     """Run the reproduction; write metrics.json, phases.csv, history.csv and figures."""
-    import equinox as eqx
-    import jax.numpy as jnp
-
     import landing_jax as lj
-    from landing_jax.io.outputs import history_columns
 
     resolved = check(raw, source)
     r = resolved["reproduce"]
     sim = _sim(raw, source)
-    aircraft, touchdown, settings = sim.aircraft, sim.touchdown, sim.settings
-    names = aircraft.gear_names
-    out = Path(out_dir)
-    scan = r["modal_scan_step_s"]
-    duration = settings.duration_s
-    sink = float(touchdown.sink_rate_ft_s)
+    aircraft, touchdown, scan = sim.aircraft, sim.touchdown, r["modal_scan_step_s"]
 
     def simulate_exact(td, ac=aircraft):
-        return lj.simulate(ac, td, sim.deck, settings)
+        return lj.simulate(ac, td, sim.deck, sim.settings)
 
-    _log(progress, "reproduce_paper: exact-mode landing (compiles once, ~10 s)")
-    traj = simulate_exact(touchdown)
-    modal = lj.modal_landing(aircraft, touchdown, duration, scan_step_s=scan)
-    phases = _phases(aircraft, touchdown, traj, modal, 4001)
-    cross = _cross_check(phases, traj, modal)
-    first = np.asarray(traj.loads.first_contact_s, float)
-    tau1, tau2 = _taus(names, first)
-    tau1_m, tau2_m = _taus(names, modal.first_contact_s)
-    order = [names[i] for i in np.argsort(first) if np.isfinite(first[i])]
-    _log(progress, f"  phases: {' -> '.join('+'.join(p['in_contact']) or 'none' for p in phases)}")
-    _log(progress, f"  tau1 = {tau1} s, tau2 = {tau2} s (exact); modal {tau1_m}, {tau2_m}")
-
-    eig = {
-        "+".join(s): [float(v) for v in lj.phase_eigenvalues(aircraft, s)]
-        for s in (SEQUENCE[:1], SEQUENCE[:2], SEQUENCE)
-    }
-    lam1 = max(eig["right_main"])
-    rm = names.index("right_main")
-    k_rm = float(aircraft.gear.stiffness_lb_ft[rm])
-    x_rm, y_rm = float(aircraft.gear_x_ft[rm]), float(aircraft.gear_y_ft[rm])
-    # k (1/m + b^2/I_yy + (c/2)^2/I_xx): the one mode of a single gear
-    lam1_closed = k_rm * (
-        1 / float(aircraft.mass_slug)
-        + x_rm**2 / float(aircraft.iyy_slug_ft2)
-        + y_rm**2 / float(aircraft.ixx_slug_ft2)
-    )
-
-    # the state just after the left main and the nose touch (primary attitude)
-    def state_when(gear):
-        i = names.index(gear)
-        t = first[i]
-        ev = np.asarray(traj.contact_change_s, float)
-        if not np.isfinite(t):
-            return None
-        k = int(np.argmin(np.abs(ev - t)))
-        return np.asarray(traj.contact_change_state, float)[k]
-
-    state_tau1, state_tau2 = state_when("left_main"), state_when("nose")
-    roll_cross = _first_zero_crossing(modal, 2, duration, scan)
-    pitch_cross = _first_zero_crossing(modal, 1, duration, scan)
-
-    study = None
-    state_tau1_fit = None
+    sol = _undamped(sim, scan, simulate_exact, progress)
+    study, state_tau1_fit = None, None
     if r["attitude_study"]:
         _log(progress, "  attitude study: roll from the paper's tau1, latest nose touchdown")
         study, state_tau1_fit = _attitude_study(
-            aircraft, touchdown, modal, settings, scan, simulate_exact
+            aircraft, touchdown, sol["modal"], sim.settings, scan, simulate_exact
         )
-
-    damped = None
-    traj_d = None
+    damped, traj_d = None, None
     if r["damped"]:
-        c = [r["damping_nose_lb_s_ft"] if n == "nose" else r["damping_main_lb_s_ft"] for n in names]
-        ac_d = eqx.tree_at(lambda a: a.gear.damping_lb_s_ft, aircraft, jnp.asarray(c, float))
-        _log(progress, f"  damped run: c = {dict(zip(names, c))} lbf s/ft (exact mode only)")
-        traj_d = simulate_exact(touchdown, ac_d)
-        ev = np.asarray(traj_d.contact_change_s, float)
-        ok = np.isfinite(ev)
-        f_u = np.asarray(traj.loads.peak_force_lb, float)
-        f_d = np.asarray(traj_d.loads.peak_force_lb, float)
-        damped = {
-            "damping_lb_s_ft": dict(zip(names, map(float, c))),
-            "peak_force_lb": _by_gear(names, f_d),
-            "peak_stroke_ft": _by_gear(names, np.asarray(traj_d.loads.peak_stroke_ft)),
-            "first_contact_s": _by_gear(names, np.asarray(traj_d.loads.first_contact_s)),
-            "peak_force_change_vs_undamped": _by_gear(
-                names, np.where(f_u > 0, f_d / np.where(f_u > 0, f_u, 1.0) - 1, np.nan)
-            ),
-            "peak_load_factor": float(traj_d.loads.peak_load_factor),
-            "note": "a linear damper pushes c v at the instant of touchdown (the right main: "
-            f"{c[rm] * sink:.0f} lbf at t = 0); no modal cross-check (undamped only)",
-            "contact_changes": [
-                {"t_s": float(t), "in_contact_after": [n for n, a in zip(names, act) if a]}
-                for t, act in zip(ev[ok], np.asarray(traj_d.contact_change_active)[ok])
-            ],
-        }
-
-    y_tau1 = state_tau1 if state_tau1_fit is None else state_tau1_fit
-    impulse = None if y_tau1 is None else _impulse_check(aircraft, y_tau1, sink, lam1)
+        damped, traj_d = _damped_run(sim, r, sol["traj"], simulate_exact, progress)
+    y_tau1 = sol["state_tau1"] if state_tau1_fit is None else state_tau1_fit
+    sink = float(touchdown.sink_rate_ft_s)
+    impulse = None if y_tau1 is None else _impulse_check(aircraft, y_tau1, sink, sol["lam1"])
     comparison = _comparison(
-        lam1,
-        tau1,
-        tau2,
-        state_tau1,
-        state_tau2,
-        roll_cross,
-        pitch_cross,
+        sol["lam1"],
+        sol["tau1"],
+        sol["tau2"],
+        sol["state_tau1"],
+        sol["state_tau2"],
+        sol["roll_cross"],
+        sol["pitch_cross"],
         study,
         state_tau1_fit,
         impulse,
         aircraft,
         touchdown,
     )
-    metrics = {
+    metrics = _metrics(resolved, aircraft, sol, study, impulse, damped, comparison)
+    _write_outputs(Path(out_dir), r, aircraft, sol, traj_d, damped, metrics)
+    s = metrics["comparison_summary"]
+    _log(
+        progress,
+        f"  phase I eigenvalue {sol['lam1']:.2f} (rad/s)^2 (paper 3106); "
+        f"{s['matches']} of {s['rows']} paper numbers match to its rounding",
+    )
+    return metrics
+
+
+def _undamped(sim, scan, simulate_exact, progress) -> dict:
+    """The undamped landing, exact mode and modal: `traj`, `modal`, `phases` (`_phases`),
+    `cross` (`_cross_check`), `first` (first contact per gear, s), `tau1`, `tau2` and their
+    modal `tau1_m`, `tau2_m`, the contact `order`, the phase eigenvalues `eig`, `lam1` and
+    its closed form `lam1_closed`, the states just after the left main and the nose touch
+    (`state_tau1`, `state_tau2`) and the modal roll and pitch zero crossings (`roll_cross`,
+    `pitch_cross`)."""
+    import landing_jax as lj
+
+    aircraft, touchdown, duration = sim.aircraft, sim.touchdown, sim.settings.duration_s
+    names = aircraft.gear_names
+    _log(progress, "reproduce_paper: exact-mode landing (compiles once, ~10 s)")
+    traj = simulate_exact(touchdown)
+    modal = lj.modal_landing(aircraft, touchdown, duration, scan_step_s=scan)
+    phases = _phases(aircraft, touchdown, traj, modal, 4001)
+    sol = dict(traj=traj, modal=modal, phases=phases, cross=_cross_check(phases, traj, modal))
+    first = np.asarray(traj.loads.first_contact_s, float)
+    sol.update(zip(("tau1", "tau2"), _taus(names, first)))
+    sol.update(zip(("tau1_m", "tau2_m"), _taus(names, modal.first_contact_s)))
+    sol["first"] = first
+    sol["order"] = [names[i] for i in np.argsort(first) if np.isfinite(first[i])]
+    _log(progress, f"  phases: {' -> '.join('+'.join(p['in_contact']) or 'none' for p in phases)}")
+    _log(
+        progress,
+        f"  tau1 = {sol['tau1']} s, tau2 = {sol['tau2']} s (exact); "
+        f"modal {sol['tau1_m']}, {sol['tau2_m']}",
+    )
+    sol.update(zip(("eig", "lam1", "lam1_closed"), _eigenvalues(aircraft)))
+    sol["state_tau1"] = _state_after_contact(traj, first, names.index("left_main"))
+    sol["state_tau2"] = _state_after_contact(traj, first, names.index("nose"))
+    sol["roll_cross"] = _first_zero_crossing(modal, 2, duration, scan)
+    sol["pitch_cross"] = _first_zero_crossing(modal, 1, duration, scan)
+    return sol
+
+
+def _eigenvalues(aircraft) -> tuple[dict, float, float]:
+    """(eigenvalues of M^-1 K per phase of the paper's sequence, (rad/s)^2; phase I's one
+    mode lam1; its closed form k (1/m + b^2/I_yy + (c/2)^2/I_xx), the single gear's mode)."""
+    import landing_jax as lj
+
+    eig = {
+        "+".join(s): [float(v) for v in lj.phase_eigenvalues(aircraft, s)]
+        for s in (SEQUENCE[:1], SEQUENCE[:2], SEQUENCE)
+    }
+    rm = aircraft.gear_names.index("right_main")
+    k_rm = float(aircraft.gear.stiffness_lb_ft[rm])
+    x_rm, y_rm = float(aircraft.gear_x_ft[rm]), float(aircraft.gear_y_ft[rm])
+    lam1_closed = k_rm * (
+        1 / float(aircraft.mass_slug)
+        + x_rm**2 / float(aircraft.iyy_slug_ft2)
+        + y_rm**2 / float(aircraft.ixx_slug_ft2)
+    )
+    return eig, max(eig["right_main"]), lam1_closed
+
+
+def _state_after_contact(traj, first, i):
+    """The state recorded at the contact change nearest gear i's first contact (just after
+    it touches; the primary attitude), or None if it never touches."""
+    t = first[i]
+    ev = np.asarray(traj.contact_change_s, float)
+    if not np.isfinite(t):
+        return None
+    k = int(np.argmin(np.abs(ev - t)))
+    return np.asarray(traj.contact_change_state, float)[k]
+
+
+def _damped_run(sim, r, traj, simulate_exact, progress) -> tuple[dict, object]:
+    """(metrics of the landing with `[reproduce]`'s dampers, its trajectory): peaks and
+    their change against the undamped `traj`, and its contact changes (exact mode only)."""
+    import equinox as eqx
+    import jax.numpy as jnp
+
+    aircraft, names = sim.aircraft, sim.aircraft.gear_names
+    rm = names.index("right_main")
+    sink = float(sim.touchdown.sink_rate_ft_s)
+    c = [r["damping_nose_lb_s_ft"] if n == "nose" else r["damping_main_lb_s_ft"] for n in names]
+    ac_d = eqx.tree_at(lambda a: a.gear.damping_lb_s_ft, aircraft, jnp.asarray(c, float))
+    _log(progress, f"  damped run: c = {dict(zip(names, c))} lbf s/ft (exact mode only)")
+    traj_d = simulate_exact(sim.touchdown, ac_d)
+    ev = np.asarray(traj_d.contact_change_s, float)
+    ok = np.isfinite(ev)
+    f_u = np.asarray(traj.loads.peak_force_lb, float)
+    f_d = np.asarray(traj_d.loads.peak_force_lb, float)
+    damped = {
+        "damping_lb_s_ft": dict(zip(names, map(float, c))),
+        "peak_force_lb": _by_gear(names, f_d),
+        "peak_stroke_ft": _by_gear(names, np.asarray(traj_d.loads.peak_stroke_ft)),
+        "first_contact_s": _by_gear(names, np.asarray(traj_d.loads.first_contact_s)),
+        "peak_force_change_vs_undamped": _by_gear(
+            names, np.where(f_u > 0, f_d / np.where(f_u > 0, f_u, 1.0) - 1, np.nan)
+        ),
+        "peak_load_factor": float(traj_d.loads.peak_load_factor),
+        "note": "a linear damper pushes c v at the instant of touchdown (the right main: "
+        f"{c[rm] * sink:.0f} lbf at t = 0); no modal cross-check (undamped only)",
+        "contact_changes": [
+            {"t_s": float(t), "in_contact_after": [n for n, a in zip(names, act) if a]}
+            for t, act in zip(ev[ok], np.asarray(traj_d.contact_change_active)[ok])
+        ],
+    }
+    return damped, traj_d
+
+
+def _metrics(resolved, aircraft, sol, study, impulse, damped, comparison) -> dict:
+    """metrics.json: the choices, eigenvalues, taus, peaks (exact and modal), the paper's
+    criteria, the phases, the attitude study, the damped run and the comparison."""
+    names, traj, modal, phases = aircraft.gear_names, sol["traj"], sol["modal"], sol["phases"]
+    return {
         "kind": KIND,
         "choices": _choices(resolved, aircraft),
-        "eigenvalues_rad2_s2": eig,
-        "phase_I_eigenvalue_closed_form_rad2_s2": lam1_closed,
-        "phase_I_frequency_rad_s": math.sqrt(lam1),
-        "contact_order": order,
-        "tau1_s": tau1,
-        "tau2_s": tau2,
-        "tau1_modal_s": tau1_m,
-        "tau2_modal_s": tau2_m,
-        "first_contact_s": _by_gear(names, first),
+        "eigenvalues_rad2_s2": sol["eig"],
+        "phase_I_eigenvalue_closed_form_rad2_s2": sol["lam1_closed"],
+        "phase_I_frequency_rad_s": math.sqrt(sol["lam1"]),
+        "contact_order": sol["order"],
+        "tau1_s": sol["tau1"],
+        "tau2_s": sol["tau2"],
+        "tau1_modal_s": sol["tau1_m"],
+        "tau2_modal_s": sol["tau2_m"],
+        "first_contact_s": _by_gear(names, sol["first"]),
         "first_contact_modal_s": _by_gear(names, modal.first_contact_s),
         "peak_force_lb": _by_gear(names, np.asarray(traj.loads.peak_force_lb)),
         "peak_force_modal_lb": _by_gear(names, modal.peak_force_lb),
@@ -599,12 +657,12 @@ def run(raw: dict, source: str, out_dir: Path, progress: bool = True) -> dict:
         "peak_stroke_modal_ft": _by_gear(names, modal.peak_stroke_ft),
         "peak_load_factor": float(traj.loads.peak_load_factor),
         "paper_criteria": {
-            "roll_zero_crossing_s": roll_cross,
-            "pitch_zero_crossing_s": pitch_cross,
+            "roll_zero_crossing_s": sol["roll_cross"],
+            "pitch_zero_crossing_s": sol["pitch_cross"],
             "note": "the paper ends phase I when the roll crosses zero (Fig. 4) and phase II "
             "when the pitch does (Fig. 7); here phases end when a gear's stroke does",
         },
-        "modal_cross_check": cross,
+        "modal_cross_check": sol["cross"],
         "phase_sequence": {
             "paper": ["+".join(SEQUENCE[:k]) for k in (1, 2, 3)],
             "landing_jax": ["+".join(p["in_contact"]) or "none" for p in phases],
@@ -626,38 +684,39 @@ def run(raw: dict, source: str, out_dir: Path, progress: bool = True) -> dict:
         "solver_steps": int(traj.loads.n_steps),
     }
 
+
+def _write_outputs(out: Path, r, aircraft, sol, traj_d, damped, metrics) -> None:
+    """metrics.json, phases.csv, history.csv (with each row's phase) and, with `figures`,
+    kolar2003_phases.png, kolar2003_landing.png (and kolar2003_damped.png)."""
+    from landing_jax.io.outputs import history_columns
+
+    traj, phases = sol["traj"], sol["phases"]
     _io.write_json(out / "metrics.json", metrics)
-    _io.write_csv(out / "phases.csv", _phase_columns(phases, names))
+    _io.write_csv(out / "phases.csv", _phase_columns(phases, aircraft.gear_names))
     hist = history_columns(traj)
     events = np.asarray(traj.contact_change_s, float)
     events = events[np.isfinite(events)]
     hist = {"phase": np.searchsorted(events, np.asarray(traj.time_s), side="right"), **hist}
     _io.write_csv(out / "history.csv", hist)
-    if r["figures"]:
-        fig = phases_figure(
-            traj,
-            modal,
-            phases,
-            r["phase_plot_points"],
-            aircraft.gear_matrix(),
-            aircraft.gear.stiffness_lb_ft,
-        )
-        _io.save_figure(fig, out / "kolar2003_phases.png")
-        _io.save_figure(
-            landing_figure(traj, phases, float(PAPER_TAU1_S), float(PAPER_TAU2_S)),
-            out / "kolar2003_landing.png",
-        )
-        if traj_d is not None:
-            _io.save_figure(
-                damped_figure(traj, traj_d, damped["damping_lb_s_ft"]), out / "kolar2003_damped.png"
-            )
-    s = metrics["comparison_summary"]
-    _log(
-        progress,
-        f"  phase I eigenvalue {lam1:.2f} (rad/s)^2 (paper 3106); "
-        f"{s['matches']} of {s['rows']} paper numbers match to its rounding",
+    if not r["figures"]:
+        return
+    fig = phases_figure(
+        traj,
+        sol["modal"],
+        phases,
+        r["phase_plot_points"],
+        aircraft.gear_matrix(),
+        aircraft.gear.stiffness_lb_ft,
     )
-    return metrics
+    _io.save_figure(fig, out / "kolar2003_phases.png")
+    _io.save_figure(
+        landing_figure(traj, phases, float(PAPER_TAU1_S), float(PAPER_TAU2_S)),
+        out / "kolar2003_landing.png",
+    )
+    if traj_d is not None:
+        _io.save_figure(
+            damped_figure(traj, traj_d, damped["damping_lb_s_ft"]), out / "kolar2003_damped.png"
+        )
 
 
 def _choices(resolved, aircraft) -> dict:
@@ -726,21 +785,35 @@ def _comparison(
     pitch = round(math.degrees(float(touchdown.pitch_rad)), 9)
     roll = round(math.degrees(float(touchdown.roll_rad)), 9)
     case = f"pitch {pitch:g} deg, roll {roll:g} deg ([touchdown])"
-    rows = []
-    rows.append(
-        _row(
-            "phase I (right main alone): non-zero eigenvalue of M^-1 K",
-            "(rad/s)^2",
-            PAPER_EIGENVALUE,
-            lam1,
-            "the paper prints it as 'omega1 = 3106 rad/sec'; it is "
-            f"omega^2, so omega = {math.sqrt(lam1):.2f} rad/s ({math.sqrt(lam1) / 2 / math.pi:.2f} "
-            "Hz). Independent of the attitude.",
-            "section 3",
-            "any attitude",
-        )
-    )
     fit = study or {}
+    rows = [_eigenvalue_row(lam1)]
+    rows += _tau_rows(tau1, tau2, fit, roll, case)
+    rows += _crossing_rows(roll_cross, pitch_cross, case)
+    rows += _state_rows(
+        state_tau1, state_tau2, state_tau1_fit, impulse, fit, aircraft, touchdown, pitch, case
+    )
+    return rows
+
+
+def _eigenvalue_row(lam1) -> dict:
+    """The comparison's row of phase I's eigenvalue (any attitude)."""
+    return _row(
+        "phase I (right main alone): non-zero eigenvalue of M^-1 K",
+        "(rad/s)^2",
+        PAPER_EIGENVALUE,
+        lam1,
+        "the paper prints it as 'omega1 = 3106 rad/sec'; it is "
+        f"omega^2, so omega = {math.sqrt(lam1):.2f} rad/s ({math.sqrt(lam1) / 2 / math.pi:.2f} "
+        "Hz). Independent of the attitude.",
+        "section 3",
+        "any attitude",
+    )
+
+
+def _tau_rows(tau1, tau2, fit, roll, case) -> list[dict]:
+    """The comparison's rows of tau1 and tau2; `fit` is the attitude study's result (empty
+    without it)."""
+    rows = []
     roll_fit = fit.get("roll_deg_for_paper_tau1")
     latest = fit.get("tau2_latest_s")
     pmax = fit.get("pitch_max_for_nose_contact_deg")
@@ -787,6 +860,13 @@ def _comparison(
             case,
         )
     )
+    return rows
+
+
+def _crossing_rows(roll_cross, pitch_cross, case) -> list[dict]:
+    """The comparison's rows of the paper's phase-end criteria, the roll and pitch zero
+    crossings (against its tau1, tau2)."""
+    rows = []
     rows.append(
         _row(
             "roll zero crossing (the paper's end-of-phase-I criterion)",
@@ -814,6 +894,17 @@ def _comparison(
             case,
         )
     )
+    return rows
+
+
+def _state_rows(
+    state_tau1, state_tau2, state_tau1_fit, impulse, fit, aircraft, touchdown, pitch, case
+) -> list[dict]:
+    """The comparison's rows of the states the paper prints at tau1 (eq. 10; with the roll
+    fitted to its tau1 where the attitude study ran) and at tau2 (eq. 11)."""
+    rows = []
+    roll_fit = fit.get("roll_deg_for_paper_tau1")
+    pmax = fit.get("pitch_max_for_nose_contact_deg")
     # state (10), at tau1: with the roll fitted to the paper's tau1, z and the rates at tau1 do
     # not depend on the attitude at all, and phi only through that roll
     y1 = state_tau1_fit if state_tau1_fit is not None else state_tau1
