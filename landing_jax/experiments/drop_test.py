@@ -364,38 +364,7 @@ def load_stroke_figure(sim, drops, title=""):
     fig, (a, b) = plt.subplots(1, 2, figsize=(12, 5))
     colors = plt.cm.viridis(np.linspace(0.0, 0.85, len(drops)))
     for col, (cols, m) in zip(colors, drops):
-        i_m = int(np.argmax(cols["stroke_ft"]))
-        end = (
-            len(cols["stroke_ft"])
-            if m["time_of_top_out_s"] is None
-            else int(np.searchsorted(cols["time_s"], m["time_of_top_out_s"])) + 1
-        )
-        lab = f"{m['sink_rate_ft_s']:g} ft/s: η_s = {m['strut_efficiency']:.3f}" + (
-            " (bottomed)" if m["bottomed"] else ""
-        )
-        a.plot(
-            cols["stroke_ft"][: i_m + 1],
-            cols["strut_force_lb"][: i_m + 1] / 1e3,
-            color=col,
-            lw=2,
-            label=lab,
-        )
-        a.plot(cols["stroke_ft"][i_m:end], cols["strut_force_lb"][i_m:end] / 1e3, color=col, lw=0.8)
-        a.plot(
-            cols["stroke_ft"][k := int(np.argmax(cols["strut_force_lb"][: i_m + 1]))],
-            cols["strut_force_lb"][k] / 1e3,
-            "o",
-            color=col,
-            ms=4,
-        )
-        j_m = int(np.argmax(cols["cg_travel_ft"]))
-        b.plot(
-            cols["cg_travel_ft"][: j_m + 1],
-            cols["ground_force_lb"][: j_m + 1] / 1e3,
-            color=col,
-            lw=2,
-            label=f"{m['sink_rate_ft_s']:g} ft/s: η_g = {m['gear_efficiency']:.3f}",
-        )
+        _plot_drop(a, b, col, cols, m)
     grid = np.linspace(0.0, stroke, 200)
     a.plot(
         grid,
@@ -422,6 +391,43 @@ def load_stroke_figure(sim, drops, title=""):
         fig.suptitle(title)
     fig.tight_layout()
     return fig
+
+
+def _plot_drop(a, b, col, cols, m) -> None:
+    """One drop of `load_stroke_figure`: strut force against stroke on `a` (compression bold,
+    its peak dotted, rebound thin), ground force against CG travel on `b`."""
+    i_m = int(np.argmax(cols["stroke_ft"]))
+    end = (
+        len(cols["stroke_ft"])
+        if m["time_of_top_out_s"] is None
+        else int(np.searchsorted(cols["time_s"], m["time_of_top_out_s"])) + 1
+    )
+    lab = f"{m['sink_rate_ft_s']:g} ft/s: η_s = {m['strut_efficiency']:.3f}" + (
+        " (bottomed)" if m["bottomed"] else ""
+    )
+    a.plot(
+        cols["stroke_ft"][: i_m + 1],
+        cols["strut_force_lb"][: i_m + 1] / 1e3,
+        color=col,
+        lw=2,
+        label=lab,
+    )
+    a.plot(cols["stroke_ft"][i_m:end], cols["strut_force_lb"][i_m:end] / 1e3, color=col, lw=0.8)
+    a.plot(
+        cols["stroke_ft"][k := int(np.argmax(cols["strut_force_lb"][: i_m + 1]))],
+        cols["strut_force_lb"][k] / 1e3,
+        "o",
+        color=col,
+        ms=4,
+    )
+    j_m = int(np.argmax(cols["cg_travel_ft"]))
+    b.plot(
+        cols["cg_travel_ft"][: j_m + 1],
+        cols["ground_force_lb"][: j_m + 1] / 1e3,
+        color=col,
+        lw=2,
+        label=f"{m['sink_rate_ft_s']:g} ft/s: η_g = {m['gear_efficiency']:.3f}",
+    )
 
 
 def history_figure(sim, drops, title=""):

@@ -1049,71 +1049,12 @@ def phases_figure(traj, modal, phases, n_points, gear_matrix, stiffness_lb_ft):
     gear strokes, pitch and roll, heave rate, pitch and roll rates, gear loads. Lines: the
     modal closed form (the paper's method); dots: exact mode on the output grid."""
     plt = _plt()
-    names = traj.gear_names
     n_col = min(3, len(phases))
     fig, axes = plt.subplots(5, n_col, figsize=(4.4 * n_col, 13.0), squeeze=False)
-    t_grid = np.asarray(traj.time_s)
-    q, qd = np.asarray(traj.q), np.asarray(traj.q_dot)
-    stroke_g, force_g = np.asarray(traj.stroke_ft), np.asarray(traj.force_lb)
-    datum = modal.stroke_datum_ft
     g = np.asarray(gear_matrix, float)
     k = np.asarray(stiffness_lb_ft, float)
     for col in range(n_col):
-        ph = phases[col]
-        mp = modal.phases[col]
-        t0, t1 = ph["t_start_s"], ph["t_end_s"]
-        tt = np.linspace(mp.t_start_s, mp.t_end_s, n_points)
-        y = mp.state(tt)
-        active = np.array([n in mp.in_contact for n in names])
-        strokes = y[:, :3] @ g.T - datum
-        forces = np.where(active[None], k * strokes, 0.0)
-        sel = (t_grid >= t0) & (t_grid <= t1)
-        ax = axes[:, col]
-        ms = dict(ls="none", marker="o", ms=2.5, alpha=0.6)
-        ax[0].plot(tt, 12 * y[:, 0], "k", label="heave z")
-        ax[0].plot(t_grid[sel], 12 * q[sel, 0], color="k", **ms)
-        for j, n in enumerate(names):
-            c = _GEAR_COLOURS.get(n, f"C{j + 4}")
-            ax[0].plot(
-                tt, 12 * strokes[:, j], color=c, lw=1, ls="--", label=f"stroke {_SHORT.get(n, n)}"
-            )
-            ax[4].plot(tt, forces[:, j] / 1000, color=c, label=n)
-            ax[4].plot(t_grid[sel], force_g[sel, j] / 1000, color=c, **ms)
-            ax[0].plot(t_grid[sel], 12 * stroke_g[sel, j], color=c, **ms)
-        ax[1].plot(tt, y[:, 1], "C1", label="pitch θ")
-        ax[1].plot(tt, y[:, 2], "C4", label="roll φ")
-        ax[1].plot(t_grid[sel], q[sel, 1], color="C1", **ms)
-        ax[1].plot(t_grid[sel], q[sel, 2], color="C4", **ms)
-        ax[1].axhline(0, color="0.5", lw=0.6)
-        ax[2].plot(tt, 12 * y[:, 3], "k", label="heave rate ż")
-        ax[2].plot(t_grid[sel], 12 * qd[sel, 0], color="k", **ms)
-        ax[3].plot(tt, y[:, 4], "C1", label="pitch rate θ̇")
-        ax[3].plot(tt, y[:, 5], "C4", label="roll rate φ̇")
-        ax[3].plot(t_grid[sel], qd[sel, 1], color="C1", **ms)
-        ax[3].plot(t_grid[sel], qd[sel, 2], color="C4", **ms)
-        title = _PHASE_NAMES[col] if col < 3 else f"phase {col}"
-        ax[0].set_title(
-            f"{title}: {_set_label(ph['in_contact'])} in contact\nt = {t0:.4f} to {t1:.4f} s",
-            fontsize=10,
-        )
-        for a in ax:
-            a.grid(alpha=0.3)
-            a.set_xlim(t0, t1)
-            a.tick_params(labelsize=8)
-        ax[4].set_xlabel("time from touchdown (s)")
-        if col == 0:
-            for a, lab in zip(
-                ax,
-                (
-                    "displacement (in)",
-                    "angle (rad)",
-                    "heave rate (in/s)",
-                    "angular rate (rad/s)",
-                    "gear load (1000 lbf)",
-                ),
-            ):
-                a.set_ylabel(lab)
-                a.legend(fontsize=7, loc="best")
+        _phase_panels(axes[:, col], col, phases[col], modal, traj, n_points, g, k)
     fig.suptitle(
         "Kolar (2003) Figs. 2-12 reproduced: undamped, still deck, sink 24.6 ft/s "
         "(lines: modal closed form; dots: landing_jax exact mode)",
@@ -1121,6 +1062,68 @@ def phases_figure(traj, modal, phases, n_points, gear_matrix, stiffness_lb_ft):
     )
     fig.tight_layout()
     return fig
+
+
+def _phase_panels(ax, col, ph, modal, traj, n_points, g, k) -> None:
+    """One column of `phases_figure`: phase `col`'s modal lines and exact-mode dots in the
+    five rows `ax` (the first column also carries the labels and legends)."""
+    names = traj.gear_names
+    t_grid = np.asarray(traj.time_s)
+    q, qd = np.asarray(traj.q), np.asarray(traj.q_dot)
+    stroke_g, force_g = np.asarray(traj.stroke_ft), np.asarray(traj.force_lb)
+    mp = modal.phases[col]
+    t0, t1 = ph["t_start_s"], ph["t_end_s"]
+    tt = np.linspace(mp.t_start_s, mp.t_end_s, n_points)
+    y = mp.state(tt)
+    active = np.array([n in mp.in_contact for n in names])
+    strokes = y[:, :3] @ g.T - modal.stroke_datum_ft
+    forces = np.where(active[None], k * strokes, 0.0)
+    sel = (t_grid >= t0) & (t_grid <= t1)
+    ms = dict(ls="none", marker="o", ms=2.5, alpha=0.6)
+    ax[0].plot(tt, 12 * y[:, 0], "k", label="heave z")
+    ax[0].plot(t_grid[sel], 12 * q[sel, 0], color="k", **ms)
+    for j, n in enumerate(names):
+        c = _GEAR_COLOURS.get(n, f"C{j + 4}")
+        ax[0].plot(
+            tt, 12 * strokes[:, j], color=c, lw=1, ls="--", label=f"stroke {_SHORT.get(n, n)}"
+        )
+        ax[4].plot(tt, forces[:, j] / 1000, color=c, label=n)
+        ax[4].plot(t_grid[sel], force_g[sel, j] / 1000, color=c, **ms)
+        ax[0].plot(t_grid[sel], 12 * stroke_g[sel, j], color=c, **ms)
+    ax[1].plot(tt, y[:, 1], "C1", label="pitch θ")
+    ax[1].plot(tt, y[:, 2], "C4", label="roll φ")
+    ax[1].plot(t_grid[sel], q[sel, 1], color="C1", **ms)
+    ax[1].plot(t_grid[sel], q[sel, 2], color="C4", **ms)
+    ax[1].axhline(0, color="0.5", lw=0.6)
+    ax[2].plot(tt, 12 * y[:, 3], "k", label="heave rate ż")
+    ax[2].plot(t_grid[sel], 12 * qd[sel, 0], color="k", **ms)
+    ax[3].plot(tt, y[:, 4], "C1", label="pitch rate θ̇")
+    ax[3].plot(tt, y[:, 5], "C4", label="roll rate φ̇")
+    ax[3].plot(t_grid[sel], qd[sel, 1], color="C1", **ms)
+    ax[3].plot(t_grid[sel], qd[sel, 2], color="C4", **ms)
+    title = _PHASE_NAMES[col] if col < 3 else f"phase {col}"
+    ax[0].set_title(
+        f"{title}: {_set_label(ph['in_contact'])} in contact\nt = {t0:.4f} to {t1:.4f} s",
+        fontsize=10,
+    )
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.set_xlim(t0, t1)
+        a.tick_params(labelsize=8)
+    ax[4].set_xlabel("time from touchdown (s)")
+    if col == 0:
+        for a, lab in zip(
+            ax,
+            (
+                "displacement (in)",
+                "angle (rad)",
+                "heave rate (in/s)",
+                "angular rate (rad/s)",
+                "gear load (1000 lbf)",
+            ),
+        ):
+            a.set_ylabel(lab)
+            a.legend(fontsize=7, loc="best")
 
 
 def landing_figure(traj, phases, tau1_paper, tau2_paper):
