@@ -1162,19 +1162,7 @@ def landing_figure(traj, phases, tau1_paper, tau2_paper):
     ):
         a.set_ylabel(lab)
         a.grid(alpha=0.3)
-        for i, ph in enumerate(phases):
-            if ph["in_contact"]:
-                a.axvspan(
-                    ph["t_start_s"],
-                    min(ph["t_end_s"], t_max),
-                    color=f"C{len(ph['in_contact'])}",
-                    alpha=0.08,
-                    lw=0,
-                )
-            a.axvline(ph["t_start_s"], color="0.5", lw=0.6, ls="--")
-        for tp, lab, ls in ((tau1_paper, "paper τ1", ":"), (tau2_paper, "paper τ2", "-.")):
-            if tp <= t[-1]:
-                a.axvline(tp, color="r", lw=0.9, ls=ls, label=lab if a is ax[4] else None)
+        _mark_phases(a, phases, t_max, t[-1], (tau1_paper, tau2_paper), legend=a is ax[4])
         a.legend(fontsize=7, loc="upper right")
     top = ax[0].get_ylim()[1]
     for ph in phases:
@@ -1193,6 +1181,24 @@ def landing_figure(traj, phases, tau1_paper, tau2_paper):
     ax[4].set_xlim(0, t_max)
     fig.tight_layout()
     return fig
+
+
+def _mark_phases(a, phases, t_max, t_end, taus_paper, legend) -> None:
+    """Shade the contact phases on axis `a` (to `t_max`), a dashed line at each phase's start,
+    and the paper's tau1 and tau2 (up to `t_end`; labelled where `legend`)."""
+    for ph in phases:
+        if ph["in_contact"]:
+            a.axvspan(
+                ph["t_start_s"],
+                min(ph["t_end_s"], t_max),
+                color=f"C{len(ph['in_contact'])}",
+                alpha=0.08,
+                lw=0,
+            )
+        a.axvline(ph["t_start_s"], color="0.5", lw=0.6, ls="--")
+    for tp, lab, ls in zip(taus_paper, ("paper τ1", "paper τ2"), (":", "-.")):
+        if tp <= t_end:
+            a.axvline(tp, color="r", lw=0.9, ls=ls, label=lab if legend else None)
 
 
 def damped_figure(traj, traj_d, damping):
