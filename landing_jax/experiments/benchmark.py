@@ -800,22 +800,7 @@ def _scipy_stage(run: _Run, ref: dict) -> tuple[dict, dict]:
     bench, N, T, sc_kw = run.bench, run.n, run.duration_s, run.scipy_kw
     exact_ref = ref["exact_ref"]
     run.log(f"[2/8] baseline A: SciPy solve_ivp (methods {bench['scipy_methods']})")
-    methods = {}
-    for meth in bench["scipy_methods"]:
-        m = min(bench["scipy_method_cases"], N)
-        t = time.perf_counter()
-        a = B.scipy_loop(run.model, run.np_cases, T, idx=range(m), method=meth, **sc_kw)
-        dt = (time.perf_counter() - t) / m
-        methods[meth] = dict(
-            per_case_s=dt,
-            cases=m,
-            n_rhs_mean=float(a["n_rhs"].mean()),
-            error_vs_exact=B.relative_error(a["peak_force_lb"], exact_ref[:m]),
-        )
-        run.log(
-            f"  {meth}: {dt * 1e3:.1f} ms/case, {methods[meth]['n_rhs_mean']:.0f} RHS/case, "
-            f"error vs exact {methods[meth]['error_vs_exact']:.1e}"
-        )
+    methods = _scipy_methods(run, exact_ref)
     best_method = min(methods, key=lambda k: methods[k]["per_case_s"])
     m = min(bench["scipy_cases"], N)
     t = time.perf_counter()
@@ -859,6 +844,32 @@ def _scipy_stage(run: _Run, ref: dict) -> tuple[dict, dict]:
         f"{agree_err:.1e} (tolerance {bench['agreement_rtol']:.0e})"
     )
     return scipy, checks
+
+
+def _scipy_methods(run: _Run, exact_ref) -> dict:
+    """{method: per-case cost, right-hand sides and error against `exact_ref`} of each of
+    `scipy_methods` on the first `scipy_method_cases` cases."""
+    from . import baselines as B
+
+    methods = {}
+    for meth in run.bench["scipy_methods"]:
+        m = min(run.bench["scipy_method_cases"], run.n)
+        t = time.perf_counter()
+        a = B.scipy_loop(
+            run.model, run.np_cases, run.duration_s, idx=range(m), method=meth, **run.scipy_kw
+        )
+        dt = (time.perf_counter() - t) / m
+        methods[meth] = dict(
+            per_case_s=dt,
+            cases=m,
+            n_rhs_mean=float(a["n_rhs"].mean()),
+            error_vs_exact=B.relative_error(a["peak_force_lb"], exact_ref[:m]),
+        )
+        run.log(
+            f"  {meth}: {dt * 1e3:.1f} ms/case, {methods[meth]['n_rhs_mean']:.0f} RHS/case, "
+            f"error vs exact {methods[meth]['error_vs_exact']:.1e}"
+        )
+    return methods
 
 
 def _agreement(peaks, reference, tolerance) -> dict:
@@ -1264,6 +1275,24 @@ def _floor(metrics, rates, flops, k_target, T) -> dict:
 
 
 def _targets(metrics, bench) -> dict:
+    """Each target of the benchmark, met or missed: the smooth batch's rate against SciPy
+    and RK4 (and on both cores), the gradient's cost and memory, flat per-case cost."""
+    out = _rate_targets(metrics)
+    out.update(_gradient_targets(metrics["gradient"]))
+    ratio = metrics["scaling"]["per_case_ratio_max_over_min"]
+    if ratio is not None:
+        out["flat_per_case"] = dict(
+            ratio=ratio,
+            target=2,
+            met=bool(ratio <= 2),
+            sizes=[r["n"] for r in metrics["scaling"]["chunked"]],
+        )
+    return out
+
+
+def _rate_targets(metrics) -> dict:
+    """The largest unchunked smooth batch: >= 300x SciPy's and >= 5x RK4's cases/s at
+    <= 1e-3 error; the same rates for the largest sharded batch."""
     sc = metrics["scipy"]["cases_per_s"]
     out = {}
     big = [
@@ -1305,7 +1334,13 @@ def _targets(metrics, bench) -> dict:
             target_vs_rk4=5,
             met=bool(r["cases_per_s"] / sc >= 300 and r["cases_per_s"] / rk_rate >= 5),
         )
-    g = metrics["gradient"]
+    return out
+
+
+def _gradient_targets(g) -> dict:
+    """The gradient at <= 4x the forward pass and >= 500x faster than SciPy finite
+    differences; below 4096 MB on the memory target's batch (the largest gradient run)."""
+    out = {}
     if "gradient_over_forward" in g:
         out["gradient"] = dict(
             n=g["runs"][0]["n"],
@@ -1332,14 +1367,6 @@ def _targets(metrics, bench) -> dict:
         )
     elif g["runs"] and "error" in g["runs"][-1]:
         out["gradient_memory"] = dict(n=g["runs"][-1]["n"], error=g["runs"][-1]["error"], met=False)
-    ratio = metrics["scaling"]["per_case_ratio_max_over_min"]
-    if ratio is not None:
-        out["flat_per_case"] = dict(
-            ratio=ratio,
-            target=2,
-            met=bool(ratio <= 2),
-            sizes=[r["n"] for r in metrics["scaling"]["chunked"]],
-        )
     return out
 
 
@@ -1369,12 +1396,23 @@ def _write_table(path, rows, _io):
 
 
 def _figure(metrics, rows, path, _io):
+    """benchmark.png: run time against the number of cases and against simulated duration."""
     from landing_jax.io.plots import pyplot
 
     plt = pyplot()
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    _time_vs_cases(ax1, metrics)
+    _time_vs_duration(ax2, metrics)
+    fig.suptitle("landing_jax benchmark (float64, CPU; timings on a shared machine)", fontsize=9)
+    fig.tight_layout()
+    _io.save_figure(fig, path)
+    plt.close(fig)
+
+
+def _time_vs_cases(ax, metrics) -> None:
+    """Run time after compile against cases: landing_jax smooth (vmap, chunked), exact, RK4,
+    and the SciPy loop's per-case cost extrapolated."""
     T = metrics["config"]["duration_s"]
-    # time vs cases
     lj_s = sorted(
         (r["n"], r["run_s"])
         for r in metrics["landing_jax"]
@@ -1398,22 +1436,26 @@ def _figure(metrics, rows, path, _io):
         (rk, "d-", "B: NumPy RK4 (1e-3 accuracy)"),
     ):
         if data:
-            ax1.loglog(*zip(*data), style, label=label)
+            ax.loglog(*zip(*data), style, label=label)
     sc = metrics["scipy"]["per_case_s"]
     ns = np.array([1, max([n for n, _ in ch + lj_s] or [10_000])])
-    ax1.loglog(
+    ax.loglog(
         ns,
         ns * sc,
         "k:",
         label=f"A: SciPy loop ({metrics['scipy']['per_case_s'] * 1e3:.0f} ms/case, "
         f"measured on {metrics['scipy']['cases_measured']})",
     )
-    ax1.set_xlabel("number of cases")
-    ax1.set_ylabel("run time after compile (s)")
-    ax1.set_title(f"time vs cases (T = {T} s)")
-    ax1.grid(True, which="both", alpha=0.3)
-    ax1.legend(fontsize=7)
-    # time vs duration
+    ax.set_xlabel("number of cases")
+    ax.set_ylabel("run time after compile (s)")
+    ax.set_title(f"time vs cases (T = {T} s)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+
+
+def _time_vs_duration(ax, metrics) -> None:
+    """Run time of the duration stage's cases against simulated duration: landing_jax smooth,
+    RK4 and the SciPy loop (per case, extrapolated)."""
     dur = metrics["scaling"]["duration"]
     nd = dur[0]["landing_jax"].get("n", 0) if dur else 0
     d_lj = [
@@ -1429,16 +1471,12 @@ def _figure(metrics, rows, path, _io):
         (d_sc, "k:", "A: SciPy loop (extrapolated per case)"),
     ):
         if data:
-            ax2.loglog(*zip(*data), style, label=label)
-    ax2.set_xlabel("simulated duration (s)")
-    ax2.set_ylabel(f"run time for {nd} cases (s)")
-    ax2.set_title("time vs simulated duration")
-    ax2.grid(True, which="both", alpha=0.3)
-    ax2.legend(fontsize=7)
-    fig.suptitle("landing_jax benchmark (float64, CPU; timings on a shared machine)", fontsize=9)
-    fig.tight_layout()
-    _io.save_figure(fig, path)
-    plt.close(fig)
+            ax.loglog(*zip(*data), style, label=label)
+    ax.set_xlabel("simulated duration (s)")
+    ax.set_ylabel(f"run time for {nd} cases (s)")
+    ax.set_title("time vs simulated duration")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
 
 
 def _summary(metrics) -> str:
