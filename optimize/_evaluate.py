@@ -7,7 +7,8 @@ Principles and Practices", ch. 5):
 
 with E_i the work the deck does on gear i up to its maximum stroke (t*), F_peak its peak load and
 S_i = delta_max,i the stroke it uses. A constant force E/S absorbs E within S with the smallest
-peak, so eta <= 1. `eta_available` uses the available stroke `stroke_ft` instead of the used one.
+peak, so eta <= 1. eta_available (`efficiency_available`) uses the available stroke
+`stroke_ft` instead of the used one.
 A gear's efficiency is reported in its design case: the case of the batch where its peak load is
 largest.
 
@@ -24,8 +25,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
-from landing_jax import CaseBatch, SolverSettings, batch_loads, require_ok
 
 
 def _drop_factors(zeta: float) -> tuple[float, float]:
@@ -70,19 +69,6 @@ def linear_drop_optimum() -> dict:
     z = 0.5 * (lo + hi)
     gh = f(z)
     return {"damping_ratio": z, "efficiency": 1.0 / (2.0 * gh), "force_factor": gh}
-
-
-def batch_peaks(aircraft, cases: CaseBatch, settings: SolverSettings, chunk_size=None) -> dict:
-    """Exact peaks of every case (host arrays): force (N, G), stroke (N, G), load factor (N,).
-    Raises `FailedCasesError` if any case fails to solve."""
-    loads = batch_loads(aircraft, cases, settings, chunk_size=chunk_size)
-    require_ok(loads.status, "batch_peaks")
-    return {
-        "peak_force_lb": np.asarray(loads.peak_force_lb),
-        "peak_stroke_ft": np.asarray(loads.peak_stroke_ft),
-        "peak_load_factor": np.asarray(loads.peak_load_factor),
-        "first_contact_s": np.asarray(loads.first_contact_s),
-    }
 
 
 def efficiencies(traj, stroke_ft, two_mass: bool = False) -> dict:
