@@ -30,6 +30,23 @@ def _union_s(spans):
     return total
 
 
+class _KeyHandler:
+    """Collects (program name, cache key, hit) from the compiler's persistent-cache messages."""
+
+    level = 0
+
+    def __init__(self, sink):
+        self.sink = sink
+
+    def handle(self, record):
+        text = record.getMessage()
+        for marker, hit in (("CACHE MISS for '", False), ("cache hit for '", True)):
+            if marker in text:
+                name = text.split(marker)[1].split("'")[0]
+                key = text.split("key '")[1].split("'")[0] if "key '" in text else ""
+                self.sink.append((name, key[-16:], hit))
+
+
 class CompileProfile:
     """A pytest plugin: register with `config.pluginmanager.register(CompileProfile(path))`."""
 
@@ -37,9 +54,16 @@ class CompileProfile:
         worker = os.environ.get("PYTEST_XDIST_WORKER", "main")
         self.path = f"{path}.{worker}"
         self.spans = defaultdict(list)
+        self.programs = []
         from jax._src import monitoring
 
         monitoring.register_event_time_span_listener(self._record)
+        # the compiler logs each persistent-cache lookup with the program's name and key
+        import logging
+
+        log = logging.getLogger("jax._src.compiler")
+        log.setLevel(logging.DEBUG)
+        log.addHandler(_KeyHandler(self.programs))
 
     def _record(self, event, start, end, **kwargs):
         if event in STAGES:
@@ -47,6 +71,7 @@ class CompileProfile:
 
     def pytest_runtest_logstart(self, nodeid, location):
         self.spans.clear()
+        self.programs.clear()
         self.start = time.time()
 
     def pytest_runtest_logfinish(self, nodeid, location):
@@ -54,6 +79,7 @@ class CompileProfile:
         for stage in STAGES.values():
             row[stage] = round(_union_s(self.spans[stage]), 3)
         row["programs"] = len(self.spans["compile_s"])
+        row["keys"] = list(self.programs)
         with open(self.path, "a") as f:
             f.write(json.dumps(row) + "\n")
 
@@ -61,7 +87,8 @@ class CompileProfile:
 def summary(prefix, top=40):
     import glob
 
-    rows = [json.loads(line) for p in glob.glob(prefix + ".*") for line in open(p)]
+    files = [p for p in glob.glob(prefix + ".*") if not p.endswith(".main")] or [prefix + ".main"]
+    rows = [json.loads(line) for p in files for line in open(p)]
     keys = ["wall_s", "trace_s", "lower_s", "compile_s", "programs"]
     totals = {k: sum(r[k] for r in rows) for k in keys}
     print(f"{len(rows)} tests; " + ", ".join(f"{k} {v:.0f}" for k, v in totals.items()))

@@ -146,6 +146,7 @@ def test_benchmark_config_errors_name_the_key():
 def test_chunked_gradient_equals_one_pass(setup):
     """The bounded-memory gradient (softmax weights from a chunked forward pass, reverse pass
     chunk by chunk) is the one-pass reverse-mode gradient of the robust objective."""
+    import equinox as eqx
     import jax
 
     sim, cases = setup["sim"], setup["cases"]
@@ -153,5 +154,8 @@ def test_chunked_gradient_equals_one_pass(setup):
     theta = bm.design_of(sim.aircraft)
     args = (sim.aircraft, cases, settings, 0.01, 1e5)
     value, grad = bm.chunked_robust_gradient(theta, *args, 3)  # 8 cases: chunks of 3, 3, 2 (+1 pad)
-    assert float(value) == approx(float(bm.robust_objective(theta, *args)), rel=1e-14)
-    np.testing.assert_allclose(grad, jax.grad(bm.robust_objective)(theta, *args), rtol=1e-12)
+    # the one-pass value and gradient as one compiled program (not a forward program, then a
+    # linearisation and its transpose compiled apart)
+    one_value, one_grad = eqx.filter_jit(jax.value_and_grad(bm.robust_objective))(theta, *args)
+    assert float(value) == approx(float(one_value), rel=1e-14)
+    np.testing.assert_allclose(grad, one_grad, rtol=1e-12)
