@@ -16,8 +16,9 @@ import os
 from pathlib import Path
 
 CACHE_ENV = "LANDING_JAX_CACHE_DIR"
-MIN_COMPILE_TIME_S = 0.2
-"""Programs that compile faster than this are not worth a disk round trip."""
+MIN_COMPILE_TIME_S = 0.0
+"""Every program is stored, the small ones too: a command's many sub-second programs (case
+generation, unit conversions) add up to seconds, and reading one back takes milliseconds."""
 
 
 def default_cache_dir() -> Path | None:
