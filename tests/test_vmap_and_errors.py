@@ -5,7 +5,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import EXACT, SMOOTH, damped, moving_deck
+from helpers import EXACT, SMOOTH, approx, damped, moving_deck
 
 import landing_jax as lj
 
@@ -90,14 +90,86 @@ def test_exact_vmap_equals_loop(kolar):
 
 def test_max_steps_exhausted_raises(kolar):
     s = SMOOTH.replace(max_steps=16)
-    with pytest.raises(Exception, match="maximum number of solver steps"):
+    with pytest.raises(eqx.EquinoxRuntimeError, match="maximum number of solver steps"):
         jax.block_until_ready(lj.landing_loads(kolar, lj.Touchdown(24.6), None, s))
 
 
-def test_non_finite_parameters_raise(kolar):
-    bad = eqx.tree_at(lambda a: a.weight_lb, kolar, jnp.asarray(jnp.nan))
-    with pytest.raises(Exception):
-        jax.block_until_ready(lj.landing_loads(bad, lj.Touchdown(24.6), None, SMOOTH))
+def _nan_at(tree, where):
+    """`tree` with the leaf `where` picks multiplied by NaN (its dtype and shape kept, so the
+    solve is the program the finite case compiles)."""
+    return eqx.tree_at(where, tree, where(tree) * np.nan)
+
+
+@pytest.mark.parametrize(
+    "what", ["aircraft", "touchdown", "deck"], ids=["aircraft", "touchdown", "deck"]
+)
+def test_non_finite_parameters_raise(kolar, what):
+    """docs/accuracy.md, "Failures are loud": a NaN parameter is named (aircraft, touchdown or
+    deck) before the solve, not reported as the solver's step cap it would otherwise hit. The
+    case is test_vmap_equals_loop's second (a sinusoidal deck): its compiled solve is reused."""
+    ac = damped(kolar)
+    td, deck = _cases(2)[1]
+    if what == "aircraft":
+        ac = _nan_at(ac, lambda a: a.weight_lb)
+    elif what == "touchdown":
+        td = _nan_at(td, lambda t: t.sink_rate_ft_s)
+    else:
+        deck = _nan_at(deck, lambda d: d.heave_amplitude_ft)
+    message = rf"landing_jax\.simulate: a non-finite \(NaN or inf\) {what} parameter"
+    with pytest.raises(eqx.EquinoxRuntimeError, match=message):
+        lj.landing_loads(ac, td, deck, SMOOTH)
+    status = lj.landing_loads(ac, td, deck, SMOOTH, throw=False).status
+    assert lj.Status(int(status)) == lj.Status[f"non_finite_{what}"]
+
+
+def test_failure_inside_a_users_jit_raises_through_error_if(kolar):
+    """Inside the caller's trace the status cannot be read on the host: `eqx.error_if` raises
+    the same message when the compiled program runs (under `jax.jit`, as a JaxRuntimeError)."""
+    bad = _nan_at(kolar, lambda a: a.weight_lb)
+    peak = jax.jit(lambda a: lj.landing_loads(a, lj.Touchdown(24.6), None, SMOOTH).peak_force_lb)
+    with pytest.raises(
+        jax.errors.JaxRuntimeError, match=r"a non-finite \(NaN or inf\) aircraft parameter"
+    ):
+        jax.block_until_ready(peak(bad))
+
+
+def test_non_finite_state_is_reported():
+    """A gear force that went infinite (what no finite parameter set should produce, so it is
+    fed in as solver rows here) fails the case as `non_finite`, with its message, instead of
+    returning an infinite peak; the same rows made finite are `ok`."""
+    from landing_jax import _status
+    from landing_jax._simulate import _loads
+
+    loads = eqx.filter_jit(_loads)  # one small compile; eager bisection is slow
+
+    ac = lj.kolar2003()
+    landing = lj.Landing.build(ac, lj.Touchdown(24.6), lj.Deck.still())
+    t = jnp.linspace(0.0, 0.3, 7)
+    force = 1e4 * jnp.outer(jnp.sin(10 * t), jnp.ones(3))
+    rows = dict(
+        force=force,
+        force_rate=1e5 * jnp.outer(jnp.cos(10 * t), jnp.ones(3)),
+        stroke=force / 3e5,
+        stroke_rate=jnp.outer(jnp.cos(10 * t), jnp.ones(3)) / 3,
+    )
+    ok = _status.code(lj.Status.ok)
+    good = loads(landing, t, rows, SMOOTH, jnp.asarray(7), ok)
+    assert lj.Status(int(good.status)) == lj.Status.ok
+    assert float(good.peak_force_lb[0]) == approx(1e4, rel=2e-2)  # sin(10 t) peaks at t = 0.157
+    rows["force"] = force.at[3, 1].set(jnp.inf)
+    bad = loads(landing, t, rows, SMOOTH, jnp.asarray(7), ok)
+    assert lj.Status(int(bad.status)) == lj.Status.non_finite
+    np.testing.assert_array_equal(np.asarray(bad.peak_force_lb), 0.0)  # placeholders
+    with pytest.raises(eqx.EquinoxRuntimeError, match="non-finite gear force or stroke"):
+        _status.raise_if_failed(bad, bad.status)
+
+
+def test_exact_mode_refuses_float32(kolar):
+    """docs/accuracy.md, float32: exact mode raises before tracing (its event root finder works
+    to 1e-13), naming the fix; smooth mode is not refused."""
+    with jax.enable_x64(False):
+        with pytest.raises(ValueError, match=r"contact = 'exact' needs float64.*jax_enable_x64"):
+            lj.landing_loads(kolar, lj.Touchdown(24.6), None, EXACT)
 
 
 def test_deck_velocity_enters_stroke_rate(kolar):

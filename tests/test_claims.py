@@ -1,0 +1,138 @@
+"""Numbers the README and docs quote, pinned at about 10x what was measured, and golden values
+that guard the linear path (a change to it shows up here first, not as a drift in a table).
+
+Each test reuses a solve the suite compiles anyway (tests/helpers.py's shapes): the paper's
+undamped RM -> LM -> N landing in exact mode (test_paper_phases.py) and the README's worked
+example (the same aircraft with a light damper) in smooth mode, both over 0.3 s.
+"""
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from helpers import DURATION_S, EXACT, SMOOTH, approx, damped, rm_lm_n_touchdown
+
+import landing_jax as lj
+
+FIELDS = (
+    "peak_force_lb",
+    "peak_stroke_ft",
+    "time_of_peak_force_s",
+    "first_contact_s",
+    "peak_load_factor",
+    "smooth_peak_force_lb",
+)
+
+# Produced on commit 1638e96 (jax 0.10.2, diffrax 0.7.2, CPU, float64) by
+#   lj.simulate(lj.kolar2003(), rm_lm_n_touchdown(), None, EXACT).loads         (EXACT_GOLDEN)
+#   lj.simulate(damped(lj.kolar2003()), rm_lm_n_touchdown(), None, SMOOTH).loads (SMOOTH_GOLDEN)
+# printing each field with repr(np.asarray(x).tolist()); gears (left_main, right_main, nose).
+EXACT_GOLDEN = {
+    "peak_force_lb": [219827.67720434457, 159238.35045481325, 44614.01804960494],
+    "peak_stroke_ft": [0.732758924014482, 0.5307945015160441, 0.14871339349868315],
+    "time_of_peak_force_s": [0.04688583656698765, 0.03993782471432727, 0.0581085447752426],
+    "first_contact_s": [0.008889859673570569, 0.0, 0.03935073710103863],
+    "peak_load_factor": 29.597670521061552,
+    "smooth_peak_force_lb": [219827.86045737678, 159238.6652380828, 44614.01428879498],
+}
+EXACT_GOLDEN_EVENTS_S = [
+    0.008889859677396746,
+    0.03935073710791445,
+    0.07851804640013993,
+    0.08206577889185923,
+    0.08858333032564052,
+]
+SMOOTH_GOLDEN = {
+    "peak_force_lb": [172630.52946298843, 137701.99169235086, 30203.042686216064],
+    "peak_stroke_ft": [0.52406915624156, 0.43426981628548816, 0.09457861114457707],
+    "time_of_peak_force_s": [0.03092126252838198, 0.03037392996751113, 0.059492502680455556],
+    "first_contact_s": [0.008412603431435043, 1.8307861943480104e-09, 0.045603518432898345],
+    "peak_load_factor": 22.650915875552545,
+    "smooth_peak_force_lb": [172630.50722812527, 137701.9828241697, 30203.038905627916],
+}
+GOLDEN_RTOL = 1e-10
+
+
+@pytest.fixture(scope="module")
+def paper_exact(kolar):
+    """The paper's landing in exact mode: test_paper_phases.py's compiled solve."""
+    return lj.simulate(kolar, rm_lm_n_touchdown(), None, EXACT)
+
+
+@pytest.fixture(scope="module")
+def worked_example(kolar):
+    """The README's worked example (experiments/simulate_kolar2003.toml: damping 3000, 3000,
+    1500 lbf s/ft; 24.6 ft/s, pitch 3 deg, roll 1 deg; still deck; smooth), over 0.3 s."""
+    return lj.simulate(damped(kolar), rm_lm_n_touchdown(), None, SMOOTH)
+
+
+def _assert_golden(loads, golden):
+    for f, want in golden.items():
+        got = np.asarray(getattr(loads, f))
+        np.testing.assert_allclose(got, want, rtol=GOLDEN_RTOL, atol=1e-15, err_msg=f)
+
+
+def test_linear_exact_golden_values(paper_exact):
+    """ "Linear is bit-for-bit unchanged": the exact solve's loads and events, to 1e-10."""
+    _assert_golden(paper_exact.loads, EXACT_GOLDEN)
+    events = np.asarray(paper_exact.contact_change_s)
+    np.testing.assert_allclose(
+        events[np.isfinite(events)], EXACT_GOLDEN_EVENTS_S, rtol=GOLDEN_RTOL, atol=0
+    )
+
+
+def test_linear_smooth_golden_values(worked_example):
+    """The smooth solve's loads, to 1e-10 (the worked example's case)."""
+    _assert_golden(worked_example.loads, SMOOTH_GOLDEN)
+
+
+def _readme_table():
+    """The worked example's printed output in README.md: {gear: (force, stroke in, contact s)}
+    and the peak load factor."""
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    factor = float(re.search(r"peak load factor: ([0-9.]+)", readme).group(1))
+    rows = re.findall(
+        r"^(left_main|right_main|nose)\s+([0-9.]+)\s+([0-9.]+)\s+([0-9.]+)$", readme, re.M
+    )
+    return {g: tuple(map(float, v)) for g, *v in rows}, factor
+
+
+def test_readme_worked_example_output(worked_example):
+    """README "Worked example": the printed peak forces (0.1 lbf), strokes (0.001 in), first
+    contacts (1e-5 s) and load factor (0.001). The config runs 0.5 s; every peak is before
+    0.06 s, so the 0.3 s solve shared with the suite prints the same table."""
+    table, factor = _readme_table()
+    assert set(table) == {"left_main", "right_main", "nose"}
+    loads = worked_example.loads
+    names = loads.gear_names
+    for g, (force, stroke_in, contact_s) in table.items():
+        i = names.index(g)
+        assert float(loads.peak_force_lb[i]) == approx(force, abs=0.05 + 1e-6), g
+        assert 12 * float(loads.peak_stroke_ft[i]) == approx(stroke_in, abs=5e-4 + 1e-9), g
+        assert float(loads.first_contact_s[i]) == approx(contact_s, abs=5e-6 + 1e-12), g
+    assert float(loads.peak_load_factor) == approx(factor, abs=5e-4 + 1e-9)
+    assert np.all(np.asarray(loads.time_of_peak_force_s) < 0.1)  # well inside 0.3 s
+
+
+def test_exact_matches_the_modal_solution_as_quoted(kolar, paper_exact):
+    """docs/accuracy.md, "Exact mode against the paper's closed form", on the paper's RM -> LM ->
+    N landing over 0.3 s at exact mode's default rtol 1e-10. Measured (commit 1638e96): contact
+    times 3.3e-14 s, every contact change (touchdowns and separations) 8.4e-12 s, states at the
+    three phase changes 9.2e-10 of the state's largest component, peak loads 3.8e-9 and peak
+    strokes 2.9e-8 relative. Tolerances ~10x those."""
+    modal = lj.modal_landing(kolar, rm_lm_n_touchdown(), DURATION_S)
+    loads = paper_exact.loads
+    contact = np.asarray(loads.first_contact_s) - np.asarray(modal.first_contact_s)
+    assert np.max(np.abs(contact)) < 3e-13
+    events = np.asarray(paper_exact.contact_change_s)
+    boundaries = [p.t_end_s for p in modal.phases[:-1]]
+    assert np.max(np.abs(events[np.isfinite(events)] - boundaries)) < 1e-10
+    for k, phase in enumerate(modal.phases[1:4]):
+        want = np.asarray(phase.state_start)
+        err = np.max(np.abs(np.asarray(paper_exact.contact_change_state[k]) - want))
+        assert err / np.max(np.abs(want)) < 1e-8, k
+    peak = np.asarray(loads.peak_force_lb) / np.asarray(modal.peak_force_lb) - 1
+    assert np.max(np.abs(peak)) < 4e-8
+    stroke = np.asarray(loads.peak_stroke_ft) / np.asarray(modal.peak_stroke_ft) - 1
+    assert np.max(np.abs(stroke)) < 3e-7
