@@ -218,6 +218,64 @@ def test_top_out_equilibrium_and_free_flight():
     )
 
 
+def test_a_drop_beyond_the_air_springs_capacity_bottoms():
+    """docs/oleo.md: bottoming is reported. The drop rig (n = 1.4, no oil force) stores by full
+    stroke (0.8 ft, V0/V = 5) p0 V0/(n-1) (5^0.4 - 1) - p_atm A s = 8,300 ft lbf in its gas and
+    ~3,100 in its tyre (35,500 lbf on 2e5 lbf/ft): a 14 ft/s drop (1/2 m v^2 = 18,400 ft lbf)
+    must reach the stop, a 7 ft/s one (4,600) must not. Same compiled solve as the energy test."""
+    from landing_jax.io.outputs import landing_metrics
+
+    settings = SETTINGS.replace(duration_s=0.16, n_output=321)
+    for sink, bottoms in ((14.0, True), (7.0, False)):
+        traj = lj.simulate(drop_rig(1.4), lj.Touchdown(sink_rate_ft_s=sink), None, settings)
+        m = landing_metrics(traj, settings, [0.8], two_mass=True)
+        assert m["bottomed"] == {"main": bottoms}, sink
+        assert (float(np.max(np.asarray(traj.stroke_ft))) > 0.8) == bottoms, sink
+
+
+def test_undamped_struts_top_out_and_the_cap_on_contact_changes_is_loud():
+    """With no oil force, friction or tyre damping the struts give back all they stored: the
+    mains, having compressed, extend to top-out (s <= 0) within 0.3 s, and `topped_out` says so;
+    the nose, touching last, is still on its way back (the damped paper gear tops out nowhere,
+    test_top_out_equilibrium_and_free_flight). The same gear bounces 16 times in 0.2 s in exact
+    mode, beyond the default cap of 8: a single-case call raises, naming
+    `max_contact_changes` (docs/accuracy.md, "Failures are loud")."""
+    from landing_jax.io.outputs import landing_metrics
+
+    ac = _undamped_paper_oleo()
+    td = lj.Touchdown.from_degrees(12.0, pitch_deg=3.0, roll_deg=1.0, gap_ft=0.2)
+    traj = lj.simulate(ac, td, None, SETTINGS.replace(n_output=301))  # the top-out test's solve
+    m = landing_metrics(traj, SETTINGS, [0.8] * 3, two_mass=True)
+    assert m["topped_out"] == {"left_main": True, "right_main": True, "nose": False}
+    assert np.all(np.asarray(traj.stroke_ft)[-1, 2] > 0.1)
+    exact = SETTINGS.replace(contact="exact", rtol=1e-9)  # the smooth-vs-exact test's solve
+    with pytest.raises(
+        eqx.EquinoxRuntimeError, match="more contact changes than solver.max_contact_changes"
+    ):
+        lj.landing_loads(ac, TOUCHDOWN, None, exact)
+    status = lj.landing_loads(ac, TOUCHDOWN, None, exact, throw=False).status
+    assert lj.Status(int(status)) == lj.Status.too_many_contact_changes
+
+
+def _undamped_paper_oleo():
+    """The paper's oleo aircraft with no oil force at all (rho = 0), no friction and no tyre
+    damping: a conservative gear."""
+    ac = lj.kolar2003_oleo()
+    big = f64([50.0, 50.0, 50.0])
+    zero = f64([0.0] * 3)
+    return eqx.tree_at(
+        lambda a: (
+            a.gear.orifice_diameter_in,
+            a.gear.rebound_orifice_diameter_in,
+            a.gear.seal_friction_lb,
+            a.gear.oil_density_slug_ft3,
+            a.gear.tyre.damping_lb_s_ft,
+        ),
+        ac,
+        (big, big, zero, zero, zero),
+    )
+
+
 def test_tyre_tables_and_metering_pin():
     """A linear table tyre is the linear tyre (force and energy); a metering pin narrows the
     orifice by pi/4 d_pin^2 at its stroke (linear interpolation)."""
@@ -248,7 +306,7 @@ def test_tyre_tables_and_metering_pin():
 def test_non_finite_oleo_parameter_fails_loudly():
     ac = lj.kolar2003_oleo()
     bad = eqx.tree_at(lambda a: a.gear.air_precharge_psi, ac, f64([jnp.nan, 250.0, 150.0]))
-    with pytest.raises(Exception, match="non-finite.*aircraft"):
+    with pytest.raises(eqx.EquinoxRuntimeError, match=r"non-finite \(NaN or inf\) aircraft"):
         jax.block_until_ready(lj.landing_loads(bad, TOUCHDOWN, None, SETTINGS))
 
 
