@@ -323,6 +323,10 @@ def run_optimize(
         split_parameter(p)[0]: UNIT_LABELS.get(split_parameter(p)[1], split_parameter(p)[1])
         for p in space.parameters
     }
+    try:
+        static = static_load_lb(problem.aircraft)
+    except ValueError:  # a layout with a gear carrying no static load: no damping ratio
+        static = None
     gears = {}
     for i, n in enumerate(names):
         entry = {p: float(getattr(optimized.gear, p)[i]) for p in space.parameters}
@@ -331,11 +335,12 @@ def run_optimize(
         )
         entry["stroke_ft"] = float(problem.stroke_ft[i])
         entry["reference_load_lb"] = float(problem.reference_lb[i])
-        if model == "linear":
+        if model == "linear" and static is not None:
+            # zeta = c / (2 sqrt(k m)), m = the gear's static load / g (whatever the reference)
             k = float(optimized.gear.stiffness_lb_ft[i])
             c = float(optimized.gear.damping_lb_s_ft[i])
-            ref = float(problem.reference_lb[i])
-            entry["damping_ratio_vs_static_mass"] = float(c / (2 * np.sqrt(k * ref / 32.174)))
+            m = float(static[i]) / 32.174
+            entry["damping_ratio_vs_static_mass"] = float(c / (2 * np.sqrt(k * m)))
         gears[n] = entry
     design_json = {
         "units": dict(units, stroke="ft", load="lbf"),

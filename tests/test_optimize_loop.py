@@ -184,9 +184,11 @@ def test_command_line(built, uninterrupted, tmp_path):
     assert d["gears"]["nose"]["baseline_damping_lb_s_ft"] == 1500.0  # the config's gear
     assert d["groups"]["main"]["stiffness_bounds_lb_ft"] == [1e4, 1e7]  # [design] defaults
     assert d["groups"]["nose"]["damping_bounds_lb_s_ft"] == [10.0, 1e6]
-    # zeta = c / (2 sqrt(k m)), m the gear's static-load (here: allowable) share of the mass
+    # zeta = c / (2 sqrt(k m)), m the gear's static share of the mass, not the allowable
+    # (1e5 lbf here): a main carries W a / (2 (a + b)) of the paper's W = 13,700 lb
     lm = d["gears"]["left_main"]
-    zeta = lm["damping_lb_s_ft"] / (2 * np.sqrt(lm["stiffness_lb_ft"] * 1e5 / 32.174))
+    m_main = 13_700.0 * 12.2867 / (2 * (12.2867 + 1.6167)) / 32.174
+    zeta = lm["damping_lb_s_ft"] / (2 * np.sqrt(lm["stiffness_lb_ft"] * m_main))
     assert lm["damping_ratio_vs_static_mass"] == approx(zeta, rel=1e-12)
     # metrics.json: each gear's design, baseline and optimized, the linear drop optimum
     assert m["design"]["gear_model"] == "linear"
