@@ -136,3 +136,36 @@ def test_exact_matches_the_modal_solution_as_quoted(kolar, paper_exact):
     assert np.max(np.abs(peak)) < 4e-8
     stroke = np.asarray(loads.peak_stroke_ft) / np.asarray(modal.peak_stroke_ft) - 1
     assert np.max(np.abs(stroke)) < 3e-7
+
+
+def test_rigid_smooth_batch_matches_exact_with_every_gear_down(kolar):
+    """docs/experiments.md (rigid vs linear): smooth-contact batch peaks match single exact-mode
+    landings to 1e-5 (measured <= 6.1e-6 on that experiment's cases). test_rigid_kinematics'
+    tall aircraft (contact points 5 ft below the CG) and solves, on a still deck (measured
+    6.1e-6, the nose) and on a mild moving deck where, unlike its moving-deck case, the nose
+    touches too (0.080 s, 8,250 lbf: measured 6.5e-5, the light nose load being the worst).
+    Tolerances ~10x those."""
+    import test_rigid_kinematics as rk
+
+    ac = rk.tall(damped(kolar), 5.0)
+    td = lj.Touchdown.from_degrees(24.6, 3.0, 2.0)
+    mild = lj.Deck.sinusoidal(
+        heave_amplitude_ft=0.5,
+        heave_period_s=8.0,
+        heave_phase_rad=0.4,
+        pitch_amplitude_rad=np.deg2rad(0.5),
+        pitch_period_s=6.0,
+        pitch_phase_rad=-0.7,
+        roll_amplitude_rad=np.deg2rad(1.0),
+        roll_period_s=9.0,
+        roll_phase_rad=1.0,
+        touchdown_aft_ft=50.0,
+        touchdown_starboard_ft=5.0,
+    )
+    decks = (lj.Deck.still(), mild)
+    batch = lj.batch_loads(ac, lj.CaseBatch.stack([(td, d) for d in decks]), rk.SMOOTH_RIGID)
+    for j, (deck, rtol) in enumerate(zip(decks, (6e-5, 6e-4))):
+        exact = lj.simulate(ac, td, deck, rk.EXACT_RIGID).loads
+        assert np.all(np.asarray(exact.peak_force_lb) > 5000.0), j  # every gear down
+        err = np.asarray(batch.peak_force_lb[j]) / np.asarray(exact.peak_force_lb) - 1
+        assert np.max(np.abs(err)) < rtol, (j, err)
