@@ -186,7 +186,19 @@ mesh = case_mesh()
 placed = shard_cases(lj.CaseBatch(cases.touchdown, cases.deck).slice(0, 32), mesh)
 assert len(placed.touchdown.sink_rate_ft_s.sharding.device_set) == 2
 assert placed.touchdown.sink_rate_ft_s.addressable_shards[0].data.shape == (16,)
+# the mesh is used: every chunk's results come off the devices split over both of them, 16 of
+# its 32 cases on each (without `mesh` nothing reaches this gather)
+import landing_jax._sharding as sharding
+placements = []
+unsharded_gather = sharding.gather
+def gather(tree):
+    placements.append([(len(x.sharding.device_set), x.addressable_shards[0].data.shape[0])
+                       for x in jax.tree.leaves(tree)])
+    return unsharded_gather(tree)
+sharding.gather = gather
 loads = lj.batch_loads(lj.kolar2003(3000.0), cases, tb.SETTINGS, chunk_size=tb.CHUNK, mesh=mesh)
+assert len(placements) == 2, placements  # 64 cases in two chunks of 32
+assert all(p == (2, 16) for chunk in placements for p in chunk), placements
 np.savez({out!r}, **{{f: np.asarray(getattr(loads, f)) for f in tb.FIELDS + ("n_steps",)}})
 """
 
