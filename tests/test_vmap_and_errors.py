@@ -76,15 +76,21 @@ def test_vmap_equals_loop(kolar):
 
 
 def test_exact_vmap_equals_loop(kolar):
-    """Exact mode batched with the aircraft shared (unbatched) across cases. Case 19's nose
+    """Exact mode batched with the aircraft shared (unbatched) across cases agrees with single
+    solves at ~10x the measured differences (docs/accuracy.md). Case 19's nose
     touches down at 0.258 s, late in the window, after the mains' phases: a per-gear event list
     under vmap once found spurious events there; the single signed-margin event does not."""
     ac = damped(kolar)
     cases = [_cases()[i] for i in (0, 5, 19, 22, 40)]
     batched = lj.batch_loads(ac, lj.CaseBatch.stack(cases), EXACT)
     one_by_one = [lj.landing_loads(ac, td, deck, EXACT) for td, deck in cases]
-    for field in ("peak_force_lb", "peak_stroke_ft", "first_contact_s"):
-        assert _relative_errors(batched, one_by_one, field).max() < 1e-10, field
+    # docs/accuracy.md: measured 7.3e-13, 6.9e-13 and 1.9e-14 relative (commit 1638e96)
+    for field, rtol in (
+        ("peak_force_lb", 7e-12),
+        ("peak_stroke_ft", 7e-12),
+        ("first_contact_s", 2e-13),
+    ):
+        assert _relative_errors(batched, one_by_one, field).max() < rtol, field
     np.testing.assert_allclose(np.asarray(batched.first_contact_s)[2, 2], 0.25795, atol=1e-5)
 
 
