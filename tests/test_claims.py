@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import DURATION_S, EXACT, SMOOTH, approx, damped, rm_lm_n_touchdown
+from helpers import DURATION_S, EXACT, SMOOTH, approx, damped, moving_deck, rel, rm_lm_n_touchdown
 
 import landing_jax as lj
 
@@ -169,3 +169,29 @@ def test_rigid_smooth_batch_matches_exact_with_every_gear_down(kolar):
         assert np.all(np.asarray(exact.peak_force_lb) > 5000.0), j  # every gear down
         err = np.asarray(batch.peak_force_lb[j]) / np.asarray(exact.peak_force_lb) - 1
         assert np.max(np.abs(err)) < rtol, (j, err)
+
+
+# test_smooth_contact's case (damped paper aircraft, 20 ft/s, pitch 4 deg, roll -1.5 deg, its
+# lively moving deck), smooth at rtol 1e-9 / atol 1e-11 against exact: the largest relative
+# peak-load error at each switch half-width, measured on commit 1638e96
+SECOND_ORDER_ERRORS = {0.01: 1.881e-3, 0.005: 4.700e-4, 0.0025: 1.174e-4, 0.001: 1.878e-5}
+
+
+def test_smooth_error_falls_at_second_order_at_the_quoted_widths(kolar):
+    """docs/accuracy.md, "The smooth contact law": the peak-load error against exact at
+    eps = 0.01, 0.005, 0.0025 and 0.001 ft (the widths the docs quote) is the measured one to
+    2 %, and its order between neighbouring widths is 2 to 0.02 (measured 2.001, 2.000, 2.001).
+    eps = 0.01 and 0.005 are test_smooth_converges_at_second_order's solves."""
+    from test_smooth_contact import TD
+
+    ac, deck = damped(kolar), moving_deck()
+    exact = lj.landing_loads(ac, TD, deck, EXACT)
+    errs = {}
+    for width, measured in SECOND_ORDER_ERRORS.items():
+        s = SMOOTH.replace(contact_width_ft=width, rtol=1e-9, atol=1e-11)
+        errs[width] = rel(lj.landing_loads(ac, TD, deck, s).peak_force_lb, exact.peak_force_lb)
+        assert errs[width] == approx(measured, rel=2e-2), width
+    widths = list(errs)
+    for wide, narrow in zip(widths, widths[1:]):
+        order = np.log(errs[wide] / errs[narrow]) / np.log(wide / narrow)
+        assert abs(order - 2) < 0.02, (wide, narrow, order)
