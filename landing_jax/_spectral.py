@@ -48,6 +48,7 @@ import math
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
 from ._aircraft import GRAVITY_FT_S2
@@ -126,6 +127,15 @@ def _sinc(x):
     return jnp.where(jnp.abs(x) < 1e-4, 1.0 - x * x / 6.0, jnp.sin(safe) / safe)
 
 
+def _complex(x):
+    """Real array `x` as the complex dtype of its width (float64 -> complex128): the cast that
+    standard dtype promotion applies before real-complex arithmetic, written out so that strict
+    promotion accepts it with the same numbers. A Python number (weakly typed) is left as is."""
+    if isinstance(x, int | float):
+        return x
+    return x.astype(np.promote_types(x.dtype, np.complex64))
+
+
 def _moment_factor(x):
     """3 (sin x - x cos x) / x^3: the first moment of e^{ikx} over a box, normalised to 1."""
     safe = jnp.where(jnp.abs(x) < 1e-2, 1.0, x)
@@ -163,11 +173,22 @@ def response_operators(omega_rad_s, ship: ShipRAO):
 
     def oscillator(period, zeta):
         r = we * period / (2.0 * jnp.pi)
-        return 1.0 / (1.0 - r**2 + 2j * zeta * r)
+        return 1.0 / (cx(1.0 - r**2) + 2j * cx(zeta) * cx(r))
 
-    heave = -1j * _sinc(u) * _sinc(v) * depth * oscillator(ship.heave_period_s, ship.heave_damping)
-    pitch = k * c * _moment_factor(u) * depth * oscillator(ship.pitch_period_s, ship.pitch_damping)
-    roll = -k * s * _moment_factor(v) * depth * oscillator(ship.roll_period_s, ship.roll_damping)
+    cx = _complex
+    heave = (
+        -1j
+        * cx(_sinc(u))
+        * cx(_sinc(v))
+        * cx(depth)
+        * oscillator(ship.heave_period_s, ship.heave_damping)
+    )
+    pitch = cx(k * c * _moment_factor(u) * depth) * oscillator(
+        ship.pitch_period_s, ship.pitch_damping
+    )
+    roll = cx(-k * s * _moment_factor(v) * depth) * oscillator(
+        ship.roll_period_s, ship.roll_damping
+    )
     return heave, pitch, roll
 
 
