@@ -78,7 +78,7 @@ def unit_samples(key, n: int, n_dims: int, generator: str) -> jax.Array:
         k_perm, k_jit = jax.random.split(key)
         perms = jax.vmap(lambda k: jax.random.permutation(k, n))(jax.random.split(k_perm, n_dims))
         jitter = jax.random.uniform(k_jit, (n, n_dims), dtype=float)
-        return (perms.T + jitter) / n
+        return (perms.T.astype(jitter.dtype) + jitter) / n
     raise ValueError(f"generator = {generator!r}: expected one of {GENERATORS}")
 
 
