@@ -220,7 +220,10 @@ def step(problem: Problem, loop: LoopSpec, state: OptState) -> tuple[OptState, d
     (value, terms), grad = jax.value_and_grad(_lagrangian, has_aux=True)(
         state.design, problem, state.multipliers, state.penalty
     )
-    updates, opt_state = optimizer.update(grad, state.opt_state, state.design)
+    # optax mixes Python floats with its int32 step count (b1**count, min(count, steps)): it
+    # runs under standard dtype promotion even where the caller's is strict
+    with jax.numpy_dtype_promotion("standard"):
+        updates, opt_state = optimizer.update(grad, state.opt_state, state.design)
     design = optax.apply_updates(state.design, updates)
     now = (state.step + 1) % loop.multiplier_every == 0
     new_mult = _constraints.update_multipliers(
