@@ -195,7 +195,7 @@ def test_failed_cases_solve_batched_and_agree_with_folded_phases(kolar):
     cases = [(lj.Touchdown.from_degrees(*td), _deck(dk)) for td, dk in FAILED]
     # the premise: on these decks the surface height moves in stairs wider than ATOL
     for _, deck in cases:
-        t = 0.1 + jnp.arange(4000) * 1e-16
+        t = 0.1 + jnp.arange(4000, dtype=float) * 1e-16
         height = lambda tt: deck.surface_ft(tt, ac.gear_x_ft, ac.gear_y_ft)[0][0]
         d = np.asarray(jax.vmap(height)(t))
         assert np.max(np.abs(np.diff(d))) > ATOL and len(np.unique(d)) < 10
