@@ -8,11 +8,22 @@ with S_eps the quintic smoothstep over [-eps, eps] (C^2, compact support, odd ab
 switch is centred on the contact point, so S_eps - H is odd and the impulse error of the damper
 force, c * integral (S_eps - H) d delta, vanishes; what remains is O(eps^2). A one-sided switch
 (0 -> 1 over [0, eps]) would lag contact by eps/2 and converge only at first order.
+
+The two laws are the contact variants of a landing (`_dynamics.Landing.contact`), chosen once
+when it is built: [`SmoothContact`][] (its half-width) and [`ExactContact`][] (its active set,
+which the exact solver replaces phase by phase). Both gate the ungated force of the element
+that touches the deck (the strut of a single-mass gear, the tyre of a two-mass one).
 """
 
 from __future__ import annotations
 
+import abc
+
+import equinox as eqx
 import jax.numpy as jnp
+from jaxtyping import Array, Bool, Float
+
+from ._gear import GearState
 
 
 def smoothstep(x, width):
@@ -36,3 +47,43 @@ def contact_indicator(stroke_ft, strut_force_lb, stiffness_lb_ft):
     Its zero crossings are the contact changes that exact mode locates as events.
     """
     return jnp.minimum(stroke_ft, strut_force_lb / stiffness_lb_ft)
+
+
+class AbstractContact(eqx.Module):
+    """A contact law: the deck's reaction from the ungated gear state; arrays (G,)."""
+
+    @abc.abstractmethod
+    def deck_force_lb(self, state: GearState) -> Float[Array, " G"]:
+        """Deck reaction F_i >= 0 (lbf) of each gear."""
+
+    @abc.abstractmethod
+    def pushing(self, state: GearState) -> Bool[Array, " G"]:
+        """Which gears push on the deck (whose contact element stores elastic energy)."""
+
+
+class SmoothContact(AbstractContact):
+    """F = S(delta) f S(f / k), the C^2 law above. **Field:** `width_ft` (eps, ft, static)."""
+
+    width_ft: float = eqx.field(static=True)
+
+    def deck_force_lb(self, state):
+        return smooth_contact_force(
+            state.contact_ft, state.contact_force_lb, state.scale_lb_ft, self.width_ft
+        )
+
+    def pushing(self, state):
+        """c_i > 0: the gears the exact law would have pushing."""
+        return contact_indicator(state.contact_ft, state.contact_force_lb, state.scale_lb_ft) > 0
+
+
+class ExactContact(AbstractContact):
+    """F = f on the gears of the active set, else 0: between two events the set is fixed and
+    the force exact. **Field:** `active` (G,) bool."""
+
+    active: Bool[Array, " G"]
+
+    def deck_force_lb(self, state):
+        return jnp.where(self.active, state.contact_force_lb, 0.0)
+
+    def pushing(self, state):
+        return self.active

@@ -28,45 +28,28 @@ deck motion and everything downstream are shared. `"linear"` (the default) is th
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import equinox as eqx
 import jax.numpy as jnp
 
 from . import _kinematics as rigid
 from ._aircraft import GRAVITY_FT_S2, Aircraft
-from ._contact import contact_indicator, smooth_contact_force
+from ._contact import AbstractContact, ExactContact, SmoothContact, contact_indicator
 from ._deck import Deck
+from ._gear import GearState
+from ._settings import SolverSettings
 from ._touchdown import Touchdown
 
 
-class GearState(NamedTuple):
-    """Per-gear quantities at (t, y), each (G,).
-
-    `stroke_ft`, `stroke_rate_ft_s`: the strut's stroke and rate (the stroke a gear has to
-    have); `contact_ft`, `contact_rate_ft_s`: the deflection of what touches the deck (the
-    strut itself for a single-mass gear, the tyre for a two-mass one); `strut_force_lb`
-    (ungated); `contact_force_lb` (ungated force of the contact element); `scale_lb_ft` (its
-    stiffness scale); `jacobian` (G, 3) d delta / dq for rigid kinematics, else None.
-    """
-
-    stroke_ft: object
-    stroke_rate_ft_s: object
-    contact_ft: object
-    contact_rate_ft_s: object
-    strut_force_lb: object
-    contact_force_lb: object
-    scale_lb_ft: object
-    jacobian: object
-
-
 class Landing(eqx.Module):
-    """Everything a touchdown's vector field needs: aircraft, deck, the stroke datum D0, the
-    two-mass gear's top-out stroke s_0 (zeros otherwise), and the (static) kinematics,
-    `"linear"` or `"rigid"`."""
+    """Everything a touchdown's vector field f(t, y) needs: aircraft, deck, the stroke datum D0,
+    the two-mass gear's top-out stroke s_0 (None otherwise), the constant generalised force,
+    and the variants chosen by [`Landing.build`][]: the (static) kinematics, `"linear"` or
+    `"rigid"`, and the `contact` law ([`SmoothContact`][] or [`ExactContact`][] with its active
+    set; [`Landing.with_active`][] gives the landing with another set)."""
 
     aircraft: Aircraft
     deck: Deck
+    contact: AbstractContact
     stroke_datum_ft: object  # D0 (ft), scalar
     top_out_stroke_ft: object = None  # s_0 (ft), (G,), two-mass gear only
     body_force: object = None  # constant generalised force of weight, lift and trim, (3,)
@@ -74,8 +57,20 @@ class Landing(eqx.Module):
 
     @classmethod
     def build(
-        cls, aircraft: Aircraft, touchdown: Touchdown, deck: Deck, kinematics: str = "linear"
+        cls,
+        aircraft: Aircraft,
+        touchdown: Touchdown,
+        deck: Deck,
+        settings: SolverSettings = SolverSettings(),
     ) -> Landing:
+        """The landing of `aircraft` from `touchdown` on `deck`, with the variants `settings`
+        names (`contact`, `contact_width_ft`, `kinematics`); an exact contact starts with no
+        gear pushing."""
+        kinematics = settings.kinematics
+        if settings.contact == "smooth":
+            contact = SmoothContact(settings.contact_width_ft)
+        else:
+            contact = ExactContact(jnp.zeros(aircraft.n_gears, bool))
         y0 = touchdown.initial_state()
         if kinematics == "rigid":
             datum = rigid.stroke_datum(aircraft, deck, y0[:3], touchdown.gap_ft)
@@ -104,7 +99,11 @@ class Landing(eqx.Module):
                 - aircraft.lift_ratio * aircraft.weight_lb
             )
             force = jnp.stack([heave, trim[1], trim[2]])
-        return cls(aircraft, deck, datum, top_out, force, kinematics)
+        return cls(aircraft, deck, contact, datum, top_out, force, kinematics)
+
+    def with_active(self, active) -> Landing:
+        """This landing with exact contact on the gears of the (G,) bool set `active`."""
+        return eqx.tree_at(lambda landing: landing.contact, self, ExactContact(active))
 
     @property
     def two_mass(self) -> bool:
@@ -182,21 +181,15 @@ class Landing(eqx.Module):
         st = self.gear_state(t, y)
         return contact_indicator(st.contact_ft, st.contact_force_lb, st.scale_lb_ft)
 
-    def gear_forces(self, t, y, contact: str, width_ft: float, active=None):
-        """Deck reaction F_i >= 0 (lbf) of each gear.
+    def gear_forces(self, t, y):
+        """Deck reaction F_i >= 0 (lbf) of each gear, by the landing's contact law."""
+        return self.contact.deck_force_lb(self.gear_state(t, y))
 
-        `contact="smooth"`: the C^2 law of `_contact.py` with half-width `width_ft`.
-        `contact="exact"`: f_i on the gears in the boolean `active` set, else 0 (between events
-        the set is fixed and the force is the exact one).
-        """
-        st = self.gear_state(t, y)
-        return _gate(st, contact, width_ft, active)
-
-    def strut_forces_lb(self, t, y, contact: str, width_ft: float, active=None):
+    def strut_forces_lb(self, t, y):
         """Force each strut puts on the airframe (lbf): the deck reaction for a single-mass
         gear, the (ungated) strut force for a two-mass one."""
         st = self.gear_state(t, y)
-        return st.strut_force_lb if self.two_mass else _gate(st, contact, width_ft, active)
+        return st.strut_force_lb if self.two_mass else self.contact.deck_force_lb(st)
 
     def _body(self):
         """The airframe body: the aircraft less its unsprung masses."""
@@ -230,10 +223,10 @@ class Landing(eqx.Module):
                 q_force[j] = q_force[j] - forces_lb[..., i] * jacobian[i, j]
         return rigid.acceleration(self._body(), y[:3], y[3:6], jnp.stack(q_force))
 
-    def _accelerations(self, t, y, contact, width_ft, active):
+    def _accelerations(self, t, y):
         """(q_ddot, u_ddot or None)."""
         st = self.gear_state(t, y)
-        deck = _gate(st, contact, width_ft, active)
+        deck = self.contact.deck_force_lb(st)
         on_body = st.strut_force_lb if self.two_mass else deck
         if self.kinematics == "rigid":
             q_dd = self._rigid_acceleration(y, on_body, st.jacobian)
@@ -254,24 +247,24 @@ class Landing(eqx.Module):
                     "or a two-mass gear)"
                 )
             y = jnp.zeros(6, jnp.result_type(float))
-        q_dd, u_dd = self._accelerations(
-            0.0, y, "exact", 0.0, jnp.zeros(self.aircraft.n_gears, bool)
-        )
+        free = self.with_active(jnp.zeros(self.aircraft.n_gears, bool))
+        q_dd, u_dd = free._accelerations(0.0, y)
         return q_dd if u_dd is None else jnp.concatenate([q_dd, u_dd])
 
-    def vector_field(self, t, y, contact, width_ft, active=None):
-        q_dd, u_dd = self._accelerations(t, y, contact, width_ft, active)
+    def vector_field(self, t, y):
+        """y_dot = f(t, y)."""
+        q_dd, u_dd = self._accelerations(t, y)
         if u_dd is None:
             return jnp.concatenate([y[3:6], q_dd])
         g = self.aircraft.n_gears
         return jnp.concatenate([y[3:6], q_dd, y[6 + g :], u_dd])
 
-    def energy_ft_lb(self, t, y, active=None):
+    def energy_ft_lb(self, t, y):
         """Kinetic + elastic + gravity energy (ft lbf), conserved with no damping or friction on
-        a still deck: T (+ 1/2 m_u u_dot^2) + gear potentials over gears in contact (linear
-        gear 1/2 k delta^2; two-mass: strut air spring and stops always, tyre in contact)
-        - work of weight less lift. Rigid kinematics: the exact T(q, q_dot), strokes along the
-        struts."""
+        a still deck: T (+ 1/2 m_u u_dot^2) + gear potentials over the gears the contact law
+        has pushing (linear gear 1/2 k delta^2; two-mass: strut air spring and stops always,
+        tyre when pushing) - work of weight less lift. Rigid kinematics: the exact T(q, q_dot),
+        strokes along the struts."""
         body = self._body()
         q_dot = y[3:6]
         if self.kinematics == "rigid":
@@ -280,8 +273,7 @@ class Landing(eqx.Module):
             m = jnp.stack([body.mass_slug, body.iyy_slug_ft2, body.ixx_slug_ft2])
             kinetic = 0.5 * jnp.sum(m * q_dot**2)
         st = self.gear_state(t, y)
-        if active is None:
-            active = contact_indicator(st.contact_ft, st.contact_force_lb, st.scale_lb_ft) > 0
+        active = self.contact.pushing(st)
         gravity = -jnp.sum(self.body_force * y[:3])  # potential of the constant forces
         gear = self.aircraft.gear
         if not self.two_mass:
@@ -294,10 +286,3 @@ class Landing(eqx.Module):
         tyre = jnp.where(active, gear.tyre.potential_ft_lb(st.contact_ft), 0.0)
         strut = gear.strut_potential_ft_lb(st.stroke_ft)
         return kinetic + jnp.sum(tyre) + jnp.sum(strut) + gravity
-
-
-def _gate(st: GearState, contact, width_ft, active):
-    """Deck reaction from the ungated contact force: smooth switch or the exact active set."""
-    if contact == "smooth":
-        return smooth_contact_force(st.contact_ft, st.contact_force_lb, st.scale_lb_ft, width_ft)
-    return jnp.where(active, st.contact_force_lb, 0.0)

@@ -9,10 +9,30 @@ strut on a tyre (`_oleo.py`) implements the same interface with a second (unspru
 from __future__ import annotations
 
 import abc
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import equinox as eqx
 from jaxtyping import Array, Float
+
+
+class GearState(NamedTuple):
+    """Per-gear quantities at (t, y), each (G,).
+
+    `stroke_ft`, `stroke_rate_ft_s`: the strut's stroke and rate (the stroke a gear has to
+    have); `contact_ft`, `contact_rate_ft_s`: the deflection of what touches the deck (the
+    strut itself for a single-mass gear, the tyre for a two-mass one); `strut_force_lb`
+    (ungated); `contact_force_lb` (ungated force of the contact element); `scale_lb_ft` (its
+    stiffness scale); `jacobian` (G, 3) d delta / dq for rigid kinematics, else None.
+    """
+
+    stroke_ft: object
+    stroke_rate_ft_s: object
+    contact_ft: object
+    contact_rate_ft_s: object
+    strut_force_lb: object
+    contact_force_lb: object
+    scale_lb_ft: object
+    jacobian: object
 
 
 class AbstractGear(eqx.Module):

@@ -29,6 +29,7 @@ from jaxtyping import Array, Float
 
 from . import _peaks, _status
 from ._aircraft import Aircraft
+from ._contact import ExactContact, SmoothContact
 from ._deck import Deck
 from ._dynamics import Landing
 from ._settings import SolverSettings
@@ -108,33 +109,25 @@ class Trajectory(eqx.Module):
     gear_names: tuple[str, ...] = eqx.field(static=True)
 
 
-def _channels(settings: SolverSettings):
+def _channels(t, y, landing: Landing):
     """SaveAt fn: per-gear stroke, stroke rate, force and force rate at a saved step (a
-    two-mass gear adds the tyre deflection and rate, `contact`, and the strut force)."""
-
-    def fn(t, y, args):
-        landing, active = args
-        c, w = settings.contact, settings.contact_width_ft
-        y_dot = landing.vector_field(t, y, c, w, active)
-        forces = lambda tt, yy: landing.gear_forces(tt, yy, c, w, active)
-        force, force_rate = jax.jvp(forces, (t, y), (jnp.ones_like(t), y_dot))
-        st = landing.gear_state(t, y)
-        out = dict(
-            stroke=st.stroke_ft, stroke_rate=st.stroke_rate_ft_s, force=force, force_rate=force_rate
-        )
-        if landing.two_mass:
-            out.update(contact=st.contact_ft, contact_rate=st.contact_rate_ft_s)
-        return out
-
-    return fn
+    two-mass gear adds the tyre deflection and rate, `contact`)."""
+    y_dot = landing.vector_field(t, y)
+    force, force_rate = jax.jvp(landing.gear_forces, (t, y), (jnp.ones_like(t), y_dot))
+    st = landing.gear_state(t, y)
+    out = dict(
+        stroke=st.stroke_ft, stroke_rate=st.stroke_rate_ft_s, force=force, force_rate=force_rate
+    )
+    if landing.two_mass:
+        out.update(contact=st.contact_ft, contact_rate=st.contact_rate_ft_s)
+    return out
 
 
-def _term(settings: SolverSettings):
-    def vf(t, y, args):
-        landing, active = args
-        return landing.vector_field(t, y, settings.contact, settings.contact_width_ft, active)
+def _vector_field(t, y, landing: Landing):
+    return landing.vector_field(t, y)
 
-    return diffrax.ODETerm(vf)
+
+_TERM = diffrax.ODETerm(_vector_field)
 
 
 def _controller(settings: SolverSettings):
@@ -173,9 +166,10 @@ class _EventBisection(optx.Bisection):
         return done | (width <= 4 * jnp.finfo(width.dtype).eps * floor), result
 
 
-def _pushing_set(landing: Landing, t, y, active_before):
-    """Which gears push just after (t, y): c_i + tau c_i' > 0 (tau = 1e-8 s)."""
-    y_dot = landing.vector_field(t, y, "exact", 0.0, active_before)
+def _pushing_set(landing: Landing, t, y):
+    """Which gears push just after (t, y): c_i + tau c_i' > 0 (tau = 1e-8 s), `landing`'s
+    exact contact having the set before."""
+    y_dot = landing.vector_field(t, y)
     c, c_dot = jax.jvp(landing.contact_indicators, (t, y), (jnp.ones_like(t), y_dot))
     return c + _LOOKAHEAD_S * c_dot > 0
 
@@ -211,7 +205,7 @@ def _from_touchdown(rows_t, rows, row0):
 
 
 def _smooth_solve(landing, touchdown, settings, grid):
-    eps = settings.contact_width_ft
+    eps = landing.contact.width_ft
     y0 = landing.initial_state(touchdown)
     tau = _pre_roll_s(landing, y0, eps)
     acc = landing.free_flight_acceleration(y0)
@@ -219,21 +213,20 @@ def _smooth_solve(landing, touchdown, settings, grid):
     y_start = landing.from_positions_and_rates(
         pos - vel * tau + 0.5 * acc * tau**2, vel - acc * tau
     )
-    channels = _channels(settings)
     subs = [
-        diffrax.SubSaveAt(t0=True, steps=True, fn=channels),
-        diffrax.SubSaveAt(ts=jnp.zeros(1), fn=channels),
+        diffrax.SubSaveAt(t0=True, steps=True, fn=_channels),
+        diffrax.SubSaveAt(ts=jnp.zeros(1), fn=_channels),
     ]
     if grid is not None:
         subs.append(diffrax.SubSaveAt(ts=grid))
     sol = diffrax.diffeqsolve(
-        _term(settings),
+        _TERM,
         diffrax.Tsit5(),
         -tau,
         settings.duration_s,
         None,
         y_start,
-        args=(landing, None),
+        args=landing,
         saveat=diffrax.SaveAt(subs=subs),
         stepsize_controller=_controller(settings),
         max_steps=settings.max_steps,
@@ -246,18 +239,24 @@ def _smooth_solve(landing, touchdown, settings, grid):
 
 
 def _exact_solve(landing, touchdown, settings, grid):
+    """`landing` has exact contact (no gear pushing); each phase solves it with its set."""
+    if not jax.config.jax_enable_x64:
+        raise ValueError(
+            "contact = 'exact' needs float64: its event root finder works to 1e-13 "
+            "(call jax.config.update('jax_enable_x64', True); the CLI does). float32 is "
+            "supported in smooth mode only (peak loads ~2e-5 relative off float64; README)."
+        )
     duration = settings.duration_s
-    n_gears = landing.aircraft.n_gears
     y0 = landing.initial_state(touchdown)
     t0 = jnp.asarray(0.0)
-    active0 = _pushing_set(landing, t0, y0, jnp.zeros(n_gears, bool))
+    active0 = _pushing_set(landing, t0, y0)
 
     def signed_margin(t, y, args, **kwargs):
         """min_i s_i c_i, s_i = +1 for pushing gears, -1 for the others: it falls through zero
-        when any gear starts or stops pushing (one scalar, so any root finder applies)."""
-        lnd, active = args
-        c = lnd.contact_indicators(t, y)
-        return jnp.min(jnp.where(active, c, -c)) + _EVENT_HYSTERESIS_FT
+        when any gear starts or stops pushing (one scalar, so any root finder applies); `args`
+        is the phase's landing."""
+        c = args.contact_indicators(t, y)
+        return jnp.min(jnp.where(args.contact.active, c, -c)) + _EVENT_HYSTERESIS_FT
 
     event = diffrax.Event(
         signed_margin,
@@ -273,20 +272,21 @@ def _exact_solve(landing, touchdown, settings, grid):
 
     def phase(carry, _):
         t_start, y_start, active = carry
+        phase_landing = landing.with_active(active)
         subs = [
-            diffrax.SubSaveAt(t0=True, steps=True, fn=_channels(settings)),
+            diffrax.SubSaveAt(t0=True, steps=True, fn=_channels),
             diffrax.SubSaveAt(t1=True),
         ]
         if grid is not None:
             subs.append(diffrax.SubSaveAt(ts=jnp.clip(grid, t_start, duration)))
         sol = diffrax.diffeqsolve(
-            _term(settings),
+            _TERM,
             diffrax.Tsit5(),
             t_start,
             duration,
             None,
             y_start,
-            args=(landing, active),
+            args=phase_landing,
             saveat=diffrax.SaveAt(subs=subs),
             event=event,
             stepsize_controller=_controller(settings),
@@ -297,10 +297,10 @@ def _exact_solve(landing, touchdown, settings, grid):
         t_end, y_end = sol.ts[1][0], sol.ys[1][0]
         # guard: a gear on the wrong side of the deck by more than the tolerance means a
         # contact change went unseen (the solve would otherwise return a tunnelled aircraft)
-        c_end = landing.contact_indicators(t_end, y_end)
+        c_end = phase_landing.contact_indicators(t_end, y_end)
         missed = jnp.any(jnp.where(active, c_end < -_MISSED_CONTACT_FT, c_end > _MISSED_CONTACT_FT))
         status = _status.record(_status.from_diffrax(sol.result), missed, Status.missed_contact)
-        new_active = _pushing_set(landing, t_end, y_end, active)
+        new_active = _pushing_set(phase_landing, t_end, y_end)
         out = dict(
             rows_t=sol.ts[0],
             rows=sol.ys[0],
@@ -396,12 +396,6 @@ def _harmless(touchdown, deck):
 def _solve(aircraft, touchdown, deck, settings, grid):
     if not isinstance(settings, SolverSettings):
         raise TypeError(f"settings must be a SolverSettings, got {type(settings).__name__}")
-    if settings.contact == "exact" and not jax.config.jax_enable_x64:
-        raise ValueError(
-            "contact = 'exact' needs float64: its event root finder works to 1e-13 "
-            "(call jax.config.update('jax_enable_x64', True); the CLI does). float32 is "
-            "supported in smooth mode only (peak loads ~2e-5 relative off float64; README)."
-        )
     deck = Deck.still() if deck is None else deck
     status = _status.code(Status.ok)
     for tree, failure in (
@@ -414,8 +408,8 @@ def _solve(aircraft, touchdown, deck, settings, grid):
     touchdown, deck = jax.tree.map(
         lambda x, safe: jnp.where(bad, safe, x), (touchdown, deck), _harmless(touchdown, deck)
     )
-    landing = Landing.build(aircraft, touchdown, deck, settings.kinematics)
-    solve = _smooth_solve if settings.contact == "smooth" else _exact_solve
+    landing = Landing.build(aircraft, touchdown, deck, settings)
+    solve = {SmoothContact: _smooth_solve, ExactContact: _exact_solve}[type(landing.contact)]
     (rows_t, rows), grid_y, events, n_steps, solved = solve(landing, touchdown, settings, grid)
     status = _status.first_failure(jnp.stack([status, solved]))
     return landing, _loads(landing, rows_t, rows, settings, n_steps, status), grid_y, events
@@ -470,18 +464,19 @@ def simulate(
         )
     else:
         active = events["grid_active"]
-    c, w = settings.contact, settings.contact_width_ft
 
-    def at(t, y, act):
-        st = landing.gear_state(t, y)
-        force = landing.gear_forces(t, y, c, w, act)
-        strut = landing.strut_forces_lb(t, y, c, w, act)
+    def at(t, y, lnd):
+        st = lnd.gear_state(t, y)
+        force = lnd.gear_forces(t, y)
+        strut = lnd.strut_forces_lb(t, y)
         return st.stroke_ft, st.stroke_rate_ft_s, force, strut, st.contact_ft
 
     if active is None:
-        stroke, rate, force, strut, tyre = jax.vmap(lambda t, y: at(t, y, None))(grid, grid_y)
+        stroke, rate, force, strut, tyre = jax.vmap(lambda t, y: at(t, y, landing))(grid, grid_y)
     else:
-        stroke, rate, force, strut, tyre = jax.vmap(at)(grid, grid_y, active)
+        stroke, rate, force, strut, tyre = jax.vmap(
+            lambda t, y, a: at(t, y, landing.with_active(a))
+        )(grid, grid_y, active)
     traj = Trajectory(
         time_s=grid,
         q=grid_y[:, :3],

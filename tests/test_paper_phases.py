@@ -57,7 +57,7 @@ def test_energy_conserved_undamped(kolar, paper):
     y = np.concatenate([np.asarray(traj.q), np.asarray(traj.q_dot)], axis=1)
     energy = np.array(
         [
-            landing.energy_ft_lb(t, yy, act)
+            landing.with_active(act).energy_ft_lb(t, yy)
             for t, yy, act in zip(np.asarray(traj.time_s), y, np.asarray(traj.in_contact))
         ]
     )

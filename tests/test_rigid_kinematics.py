@@ -53,14 +53,17 @@ def test_rigid_vector_field_matches_linear_to_second_order(kolar):
     td = lj.Touchdown.from_degrees(24.6, 3.0, 2.0)
     base = jnp.array([0.5, np.deg2rad(6.0), np.deg2rad(-2.0), 20.0, 1.5, -2.0])
     lin = lj.Landing.build(ac, td, lj.Deck.still())
-    rig = lj.Landing.build(ac, td, lj.Deck.still(), "rigid")
-    lin, rig = (eqx.tree_at(lambda L: L.stroke_datum_ft, x, jnp.asarray(0.0)) for x in (lin, rig))
+    rig = lj.Landing.build(ac, td, lj.Deck.still(), EXACT_RIGID)
     pushing = jnp.ones(3, bool)
+    lin, rig = (
+        eqx.tree_at(lambda L: L.stroke_datum_ft, x.with_active(pushing), jnp.asarray(0.0))
+        for x in (lin, rig)
+    )
     diffs = []
     for s in (0.2, 0.1, 0.05):
         y = base * s
-        a = (*lin.strokes(0.0, y), lin.vector_field(0.0, y, "exact", 0.0, pushing)[3:])
-        b = (*rig.strokes(0.0, y), rig.vector_field(0.0, y, "exact", 0.0, pushing)[3:])
+        a = (*lin.strokes(0.0, y), lin.vector_field(0.0, y)[3:])
+        b = (*rig.strokes(0.0, y), rig.vector_field(0.0, y)[3:])
         d = [
             np.max(np.abs(np.asarray(u) - np.asarray(v))) / np.max(np.abs(np.asarray(u)))
             for u, v in zip(a, b)
@@ -108,9 +111,11 @@ def test_energy_conserved_undamped_large_attitude(kolar):
     ac = tall(kolar, 5.0, nose_rake_deg=8.0, ixz=1500.0)
     td = lj.Touchdown.from_degrees(24.6, 10.0, 5.0)
     traj = lj.simulate(ac, td, None, EXACT_RIGID)
-    landing = lj.Landing.build(ac, td, lj.Deck.still(), "rigid")
+    landing = lj.Landing.build(ac, td, lj.Deck.still(), EXACT_RIGID)
     y = jnp.concatenate([traj.q, traj.q_dot], axis=1)
-    energy = jax.vmap(landing.energy_ft_lb)(traj.time_s, y, traj.in_contact)
+    energy = jax.vmap(lambda t, y, a: landing.with_active(a).energy_ft_lb(t, y))(
+        traj.time_s, y, traj.in_contact
+    )
     e0 = 0.5 * float(ac.mass_slug) * 24.6**2
     assert np.asarray(traj.in_contact).any(axis=0).sum() >= 2  # two or three gears took part
     assert float(np.max(np.asarray(traj.loads.peak_force_lb))) > 1e5

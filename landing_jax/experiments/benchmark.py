@@ -445,9 +445,8 @@ def _solve_only(aircraft, touchdown, deck, settings):
 
     import landing_jax as lj
 
-    landing = lj.Landing.build(aircraft, touchdown, deck)
-    c, w = settings.contact, settings.contact_width_ft
-    term = diffrax.ODETerm(lambda t, y, args: landing.vector_field(t, y, c, w, None))
+    landing = lj.Landing.build(aircraft, touchdown, deck, settings.replace(kinematics="linear"))
+    term = diffrax.ODETerm(lambda t, y, args: landing.vector_field(t, y))
     rtol, atol = settings.tolerances
     sol = diffrax.diffeqsolve(
         term,
@@ -569,13 +568,14 @@ def rhs_flops(sim, cases) -> dict:
     import landing_jax as lj
 
     td, dk = cases.case(0)
-    landing = lj.Landing.build(sim.aircraft, td, dk)
     y = td.initial_state()
-    eps = sim.settings.contact_width_ft
     out = {}
     for mode in ("smooth", "exact"):
-        active = None if mode == "smooth" else jnp.ones(sim.aircraft.n_gears, bool)
-        f = jax.jit(lambda t, y, lnd: lnd.vector_field(t, y, mode, eps, active))
+        settings = sim.settings.replace(contact=mode, kinematics="linear")
+        landing = lj.Landing.build(sim.aircraft, td, dk, settings)
+        if mode == "exact":
+            landing = landing.with_active(jnp.ones(sim.aircraft.n_gears, bool))
+        f = jax.jit(lambda t, y, lnd: lnd.vector_field(t, y))
         cost = f.lower(jnp.asarray(0.1), y, landing).compile().cost_analysis()
         cost = cost[0] if isinstance(cost, list | tuple) else cost
         out[mode] = dict(
