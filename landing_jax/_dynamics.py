@@ -31,11 +31,11 @@ from __future__ import annotations
 import equinox as eqx
 import jax.numpy as jnp
 
-from . import _kinematics as rigid
 from ._aircraft import GRAVITY_FT_S2, Aircraft
 from ._contact import AbstractContact, ExactContact, SmoothContact, contact_indicator
 from ._deck import Deck
 from ._gear import GearState
+from ._kinematics import AbstractKinematics, LinearKinematics, RigidKinematics
 from ._settings import SolverSettings
 from ._touchdown import Touchdown
 
@@ -43,17 +43,18 @@ from ._touchdown import Touchdown
 class Landing(eqx.Module):
     """Everything a touchdown's vector field f(t, y) needs: aircraft, deck, the stroke datum D0,
     the two-mass gear's top-out stroke s_0 (None otherwise), the constant generalised force,
-    and the variants chosen by [`Landing.build`][]: the (static) kinematics, `"linear"` or
-    `"rigid"`, and the `contact` law ([`SmoothContact`][] or [`ExactContact`][] with its active
-    set; [`Landing.with_active`][] gives the landing with another set)."""
+    and the variants chosen by [`Landing.build`][]: the `kinematics` ([`LinearKinematics`][]
+    or [`RigidKinematics`][]) and the `contact` law ([`SmoothContact`][], or
+    [`ExactContact`][] with its active set: [`Landing.with_active`][] gives the landing with
+    another set)."""
 
     aircraft: Aircraft
     deck: Deck
+    kinematics: AbstractKinematics
     contact: AbstractContact
     stroke_datum_ft: object  # D0 (ft), scalar
-    top_out_stroke_ft: object = None  # s_0 (ft), (G,), two-mass gear only
-    body_force: object = None  # constant generalised force of weight, lift and trim, (3,)
-    kinematics: str = eqx.field(static=True, default="linear")
+    top_out_stroke_ft: object  # s_0 (ft), (G,), two-mass gear only, else None
+    body_force: object  # constant generalised force of weight, lift and trim, (3,)
 
     @classmethod
     def build(
@@ -66,20 +67,13 @@ class Landing(eqx.Module):
         """The landing of `aircraft` from `touchdown` on `deck`, with the variants `settings`
         names (`contact`, `contact_width_ft`, `kinematics`); an exact contact starts with no
         gear pushing."""
-        kinematics = settings.kinematics
+        kinematics = {"linear": LinearKinematics, "rigid": RigidKinematics}[settings.kinematics]()
         if settings.contact == "smooth":
             contact = SmoothContact(settings.contact_width_ft)
         else:
             contact = ExactContact(jnp.zeros(aircraft.n_gears, bool))
         y0 = touchdown.initial_state()
-        if kinematics == "rigid":
-            datum = rigid.stroke_datum(aircraft, deck, y0[:3], touchdown.gap_ft)
-        elif kinematics == "linear":
-            w0 = aircraft.gear_matrix() @ y0[:3]
-            d0, _ = deck.surface_ft(0.0, aircraft.gear_x_ft, aircraft.gear_y_ft)
-            datum = jnp.max(w0 - d0) + touchdown.gap_ft
-        else:
-            raise ValueError(f"kinematics = {kinematics!r}: expected 'linear' or 'rigid'")
+        datum = kinematics.stroke_datum(aircraft, deck, y0[:3], touchdown.gap_ft)
         top_out = None
         gear = aircraft.gear
         body = aircraft.weight_lb - aircraft.lift_ratio * aircraft.weight_lb
@@ -88,10 +82,7 @@ class Landing(eqx.Module):
         if gear.two_mass:
             lifted = aircraft.lift_ratio * gear.unsprung_weight_lb  # carried by each strut
             top_out = gear.top_out_stroke_ft(lifted)
-            if kinematics == "rigid":
-                jac = rigid.stroke_kinematics(aircraft, deck, datum, 0.0, y0)[2]
-            else:
-                jac = aircraft.gear_matrix()
+            jac = kinematics.stroke_jacobian(aircraft, deck, datum, y0)
             trim = -jnp.sum(lifted[:, None] * jac, axis=0)  # cancels the struts' pull, (3,)
             heave = (
                 aircraft.weight_lb
@@ -99,7 +90,7 @@ class Landing(eqx.Module):
                 - aircraft.lift_ratio * aircraft.weight_lb
             )
             force = jnp.stack([heave, trim[1], trim[2]])
-        return cls(aircraft, deck, contact, datum, top_out, force, kinematics)
+        return cls(aircraft, deck, kinematics, contact, datum, top_out, force)
 
     def with_active(self, active) -> Landing:
         """This landing with exact contact on the gears of the (G,) bool set `active`."""
@@ -138,15 +129,7 @@ class Landing(eqx.Module):
 
     def _geometric(self, t, y):
         """(delta, delta_dot, d delta / dq or None): stroke of a rigid tyre at top-out."""
-        ac = self.aircraft
-        if self.kinematics == "rigid":
-            return rigid.stroke_kinematics(ac, self.deck, self.stroke_datum_ft, t, y)
-        d, d_dot = self.deck.surface_ft(t, ac.gear_x_ft, ac.gear_y_ft)
-        # w_i = z - x_i theta + y_i phi, written elementwise (not as a matmul) so that a batched
-        # (vmapped) solve performs bit-for-bit the same arithmetic as a single one
-        w = y[0] - ac.gear_x_ft * y[1] + ac.gear_y_ft * y[2]
-        w_dot = y[3] - ac.gear_x_ft * y[4] + ac.gear_y_ft * y[5]
-        return w - d - self.stroke_datum_ft, w_dot - d_dot, None
+        return self.kinematics.strokes(self.aircraft, self.deck, self.stroke_datum_ft, t, y)
 
     def gear_state(self, t, y) -> GearState:
         """Strokes, deflections and ungated forces of every gear at (t, y)."""
@@ -200,53 +183,20 @@ class Landing(eqx.Module):
             lambda a: a.weight_lb, ac, ac.weight_lb - jnp.sum(ac.gear.unsprung_weight_lb)
         )
 
-    def acceleration(self, forces_lb):
-        """q_ddot = M^-1 (-G^T F + Q_0) (linear kinematics), Q_0 = `body_force`: weight less
-        lift (g (m - lift_ratio m), 0, 0), and for a two-mass gear the trimmed lift's moment."""
-        ac = self.aircraft
-        mass = self._body().mass_slug
-        # -sum_i F_i g_i, summed gear by gear in a fixed order (batch-invariant arithmetic)
-        heave, pitch, roll = self.body_force[0], self.body_force[1], self.body_force[2]
-        for i in range(ac.n_gears):
-            f = forces_lb[..., i]
-            heave = heave - f
-            pitch = pitch + f * ac.gear_x_ft[i]
-            roll = roll - f * ac.gear_y_ft[i]
-        return jnp.stack([heave / mass, pitch / ac.iyy_slug_ft2, roll / ac.ixx_slug_ft2])
-
-    def _rigid_acceleration(self, y, forces_lb, jacobian):
-        """Lagrange's equations with the exact kinetic energy; Q = -sum_i F_i d delta_i/dq."""
-        ac = self.aircraft
-        q_force = [self.body_force[0], self.body_force[1], self.body_force[2]]
-        for i in range(ac.n_gears):  # fixed order (batch-invariant arithmetic)
-            for j in range(3):
-                q_force[j] = q_force[j] - forces_lb[..., i] * jacobian[i, j]
-        return rigid.acceleration(self._body(), y[:3], y[3:6], jnp.stack(q_force))
-
     def _accelerations(self, t, y):
         """(q_ddot, u_ddot or None)."""
         st = self.gear_state(t, y)
         deck = self.contact.deck_force_lb(st)
         on_body = st.strut_force_lb if self.two_mass else deck
-        if self.kinematics == "rigid":
-            q_dd = self._rigid_acceleration(y, on_body, st.jacobian)
-        else:
-            q_dd = self.acceleration(on_body)
+        q_dd = self.kinematics.acceleration(self._body(), self.body_force, y, on_body, st.jacobian)
         if not self.two_mass:
             return q_dd, None
         m_u = self.aircraft.gear.unsprung_mass_slug
         return q_dd, GRAVITY_FT_S2 + (st.strut_force_lb - deck) / m_u
 
-    def free_flight_acceleration(self, y=None):
-        """Accelerations of all positions, (q_ddot, u_ddot), with every contact force off.
-        `y=None`: any state (the paper's linear, single-mass model does not depend on it)."""
-        if y is None:
-            if self.kinematics == "rigid" or self.two_mass:
-                raise ValueError(
-                    "free_flight_acceleration needs the state y (rigid kinematics "
-                    "or a two-mass gear)"
-                )
-            y = jnp.zeros(6, jnp.result_type(float))
+    def free_flight_acceleration(self, y):
+        """Accelerations of all positions, (q_ddot, u_ddot), at state y with every contact
+        force off."""
         free = self.with_active(jnp.zeros(self.aircraft.n_gears, bool))
         q_dd, u_dd = free._accelerations(0.0, y)
         return q_dd if u_dd is None else jnp.concatenate([q_dd, u_dd])
@@ -265,13 +215,7 @@ class Landing(eqx.Module):
         has pushing (linear gear 1/2 k delta^2; two-mass: strut air spring and stops always,
         tyre when pushing) - work of weight less lift. Rigid kinematics: the exact T(q, q_dot),
         strokes along the struts."""
-        body = self._body()
-        q_dot = y[3:6]
-        if self.kinematics == "rigid":
-            kinetic = rigid.kinetic_energy(body, y[:3], q_dot)
-        else:
-            m = jnp.stack([body.mass_slug, body.iyy_slug_ft2, body.ixx_slug_ft2])
-            kinetic = 0.5 * jnp.sum(m * q_dot**2)
+        kinetic = self.kinematics.kinetic_energy(self._body(), y[:3], y[3:6])
         st = self.gear_state(t, y)
         active = self.contact.pushing(st)
         gravity = -jnp.sum(self.body_force * y[:3])  # potential of the constant forces

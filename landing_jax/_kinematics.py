@@ -1,6 +1,13 @@
-"""Exact rigid-body kinematics (`SolverSettings(kinematics="rigid")`) beside the paper's linear.
+"""Kinematics: how the generalised coordinates move the gears, and the airframe's inertia.
 
-Choices (issue 7):
+The two variants of a landing (`_dynamics.Landing.kinematics`), chosen once when it is built
+from `SolverSettings.kinematics`, implement [`AbstractKinematics`][]:
+
+- [`LinearKinematics`][] (`"linear"`, the paper's, Kolar 2003 eqs. 2 and 9): small angles,
+  w_i = z - x_i theta + y_i phi, delta_i = w_i - d_i(t) - D0, M = diag(m, I_yy, I_xx).
+- [`RigidKinematics`][] (`"rigid"`): the exact rigid-body kinematics below.
+
+Choices of the rigid kinematics:
 
 - Free coordinates stay q = (z, theta, phi): heave of the CG (ft, down), pitch (rad, nose-up),
   roll (rad, right-wing-down). Attitude by aerospace 3-2-1 Euler angles with yaw held at 0, so
@@ -51,6 +58,9 @@ Units: ft, slug, lbf, s, rad (DESIGN.md).
 
 from __future__ import annotations
 
+import abc
+
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 
@@ -145,3 +155,96 @@ def acceleration(aircraft: Aircraft, q, q_dot, generalised_force):
     theta_dd = (d * rhs[1] - b * rhs[2]) / det
     phi_dd = (a * rhs[2] - c * rhs[1]) / det
     return jnp.stack([rhs[0] / mass[0, 0], theta_dd, phi_dd])
+
+
+class AbstractKinematics(eqx.Module):
+    """How q = (z, theta, phi) moves the gears and what inertia it has; arrays (G,) per gear.
+
+    `aircraft` is the whole aircraft, `body` the airframe whose inertia moves with q (the
+    aircraft less any unsprung masses); `datum_ft` is D0, `y` the state (q, q_dot, ...)."""
+
+    @abc.abstractmethod
+    def stroke_datum(self, aircraft: Aircraft, deck, q0, gap_ft):
+        """D0 (ft): the lowest gear `gap_ft` above the deck at t = 0."""
+
+    @abc.abstractmethod
+    def strokes(self, aircraft: Aircraft, deck, datum_ft, t, y):
+        """(delta, delta_dot, d delta / dq (G, 3) or None): geometric strokes (ft) and rates
+        (ft/s) of a rigid tyre on a strut at top-out, the deck's motion included."""
+
+    @abc.abstractmethod
+    def stroke_jacobian(self, aircraft: Aircraft, deck, datum_ft, y0):
+        """d delta / dq (G, 3) at the touchdown state `y0` (ft/ft, ft/rad)."""
+
+    @abc.abstractmethod
+    def acceleration(self, body: Aircraft, body_force, y, forces_lb, jacobian):
+        """q_ddot (3,) under the constant generalised force `body_force` (3,) and the gear
+        forces `forces_lb` (G,) on the airframe; `jacobian` as `strokes` returns it."""
+
+    @abc.abstractmethod
+    def kinetic_energy(self, body: Aircraft, q, q_dot):
+        """T(q, q_dot) of the airframe (ft lbf)."""
+
+
+class LinearKinematics(AbstractKinematics):
+    """The paper's small-angle kinematics: g_i = (1, -x_i, y_i), M = diag(m, I_yy, I_xx);
+    gear heights, strut axes, I_zz and I_xz play no part."""
+
+    def stroke_datum(self, aircraft, deck, q0, gap_ft):
+        w0 = aircraft.gear_matrix() @ q0
+        d0, _ = deck.surface_ft(0.0, aircraft.gear_x_ft, aircraft.gear_y_ft)
+        return jnp.max(w0 - d0) + gap_ft
+
+    def strokes(self, aircraft, deck, datum_ft, t, y):
+        d, d_dot = deck.surface_ft(t, aircraft.gear_x_ft, aircraft.gear_y_ft)
+        # w_i = z - x_i theta + y_i phi, written elementwise (not as a matmul) so that a batched
+        # (vmapped) solve performs bit-for-bit the same arithmetic as a single one
+        x, yy = aircraft.gear_x_ft, aircraft.gear_y_ft
+        w = y[0] - x * y[1] + yy * y[2]
+        w_dot = y[3] - x * y[4] + yy * y[5]
+        return w - d - datum_ft, w_dot - d_dot, None
+
+    def stroke_jacobian(self, aircraft, deck, datum_ft, y0):
+        return aircraft.gear_matrix()
+
+    def acceleration(self, body, body_force, y, forces_lb, jacobian):
+        """q_ddot = M^-1 (-G^T F + Q_0)."""
+        # -sum_i F_i g_i, summed gear by gear in a fixed order (batch-invariant arithmetic)
+        heave, pitch, roll = body_force[0], body_force[1], body_force[2]
+        for i in range(body.n_gears):
+            f = forces_lb[..., i]
+            heave = heave - f
+            pitch = pitch + f * body.gear_x_ft[i]
+            roll = roll - f * body.gear_y_ft[i]
+        return jnp.stack(
+            [heave / body.mass_slug, pitch / body.iyy_slug_ft2, roll / body.ixx_slug_ft2]
+        )
+
+    def kinetic_energy(self, body, q, q_dot):
+        """T = 1/2 (m z_dot^2 + I_yy theta_dot^2 + I_xx phi_dot^2)."""
+        m = jnp.stack([body.mass_slug, body.iyy_slug_ft2, body.ixx_slug_ft2])
+        return 0.5 * jnp.sum(m * q_dot**2)
+
+
+class RigidKinematics(AbstractKinematics):
+    """The exact rigid-body kinematics of this module's docstring."""
+
+    def stroke_datum(self, aircraft, deck, q0, gap_ft):
+        return stroke_datum(aircraft, deck, q0, gap_ft)
+
+    def strokes(self, aircraft, deck, datum_ft, t, y):
+        return stroke_kinematics(aircraft, deck, datum_ft, t, y)
+
+    def stroke_jacobian(self, aircraft, deck, datum_ft, y0):
+        return stroke_kinematics(aircraft, deck, datum_ft, 0.0, y0)[2]
+
+    def acceleration(self, body, body_force, y, forces_lb, jacobian):
+        """Lagrange's equations with the exact T; Q = Q_0 - sum_i F_i d delta_i / dq."""
+        q_force = [body_force[0], body_force[1], body_force[2]]
+        for i in range(body.n_gears):  # fixed order (batch-invariant arithmetic)
+            for j in range(3):
+                q_force[j] = q_force[j] - forces_lb[..., i] * jacobian[i, j]
+        return acceleration(body, y[:3], y[3:6], jnp.stack(q_force))
+
+    def kinetic_energy(self, body, q, q_dot):
+        return kinetic_energy(body, q, q_dot)

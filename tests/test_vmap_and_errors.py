@@ -129,8 +129,9 @@ def test_lowest_gear_touches_first(kolar):
 def test_gravity_with_partial_lift(kolar):
     """lift_ratio < 1 adds m g (1 - lift_ratio) in free flight: z'' = g (1 - L/W)."""
     ac = eqx.tree_at(lambda a: a.lift_ratio, kolar, jnp.asarray(0.25))
-    landing = lj.Landing.build(ac, lj.Touchdown(gap_ft=10.0), lj.Deck.still())
-    acc = landing.free_flight_acceleration()
+    td = lj.Touchdown(gap_ft=10.0)
+    landing = lj.Landing.build(ac, td, lj.Deck.still())
+    acc = landing.free_flight_acceleration(landing.initial_state(td))
     np.testing.assert_allclose(acc, [0.75 * lj.GRAVITY_FT_S2, 0, 0], rtol=1e-14)
 
 
