@@ -6,12 +6,12 @@ Stroke of gear i: delta_i = (g_i . q) - d_i(t) - D0, with D0 = max_j (w_j(0) - d
 the lowest gear starts at delta = -gap and the others the right distance above the deck.
 State y = (z, theta, phi, z_dot, theta_dot, phi_dot) in ft, rad, ft/s, rad/s.
 
-Two-mass gear (`gear.two_mass`, the oleo strut of `_oleo.py`): the state grows by each gear's
-unsprung-mass coordinate u_i (ft, down) and its rate, y = (q, q_dot, u, u_dot), length 6 + 2G.
-delta_i above is then the *geometric* stroke (that of a rigid tyre on a strut at top-out); the
-tyre deflection is delta_t,i = u_i - d_i(t) and the strut stroke s_i = delta_i - delta_t,i + s_0,i
-(s_0: the free-flight top-out extension). The strut force F_s acts on the airframe in place of
-F, the gated tyre force F_t on the deck, and
+Two-mass gear (`_oleo.AbstractTwoMassGear`, the oleo strut of `_oleo.py`): the state grows by
+each gear's unsprung-mass coordinate u_i (ft, down) and its rate, y = (q, q_dot, u, u_dot),
+length 6 + 2G. delta_i above is then the *geometric* stroke (that of a rigid tyre on a strut at
+top-out); the tyre deflection is delta_t,i = u_i - d_i(t) and the strut stroke
+s_i = delta_i - delta_t,i + s_0,i (s_0: the free-flight top-out extension). The strut force F_s
+acts on the airframe in place of F, the gated tyre force F_t on the deck, and
 
     m_s z_ddot = ... + g (m_s - lift_ratio m),    m_u u_ddot_i = m_u g + F_s,i - F_t,i
 
@@ -21,9 +21,16 @@ constant moment equal and opposite to that of the wheels' lifted weight hanging 
 lift_ratio sum_i W_u,i d delta_i/dq at touchdown (pitch lift_ratio sum W_u x_i, roll
 -lift_ratio sum W_u y_i, linear kinematics), so that free flight is an equilibrium.
 
-`kinematics = "rigid"` replaces the strokes, the generalised gear forces, the mass matrix and
-adds the gyroscopic terms by the exact rigid-body ones of `_kinematics.py`; the contact laws,
-deck motion and everything downstream are shared. `"linear"` (the default) is the paper's.
+The variants are types, chosen once by [`Landing.build`][]:
+
+- kinematics (`_kinematics.py`): [`LinearKinematics`][] (the paper's, above) or
+  [`RigidKinematics`][], which replaces the strokes, the generalised gear forces and the mass
+  matrix by the exact rigid-body ones and adds the gyroscopic terms;
+- contact (`_contact.py`): [`SmoothContact`][] or [`ExactContact`][] with its active set;
+- gear (`_gear.py`, `_oleo.py`): the aircraft's gear, single or two mass, which lays out its
+  part of the state and its forces, accelerations and energy.
+
+Deck motion and everything downstream are shared.
 """
 
 from __future__ import annotations
@@ -31,7 +38,7 @@ from __future__ import annotations
 import equinox as eqx
 import jax.numpy as jnp
 
-from ._aircraft import GRAVITY_FT_S2, Aircraft
+from ._aircraft import Aircraft
 from ._contact import AbstractContact, ExactContact, SmoothContact, contact_indicator
 from ._deck import Deck
 from ._gear import GearState
@@ -54,7 +61,7 @@ class Landing(eqx.Module):
     contact: AbstractContact
     stroke_datum_ft: object  # D0 (ft), scalar
     top_out_stroke_ft: object  # s_0 (ft), (G,), two-mass gear only, else None
-    body_force: object  # constant generalised force of weight, lift and trim, (3,)
+    body_force: object  # Q_0: constant generalised force of weight, lift and trim, (3,)
 
     @classmethod
     def build(
@@ -65,7 +72,7 @@ class Landing(eqx.Module):
         settings: SolverSettings = SolverSettings(),
     ) -> Landing:
         """The landing of `aircraft` from `touchdown` on `deck`, with the variants `settings`
-        names (`contact`, `contact_width_ft`, `kinematics`); an exact contact starts with no
+        names (`kinematics`, `contact`, `contact_width_ft`); an exact contact starts with no
         gear pushing."""
         kinematics = {"linear": LinearKinematics, "rigid": RigidKinematics}[settings.kinematics]()
         if settings.contact == "smooth":
@@ -74,47 +81,32 @@ class Landing(eqx.Module):
             contact = ExactContact(jnp.zeros(aircraft.n_gears, bool))
         y0 = touchdown.initial_state()
         datum = kinematics.stroke_datum(aircraft, deck, y0[:3], touchdown.gap_ft)
-        top_out = None
         gear = aircraft.gear
-        body = aircraft.weight_lb - aircraft.lift_ratio * aircraft.weight_lb
-        zero = jnp.zeros_like(body)
-        force = jnp.stack([body, zero, zero])  # m g (1 - lift_ratio): the paper's model
-        if gear.two_mass:
-            lifted = aircraft.lift_ratio * gear.unsprung_weight_lb  # carried by each strut
-            top_out = gear.top_out_stroke_ft(lifted)
-            jac = kinematics.stroke_jacobian(aircraft, deck, datum, y0)
-            trim = -jnp.sum(lifted[:, None] * jac, axis=0)  # cancels the struts' pull, (3,)
-            heave = (
-                aircraft.weight_lb
-                - jnp.sum(gear.unsprung_weight_lb)
-                - aircraft.lift_ratio * aircraft.weight_lb
-            )
-            force = jnp.stack([heave, trim[1], trim[2]])
-        return cls(aircraft, deck, kinematics, contact, datum, top_out, force)
+        jacobian = kinematics.stroke_jacobian(aircraft, deck, datum, y0)
+        return cls(
+            aircraft,
+            deck,
+            kinematics,
+            contact,
+            datum,
+            gear.free_flight_stroke_ft(aircraft),
+            gear.body_force_lb(aircraft, jacobian),
+        )
 
     def with_active(self, active) -> Landing:
         """This landing with exact contact on the gears of the (G,) bool set `active`."""
         return eqx.tree_at(lambda landing: landing.contact, self, ExactContact(active))
 
     @property
-    def two_mass(self) -> bool:
-        return self.aircraft.gear.two_mass
-
-    @property
     def n_positions(self) -> int:
-        """Generalised coordinates: 3, plus one unsprung mass per gear for a two-mass gear."""
-        return 3 + (self.aircraft.n_gears if self.two_mass else 0)
+        """Generalised coordinates: 3, plus the gear's unsprung ones (one per gear for a
+        two-mass gear)."""
+        return 3 + self.aircraft.gear.n_unsprung()
 
     def initial_state(self, touchdown: Touchdown):
         """y0: the touchdown's (q, q_dot); a two-mass gear adds u, u_dot with each tyre at the
         geometric stroke (the lowest touching at -gap) and the struts at top-out s_0."""
-        y0 = touchdown.initial_state()
-        if not self.two_mass:
-            return y0
-        ac = self.aircraft
-        delta, delta_dot, _ = self._geometric(0.0, y0)
-        d, d_dot = self.deck.surface_ft(0.0, ac.gear_x_ft, ac.gear_y_ft)
-        return jnp.concatenate([y0, delta + d, delta_dot + d_dot])
+        return self.aircraft.gear.initial_state(self, touchdown.initial_state())
 
     def positions_and_rates(self, y):
         """(positions, rates): (q, u) and (q_dot, u_dot)."""
@@ -127,27 +119,18 @@ class Landing(eqx.Module):
     def from_positions_and_rates(self, positions, rates):
         return jnp.concatenate([positions[:3], rates[:3], positions[3:], rates[3:]])
 
-    def _geometric(self, t, y):
+    def geometric_strokes(self, t, y):
         """(delta, delta_dot, d delta / dq or None): stroke of a rigid tyre at top-out."""
         return self.kinematics.strokes(self.aircraft, self.deck, self.stroke_datum_ft, t, y)
 
+    def deck_surface_ft(self, t):
+        """(d_i, d_dot_i): the deck under each gear (ft, down) and its rate (ft/s)."""
+        ac = self.aircraft
+        return self.deck.surface_ft(t, ac.gear_x_ft, ac.gear_y_ft)
+
     def gear_state(self, t, y) -> GearState:
         """Strokes, deflections and ungated forces of every gear at (t, y)."""
-        delta, delta_dot, jac = self._geometric(t, y)
-        gear = self.aircraft.gear
-        k = gear.stiffness_scale_lb_ft()
-        if not self.two_mass:
-            f = gear.strut_force_lb(delta, delta_dot)
-            return GearState(delta, delta_dot, delta, delta_dot, f, f, k, jac)
-        ac, g = self.aircraft, self.aircraft.n_gears
-        d, d_dot = self.deck.surface_ft(t, ac.gear_x_ft, ac.gear_y_ft)
-        tyre, tyre_rate = y[6 : 6 + g] - d, y[6 + g :] - d_dot
-        stroke = delta - tyre + self.top_out_stroke_ft
-        rate = delta_dot - tyre_rate
-        strut = gear.strut_force_lb(stroke, rate)
-        return GearState(
-            stroke, rate, tyre, tyre_rate, strut, gear.tyre_force_lb(tyre, tyre_rate), k, jac
-        )
+        return self.aircraft.gear.gear_state(self, t, y)
 
     def strokes(self, t, y):
         """(s_i, s_dot_i): strut strokes (ft) and rates (ft/s); the deck's velocity enters."""
@@ -172,41 +155,28 @@ class Landing(eqx.Module):
         """Force each strut puts on the airframe (lbf): the deck reaction for a single-mass
         gear, the (ungated) strut force for a two-mass one."""
         st = self.gear_state(t, y)
-        return st.strut_force_lb if self.two_mass else self.contact.deck_force_lb(st)
-
-    def _body(self):
-        """The airframe body: the aircraft less its unsprung masses."""
-        if not self.two_mass:
-            return self.aircraft
-        ac = self.aircraft
-        return eqx.tree_at(
-            lambda a: a.weight_lb, ac, ac.weight_lb - jnp.sum(ac.gear.unsprung_weight_lb)
-        )
+        return self.aircraft.gear.airframe_forces_lb(st, self.contact.deck_force_lb(st))
 
     def _accelerations(self, t, y):
-        """(q_ddot, u_ddot or None)."""
+        """(q_ddot, u_ddot); u_ddot is empty for a single-mass gear."""
+        gear = self.aircraft.gear
         st = self.gear_state(t, y)
         deck = self.contact.deck_force_lb(st)
-        on_body = st.strut_force_lb if self.two_mass else deck
-        q_dd = self.kinematics.acceleration(self._body(), self.body_force, y, on_body, st.jacobian)
-        if not self.two_mass:
-            return q_dd, None
-        m_u = self.aircraft.gear.unsprung_mass_slug
-        return q_dd, GRAVITY_FT_S2 + (st.strut_force_lb - deck) / m_u
+        on_body = gear.airframe_forces_lb(st, deck)
+        body = gear.sprung_body(self.aircraft)
+        q_dd = self.kinematics.acceleration(body, self.body_force, y, on_body, st.jacobian)
+        return q_dd, gear.unsprung_accelerations(st, deck)
 
     def free_flight_acceleration(self, y):
         """Accelerations of all positions, (q_ddot, u_ddot), at state y with every contact
         force off."""
         free = self.with_active(jnp.zeros(self.aircraft.n_gears, bool))
-        q_dd, u_dd = free._accelerations(0.0, y)
-        return q_dd if u_dd is None else jnp.concatenate([q_dd, u_dd])
+        return jnp.concatenate(free._accelerations(0.0, y))
 
     def vector_field(self, t, y):
-        """y_dot = f(t, y)."""
+        """y_dot = f(t, y) = (q_dot, q_ddot, u_dot, u_ddot)."""
         q_dd, u_dd = self._accelerations(t, y)
-        if u_dd is None:
-            return jnp.concatenate([y[3:6], q_dd])
-        g = self.aircraft.n_gears
+        g = self.n_positions - 3
         return jnp.concatenate([y[3:6], q_dd, y[6 + g :], u_dd])
 
     def energy_ft_lb(self, t, y):
@@ -215,18 +185,8 @@ class Landing(eqx.Module):
         has pushing (linear gear 1/2 k delta^2; two-mass: strut air spring and stops always,
         tyre when pushing) - work of weight less lift. Rigid kinematics: the exact T(q, q_dot),
         strokes along the struts."""
-        kinetic = self.kinematics.kinetic_energy(self._body(), y[:3], y[3:6])
-        st = self.gear_state(t, y)
-        active = self.contact.pushing(st)
-        gravity = -jnp.sum(self.body_force * y[:3])  # potential of the constant forces
         gear = self.aircraft.gear
-        if not self.two_mass:
-            elastic = jnp.sum(jnp.where(active, 0.5 * gear.stiffness_lb_ft * st.stroke_ft**2, 0.0))
-            return kinetic + elastic + gravity
-        g = self.aircraft.n_gears
-        u, u_dot = y[6 : 6 + g], y[6 + g :]
-        kinetic = kinetic + jnp.sum(0.5 * gear.unsprung_mass_slug * u_dot**2)
-        gravity = gravity - jnp.sum(gear.unsprung_weight_lb * u)
-        tyre = jnp.where(active, gear.tyre.potential_ft_lb(st.contact_ft), 0.0)
-        strut = gear.strut_potential_ft_lb(st.stroke_ft)
-        return kinetic + jnp.sum(tyre) + jnp.sum(strut) + gravity
+        kinetic = self.kinematics.kinetic_energy(gear.sprung_body(self.aircraft), y[:3], y[3:6])
+        st = self.gear_state(t, y)
+        gravity = -jnp.sum(self.body_force * y[:3])  # potential of the constant forces
+        return kinetic + gear.energy_ft_lb(y, st, self.contact.pushing(st)) + gravity

@@ -28,12 +28,14 @@ Top-out: in free flight the pre-charge force p0 A - p_atm A holds the strut agai
 top-out stop, stretched to the equilibrium s_0 < 0 where F_s(s_0) = -lift_ratio m_u g (the
 stop also carries the unsprung weight the wing lifts); the landing starts there.
 
+The two-mass layout (state, trim, unsprung accelerations, energy) is [`AbstractTwoMassGear`][]'s,
+shared by any strut on a tyre; [`OleoGear`][] is its oleo-pneumatic law.
+
 Units: config keys carry psi and inches, as gear data sheets do; everything is converted to
 ft, lbf, slug, s inside (DESIGN.md). The per-gear arrays have shape (G,).
 """
 
-from __future__ import annotations
-
+import abc
 from typing import ClassVar
 
 import equinox as eqx
@@ -42,7 +44,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from ._aircraft import GRAVITY_FT_S2
-from ._gear import AbstractGear
+from ._gear import AbstractGear, GearState
 from ._tyre import AbstractTyre, LinearTyre
 
 ATMOSPHERE_PSI = 14.696
@@ -84,7 +86,110 @@ def air_spring_potential_ft_lb(stroke_ft, p0_psi, volume_in3, area_in2, exponent
     return p0 * v0 * poly - ATMOSPHERE_PSI * _PSI * a * stroke_ft
 
 
-class OleoGear(AbstractGear):
+class AbstractTwoMassGear(AbstractGear):
+    """A strut between the airframe and an unsprung mass per gear, on a tyre (`_dynamics.py`).
+
+    State y = (q, q_dot, u, u_dot): u_i (ft, down) is gear i's unsprung mass. With delta_i
+    the geometric stroke (`landing.geometric_strokes`) and d_i the deck, the tyre deflection is
+    delta_t,i = u_i - d_i and the strut stroke s_i = delta_i - delta_t,i + s_0,i, s_0 the
+    free-flight top-out stroke under the lifted unsprung weight (`top_out_stroke_ft`).
+
+    **Fields** a subclass provides: `unsprung_weight_lb` (G,) (lbf), `tyre` (an
+    [`AbstractTyre`][]).
+    """
+
+    two_mass: ClassVar[bool] = True
+    unsprung_weight_lb: eqx.AbstractVar[Float[Array, " G"]]
+    tyre: eqx.AbstractVar[AbstractTyre]
+
+    @abc.abstractmethod
+    def top_out_stroke_ft(self, tension_lb):
+        """s_0 with F_s(s_0, 0) = -tension (ft): the strut's free-flight extension."""
+
+    @property
+    def unsprung_mass_slug(self):
+        return self.unsprung_weight_lb / GRAVITY_FT_S2
+
+    def tyre_force_lb(self, deflection_ft, deflection_rate_ft_s):
+        """Ungated tyre force (lbf): elastic plus the tyre's damping."""
+        return self.tyre.force_lb(deflection_ft, deflection_rate_ft_s)
+
+    def stiffness_scale_lb_ft(self):
+        """The tyre's stiffness: the contact switch acts on the tyre."""
+        return self.tyre.stiffness_scale_lb_ft()
+
+    # -- the mass model -------------------------------------------------------------------------
+
+    def n_unsprung(self):
+        return jnp.shape(self.unsprung_weight_lb)[-1]
+
+    def free_flight_stroke_ft(self, aircraft):
+        """s_0: the struts carry the unsprung weight the wing lifts, lift_ratio W_u."""
+        return self.top_out_stroke_ft(aircraft.lift_ratio * self.unsprung_weight_lb)
+
+    def body_force_lb(self, aircraft, stroke_jacobian):
+        """(g (m_s - lift_ratio m), trim): the wing lifts the whole weight, the struts carry
+        the wheels; the trim moment -lift_ratio sum_i W_u,i d delta_i / dq cancels the struts'
+        pull, so that free flight is an equilibrium."""
+        lifted = aircraft.lift_ratio * self.unsprung_weight_lb  # carried by each strut
+        trim = -jnp.sum(lifted[:, None] * stroke_jacobian, axis=0)
+        heave = (
+            aircraft.weight_lb
+            - jnp.sum(self.unsprung_weight_lb)
+            - aircraft.lift_ratio * aircraft.weight_lb
+        )
+        return jnp.stack([heave, trim[1], trim[2]])
+
+    def sprung_body(self, aircraft):
+        return eqx.tree_at(
+            lambda a: a.weight_lb, aircraft, aircraft.weight_lb - jnp.sum(self.unsprung_weight_lb)
+        )
+
+    def initial_state(self, landing, y0):
+        """Each tyre at the geometric stroke (the lowest touching at -gap), the struts at
+        top-out s_0."""
+        delta, delta_dot, _ = landing.geometric_strokes(0.0, y0)
+        d, d_dot = landing.deck_surface_ft(0.0)
+        return jnp.concatenate([y0, delta + d, delta_dot + d_dot])
+
+    def gear_state(self, landing, t, y):
+        delta, delta_dot, jac = landing.geometric_strokes(t, y)
+        d, d_dot = landing.deck_surface_ft(t)
+        g = self.n_unsprung()
+        tyre, tyre_rate = y[6 : 6 + g] - d, y[6 + g :] - d_dot
+        stroke = delta - tyre + landing.top_out_stroke_ft
+        rate = delta_dot - tyre_rate
+        strut = self.strut_force_lb(stroke, rate)
+        return GearState(
+            stroke,
+            rate,
+            tyre,
+            tyre_rate,
+            strut,
+            self.tyre_force_lb(tyre, tyre_rate),
+            self.stiffness_scale_lb_ft(),
+            jac,
+        )
+
+    def airframe_forces_lb(self, state, deck_lb):
+        """The (ungated) strut force."""
+        return state.strut_force_lb
+
+    def unsprung_accelerations(self, state, deck_lb):
+        """m_u u_ddot = m_u g + F_s - F_t."""
+        return GRAVITY_FT_S2 + (state.strut_force_lb - deck_lb) / self.unsprung_mass_slug
+
+    def energy_ft_lb(self, y, state, pushing):
+        """1/2 m_u u_dot^2 + tyre energy (pushing) + strut air spring and stops - W_u u."""
+        g = self.n_unsprung()
+        u, u_dot = y[6 : 6 + g], y[6 + g :]
+        kinetic = jnp.sum(0.5 * self.unsprung_mass_slug * u_dot**2)
+        tyre = jnp.sum(jnp.where(pushing, self.tyre.potential_ft_lb(state.contact_ft), 0.0))
+        strut = jnp.sum(self.strut_potential_ft_lb(state.stroke_ft))
+        return kinetic + tyre + strut - jnp.sum(self.unsprung_weight_lb * u)
+
+
+class OleoGear(AbstractTwoMassGear):
     """Oleo-pneumatic strut and tyre, per gear (module docstring for the equations).
 
     **Fields** (each (G,) unless stated):
@@ -107,7 +212,6 @@ class OleoGear(AbstractGear):
     - `friction_velocity_ft_s`: v_f of the smoothed friction.
     """
 
-    two_mass: ClassVar[bool] = True
     DESIGN_PARAMETERS: ClassVar[tuple[str, ...]] = (
         "air_precharge_psi",
         "air_volume_in3",
@@ -230,20 +334,6 @@ class OleoGear(AbstractGear):
             f, slope = jax.jvp(self.static_force_lb, (s,), (jnp.ones_like(s),))
             s = s - (f + tension_lb) / slope
         return s
-
-    @property
-    def unsprung_mass_slug(self):
-        return self.unsprung_weight_lb / GRAVITY_FT_S2
-
-    # -- the tyre (the deck contact) -------------------------------------------------------------
-
-    def tyre_force_lb(self, deflection_ft, deflection_rate_ft_s):
-        """Ungated tyre force (lbf): elastic plus the tyre's damping."""
-        return self.tyre.force_lb(deflection_ft, deflection_rate_ft_s)
-
-    def stiffness_scale_lb_ft(self):
-        """The tyre's stiffness: the contact switch acts on the tyre."""
-        return self.tyre.stiffness_scale_lb_ft()
 
 
 KOLAR2003_OLEO = {

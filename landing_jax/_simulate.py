@@ -118,7 +118,7 @@ def _channels(t, y, landing: Landing):
     out = dict(
         stroke=st.stroke_ft, stroke_rate=st.stroke_rate_ft_s, force=force, force_rate=force_rate
     )
-    if landing.two_mass:
+    if landing.n_positions > 3:  # unsprung masses: a tyre, not the strut, touches the deck
         out.update(contact=st.contact_ft, contact_rate=st.contact_rate_ft_s)
     return out
 

@@ -13,8 +13,6 @@ and f_t > 0, else 0.
 Units: ft, lbf (DESIGN.md).
 """
 
-from __future__ import annotations
-
 import abc
 
 import equinox as eqx
@@ -24,9 +22,12 @@ from jaxtyping import Array, Float
 
 
 class AbstractTyre(eqx.Module):
-    """Interface of a tyre law; arrays have one entry per gear, shape (G,)."""
+    """Interface of a tyre law; arrays have one entry per gear, shape (G,).
 
-    # subclasses have a field `damping_lb_s_ft` (c_t, lbf s/ft; (G,) or a scalar)
+    **Field** a subclass provides: `damping_lb_s_ft` (c_t, lbf s/ft; (G,) or a scalar).
+    """
+
+    damping_lb_s_ft: eqx.AbstractVar[Float[Array, " G"] | float]
 
     @abc.abstractmethod
     def elastic_force_lb(self, deflection_ft: Float[Array, " G"]) -> Float[Array, " G"]:
@@ -65,9 +66,10 @@ class LinearTyre(AbstractTyre):
 class TableTyre(AbstractTyre):
     """f_t by linear interpolation in a table per gear.
 
-    **Fields:** `deflection_ft` (G, K), increasing, starting at 0; `force_lb` (G, K), starting at
-    0 and increasing. Beyond the last point the last segment's slope continues (a bottomed tyre
-    stiffens in reality: give the table far enough). `damping_lb_s_ft` (c_t, default 0).
+    **Fields:** `deflection_ft` (G, K), increasing, starting at 0; `force_lb_table` (G, K),
+    starting at 0 and increasing. Beyond the last point the last segment's slope continues (a
+    bottomed tyre stiffens in reality: give the table far enough). `damping_lb_s_ft` (c_t,
+    default 0).
     """
 
     deflection_ft: Float[Array, "G K"]
