@@ -1,4 +1,4 @@
-"""Equations of motion (DESIGN.md; Kolar 2003 eqs. 6-9, with gravity and deck motion).
+"""Equations of motion (docs/conventions.md; Kolar 2003 eqs. 6-9, with gravity and deck motion).
 
     M q_ddot = -sum_i F_i g_i + (m g (1 - lift_ratio), 0, 0),   M = diag(m, I_yy, I_xx)
 

@@ -37,7 +37,7 @@ Choices of the rigid kinematics:
 - Deck: a plane through c(t) = (L, -S, h(t) + D0) (the ship's motion centre, L ft forward and S
   ft to port of the CG's horizontal position, on the deck) with downward normal
   n(t) = R_s(t) e_z = (sin theta_s cos phi_s, -sin phi_s, cos theta_s cos phi_s), R_s the ship's
-  attitude by the same 3-2-1 rule. For small ship angles this is DESIGN.md's
+  attitude by the same 3-2-1 rule. For small ship angles this is `_deck.py`'s
   d_i = h - X_i theta_s + Y_i phi_s.
 - Stroke (along the strut axis): the wheel point lies on the deck plane,
 
@@ -53,7 +53,7 @@ Choices of the rigid kinematics:
   arm, r_i - delta_i u_i rotated); gravity less lift adds (m g (1 - lift_ratio), 0, 0).
 - D0 puts the lowest contact point `gap_ft` vertically above the deck at t = 0.
 
-Units: ft, slug, lbf, s, rad (DESIGN.md).
+Units: ft, slug, lbf, s, rad (docs/conventions.md).
 """
 
 from __future__ import annotations

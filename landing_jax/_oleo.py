@@ -32,7 +32,7 @@ The two-mass layout (state, trim, unsprung accelerations, energy) is [`AbstractT
 shared by any strut on a tyre; [`OleoGear`][] is its oleo-pneumatic law.
 
 Units: config keys carry psi and inches, as gear data sheets do; everything is converted to
-ft, lbf, slug, s inside (DESIGN.md). The per-gear arrays have shape (G,).
+ft, lbf, slug, s inside (docs/conventions.md). The per-gear arrays have shape (G,).
 """
 
 import abc

@@ -7,9 +7,11 @@ d_o, in), then the mass properties W (lbf), I_xx, I_yy (slug ft^2). For each cas
 
     J_F[i, j] = d F_peak,i / d p_j,     J_S[i, j] = d S_peak,i / d p_j,
 
-by `jax.vmap(jax.jacrev(...))` through the smooth-contact solver (the exact peak of the
-continuous solution is differentiable by the envelope theorem: its gradient is the gradient of
-the force at the peak's time). The normalised (elasticity) form is
+by reverse mode through the smooth-contact solver (the exact peak of the continuous solution is
+differentiable by the envelope theorem: its gradient is the gradient of the force at the peak's
+time): `jax.vmap(jax.jacrev(...))` over the cases for a single-mass gear; for a two-mass gear
+one reverse pass per output row, case after case (`lax.map`), which XLA compiles in seconds
+where it stalled on the vmapped form. The normalised (elasticity) form is
 
     E_F[i, j] = d ln F_peak,i / d ln p_j = J_F[i, j] p_j / F_peak,i,
 
@@ -151,7 +153,8 @@ def batch_sensitivities(
     chunk_size: int | None = None,
     progress: bool | str = False,
 ) -> Sensitivities:
-    """d(peak force, peak stroke)/d(design) for every case: `vmap(jacrev)`, smooth contact.
+    """d(peak force, peak stroke)/d(design) for every case, by reverse mode through the
+    smooth-contact solve (module docstring).
 
     **Arguments:** as [`batch_loads`][]; `settings.contact` must be "smooth" (the exact mode's
     event times are not differentiated). **Returns:** [`Sensitivities`][].

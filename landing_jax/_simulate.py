@@ -358,8 +358,7 @@ def _loads(landing, rows_t, rows, settings, n_steps, status) -> Loads:
     total, _ = _peaks.peak(
         rows_t, jnp.sum(force, -1) / weight, jnp.sum(force_rate, -1) / weight, valid
     )
-    finite = jnp.all(jnp.isfinite(peak_force)) & jnp.all(jnp.isfinite(peak_stroke))
-    status = _status.record(status, ~finite, Status.non_finite)
+    status = _status.record(status, ~_finite((peak_force, peak_stroke)), Status.non_finite)
     ok = status == Status.ok
     keep = ok & ((peak_force > 0) | jnp.isfinite(first))  # the gear touched
     value = lambda x, keep: jnp.where(keep & (x != 0), x, 0.0)  # (no -0.0)

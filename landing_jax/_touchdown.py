@@ -1,4 +1,4 @@
-"""Touchdown conditions: the aircraft's state at t = 0 (DESIGN.md)."""
+"""Touchdown conditions: the aircraft's state at t = 0 (docs/conventions.md)."""
 
 from __future__ import annotations
 

@@ -10,7 +10,7 @@ and f_t > 0, else 0.
 - [`TableTyre`][]: f_t interpolated linearly in a load-deflection table (a manufacturer's
   curve, or a power law tabulated), extended beyond both ends with the end segments' slopes.
 
-Units: ft, lbf (DESIGN.md).
+Units: ft, lbf (docs/conventions.md).
 """
 
 import abc

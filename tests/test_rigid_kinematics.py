@@ -1,4 +1,4 @@
-"""Rigid-body kinematics (issue 7): `SolverSettings(kinematics="rigid")`.
+"""Rigid-body kinematics: `SolverSettings(kinematics="rigid")`.
 
 Checked against independent truth:
 - the linear (paper's) kinematics, to which "rigid" must reduce at second order in the angles
@@ -119,7 +119,7 @@ def test_energy_conserved_undamped_large_attitude(kolar):
     e0 = 0.5 * float(ac.mass_slug) * 24.6**2
     assert np.asarray(traj.in_contact).any(axis=0).sum() >= 2  # two or three gears took part
     assert float(np.max(np.asarray(traj.loads.peak_force_lb))) > 1e5
-    assert np.max(np.abs(np.asarray(energy) / e0 - 1.0)) < 1e-8  # measured 2e-11; issue: 1e-6
+    assert np.max(np.abs(np.asarray(energy) / e0 - 1.0)) < 1e-8  # measured 2e-11; required: 1e-6
     # and the attitude really is large
     assert np.max(np.abs(np.asarray(traj.q[:, 1]))) > np.deg2rad(9.0)
 
@@ -286,7 +286,7 @@ def test_rigid_peaks_match_independent_newton_euler(kolar):
     loads = lj.simulate(ac, td, None, EXACT_RIGID).loads
     peak_f, peak_s = newton_euler_peaks(ac, td, DURATION_S)
     assert np.all(peak_f > 1e4)  # all three gears pushed
-    # measured 1.6e-9 and 1.8e-9 (the issue asks for 1e-4)
+    # measured 1.6e-9 and 1.8e-9 (required: 1e-4)
     assert rel(loads.peak_force_lb, peak_f) < 1e-7
     assert rel(loads.peak_stroke_ft, peak_s) < 1e-7
     # and the rigid kinematics matter here: the linear model's nose load is 66 % high

@@ -135,6 +135,38 @@ def test_gravity_with_partial_lift(kolar):
     np.testing.assert_allclose(acc, [0.75 * lj.GRAVITY_FT_S2, 0, 0], rtol=1e-14)
 
 
+def test_variants_are_chosen_once_and_compile_once(kolar):
+    """The contact and kinematics variants are types in the landing's pytree structure: a
+    landing built twice from equal settings is tree-equal, and a jitted vector field traces
+    once per contact law (another active set reuses the exact law's trace). All three gears
+    deep in contact: the accelerations are the hand-written M q_ddot = -sum_i F_i g_i with
+    F_i = k_i delta_i + c_i delta_dot_i on the active gears, and the smooth law, well past its
+    switch, gives the exact law's numbers."""
+    ac = damped(kolar)
+    td = lj.Touchdown.from_degrees(20.0, 2.0, 1.0)
+    y = jnp.asarray([0.6, 0.01, -0.005, 18.0, 0.1, -0.2])
+    vf = eqx.filter_jit(
+        eqx.debug.assert_max_traces(lambda lnd: lnd.vector_field(0.0, y), max_traces=2)
+    )
+    smooth = [lj.Landing.build(ac, td, lj.Deck.still(), SMOOTH) for _ in range(2)]
+    assert eqx.tree_equal(smooth[0], smooth[1])
+    exact = lj.Landing.build(ac, td, lj.Deck.still(), EXACT)
+    sets = (np.array([True, True, True]), np.array([True, False, True]))
+    out = [vf(lnd) for lnd in smooth] + [vf(exact.with_active(jnp.asarray(a))) for a in sets]
+    x, yy = np.asarray(ac.gear_x_ft), np.asarray(ac.gear_y_ft)
+    k, c = np.asarray(ac.gear.stiffness_lb_ft), np.asarray(ac.gear.damping_lb_s_ft)
+    z, theta, phi, z_dot, theta_dot, phi_dot = np.asarray(y)
+    delta = z - x * theta + yy * phi - float(exact.stroke_datum_ft)
+    assert np.all(delta > 0.2)  # far past the switch (half-width 1e-3 ft)
+    for a, got in zip(sets, out[2:]):
+        f = np.where(a, k * delta + c * (z_dot - x * theta_dot + yy * phi_dot), 0.0)
+        mass = float(ac.weight_lb) / lj.GRAVITY_FT_S2
+        want = [-f.sum() / mass, (f * x).sum() / 19_000.0, -(f * yy).sum() / 5_200.0]
+        np.testing.assert_allclose(np.asarray(got)[3:], want, rtol=1e-13)
+    np.testing.assert_allclose(np.asarray(out[0]), np.asarray(out[2]), rtol=1e-15)
+    np.testing.assert_array_equal(np.asarray(out[0]), np.asarray(out[1]))
+
+
 def test_exact_two_separations_microseconds_apart(kolar):
     """The right and left mains separate 4.4e-6 s apart (benchmark case 833): the event margin
     has a kink at its root there, on which a Newton event finder cycled to its step cap. Exact
