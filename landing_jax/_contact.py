@@ -10,7 +10,7 @@ force, c * integral (S_eps - H) d delta, vanishes; what remains is O(eps^2). A o
 (0 -> 1 over [0, eps]) would lag contact by eps/2 and converge only at first order.
 
 The two laws are the contact variants of a landing (`_dynamics.Landing.contact`), chosen once
-when it is built: [`SmoothContact`][] (its half-width) and [`ExactContact`][] (its active set,
+when it is built: `SmoothContact` (its half-width) and `ExactContact` (its active set,
 which the exact solver replaces phase by phase). Both gate the ungated force of the element
 that touches the deck (the strut of a single-mass gear, the tyre of a two-mass one).
 """

@@ -23,10 +23,10 @@ lift_ratio sum_i W_u,i d delta_i/dq at touchdown (pitch lift_ratio sum W_u x_i, 
 
 The variants are types, chosen once by [`Landing.build`][]:
 
-- kinematics (`_kinematics.py`): [`LinearKinematics`][] (the paper's, above) or
-  [`RigidKinematics`][], which replaces the strokes, the generalised gear forces and the mass
+- kinematics (`_kinematics.py`): `LinearKinematics` (the paper's, above) or
+  `RigidKinematics`, which replaces the strokes, the generalised gear forces and the mass
   matrix by the exact rigid-body ones and adds the gyroscopic terms;
-- contact (`_contact.py`): [`SmoothContact`][] or [`ExactContact`][] with its active set;
+- contact (`_contact.py`): `SmoothContact` or `ExactContact` with its active set;
 - gear (`_gear.py`, `_oleo.py`): the aircraft's gear, single or two mass, which lays out its
   part of the state and its forces, accelerations and energy.
 
@@ -50,9 +50,9 @@ from ._touchdown import Touchdown
 class Landing(eqx.Module):
     """Everything a touchdown's vector field f(t, y) needs: aircraft, deck, the stroke datum D0,
     the two-mass gear's top-out stroke s_0 (None otherwise), the constant generalised force,
-    and the variants chosen by [`Landing.build`][]: the `kinematics` ([`LinearKinematics`][]
-    or [`RigidKinematics`][]) and the `contact` law ([`SmoothContact`][], or
-    [`ExactContact`][] with its active set: [`Landing.with_active`][] gives the landing with
+    and the variants chosen by [`Landing.build`][]: the `kinematics` (`LinearKinematics`
+    or `RigidKinematics`) and the `contact` law (`SmoothContact`, or
+    `ExactContact` with its active set: [`Landing.with_active`][] gives the landing with
     another set)."""
 
     aircraft: Aircraft

@@ -7,7 +7,7 @@ F_i = f_i while delta_i > 0 and f_i > 0, else 0 (a gear only pushes).
 A gear is one of two mass models (`_dynamics.py` for the equations), each an abstract class
 that implements the state layout once for all its laws:
 
-- [`AbstractSingleMassGear`][] (the paper's gear; [`LinearGear`][]): the strut stands on the
+- `AbstractSingleMassGear` (the paper's gear; [`LinearGear`][]): the strut stands on the
   deck; its stroke is the geometric stroke delta_i and its force the contact force. The state
   is y = (q, q_dot).
 - `_oleo.AbstractTwoMassGear` ([`OleoGear`][]): the strut acts between the airframe and an
@@ -49,7 +49,7 @@ class AbstractGear(eqx.Module):
     """Interface of a gear; arrays have one entry per gear, shape (G,).
 
     The force law: `strut_force_lb`, `stiffness_scale_lb_ft`, `strut_potential_ft_lb`.
-    The mass model, implemented by [`AbstractSingleMassGear`][] and `AbstractTwoMassGear`:
+    The mass model, implemented by `AbstractSingleMassGear` and `AbstractTwoMassGear`:
     `n_unsprung`, `free_flight_stroke_ft`, `body_force_lb`, `sprung_body`, `initial_state`,
     `gear_state`, `airframe_forces_lb`, `unsprung_accelerations`, `energy_ft_lb`.
 

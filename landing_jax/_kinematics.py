@@ -1,11 +1,11 @@
 """Kinematics: how the generalised coordinates move the gears, and the airframe's inertia.
 
 The two variants of a landing (`_dynamics.Landing.kinematics`), chosen once when it is built
-from `SolverSettings.kinematics`, implement [`AbstractKinematics`][]:
+from `SolverSettings.kinematics`, implement `AbstractKinematics`:
 
-- [`LinearKinematics`][] (`"linear"`, the paper's, Kolar 2003 eqs. 2 and 9): small angles,
+- `LinearKinematics` (`"linear"`, the paper's, Kolar 2003 eqs. 2 and 9): small angles,
   w_i = z - x_i theta + y_i phi, delta_i = w_i - d_i(t) - D0, M = diag(m, I_yy, I_xx).
-- [`RigidKinematics`][] (`"rigid"`): the exact rigid-body kinematics below.
+- `RigidKinematics` (`"rigid"`): the exact rigid-body kinematics below.
 
 Choices of the rigid kinematics:
 

@@ -28,7 +28,7 @@ Top-out: in free flight the pre-charge force p0 A - p_atm A holds the strut agai
 top-out stop, stretched to the equilibrium s_0 < 0 where F_s(s_0) = -lift_ratio m_u g (the
 stop also carries the unsprung weight the wing lifts); the landing starts there.
 
-The two-mass layout (state, trim, unsprung accelerations, energy) is [`AbstractTwoMassGear`][]'s,
+The two-mass layout (state, trim, unsprung accelerations, energy) is `AbstractTwoMassGear`'s,
 shared by any strut on a tyre; [`OleoGear`][] is its oleo-pneumatic law.
 
 Units: config keys carry psi and inches, as gear data sheets do; everything is converted to
