@@ -1,4 +1,4 @@
-"""Equations of motion (DESIGN.md; Kolar 2003 eqs. 6-9, with gravity and deck motion).
+"""Equations of motion (docs/conventions.md; Kolar 2003 eqs. 6-9, with gravity and deck motion).
 
     M q_ddot = -sum_i F_i g_i + (m g (1 - lift_ratio), 0, 0),   M = diag(m, I_yy, I_xx)
 
@@ -6,12 +6,12 @@ Stroke of gear i: delta_i = (g_i . q) - d_i(t) - D0, with D0 = max_j (w_j(0) - d
 the lowest gear starts at delta = -gap and the others the right distance above the deck.
 State y = (z, theta, phi, z_dot, theta_dot, phi_dot) in ft, rad, ft/s, rad/s.
 
-Two-mass gear (`gear.two_mass`, the oleo strut of `_oleo.py`): the state grows by each gear's
-unsprung-mass coordinate u_i (ft, down) and its rate, y = (q, q_dot, u, u_dot), length 6 + 2G.
-delta_i above is then the *geometric* stroke (that of a rigid tyre on a strut at top-out); the
-tyre deflection is delta_t,i = u_i - d_i(t) and the strut stroke s_i = delta_i - delta_t,i + s_0,i
-(s_0: the free-flight top-out extension). The strut force F_s acts on the airframe in place of
-F, the gated tyre force F_t on the deck, and
+Two-mass gear (`_oleo.AbstractTwoMassGear`, the oleo strut of `_oleo.py`): the state grows by
+each gear's unsprung-mass coordinate u_i (ft, down) and its rate, y = (q, q_dot, u, u_dot),
+length 6 + 2G. delta_i above is then the *geometric* stroke (that of a rigid tyre on a strut at
+top-out); the tyre deflection is delta_t,i = u_i - d_i(t) and the strut stroke
+s_i = delta_i - delta_t,i + s_0,i (s_0: the free-flight top-out extension). The strut force F_s
+acts on the airframe in place of F, the gated tyre force F_t on the deck, and
 
     m_s z_ddot = ... + g (m_s - lift_ratio m),    m_u u_ddot_i = m_u g + F_s,i - F_t,i
 
@@ -21,110 +21,92 @@ constant moment equal and opposite to that of the wheels' lifted weight hanging 
 lift_ratio sum_i W_u,i d delta_i/dq at touchdown (pitch lift_ratio sum W_u x_i, roll
 -lift_ratio sum W_u y_i, linear kinematics), so that free flight is an equilibrium.
 
-`kinematics = "rigid"` replaces the strokes, the generalised gear forces, the mass matrix and
-adds the gyroscopic terms by the exact rigid-body ones of `_kinematics.py`; the contact laws,
-deck motion and everything downstream are shared. `"linear"` (the default) is the paper's.
+The variants are types, chosen once by [`Landing.build`][]:
+
+- kinematics (`_kinematics.py`): `LinearKinematics` (the paper's, above) or
+  `RigidKinematics`, which replaces the strokes, the generalised gear forces and the mass
+  matrix by the exact rigid-body ones and adds the gyroscopic terms;
+- contact (`_contact.py`): `SmoothContact` or `ExactContact` with its active set;
+- gear (`_gear.py`, `_oleo.py`): the aircraft's gear, single or two mass, which lays out its
+  part of the state and its forces, accelerations and energy.
+
+Deck motion and everything downstream are shared.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import equinox as eqx
 import jax.numpy as jnp
 
-from . import _kinematics as rigid
-from ._aircraft import GRAVITY_FT_S2, Aircraft
-from ._contact import contact_indicator, smooth_contact_force
+from ._aircraft import Aircraft
+from ._contact import AbstractContact, ExactContact, SmoothContact, contact_indicator
 from ._deck import Deck
+from ._gear import GearState
+from ._kinematics import AbstractKinematics, LinearKinematics, RigidKinematics
+from ._settings import SolverSettings
 from ._touchdown import Touchdown
 
 
-class GearState(NamedTuple):
-    """Per-gear quantities at (t, y), each (G,).
-
-    `stroke_ft`, `stroke_rate_ft_s`: the strut's stroke and rate (the stroke a gear has to
-    have); `contact_ft`, `contact_rate_ft_s`: the deflection of what touches the deck (the
-    strut itself for a single-mass gear, the tyre for a two-mass one); `strut_force_lb`
-    (ungated); `contact_force_lb` (ungated force of the contact element); `scale_lb_ft` (its
-    stiffness scale); `jacobian` (G, 3) d delta / dq for rigid kinematics, else None.
-    """
-
-    stroke_ft: object
-    stroke_rate_ft_s: object
-    contact_ft: object
-    contact_rate_ft_s: object
-    strut_force_lb: object
-    contact_force_lb: object
-    scale_lb_ft: object
-    jacobian: object
-
-
 class Landing(eqx.Module):
-    """Everything a touchdown's vector field needs: aircraft, deck, the stroke datum D0, the
-    two-mass gear's top-out stroke s_0 (zeros otherwise), and the (static) kinematics,
-    `"linear"` or `"rigid"`."""
+    """Everything a touchdown's vector field f(t, y) needs: aircraft, deck, the stroke datum D0,
+    the two-mass gear's top-out stroke s_0 (None otherwise), the constant generalised force,
+    and the variants chosen by [`Landing.build`][]: the `kinematics` (`LinearKinematics`
+    or `RigidKinematics`) and the `contact` law (`SmoothContact`, or
+    `ExactContact` with its active set: [`Landing.with_active`][] gives the landing with
+    another set)."""
 
     aircraft: Aircraft
     deck: Deck
+    kinematics: AbstractKinematics
+    contact: AbstractContact
     stroke_datum_ft: object  # D0 (ft), scalar
-    top_out_stroke_ft: object = None  # s_0 (ft), (G,), two-mass gear only
-    body_force: object = None  # constant generalised force of weight, lift and trim, (3,)
-    kinematics: str = eqx.field(static=True, default="linear")
+    top_out_stroke_ft: object  # s_0 (ft), (G,), two-mass gear only, else None
+    body_force: object  # Q_0: constant generalised force of weight, lift and trim, (3,)
 
     @classmethod
     def build(
-        cls, aircraft: Aircraft, touchdown: Touchdown, deck: Deck, kinematics: str = "linear"
+        cls,
+        aircraft: Aircraft,
+        touchdown: Touchdown,
+        deck: Deck,
+        settings: SolverSettings = SolverSettings(),
     ) -> Landing:
-        y0 = touchdown.initial_state()
-        if kinematics == "rigid":
-            datum = rigid.stroke_datum(aircraft, deck, y0[:3], touchdown.gap_ft)
-        elif kinematics == "linear":
-            w0 = aircraft.gear_matrix() @ y0[:3]
-            d0, _ = deck.surface_ft(0.0, aircraft.gear_x_ft, aircraft.gear_y_ft)
-            datum = jnp.max(w0 - d0) + touchdown.gap_ft
+        """The landing of `aircraft` from `touchdown` on `deck`, with the variants `settings`
+        names (`kinematics`, `contact`, `contact_width_ft`); an exact contact starts with no
+        gear pushing."""
+        kinematics = {"linear": LinearKinematics, "rigid": RigidKinematics}[settings.kinematics]()
+        if settings.contact == "smooth":
+            contact = SmoothContact(settings.contact_width_ft)
         else:
-            raise ValueError(f"kinematics = {kinematics!r}: expected 'linear' or 'rigid'")
-        top_out = None
+            contact = ExactContact(jnp.zeros(aircraft.n_gears, bool))
+        y0 = touchdown.initial_state()
+        datum = kinematics.stroke_datum(aircraft, deck, y0[:3], touchdown.gap_ft)
         gear = aircraft.gear
-        body = aircraft.weight_lb - aircraft.lift_ratio * aircraft.weight_lb
-        zero = jnp.zeros_like(body)
-        force = jnp.stack([body, zero, zero])  # m g (1 - lift_ratio): the paper's model
-        if gear.two_mass:
-            lifted = aircraft.lift_ratio * gear.unsprung_weight_lb  # carried by each strut
-            top_out = gear.top_out_stroke_ft(lifted)
-            if kinematics == "rigid":
-                jac = rigid.stroke_kinematics(aircraft, deck, datum, 0.0, y0)[2]
-            else:
-                jac = aircraft.gear_matrix()
-            trim = -jnp.sum(lifted[:, None] * jac, axis=0)  # cancels the struts' pull, (3,)
-            heave = (
-                aircraft.weight_lb
-                - jnp.sum(gear.unsprung_weight_lb)
-                - aircraft.lift_ratio * aircraft.weight_lb
-            )
-            force = jnp.stack([heave, trim[1], trim[2]])
-        return cls(aircraft, deck, datum, top_out, force, kinematics)
+        jacobian = kinematics.stroke_jacobian(aircraft, deck, datum, y0)
+        return cls(
+            aircraft,
+            deck,
+            kinematics,
+            contact,
+            datum,
+            gear.free_flight_stroke_ft(aircraft),
+            gear.body_force_lb(aircraft, jacobian),
+        )
 
-    @property
-    def two_mass(self) -> bool:
-        return self.aircraft.gear.two_mass
+    def with_active(self, active) -> Landing:
+        """This landing with exact contact on the gears of the (G,) bool set `active`."""
+        return eqx.tree_at(lambda landing: landing.contact, self, ExactContact(active))
 
     @property
     def n_positions(self) -> int:
-        """Generalised coordinates: 3, plus one unsprung mass per gear for a two-mass gear."""
-        return 3 + (self.aircraft.n_gears if self.two_mass else 0)
+        """Generalised coordinates: 3, plus the gear's unsprung ones (one per gear for a
+        two-mass gear)."""
+        return 3 + self.aircraft.gear.n_unsprung()
 
     def initial_state(self, touchdown: Touchdown):
         """y0: the touchdown's (q, q_dot); a two-mass gear adds u, u_dot with each tyre at the
         geometric stroke (the lowest touching at -gap) and the struts at top-out s_0."""
-        y0 = touchdown.initial_state()
-        if not self.two_mass:
-            return y0
-        ac = self.aircraft
-        delta, delta_dot, _ = self._geometric(0.0, y0)
-        d, d_dot = self.deck.surface_ft(0.0, ac.gear_x_ft, ac.gear_y_ft)
-        return jnp.concatenate([y0, delta + d, delta_dot + d_dot])
+        return self.aircraft.gear.initial_state(self, touchdown.initial_state())
 
     def positions_and_rates(self, y):
         """(positions, rates): (q, u) and (q_dot, u_dot)."""
@@ -137,35 +119,18 @@ class Landing(eqx.Module):
     def from_positions_and_rates(self, positions, rates):
         return jnp.concatenate([positions[:3], rates[:3], positions[3:], rates[3:]])
 
-    def _geometric(self, t, y):
+    def geometric_strokes(self, t, y):
         """(delta, delta_dot, d delta / dq or None): stroke of a rigid tyre at top-out."""
+        return self.kinematics.strokes(self.aircraft, self.deck, self.stroke_datum_ft, t, y)
+
+    def deck_surface_ft(self, t):
+        """(d_i, d_dot_i): the deck under each gear (ft, down) and its rate (ft/s)."""
         ac = self.aircraft
-        if self.kinematics == "rigid":
-            return rigid.stroke_kinematics(ac, self.deck, self.stroke_datum_ft, t, y)
-        d, d_dot = self.deck.surface_ft(t, ac.gear_x_ft, ac.gear_y_ft)
-        # w_i = z - x_i theta + y_i phi, written elementwise (not as a matmul) so that a batched
-        # (vmapped) solve performs bit-for-bit the same arithmetic as a single one
-        w = y[0] - ac.gear_x_ft * y[1] + ac.gear_y_ft * y[2]
-        w_dot = y[3] - ac.gear_x_ft * y[4] + ac.gear_y_ft * y[5]
-        return w - d - self.stroke_datum_ft, w_dot - d_dot, None
+        return self.deck.surface_ft(t, ac.gear_x_ft, ac.gear_y_ft)
 
     def gear_state(self, t, y) -> GearState:
         """Strokes, deflections and ungated forces of every gear at (t, y)."""
-        delta, delta_dot, jac = self._geometric(t, y)
-        gear = self.aircraft.gear
-        k = gear.stiffness_scale_lb_ft()
-        if not self.two_mass:
-            f = gear.strut_force_lb(delta, delta_dot)
-            return GearState(delta, delta_dot, delta, delta_dot, f, f, k, jac)
-        ac, g = self.aircraft, self.aircraft.n_gears
-        d, d_dot = self.deck.surface_ft(t, ac.gear_x_ft, ac.gear_y_ft)
-        tyre, tyre_rate = y[6 : 6 + g] - d, y[6 + g :] - d_dot
-        stroke = delta - tyre + self.top_out_stroke_ft
-        rate = delta_dot - tyre_rate
-        strut = gear.strut_force_lb(stroke, rate)
-        return GearState(
-            stroke, rate, tyre, tyre_rate, strut, gear.tyre_force_lb(tyre, tyre_rate), k, jac
-        )
+        return self.aircraft.gear.gear_state(self, t, y)
 
     def strokes(self, t, y):
         """(s_i, s_dot_i): strut strokes (ft) and rates (ft/s); the deck's velocity enters."""
@@ -182,122 +147,46 @@ class Landing(eqx.Module):
         st = self.gear_state(t, y)
         return contact_indicator(st.contact_ft, st.contact_force_lb, st.scale_lb_ft)
 
-    def gear_forces(self, t, y, contact: str, width_ft: float, active=None):
-        """Deck reaction F_i >= 0 (lbf) of each gear.
+    def gear_forces(self, t, y):
+        """Deck reaction F_i >= 0 (lbf) of each gear, by the landing's contact law."""
+        return self.contact.deck_force_lb(self.gear_state(t, y))
 
-        `contact="smooth"`: the C^2 law of `_contact.py` with half-width `width_ft`.
-        `contact="exact"`: f_i on the gears in the boolean `active` set, else 0 (between events
-        the set is fixed and the force is the exact one).
-        """
-        st = self.gear_state(t, y)
-        return _gate(st, contact, width_ft, active)
-
-    def strut_forces_lb(self, t, y, contact: str, width_ft: float, active=None):
+    def strut_forces_lb(self, t, y):
         """Force each strut puts on the airframe (lbf): the deck reaction for a single-mass
         gear, the (ungated) strut force for a two-mass one."""
         st = self.gear_state(t, y)
-        return st.strut_force_lb if self.two_mass else _gate(st, contact, width_ft, active)
+        return self.aircraft.gear.airframe_forces_lb(st, self.contact.deck_force_lb(st))
 
-    def _body(self):
-        """The airframe body: the aircraft less its unsprung masses."""
-        if not self.two_mass:
-            return self.aircraft
-        ac = self.aircraft
-        return eqx.tree_at(
-            lambda a: a.weight_lb, ac, ac.weight_lb - jnp.sum(ac.gear.unsprung_weight_lb)
-        )
-
-    def acceleration(self, forces_lb):
-        """q_ddot = M^-1 (-G^T F + Q_0) (linear kinematics), Q_0 = `body_force`: weight less
-        lift (g (m - lift_ratio m), 0, 0), and for a two-mass gear the trimmed lift's moment."""
-        ac = self.aircraft
-        mass = self._body().mass_slug
-        # -sum_i F_i g_i, summed gear by gear in a fixed order (batch-invariant arithmetic)
-        heave, pitch, roll = self.body_force[0], self.body_force[1], self.body_force[2]
-        for i in range(ac.n_gears):
-            f = forces_lb[..., i]
-            heave = heave - f
-            pitch = pitch + f * ac.gear_x_ft[i]
-            roll = roll - f * ac.gear_y_ft[i]
-        return jnp.stack([heave / mass, pitch / ac.iyy_slug_ft2, roll / ac.ixx_slug_ft2])
-
-    def _rigid_acceleration(self, y, forces_lb, jacobian):
-        """Lagrange's equations with the exact kinetic energy; Q = -sum_i F_i d delta_i/dq."""
-        ac = self.aircraft
-        q_force = [self.body_force[0], self.body_force[1], self.body_force[2]]
-        for i in range(ac.n_gears):  # fixed order (batch-invariant arithmetic)
-            for j in range(3):
-                q_force[j] = q_force[j] - forces_lb[..., i] * jacobian[i, j]
-        return rigid.acceleration(self._body(), y[:3], y[3:6], jnp.stack(q_force))
-
-    def _accelerations(self, t, y, contact, width_ft, active):
-        """(q_ddot, u_ddot or None)."""
+    def _accelerations(self, t, y):
+        """(q_ddot, u_ddot); u_ddot is empty for a single-mass gear."""
+        gear = self.aircraft.gear
         st = self.gear_state(t, y)
-        deck = _gate(st, contact, width_ft, active)
-        on_body = st.strut_force_lb if self.two_mass else deck
-        if self.kinematics == "rigid":
-            q_dd = self._rigid_acceleration(y, on_body, st.jacobian)
-        else:
-            q_dd = self.acceleration(on_body)
-        if not self.two_mass:
-            return q_dd, None
-        m_u = self.aircraft.gear.unsprung_mass_slug
-        return q_dd, GRAVITY_FT_S2 + (st.strut_force_lb - deck) / m_u
+        deck = self.contact.deck_force_lb(st)
+        on_body = gear.airframe_forces_lb(st, deck)
+        body = gear.sprung_body(self.aircraft)
+        q_dd = self.kinematics.acceleration(body, self.body_force, y, on_body, st.jacobian)
+        return q_dd, gear.unsprung_accelerations(st, deck)
 
-    def free_flight_acceleration(self, y=None):
-        """Accelerations of all positions, (q_ddot, u_ddot), with every contact force off.
-        `y=None`: any state (the paper's linear, single-mass model does not depend on it)."""
-        if y is None:
-            if self.kinematics == "rigid" or self.two_mass:
-                raise ValueError(
-                    "free_flight_acceleration needs the state y (rigid kinematics "
-                    "or a two-mass gear)"
-                )
-            y = jnp.zeros(6, jnp.result_type(float))
-        q_dd, u_dd = self._accelerations(
-            0.0, y, "exact", 0.0, jnp.zeros(self.aircraft.n_gears, bool)
-        )
-        return q_dd if u_dd is None else jnp.concatenate([q_dd, u_dd])
+    def free_flight_acceleration(self, y):
+        """Accelerations of all positions, (q_ddot, u_ddot), at state y with every contact
+        force off."""
+        free = self.with_active(jnp.zeros(self.aircraft.n_gears, bool))
+        return jnp.concatenate(free._accelerations(0.0, y))
 
-    def vector_field(self, t, y, contact, width_ft, active=None):
-        q_dd, u_dd = self._accelerations(t, y, contact, width_ft, active)
-        if u_dd is None:
-            return jnp.concatenate([y[3:6], q_dd])
-        g = self.aircraft.n_gears
+    def vector_field(self, t, y):
+        """y_dot = f(t, y) = (q_dot, q_ddot, u_dot, u_ddot)."""
+        q_dd, u_dd = self._accelerations(t, y)
+        g = self.n_positions - 3
         return jnp.concatenate([y[3:6], q_dd, y[6 + g :], u_dd])
 
-    def energy_ft_lb(self, t, y, active=None):
+    def energy_ft_lb(self, t, y):
         """Kinetic + elastic + gravity energy (ft lbf), conserved with no damping or friction on
-        a still deck: T (+ 1/2 m_u u_dot^2) + gear potentials over gears in contact (linear
-        gear 1/2 k delta^2; two-mass: strut air spring and stops always, tyre in contact)
-        - work of weight less lift. Rigid kinematics: the exact T(q, q_dot), strokes along the
-        struts."""
-        body = self._body()
-        q_dot = y[3:6]
-        if self.kinematics == "rigid":
-            kinetic = rigid.kinetic_energy(body, y[:3], q_dot)
-        else:
-            m = jnp.stack([body.mass_slug, body.iyy_slug_ft2, body.ixx_slug_ft2])
-            kinetic = 0.5 * jnp.sum(m * q_dot**2)
-        st = self.gear_state(t, y)
-        if active is None:
-            active = contact_indicator(st.contact_ft, st.contact_force_lb, st.scale_lb_ft) > 0
-        gravity = -jnp.sum(self.body_force * y[:3])  # potential of the constant forces
+        a still deck: T (+ 1/2 m_u u_dot^2) + gear potentials over the gears the contact law
+        has pushing (linear gear 1/2 k delta^2; two-mass: strut air spring and stops always,
+        tyre when pushing) - work of weight less lift. Rigid kinematics: the exact T(q, q_dot),
+        strokes along the struts."""
         gear = self.aircraft.gear
-        if not self.two_mass:
-            elastic = jnp.sum(jnp.where(active, 0.5 * gear.stiffness_lb_ft * st.stroke_ft**2, 0.0))
-            return kinetic + elastic + gravity
-        g = self.aircraft.n_gears
-        u, u_dot = y[6 : 6 + g], y[6 + g :]
-        kinetic = kinetic + jnp.sum(0.5 * gear.unsprung_mass_slug * u_dot**2)
-        gravity = gravity - jnp.sum(gear.unsprung_weight_lb * u)
-        tyre = jnp.where(active, gear.tyre.potential_ft_lb(st.contact_ft), 0.0)
-        strut = gear.strut_potential_ft_lb(st.stroke_ft)
-        return kinetic + jnp.sum(tyre) + jnp.sum(strut) + gravity
-
-
-def _gate(st: GearState, contact, width_ft, active):
-    """Deck reaction from the ungated contact force: smooth switch or the exact active set."""
-    if contact == "smooth":
-        return smooth_contact_force(st.contact_ft, st.contact_force_lb, st.scale_lb_ft, width_ft)
-    return jnp.where(active, st.contact_force_lb, 0.0)
+        kinetic = self.kinematics.kinetic_energy(gear.sprung_body(self.aircraft), y[:3], y[3:6])
+        st = self.gear_state(t, y)
+        gravity = -jnp.sum(self.body_force * y[:3])  # potential of the constant forces
+        return kinetic + gear.energy_ft_lb(y, st, self.contact.pushing(st)) + gravity
