@@ -240,12 +240,6 @@ def _smooth_solve(landing, touchdown, settings, grid):
 
 def _exact_solve(landing, touchdown, settings, grid):
     """`landing` has exact contact (no gear pushing); each phase solves it with its set."""
-    if not jax.config.jax_enable_x64:
-        raise ValueError(
-            "contact = 'exact' needs float64: its event root finder works to 1e-13 "
-            "(call jax.config.update('jax_enable_x64', True); the CLI does). float32 is "
-            "supported in smooth mode only (peak loads ~2e-5 relative off float64; README)."
-        )
     duration = settings.duration_s
     y0 = landing.initial_state(touchdown)
     t0 = jnp.asarray(0.0)
@@ -395,6 +389,13 @@ def _harmless(touchdown, deck):
 def _solve(aircraft, touchdown, deck, settings, grid):
     if not isinstance(settings, SolverSettings):
         raise TypeError(f"settings must be a SolverSettings, got {type(settings).__name__}")
+    if settings.contact == "exact" and not jax.config.jax_enable_x64:  # before any arithmetic
+        raise ValueError(
+            "contact = 'exact' needs float64: its event root finder works to 1e-13 "
+            "(call jax.config.update('jax_enable_x64', True); the CLI does). float32 is "
+            "supported in smooth mode only (peak loads ~2e-5 relative off float64; "
+            "docs/accuracy.md)."
+        )
     deck = Deck.still() if deck is None else deck
     status = _status.code(Status.ok)
     for tree, failure in (

@@ -74,7 +74,7 @@ def test_outputs_and_byte_identical_rerun(tiny_run, tmp_path):
         assert (out / f).is_file(), f
     phase = read_csv(out / "phase_sweep.csv")
     np.testing.assert_array_equal(phase["phase_deg"], 360.0 * np.arange(N_PHASES) / N_PHASES)
-    # the spot's deck velocity and the relative roll against DESIGN.md's d_i at the spot
+    # the spot's deck velocity and the relative roll against d_i of docs/conventions.md at the spot
     # (X = -L, Y = 0): d = h + L theta_s, phases phi + psi of every axis
     sin = dm.check(raw, SOURCE)["deck_motion"]["sinusoid"]
     w = 2 * np.pi / 8.0
