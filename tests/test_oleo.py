@@ -86,20 +86,7 @@ def test_open_orifice_strut_conserves_the_closed_form_air_spring_energy(exponent
 def test_energy_method_matches_conservation_on_the_paper_aircraft():
     """Landing.energy_ft_lb (the library's own closed forms) is conserved to solver accuracy
     with no oil force, friction or tyre damping, on the three-gear aircraft and a still deck."""
-    ac = lj.kolar2003_oleo()
-    big = f64([50.0, 50.0, 50.0])
-    zero = f64([0.0] * 3)  # no oil force at all (rho = 0), no friction, no tyre damping
-    ac = eqx.tree_at(
-        lambda a: (
-            a.gear.orifice_diameter_in,
-            a.gear.rebound_orifice_diameter_in,
-            a.gear.seal_friction_lb,
-            a.gear.oil_density_slug_ft3,
-            a.gear.tyre.damping_lb_s_ft,
-        ),
-        ac,
-        (big, big, zero, zero, zero),
-    )
+    ac = _undamped_paper_oleo()
     # undamped, the gear bounces: 16 contact changes in 0.2 s (the default cap of 8 ended the
     # solve at 0.088 s, a truncation that went unreported until the cap's check was live)
     settings = SETTINGS.replace(

@@ -1064,6 +1064,16 @@ def phases_figure(traj, modal, phases, n_points, gear_matrix, stiffness_lb_ft):
     return fig
 
 
+_PANEL_LABELS = (
+    "displacement (in)",
+    "angle (rad)",
+    "heave rate (in/s)",
+    "angular rate (rad/s)",
+    "gear load (1000 lbf)",
+)
+"""The y labels of the five stacked panels of the phase and landing figures."""
+
+
 def _phase_panels(ax, col, ph, modal, traj, n_points, g, k) -> None:
     """One column of `phases_figure`: phase `col`'s modal lines and exact-mode dots in the
     five rows `ax` (the first column also carries the labels and legends)."""
@@ -1114,13 +1124,7 @@ def _phase_panels(ax, col, ph, modal, traj, n_points, g, k) -> None:
     if col == 0:
         for a, lab in zip(
             ax,
-            (
-                "displacement (in)",
-                "angle (rad)",
-                "heave rate (in/s)",
-                "angular rate (rad/s)",
-                "gear load (1000 lbf)",
-            ),
+            _PANEL_LABELS,
         ):
             a.set_ylabel(lab)
             a.legend(fontsize=7, loc="best")
@@ -1152,13 +1156,7 @@ def landing_figure(traj, phases, tau1_paper, tau2_paper):
     ax[3].plot(t, qd[:, 2], "C4", label="roll rate φ̇")
     for a, lab in zip(
         ax,
-        (
-            "displacement (in)",
-            "angle (rad)",
-            "heave rate (in/s)",
-            "angular rate (rad/s)",
-            "gear load (1000 lbf)",
-        ),
+        _PANEL_LABELS,
     ):
         a.set_ylabel(lab)
         a.grid(alpha=0.3)
