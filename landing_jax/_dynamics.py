@@ -40,11 +40,14 @@ import jax.numpy as jnp
 
 from ._aircraft import Aircraft
 from ._contact import AbstractContact, ExactContact, SmoothContact, contact_indicator
-from ._deck import Deck
+from ._deck import Deck, DeckFit
 from ._gear import GearState
 from ._kinematics import AbstractKinematics, LinearKinematics, RigidKinematics
 from ._settings import SolverSettings
 from ._touchdown import Touchdown
+
+PRE_ROLL_MAX_S = 1e-2
+"""Longest free-flight pre-roll of a smooth solve (s): the deck is fitted from -PRE_ROLL_MAX_S."""
 
 
 class Landing(eqx.Module):
@@ -56,7 +59,7 @@ class Landing(eqx.Module):
     another set)."""
 
     aircraft: Aircraft
-    deck: Deck
+    deck: Deck | DeckFit  # a DeckFit over the solve's window when built by `build`
     kinematics: AbstractKinematics
     contact: AbstractContact
     stroke_datum_ft: object  # D0 (ft), scalar
@@ -73,7 +76,8 @@ class Landing(eqx.Module):
     ) -> Landing:
         """The landing of `aircraft` from `touchdown` on `deck`, with the variants `settings`
         names (`kinematics`, `contact`, `contact_width_ft`); an exact contact starts with no
-        gear pushing."""
+        gear pushing. The deck enters as its `DeckFit` over [-PRE_ROLL_MAX_S, duration_s]."""
+        deck = deck.fit(-PRE_ROLL_MAX_S, settings.duration_s)
         kinematics = {"linear": LinearKinematics, "rigid": RigidKinematics}[settings.kinematics]()
         if settings.contact == "smooth":
             contact = SmoothContact(settings.contact_width_ft)

@@ -129,8 +129,6 @@ def smooth_peak(t, v, dv, valid, temperature):
     shape = v.shape[1:]
     n = v.shape[0]
     v2, dv2 = v.reshape(n, -1), dv.reshape(n, -1)
-    scale = (jax.lax.stop_gradient(jnp.maximum(jnp.abs(exact), 1e-30)) * temperature).reshape(-1)
-    star = jax.lax.stop_gradient(exact).reshape(-1)
     tt = jnp.where(valid, t, 0.0)
     vv = jnp.where(valid[:, None], v2, 0.0)
     dd = jnp.where(valid[:, None], dv2, 0.0)
@@ -141,8 +139,22 @@ def smooth_peak(t, v, dv, valid, temperature):
     idx = idx.T  # (k, columns)
     pick = lambda x: jnp.take_along_axis(x, idx, axis=0)
     use = pick(jnp.broadcast_to(ok_steps[:, None], ranked.shape))
-    hk = jnp.where(use, pick(h), 0.0)
-    va, vb, da, db = pick(vv[:-1]), pick(vv[1:]), pick(dd[:-1]), pick(dd[1:])
+    steps = (pick(h), pick(vv[:-1]), pick(vv[1:]), pick(dd[:-1]), pick(dd[1:]))
+    out = boltzmann_peak(steps, use, exact.reshape(-1), temperature)
+    return out.reshape(shape)
+
+
+def boltzmann_peak(steps, use, exact, temperature):
+    """The smooth peak P_T of `smooth_peak` from the steps that carry its weight.
+
+    **Arguments:** `steps` = (h, va, vb, da, db), each (K, C): the length of each of K steps
+    and the values and time derivatives at its ends, per column; `use` (K, C) bool, the steps
+    that are real; `exact` (C,) the exact peak v*; `temperature` relative. **Returns:** (C,).
+    """
+    h, va, vb, da, db = steps
+    scale = jax.lax.stop_gradient(jnp.maximum(jnp.abs(exact), 1e-30)) * temperature
+    star = jax.lax.stop_gradient(exact)
+    hk = jnp.where(use, h, 0.0)
     num = jnp.zeros_like(star)
     den = jnp.zeros_like(star)
     m = SMOOTH_PEAK_SUBINTERVALS
@@ -154,7 +166,7 @@ def smooth_peak(t, v, dv, valid, temperature):
             den = den + jnp.sum(w, axis=0)
     safe = den > 0
     out = jnp.where(safe, num / jnp.where(safe, den, 1.0), star) + 0.5 * scale
-    return jnp.where(safe, out, exact.reshape(-1)).reshape(shape)
+    return jnp.where(safe, out, exact)
 
 
 def first_upcrossing(t, v, dv, valid, n_bisect: int = 60):
@@ -177,20 +189,27 @@ def first_upcrossing(t, v, dv, valid, n_bisect: int = 60):
     ta, hj = t[j], h[j]
     va, vb, da, db = v[j, cols], v[j + 1, cols], dv[j, cols], dv[j + 1, cols]
     hs = jnp.where(hj > 0, hj, 1.0)
+    s = crossing_in_step(hs, va, vb, da, db, n_bisect)
+    at_start = valid[first_row] & (v[first_row] > 0)
+    return jnp.where(at_start, t[first_row], jnp.where(found, ta + s * hj, jnp.inf))
+
+
+def crossing_in_step(h, va, vb, da, db, n_bisect: int = 60):
+    """Where, as a fraction s in [0, 1] of a step of length h, the Hermite cubic through
+    (va, h da) and (vb, h db) first crosses zero upwards (va <= 0 < vb): bisection, then one
+    Newton step so the result carries the implicit-function gradient ds/dp = -(dv/dp) / v'."""
 
     def body(_, lohi):
         lo, hi = lohi
         mid = 0.5 * (lo + hi)
-        pos = _hermite(mid, hs, va, vb, da, db) > 0
+        pos = _hermite(mid, h, va, vb, da, db) > 0
         return jnp.where(pos, lo, mid), jnp.where(pos, mid, hi)
 
     lo, hi = jax.lax.fori_loop(0, n_bisect, body, (jnp.zeros_like(va), jnp.ones_like(va)))
     s = jax.lax.stop_gradient(0.5 * (lo + hi))
-    slope = _hermite_slope(s, hs, va, vb, da, db)
+    slope = _hermite_slope(s, h, va, vb, da, db)
     slope_ok = jnp.abs(slope) > 0
     s = s - jnp.where(
-        slope_ok, _hermite(s, hs, va, vb, da, db) / jnp.where(slope_ok, slope, 1.0), 0.0
+        slope_ok, _hermite(s, h, va, vb, da, db) / jnp.where(slope_ok, slope, 1.0), 0.0
     )
-    s = jnp.clip(s, 0.0, 1.0)
-    at_start = valid[first_row] & (v[first_row] > 0)
-    return jnp.where(at_start, t[first_row], jnp.where(found, ta + s * hj, jnp.inf))
+    return jnp.clip(s, 0.0, 1.0)

@@ -30,9 +30,10 @@ from jaxtyping import Array, Float
 from . import _peaks, _status
 from ._aircraft import Aircraft
 from ._contact import ExactContact, SmoothContact
-from ._deck import Deck
-from ._dynamics import Landing
+from ._deck import FIT_TOLERANCE, Deck
+from ._dynamics import PRE_ROLL_MAX_S, Landing
 from ._settings import SolverSettings
+from ._smooth_solve import TERM, controller, smooth_solve
 from ._status import Status
 from ._touchdown import Touchdown
 
@@ -123,18 +124,6 @@ def _channels(t, y, landing: Landing):
     return out
 
 
-def _vector_field(t, y, landing: Landing):
-    return landing.vector_field(t, y)
-
-
-_TERM = diffrax.ODETerm(_vector_field)
-
-
-def _controller(settings: SolverSettings):
-    rtol, atol = settings.tolerances
-    return diffrax.PIDController(rtol=rtol, atol=atol, norm=optx.max_norm)
-
-
 _EVENT_HYSTERESIS_FT = 1e-10
 """The signed margin is offset by this (ft), so that every phase starts with a positive margin
 even when the event that began it was located a rounding error early (c = +4e-16 on a gear that
@@ -178,33 +167,25 @@ def _pre_roll_s(landing, y0, eps):
     """Length tau (s) of the smooth solve's free-flight pre-roll.
 
     Long enough for the lowest gear, if it closes on the deck, to cross the whole switch
-    [-eps, eps] by t = 0 (capped at 10 ms). A gear moving away from the deck at t = 0 was
-    deeper before it, so the pre-roll also ends before any such gear would have been inside its
-    switch: it would push during the pre-roll (a load before touchdown, and an impulse that
-    changes the state at t = 0). 0 for a touchdown with a gap over 2 eps, or with a receding gear
+    [-eps, eps] by t = 0 (capped at PRE_ROLL_MAX_S, 10 ms). A gear moving away from the deck
+    at t = 0 was deeper before it, so the pre-roll also ends before any such gear would have
+    been inside its switch: it would push during the pre-roll (a load before touchdown, and an
+    impulse that changes the state at t = 0). 0 for a touchdown with a gap over 2 eps, or with
+    a receding gear
     already inside its switch."""
     stroke0, rate0 = landing.contact_deflections(0.0, y0)
     lowest = jnp.argmax(stroke0)
     closing = jnp.maximum(rate0[lowest], 1e-6)
     near = stroke0[lowest] > -2 * eps
-    tau = jnp.where(near, jnp.minimum((2 * eps + stroke0[lowest]) / closing, 1e-2), 0.0)
+    tau = jnp.where(near, jnp.minimum((2 * eps + stroke0[lowest]) / closing, PRE_ROLL_MAX_S), 0.0)
     receding = rate0 < 0
     clear = jnp.where(receding, (-eps - stroke0) / jnp.where(receding, -rate0, 1.0), jnp.inf)
     return jax.lax.stop_gradient(jnp.clip(jnp.minimum(tau, jnp.min(clear)), 0.0, None))
 
 
-def _from_touchdown(rows_t, rows, row0):
-    """The rows over t >= 0: pre-roll rows (t < 0) dropped (t = +inf marks a row unused) and
-    the last of them replaced by the solution at t = 0, `row0` (leaves (1, ...)), so the first
-    step after touchdown is [0, t_j]. Rows are unchanged when the solve starts at t = 0."""
-    pre = rows_t < 0
-    last = pre & ~jnp.concatenate([pre[1:], jnp.zeros(1, bool)])
-    t = jnp.where(last, 0.0, jnp.where(pre, jnp.inf, rows_t))
-    pick = lambda r, r0: jnp.where(last.reshape((-1,) + (1,) * (r.ndim - 1)), r0, r)
-    return t, jax.tree.map(pick, rows, row0)
-
-
 def _smooth_solve(landing, touchdown, settings, grid):
+    """The smooth solve (`_smooth_solve.smooth_solve`) from the pre-roll's start: the
+    touchdown state propagated back by tau in free flight (closed form)."""
     eps = landing.contact.width_ft
     y0 = landing.initial_state(touchdown)
     tau = _pre_roll_s(landing, y0, eps)
@@ -213,29 +194,8 @@ def _smooth_solve(landing, touchdown, settings, grid):
     y_start = landing.from_positions_and_rates(
         pos - vel * tau + 0.5 * acc * tau**2, vel - acc * tau
     )
-    subs = [
-        diffrax.SubSaveAt(t0=True, steps=True, fn=_channels),
-        diffrax.SubSaveAt(ts=jnp.zeros(1), fn=_channels),
-    ]
-    if grid is not None:
-        subs.append(diffrax.SubSaveAt(ts=grid))
-    sol = diffrax.diffeqsolve(
-        _TERM,
-        diffrax.Tsit5(),
-        -tau,
-        settings.duration_s,
-        None,
-        y_start,
-        args=landing,
-        saveat=diffrax.SaveAt(subs=subs),
-        stepsize_controller=_controller(settings),
-        max_steps=settings.max_steps,
-        adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=settings.checkpoints),
-        throw=False,
-    )
-    rows = _from_touchdown(sol.ts[0], sol.ys[0], sol.ys[1])
-    grid_y = sol.ys[2] if grid is not None else None
-    return rows, grid_y, None, sol.stats["num_steps"], _status.from_diffrax(sol.result)
+    reduced, grid_y, n_steps, status = smooth_solve(landing, -tau, y_start, settings, grid)
+    return reduced, grid_y, None, n_steps, status
 
 
 def _exact_solve(landing, touchdown, settings, grid):
@@ -274,7 +234,7 @@ def _exact_solve(landing, touchdown, settings, grid):
         if grid is not None:
             subs.append(diffrax.SubSaveAt(ts=jnp.clip(grid, t_start, duration)))
         sol = diffrax.diffeqsolve(
-            _TERM,
+            TERM,
             diffrax.Tsit5(),
             t_start,
             duration,
@@ -283,7 +243,7 @@ def _exact_solve(landing, touchdown, settings, grid):
             args=phase_landing,
             saveat=diffrax.SaveAt(subs=subs),
             event=event,
-            stepsize_controller=_controller(settings),
+            stepsize_controller=controller(settings),
             max_steps=settings.max_steps,
             adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=settings.checkpoints),
             throw=False,
@@ -334,12 +294,13 @@ def _exact_solve(landing, touchdown, settings, grid):
         active=ph["new_active"],
         grid_active=grid_active,
     )
-    return (rows_t, rows), grid_y, events, jnp.sum(ph["steps"]), status
+    reduced = _reduce_rows(landing, rows_t, rows, settings)
+    return reduced, grid_y, events, jnp.sum(ph["steps"]), status
 
 
-def _loads(landing, rows_t, rows, settings, n_steps, status) -> Loads:
-    """Peaks and first contacts of the rows (all at t >= 0), with the placeholders of `Loads`
-    for gears that never touch and for failed cases."""
+def _reduce_rows(landing, rows_t, rows, settings):
+    """Peaks and first contacts of per-step rows (all at t >= 0), as `smooth_solve` carries
+    them."""
     valid = jnp.isfinite(rows_t)
     force, force_rate = rows["force"], rows["force_rate"]
     stroke, rate = rows["stroke"], rows["stroke_rate"]
@@ -352,6 +313,22 @@ def _loads(landing, rows_t, rows, settings, n_steps, status) -> Loads:
     total, _ = _peaks.peak(
         rows_t, jnp.sum(force, -1) / weight, jnp.sum(force_rate, -1) / weight, valid
     )
+    return dict(
+        peak_force=peak_force,
+        time_of_peak=t_peak,
+        smooth_peak=smooth,
+        peak_stroke=peak_stroke,
+        first_contact=first,
+        peak_load_factor=total,
+    )
+
+
+def _loads(landing, reduced, n_steps, status) -> Loads:
+    """`Loads` from the reduced peaks, with the placeholders of `Loads` for gears that never
+    touch and for failed cases."""
+    peak_force, t_peak = reduced["peak_force"], reduced["time_of_peak"]
+    smooth, peak_stroke = reduced["smooth_peak"], reduced["peak_stroke"]
+    first, total = reduced["first_contact"], reduced["peak_load_factor"]
     status = _status.record(status, ~_finite((peak_force, peak_stroke)), Status.non_finite)
     ok = status == Status.ok
     keep = ok & ((peak_force > 0) | jnp.isfinite(first))  # the gear touched
@@ -409,10 +386,12 @@ def _solve(aircraft, touchdown, deck, settings, grid):
         lambda x, safe: jnp.where(bad, safe, x), (touchdown, deck), _harmless(touchdown, deck)
     )
     landing = Landing.build(aircraft, touchdown, deck, settings)
+    unresolved = landing.deck.relative_error > FIT_TOLERANCE
+    status = _status.record(status, unresolved, Status.deck_unresolved)
     solve = {SmoothContact: _smooth_solve, ExactContact: _exact_solve}[type(landing.contact)]
-    (rows_t, rows), grid_y, events, n_steps, solved = solve(landing, touchdown, settings, grid)
+    reduced, grid_y, events, n_steps, solved = solve(landing, touchdown, settings, grid)
     status = _status.first_failure(jnp.stack([status, solved]))
-    return landing, _loads(landing, rows_t, rows, settings, n_steps, status), grid_y, events
+    return landing, _loads(landing, reduced, n_steps, status), grid_y, events
 
 
 @eqx.filter_jit

@@ -36,6 +36,9 @@ class Status(enum.IntEnum):
     - `too_many_contact_changes`: exact mode used all `solver.max_contact_changes` events
       before `solver.duration_s`.
     - `non_finite`: the solution went non-finite (a gear force or stroke is NaN or inf).
+    - `deck_unresolved`: the deck moves faster than the solve's fit of it resolves
+      (`_deck.DeckFit`: a component with a period far below a second); checked before the
+      solve, whose numbers would belong to a smoothed deck.
     """
 
     ok = 0
@@ -48,6 +51,7 @@ class Status(enum.IntEnum):
     missed_contact = 7
     too_many_contact_changes = 8
     non_finite = 9
+    deck_unresolved = 10
 
     @property
     def message(self) -> str:
@@ -74,6 +78,9 @@ _MESSAGES = {
     Status.too_many_contact_changes: "exact contact: more contact changes than "
     "solver.max_contact_changes before solver.duration_s; raise max_contact_changes",
     Status.non_finite: "landing_jax.simulate: non-finite gear force or stroke (bad parameters?)",
+    Status.deck_unresolved: "landing_jax.simulate: the deck moves faster than its fit over the "
+    "simulated window resolves (a deck component with a period far below 1 s; ship motion has "
+    "periods of 3-30 s); its loads would belong to a smoothed deck",
 }
 
 

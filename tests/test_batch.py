@@ -222,14 +222,15 @@ def test_sharded_over_two_cpu_devices_equals_one_device(batch_setup, tmp_path):
     )
     assert r.returncode == 0, r.stderr[-3000:]
     sharded = np.load(out)
-    for f in FIELDS + ("n_steps",):
+    # Not bitwise: the SPMD-partitioned program rounds differently in the last bit (one
+    # device gives bitwise the same for chunks of 8, 16 or 32 cases), and adaptive step
+    # control turns that into another step sequence: measured <= 3.6e-8 relative in peak
+    # force; the batch's own tolerances against unbatched solves hold.
+    for f in FIELDS:
         a, b = sharded[f], np.asarray(getattr(batched, f))
-        if f == "smooth_peak_force_lb":
-            # the Boltzmann-weighted integral's exp() is compiled differently for 16- and
-            # 32-case shards: measured <= 4e-16 relative (2 ulp); every other field is bitwise
-            np.testing.assert_allclose(a, b, rtol=4e-15, atol=0, err_msg=f)
-        else:
-            np.testing.assert_array_equal(a, b, err_msg=f)  # bitwise
+        np.testing.assert_array_equal(np.isfinite(a), np.isfinite(b), err_msg=f)
+        ok = np.isfinite(b)
+        np.testing.assert_allclose(a[ok], b[ok], rtol=UNBATCHED_TOL[f], atol=0, err_msg=f)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -241,7 +242,8 @@ GOOD = (0, 41, 56, 62, 63)  # spectral, sinusoidal, still, late, never
 
 def failing_cases(cases):
     """`cases[GOOD]`, then a NaN sink rate (case 41's), then case 0 on a deck with a 2 ms heave
-    ripple (0.01 ft) that needs far more than SETTINGS.max_steps = 512 steps."""
+    ripple (0.01 ft): no ship moves so, and the solve's Chebyshev fit of the deck cannot
+    resolve it (its own check: relative error 2.5 against 1e-9 allowed)."""
     good = [cases.case(i) for i in GOOD]
     td, dk = cases.case(41)
     nan_td = eqx.tree_at(lambda t: t.sink_rate_ft_s, td, jnp.asarray(jnp.nan))
@@ -263,14 +265,14 @@ def status_batch(batch_setup):
 
 def test_failed_cases_get_a_status_and_leave_the_others_bitwise(batch_setup, status_batch):
     """Through the same compiled chunk: the five good cases are bitwise what they were among
-    the 64; the NaN case and the one that runs out of steps are flagged, with NaN-free
+    the 64; the NaN case and the one whose deck cannot be resolved are flagged, with NaN-free
     placeholders (0 loads and strokes, +inf times), and single-case calls still raise."""
     aircraft, _, batched = batch_setup
     bad, loads = status_batch
     S = lj.Status
     assert [S(int(s)) for s in np.asarray(loads.status)] == [S.ok] * 5 + [
         S.non_finite_touchdown,
-        S.max_steps,
+        S.deck_unresolved,
     ]
     good = jax.tree.map(lambda x: x[: len(GOOD)], loads)
     _assert_same(batched, good, np.asarray(GOOD), what="good cases")
@@ -278,8 +280,7 @@ def test_failed_cases_get_a_status_and_leave_the_others_bitwise(batch_setup, sta
         np.testing.assert_array_equal(np.asarray(getattr(loads, f))[5:], 0.0, err_msg=f)
     for f in ("time_of_peak_force_s", "first_contact_s"):
         np.testing.assert_array_equal(np.asarray(getattr(loads, f))[5:], np.inf, err_msg=f)
-    assert int(np.asarray(loads.n_steps)[6]) == SETTINGS.max_steps
-    with pytest.raises(Exception, match="maximum number of solver steps"):
+    with pytest.raises(Exception, match="the deck moves faster than its fit"):
         jax.block_until_ready(lj.landing_loads(aircraft, *bad.case(6), SETTINGS))
     with pytest.raises(Exception, match=r"non-finite \(NaN or inf\) touchdown parameter"):
         jax.block_until_ready(lj.landing_loads(aircraft, *bad.case(5), SETTINGS))
@@ -303,13 +304,13 @@ def test_sweep_tables_write_status_and_null_results(status_batch, tmp_path):
     _io.write_csv(tmp_path / "cases.csv", {**cols, **status, **loads_columns(loads, names)})
     _io.write_json(tmp_path / "metrics.json", metrics)
     rows = list(csv.DictReader(open(tmp_path / "cases.csv")))
-    assert [r["status"] for r in rows] == ["ok"] * 5 + ["non_finite_touchdown", "max_steps"]
+    assert [r["status"] for r in rows] == ["ok"] * 5 + ["non_finite_touchdown", "deck_unresolved"]
     quantities = ("peak_force_lb", "peak_stroke_ft", "first_contact_s", "time_of_peak_s")
     for r in rows[5:]:
         assert all(r[f"{g}_{q}"] == "" for g in names for q in quantities)
         assert r["peak_load_factor"] == ""
     assert metrics["failed"] == 2 and metrics["count"] == 7
-    assert metrics["status"]["ok"] == 5 and metrics["status"]["max_steps"] == 1
+    assert metrics["status"]["ok"] == 5 and metrics["status"]["deck_unresolved"] == 1
     assert metrics["status"]["non_finite_touchdown"] == 1
     force = np.asarray(loads.peak_force_lb)[:5]
     assert metrics["peak_force_lb"]["right_main"]["max"] == force[:, 1].max()

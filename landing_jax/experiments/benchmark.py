@@ -475,25 +475,27 @@ to add to) -> (first call s, best later call s, later calls, solver steps or Non
 
 
 def _solve_only(aircraft, touchdown, deck, settings):
-    """The smooth solve of `landing_loads` (same terms, solver, controller, max_steps) saving
-    only the final state: what the integration itself costs, without SaveAt rows and peaks."""
+    """diffrax's own `diffeqsolve` of the library's smooth landing (the same `Landing`, deck
+    fit, Tsit5, PID controller in the max norm and `max_steps`; from t = 0, no pre-roll)
+    saving only the final state: what diffrax's loop costs bare, against the library's loop
+    (`_smooth_solve`), which also carries the loads."""
     import diffrax
 
     import landing_jax as lj
+    from landing_jax import _smooth_solve
 
-    landing = lj.Landing.build(aircraft, touchdown, deck, settings.replace(kinematics="linear"))
-    term = diffrax.ODETerm(lambda t, y, args: landing.vector_field(t, y))
-    rtol, atol = settings.tolerances
+    landing = lj.Landing.build(aircraft, touchdown, deck, settings)
     sol = diffrax.diffeqsolve(
-        term,
+        _smooth_solve.TERM,
         diffrax.Tsit5(),
         0.0,
         settings.duration_s,
         None,
-        touchdown.initial_state(),
+        landing.initial_state(touchdown),
+        args=landing,
         saveat=diffrax.SaveAt(t1=True),
         max_steps=settings.max_steps,
-        stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),
+        stepsize_controller=_smooth_solve.controller(settings),
     )
     return sol.stats["num_steps"]
 

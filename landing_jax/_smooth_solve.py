@@ -1,0 +1,337 @@
+"""The smooth-contact solve: an adaptive Tsit5 loop that carries the loads, not the rows.
+
+One integration over [-tau, T] (tau: the free-flight pre-roll, `_simulate._pre_roll_s`) with
+diffrax's own `Tsit5.step` and `PIDController` (the same solver, controller and max-norm a
+`diffeqsolve` would use), driven by a loop of our own so that what the loads need is reduced
+step by step in the loop's state instead of saved per step and reduced afterwards:
+
+- the pre-roll ends on a step boundary at t = 0 exactly (the step that would cross it is
+  shortened), so every reduction is over whole steps of t >= 0;
+- at each accepted step end, the per-gear force F, stroke s and the load factor n = sum F / W,
+  with their time derivatives (F' by a JVP along the FSAL vector field), give each step's cubic
+  Hermite interpolant: its maximum on the step (closed form, `_peaks.interval_maxima`) updates
+  the running peak and its time;
+- the `SMOOTH_PEAK_STEPS` steps with the highest maxima per gear are kept (a streaming top-K)
+  for the Boltzmann-weighted smooth peak (`_peaks.boltzmann_peak`);
+- the first step on which a gear's contact deflection crosses zero upwards is kept, and its
+  crossing located on the Hermite cubic after the loop (`_peaks.crossing_in_step`).
+
+Memory per case is O(K G), not O(max_steps G): the batch paths (batch_loads, sweeps,
+sensitivities, optimisation) carry no row buffer. Reverse mode goes through
+`equinox.internal.while_loop(kind="checkpointed")` (as diffrax's RecursiveCheckpointAdjoint),
+with `settings.checkpoints`. `simulate` asks for a history: each accepted step's dense output
+(Tsit5's 4th-order interpolant) is then kept, and the regular grid evaluated from it.
+
+No host callback is in the program (no `eqx.error_if`, no `SaveAt(ts=...)`), so JAX's
+persistent compilation cache can store it.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import diffrax
+import equinox.internal as eqxi
+import jax
+import jax.numpy as jnp
+import optimistix as optx
+
+from . import _peaks, _status
+from ._status import Status
+
+_SOLVER = diffrax.Tsit5()
+_ERROR_ORDER = 5  # Tsit5's (diffrax: solver.error_order)
+_TABLEAU = diffrax.Tsit5.tableau
+_C = tuple(float(c) for c in _TABLEAU.c)
+_A = tuple(tuple(float(a) for a in row) for row in _TABLEAU.a_lower)
+_B = tuple(float(b) for b in _TABLEAU.b_sol)
+_E = tuple(float(e) for e in _TABLEAU.b_error)
+
+
+def _vector_field(t, y, landing):
+    return landing.vector_field(t, y)
+
+
+def tsit5_step(landing, t0, t1, y0, f0):
+    """One Tsit5 step [t0, t1] from y0 with f0 = f(t0, y0), written out stage by stage.
+
+    The same tableau as `diffrax.Tsit5` (Tsitouras 2011, 5th order with an embedded 4th,
+    FSAL), but straight-line code: diffrax runs the stages in an inner while loop, which XLA
+    cannot fuse across and which costs a loop per step (and a nested checkpointed loop in
+    reverse mode). **Returns:** (y1, y_error, k, f1): k (7, n) the stage increments h f_i
+    (what `diffrax.Tsit5.interpolation_cls` takes for dense output), f1 = f(t1, y1).
+    """
+    h = t1 - t0
+    fs = [f0]
+    y_stage = y0
+    for c, row in zip(_C, _A):
+        y_stage = y0 + h * sum(a * f for a, f in zip(row, fs))
+        fs.append(landing.vector_field(t0 + c * h, y_stage))
+    y1 = y_stage  # the last row of the tableau is b: the 7th stage is at (t1, y1)
+    y_error = h * sum(e * f for e, f in zip(_E, fs))
+    return y1, y_error, h * jnp.stack(fs), fs[-1]
+
+
+TERM = diffrax.ODETerm(_vector_field)
+
+
+class _Sample(NamedTuple):
+    """What the loads read at one step end: `v` = (F_1..F_G, s_1..s_G, n) and its time
+    derivative `dv` (2G + 1,); the contact deflection `c` and its rate `dc` (G,)."""
+
+    v: jax.Array
+    dv: jax.Array
+    c: jax.Array
+    dc: jax.Array
+
+
+def _sample(landing, t, y, y_dot) -> _Sample:
+    force, force_rate = jax.jvp(landing.gear_forces, (t, y), (jnp.ones_like(t), y_dot))
+    st = landing.gear_state(t, y)
+    weight = landing.aircraft.weight_lb
+    v = jnp.concatenate([force, st.stroke_ft, jnp.sum(force, keepdims=True) / weight])
+    dv = jnp.concatenate(
+        [force_rate, st.stroke_rate_ft_s, jnp.sum(force_rate, keepdims=True) / weight]
+    )
+    return _Sample(v, dv, st.contact_ft, st.contact_rate_ft_s)
+
+
+class _Top(NamedTuple):
+    """The K steps with the highest interpolant maxima, per gear: each (K, G)."""
+
+    vmax: jax.Array
+    h: jax.Array
+    va: jax.Array
+    vb: jax.Array
+    da: jax.Array
+    db: jax.Array
+
+
+class _First(NamedTuple):
+    """The first step on which each gear's contact deflection crosses zero upwards (G,);
+    `at_start`: already > 0 at t = 0."""
+
+    found: jax.Array
+    at_start: jax.Array
+    ta: jax.Array
+    h: jax.Array
+    va: jax.Array
+    vb: jax.Array
+    da: jax.Array
+    db: jax.Array
+
+
+class _State(NamedTuple):
+    t: jax.Array
+    t_next: jax.Array
+    y: jax.Array
+    f: jax.Array  # f(t, y), first same as last
+    controller_state: object
+    n_steps: jax.Array
+    sample: _Sample
+    peak: jax.Array  # (2G + 1,) running max of v
+    peak_t: jax.Array
+    top: _Top
+    first: _First
+    history: object  # (t0s, t1s, y0s, ks) of accepted steps, or None
+
+
+def controller(settings):
+    """The PI step-size controller of `settings`' tolerances, in the max norm."""
+    rtol, atol = settings.tolerances
+    return diffrax.PIDController(rtol=rtol, atol=atol, norm=optx.max_norm)
+
+
+def _clip(t_prev, t_next, target, keep):
+    """diffrax's clip to the end of the integration, with `target` the end of this stretch (0
+    while in the pre-roll, then T): a proposal within 100 ulps of it, or past it, ends there
+    when the step was kept, else halves the remaining distance."""
+    ulp = jnp.finfo(t_next.dtype).eps * jnp.maximum(jnp.abs(target), jnp.abs(t_prev))
+    clip = t_next > target - 100 * ulp
+    return jnp.where(clip, jnp.where(keep, target, t_prev + 0.5 * (target - t_prev)), t_next)
+
+
+def _top_update(top: _Top, vmax, h, va, vb, da, db, use) -> _Top:
+    """Insert this step (per gear, where `use`) in place of the lowest kept one if higher."""
+    low = jnp.argmin(top.vmax, axis=0)  # (G,)
+    cols = jnp.arange(low.shape[0])
+    better = use & (vmax > top.vmax[low, cols])
+    put = lambda buf, x: buf.at[low, cols].set(jnp.where(better, x, buf[low, cols]))
+    hh = jnp.broadcast_to(h, vmax.shape)
+    return _Top(put(top.vmax, vmax), put(top.h, hh), *map(put, top[2:], (va, vb, da, db)))
+
+
+def smooth_solve(landing, t0, y0, settings, grid=None):
+    """Integrate `landing` (smooth contact) from (t0 <= 0, y0) to `settings.duration_s`.
+
+    **Returns:** `(reduced, grid_y, n_steps, status)`: `reduced` a dict of the loads over
+    t >= 0, each (G,) (`peak_force`, `time_of_peak`, `smooth_peak`, `peak_stroke`,
+    `first_contact`; +inf where never crossed) and the scalar `peak_load_factor`; `grid_y` the
+    state on `grid` (or None); `n_steps` the solver's steps (accepted and rejected); `status` a
+    `Status` code (max_steps when the cap ended the solve).
+    """
+    duration = settings.duration_s
+    n_gears = landing.aircraft.n_gears
+    step_control = controller(settings)
+    t0 = jnp.asarray(t0, y0.dtype)
+    end0 = jnp.where(t0 < 0, 0.0, duration)
+    t_next, controller_state = step_control.init(
+        TERM, t0, end0, y0, None, landing, _SOLVER.func, _ERROR_ORDER
+    )
+    t_next = jnp.minimum(t_next, end0)
+    f0 = landing.vector_field(t0, y0)
+    sample0 = _sample(landing, t0, y0, f0)
+    zeros = jnp.zeros(n_gears, y0.dtype)
+    k = _peaks.SMOOTH_PEAK_STEPS
+    kzeros = jnp.zeros((k, n_gears), y0.dtype)
+    starts_at_touchdown = t0 >= 0
+    history = None
+    if grid is not None:
+        n = settings.max_steps
+        history = (
+            jnp.full(n, jnp.inf, y0.dtype),
+            jnp.full(n, jnp.inf, y0.dtype),
+            jnp.zeros((n,) + y0.shape, y0.dtype),
+            jnp.zeros((n, len(_C) + 1) + y0.shape, y0.dtype),
+        )
+    state = _State(
+        t=t0,
+        t_next=t_next,
+        y=y0,
+        f=f0,
+        controller_state=controller_state,
+        n_steps=jnp.asarray(0),
+        sample=sample0,
+        peak=jnp.full_like(sample0.v, -jnp.inf),  # each step's maximum includes its ends
+        peak_t=jnp.zeros_like(sample0.v),
+        top=_Top(jnp.full((k, n_gears), -jnp.inf, y0.dtype), *([kzeros] * 5)),
+        first=_First(
+            jnp.zeros(n_gears, bool),
+            starts_at_touchdown & (sample0.c > 0),
+            zeros,
+            zeros,
+            zeros,
+            zeros,
+            zeros,
+            zeros,
+        ),
+        history=history,
+    )
+
+    def body(s: _State) -> _State:
+        y1, y_error, k, f1 = tsit5_step(landing, s.t, s.t_next, s.y, s.f)
+        y_error = jnp.where(jnp.isnan(y_error), jnp.inf, y_error)
+        keep, t_prev, t_next, _, controller_state, _ = step_control.adapt_step_size(
+            s.t, s.t_next, s.y, y1, landing, y_error, _ERROR_ORDER, s.controller_state
+        )
+        t_prev = jnp.minimum(t_prev, duration)
+        t_next = _clip(t_prev, t_next, jnp.where(t_prev < 0, 0.0, duration), keep)
+        sel = lambda a, b: jax.tree.map(lambda x, z: jnp.where(keep, x, z), a, b)
+        sample1 = _sample(landing, s.t_next, y1, f1)
+
+        # the step [s.t, s.t_next] between s.sample and sample1, if kept and after touchdown
+        use = keep & (s.t >= 0)
+        h = s.t_next - s.t
+        ts2 = jnp.stack([s.t, s.t_next])
+        vmax, tmax, ok = _peaks.interval_maxima(
+            ts2,
+            jnp.stack([s.sample.v, sample1.v]),
+            jnp.stack([s.sample.dv, sample1.dv]),
+            jnp.ones(2, bool),
+        )
+        vmax, tmax = vmax[0], tmax[0]
+        higher = use & ok[0] & (vmax > s.peak)
+        peak = jnp.where(higher, vmax, s.peak)
+        peak_t = jnp.where(higher, tmax, s.peak_t)
+        g = n_gears
+        top = _top_update(
+            s.top,
+            jax.lax.stop_gradient(vmax[:g]),
+            h,
+            s.sample.v[:g],
+            sample1.v[:g],
+            s.sample.dv[:g],
+            sample1.dv[:g],
+            use & ok[0],
+        )
+        f = s.first
+        crosses = use & ~f.found & ~f.at_start & (s.sample.c <= 0) & (sample1.c > 0)
+        pick = lambda new, old: jnp.where(crosses, new, old)
+        arrived = keep & (s.t < 0) & (s.t_next >= 0)  # the pre-roll's last step ends at 0
+        first = _First(
+            f.found | crosses,
+            f.at_start | (arrived & (sample1.c > 0)),
+            pick(s.t, f.ta),
+            pick(h, f.h),
+            pick(s.sample.c, f.va),
+            pick(sample1.c, f.vb),
+            pick(s.sample.dc, f.da),
+            pick(sample1.dc, f.db),
+        )
+        history = s.history
+        if history is not None:
+            t0s, t1s, y0s, ks = history
+            i = jnp.where(keep, jnp.sum(jnp.isfinite(t1s)), t1s.shape[0])  # drop if rejected
+            history = (
+                t0s.at[i].set(s.t, mode="drop"),
+                t1s.at[i].set(s.t_next, mode="drop"),
+                y0s.at[i].set(s.y, mode="drop"),
+                ks.at[i].set(k, mode="drop"),
+            )
+        return _State(
+            t=t_prev,
+            t_next=t_next,
+            y=sel(y1, s.y),
+            f=sel(f1, s.f),
+            controller_state=controller_state,
+            n_steps=s.n_steps + 1,
+            sample=sel(sample1, s.sample),
+            peak=peak,
+            peak_t=peak_t,
+            top=top,
+            first=first,
+            history=history,
+        )
+
+    final = eqxi.while_loop(
+        lambda s: s.t < duration,
+        body,
+        state,
+        max_steps=settings.max_steps,
+        kind="checkpointed",
+        checkpoints=settings.checkpoints,
+    )
+    status = _status.record(_status.code(Status.ok), final.t < duration, Status.max_steps)
+    g = n_gears
+    exact = final.peak[:g]
+    top = final.top
+    use = jnp.isfinite(top.vmax)
+    smooth = _peaks.boltzmann_peak(
+        (top.h, top.va, top.vb, top.da, top.db), use, exact, settings.smooth_peak_temperature
+    )
+    f = final.first
+    hs = jnp.where(f.h > 0, f.h, 1.0)
+    s = _peaks.crossing_in_step(hs, f.va, f.vb, f.da, f.db)
+    first_contact = jnp.where(f.at_start, 0.0, jnp.where(f.found, f.ta + s * f.h, jnp.inf))
+    reduced = dict(
+        peak_force=exact,
+        time_of_peak=final.peak_t[:g],
+        smooth_peak=smooth,
+        peak_stroke=final.peak[g : 2 * g],
+        first_contact=first_contact,
+        peak_load_factor=final.peak[2 * g],
+    )
+    grid_y = None if grid is None else _on_grid(final.history, grid)
+    return reduced, grid_y, final.n_steps, status
+
+
+def _on_grid(history, grid):
+    """The state at each time of `grid` from the accepted steps' dense outputs."""
+    t0s, t1s, y0s, ks = history
+    i = jnp.clip(jnp.searchsorted(t1s, grid, side="left"), 0, t1s.shape[0] - 1)
+
+    def at(j, t):
+        interp = _SOLVER.interpolation_cls(t0=t0s[j], t1=t1s[j], y0=y0s[j], y1=y0s[j], k=ks[j])
+        return interp.evaluate(t)
+
+    return jax.vmap(at)(i, grid)
