@@ -25,6 +25,7 @@ import numpy as np
 from landing_jax import map_chunks, require_ok
 from landing_jax.io import files as _io
 from landing_jax.io.schema import ConfigError, is_finite_number, where
+from landing_jax.io.units import with_units
 
 from . import _config as _cfg
 from ._compare import compare_from_config
@@ -33,14 +34,61 @@ from ._evaluate import efficiencies, linear_drop_optimum, summarize
 from ._loop import Problem, batch_trajectories, run
 from ._objective import static_load_lb
 
+OPTIMIZE_EPILOG = """\
+writes into DIR:
+  design.json        the selected design: each gear's parameters with units and bounds, and
+                     the baseline's
+  history.csv        one row per optax step: the objective, each constraint, the design
+  metrics.json       baseline and optimized (and compare) on the train and held-out cases,
+                     the improvement, the design, the optimisation; a `units` block
+  convergence.png, peak_distributions.png, worst_case_history.png
+  checkpoint.npz     the loop's state, for --resume
+  resolved.json      the config with every default filled in
+
+examples:
+  landing-jax optimize experiments/gear_sizing_ss5.toml --out out/sizing
+  landing-jax optimize experiments/gear_sizing_ss5.toml --out out/sizing --resume
+"""
+
+
+METRICS_UNITS = {
+    "worst_case": "case index of each gear's worst peak load (from 0)",
+    "worst_normalised_load": "1 (peak force / the gear's reference load)",
+    "stroke_violation": "1 (max stroke / stroke_ft - 1)",
+    "cases_over_stroke": "cases",
+    "max_load_factor": "g: n_z = ΣF / W (deck reaction over weight), dimensionless",
+    "efficiency_available_stroke": "1 (E / (F_peak × stroke_ft))",
+    "efficiency_median": "1 (median over cases of E / (F_peak × stroke_peak))",
+    "improvement": "1 (relative change of the worst peak load: optimized / other - 1)",
+    "damping_ratio": "1 (c / (2 sqrt(k m)))",
+    "force_factor": "1 (g h: F_peak = m v² g h / S)",
+    "constraint_tol": "1 (relative)",
+    "temperature": "1 (on loads normalised by the reference loads)",
+    "selected_objective_smooth": "1 (loads normalised by the reference loads)",
+    "selected_objective_exact": "1 (loads normalised by the reference loads)",
+    "selected_violation": "1 (relative)",
+}
+"""metrics.json's fields without a unit suffix (`landing_jax.io.units`)."""
+
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("optimize", help="size the gear's design parameters (optax)")
+
+    from landing_jax.io.console import add_quiet, help_texts
+
+    p = subparsers.add_parser(
+        "optimize",
+        help="size the gear's design parameters (optax)",
+        **help_texts(
+            "Size the gear's design parameters ([design]) for the lowest robust peak "
+            "load over a [cases] batch within the stroke limits ([optimize]).",
+            OPTIMIZE_EPILOG,
+        ),
+    )
     p.add_argument("config", type=Path)
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.npz")
     p.add_argument("--force", action="store_true", help="replace an earlier run in --out")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_quiet(p)
     p.add_argument(
         "--max-iter",
         type=int,
@@ -62,7 +110,7 @@ def _cmd_optimize(args) -> int:
             str(args.config),
             args.out,
             resume=args.resume,
-            progress=not args.no_progress,
+            progress=not args.quiet,
             max_iter=args.max_iter,
         )
     b, o = m["baseline"]["heldout"], m["optimized"]["heldout"]
@@ -246,8 +294,15 @@ def run_optimize(
     """
     if max_iter is not None and max_iter < 1:
         raise ConfigError(f"--max-iter {max_iter}: expected a positive number of steps")
+    from landing_jax.io.console import Stages
+
+    stage = Stages("optimize", progress)
     out = Path(out_dir)
     problem, loop, extras = build_problem(raw, source)
+    stage(
+        f"optax loop on {problem.cases.n_cases} training cases (the first step compiles the "
+        "gradient)"
+    )
     if max_iter is not None:
         loop = dataclasses.replace(loop, max_iter=max_iter, schedule_steps=loop.max_iter)
     extras["loop"] = loop
@@ -259,12 +314,19 @@ def run_optimize(
     }
     if extras["compare"] is not None:
         designs["compare"] = extras["compare"][1]
+    stage(
+        f"evaluating {', '.join(designs)} on the training and {extras['heldout'].n_cases} "
+        "held-out cases"
+    )
     metrics, data = _evaluate_all(problem, extras, designs)
     _summarise(metrics, problem, extras, result, designs)
+    stage("writing metrics.json, design.json, history.csv and the figures")
+    metrics = with_units(metrics, METRICS_UNITS)
     _io.write_json(out / "metrics.json", metrics)
     _io.write_json(out / "design.json", _design_json(problem, result, designs["optimized"]))
     _io.write_csv(out / "history.csv", _history_columns(result, problem))
     _figures(out, problem, extras, result, designs, data, metrics)
+    stage("done")
     return metrics
 
 

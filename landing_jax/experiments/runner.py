@@ -97,7 +97,9 @@ def _simulate_run(raw, source, out_dir, progress=True, resume=False):
         stroke_ft=sim.stroke_ft,
         two_mass=sim.aircraft.gear.two_mass,
     )
-    print(f"peak forces (lbf): {metrics['peak_force_lb']}")
+    from landing_jax.io.console import landing_table
+
+    print(landing_table(metrics))
     return metrics
 
 

@@ -1,7 +1,8 @@
 """`landing-jax`: the command line.
 
-    landing-jax simulate CONFIG.toml --out DIR [--force]
+    landing-jax simulate CONFIG.toml --out DIR [--force] [--quiet]
         one landing: metrics.json, history.csv, landing.png, resolved.json
+    landing-jax --version
 
 Every command that writes an `--out` folder owns it through `runs` (a marker file; `--force`
 replaces only what a run wrote). Exit codes: 0 done, 1 the solver failed at run time (the
@@ -30,15 +31,19 @@ def _cmd_simulate(args) -> int:
     from .._simulate import simulate
     from . import files as _io
     from .config import read_config, simulation_from_config
+    from .console import Stages, landing_table
     from .outputs import write_landing
     from .runs import run_folder
 
+    stage = Stages("simulate", progress=not args.quiet)
     raw = read_config(args.config)
     sim = simulation_from_config(raw, source=str(args.config))
     out = Path(args.out)
     with run_folder(out, "simulate", force=args.force):
+        stage("solving the landing (the first run compiles, ~10-30 s)")
         traj = simulate(sim.aircraft, sim.touchdown, sim.deck, sim.settings)
         _io.write_json(out / "resolved.json", sim.resolved)
+        stage("writing metrics.json, history.csv and landing.png")
         metrics = write_landing(
             out,
             traj,
@@ -47,32 +52,68 @@ def _cmd_simulate(args) -> int:
             stroke_ft=sim.stroke_ft,
             two_mass=sim.aircraft.gear.two_mass,
         )
-    _print_summary(metrics)
+    print(landing_table(metrics))
     print(f"wrote {out}/metrics.json, history.csv, landing.png")
     return 0
 
 
-def _print_summary(metrics):
-    print(f"contact: {metrics['contact']}   peak load factor: {metrics['peak_load_factor']:.3f}")
-    print(f"{'gear':<12}{'peak force (lbf)':>18}{'max stroke (in)':>17}{'first contact (s)':>19}")
-    for g, f in metrics["peak_force_lb"].items():
-        s, t = metrics["max_stroke_ft"][g], metrics["first_contact_s"][g]
-        fmt = lambda v, spec: "never" if v is None else format(v, spec)
-        print(
-            f"{g:<12}{fmt(f, '18.1f')}{fmt(None if s is None else 12 * s, '17.3f')}"
-            f"{fmt(t, '19.5f')}"
-        )
+SIMULATE_EPILOG = """\
+writes into DIR:
+  metrics.json   per gear: peak force (lbf), max stroke (ft), first contact and time of peak
+                 force (s), smooth peak, bottomed; peak load factor; contact changes with the
+                 state at each; solver settings; a `units` block naming each field's unit
+  history.csv    one row per output time: time_s, CG state (z_ft down, theta_rad nose-up,
+                 phi_rad right-wing-down, and their rates), per gear stroke_ft (compression
+                 positive), stroke_rate_ft_s, force_lb, load_factor
+  landing.png    the landing's figure
+  resolved.json  the config with every default filled in
+  .landing_jax_run  the marker that makes DIR a run folder (--force replaces its files only)
+
+example:
+  landing-jax simulate experiments/simulate_kolar2003.toml --out out/simulate
+"""
+
+MAIN_EPILOG = """\
+commands write into --out DIR (or, for `run`, runs/NAME-HASH); `landing-jax COMMAND --help`
+lists each one's outputs. Exit status: 0 done, 1 solver failure, 2 bad config or --out,
+3 --out holds something else, 130 interrupted.
+
+example:
+  landing-jax run experiments/simulate_kolar2003.toml
+"""
 
 
-COMMANDS = {"simulate": (_cmd_simulate, "simulate one landing from a config")}
+def _version() -> str:
+    import platform
+
+    import jax
+
+    from .. import __version__
+
+    return f"landing-jax {__version__} (jax {jax.__version__}, python {platform.python_version()})"
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .console import add_quiet, help_texts
+
     p = argparse.ArgumentParser(
-        prog="landing-jax", description="Aircraft landing-gear dynamics on ships (JAX)."
+        prog="landing-jax",
+        **help_texts(
+            "Aircraft landing-gear dynamics on ships (JAX).",
+            MAIN_EPILOG,
+        ),
     )
-    sub = p.add_subparsers(dest="command", required=True)
-    s = sub.add_parser("simulate", help=COMMANDS["simulate"][1])
+    p.add_argument("--version", action="version", version=_version())
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    s = sub.add_parser(
+        "simulate",
+        help="simulate one landing from a config",
+        **help_texts(
+            "Simulate one landing from a config ([aircraft], [gear.*], [touchdown], "
+            "[deck], [solver]) and write its metrics, history and figure.",
+            SIMULATE_EPILOG,
+        ),
+    )
     s.add_argument("config", type=Path)
     s.add_argument("--out", type=Path, required=True, help="output folder")
     s.add_argument(
@@ -80,6 +121,8 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="replace an earlier run in --out (only the files it wrote)",
     )
+    add_quiet(s)
+    s.set_defaults(func=_cmd_simulate)
     for register in _command_registrars():
         register(sub)
     return p
@@ -114,7 +157,7 @@ def _main(argv) -> int:
     args = build_parser().parse_args(argv)
     _configure_jax()
     try:
-        return args.func(args) if hasattr(args, "func") else COMMANDS[args.command][0](args)
+        return args.func(args)
     except ConfigError as e:
         print(f"landing-jax: config error: {e}", file=sys.stderr)
         return 2

@@ -33,7 +33,9 @@ import numpy as np
 
 from .. import _status
 from . import files as _io
+from .console import Stages
 from .schema import Key, validate
+from .units import with_units
 
 SWEEP_SCHEMA = {
     "sensitivity_cases": Key(
@@ -215,9 +217,11 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     from .._batch import batch_loads
     from .._sensitivity import batch_sensitivities
 
+    stage = Stages("sweep", progress)
     study, sw = check_sweep_config(raw, source)
     sim, cases = study.simulation, study.cases
     names = sim.aircraft.gear_names
+    stage(f"solving {cases.n_cases} cases in chunks of {min(study.chunk_size, cases.n_cases)}")
     out = Path(out_dir)
     resolved = dict(sim.resolved, cases=study.resolved, sweep=sw)
     _io.write_json(out / "resolved.json", resolved)
@@ -228,6 +232,7 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     )
     jax.block_until_ready(loads.peak_force_lb)
     elapsed = time.perf_counter() - t0
+    stage("writing cases.csv (deck velocity at the spot per case)")
     cols = case_columns(cases)
     metrics = sweep_metrics(cols, loads, names, sim.stroke_ft)
     status = {"status": _status.names(loads.status)}
@@ -236,6 +241,8 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     ok = np.asarray(loads.status) == _status.Status.ok
     if sw["figures"] and ok.any():
         from .plots_batch import load_vs_parameters, peak_load_histograms
+
+        stage("figures: peak-load histograms, load against parameters")
 
         force_ok = np.asarray(loads.peak_force_lb)[ok]
         _io.save_figure(peak_load_histograms(force_ok, names, title), out / "peak_load_hist.png")
@@ -253,9 +260,11 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
             load_vs_parameters(cols_ok, force_ok, names, top, title),
             out / "peak_load_vs_parameters.png",
         )
+        stage(f"figures: worst case {metrics['worst_case']['case']} (one more solve, compiles)")
         _worst_case_figure(sim, cases, metrics["worst_case"]["case"], out / "worst_case.png")
     n_sens = min(sw["sensitivity_cases"], cases.n_cases)
     if n_sens and sim.settings.contact == "smooth":
+        stage(f"sensitivities of the first {n_sens} cases ([sweep] sensitivity_cases; compiles)")
         sens = batch_sensitivities(
             sim.aircraft, cases.slice(0, n_sens), sim.settings, chunk_size=min(n_sens, 32)
         )
@@ -267,6 +276,7 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
         if sw["figures"]:
             from .plots_batch import elasticity_heatmap
 
+            stage("figures: elasticity heat map")
             _io.save_figure(
                 elasticity_heatmap(
                     mean_e,
@@ -276,7 +286,9 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
                 ),
                 out / "elasticity_heatmap.png",
             )
+    metrics = with_units(metrics)
     _io.write_json(out / "metrics.json", metrics)
+    stage("done")
     _log(
         progress,
         f"{cases.n_cases} cases in {elapsed:.2f} s (including compilation): "
@@ -347,12 +359,15 @@ def sensitivity_columns(sens) -> dict[str, np.ndarray]:
 def run_sensitivity(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     """Jacobians of peak load and stroke for the config's cases; CSVs, metrics, heat map."""
     from .._sensitivity import batch_sensitivities
+    from .console import Stages
     from .plots_batch import elasticity_heatmap
 
+    stage = Stages("sensitivity", progress)
     study, s = check_sensitivity_config(raw, source)
     sim, cases = study.simulation, study.cases
     if s["count"] is not None:
         cases = cases.slice(0, min(s["count"], cases.n_cases))
+    stage(f"Jacobians of {cases.n_cases} cases (the first chunk compiles)")
     out = Path(out_dir)
     _io.write_json(out / "resolved.json", dict(sim.resolved, cases=study.resolved, sensitivity=s))
     t0 = time.perf_counter()
@@ -364,6 +379,7 @@ def run_sensitivity(raw: dict, source: str, out_dir, progress: bool = True) -> d
         progress="sensitivity" if progress else False,
     )
     elapsed = time.perf_counter() - t0
+    stage("writing jacobians.csv, elasticity_mean.csv, metrics.json and the heat map")
     names, pnames = sens.gear_names, sens.parameter_names
     _io.write_csv(out / "jacobians.csv", sensitivity_columns(sens))
     e_f = np.asarray(sens.force_elasticity)
@@ -390,6 +406,7 @@ def run_sensitivity(raw: dict, source: str, out_dir, progress: bool = True) -> d
         "p95_abs_force_elasticity": table(_nanpercentile(np.abs(e_f), 95)),
         "dominant_parameter": dominant,
     }
+    metrics = with_units(metrics)
     _io.write_json(out / "metrics.json", metrics)
     _io.save_figure(
         elasticity_heatmap(
@@ -429,15 +446,64 @@ def _cmd(run):
     return cmd
 
 
+SWEEP_EPILOG = """\
+writes into DIR:
+  cases.csv      one row per case: its drawn parameters, deck_velocity_ft_s (the deck's
+                 vertical velocity at the spot at t = 0, positive DOWN), relative_sink_ft_s,
+                 status, per gear peak force (lbf), peak stroke (ft), first contact and time
+                 of peak (s), peak load factor, solver steps
+  metrics.json   cases per status, per-gear percentiles of peak load and stroke, cases at full
+                 stroke, the worst case, rank correlations, mean elasticities; a `units` block
+  peak_load_hist.png, peak_load_vs_parameters.png, worst_case.png, elasticity_heatmap.png
+  resolved.json  the config with every default filled in
+
+example:
+  landing-jax sweep experiments/sweep_ss5.toml --out out/sweep
+"""
+SENSITIVITY_EPILOG = """\
+writes into DIR:
+  jacobians.csv        one row per (case, gear): status, peak force (lbf) and stroke (ft),
+                       d_force.P (lbf per unit of P), d_stroke.P (ft per unit of P) and the
+                       elasticities d ln F / d ln P, d ln s / d ln P (dimensionless)
+  elasticity_mean.csv  per gear, the mean elasticities over the solved cases
+  metrics.json         the design parameters, mean and p95 elasticities, the dominant parameter
+                       per gear; a `units` block
+  elasticity_heatmap.png, resolved.json
+
+example:
+  landing-jax sensitivity experiments/sensitivity_ss5.toml --out out/sensitivity
+"""
+
+
 def register(subparsers) -> None:
     """Add `sweep` and `sensitivity` to the `landing-jax` command line."""
-    for name, run, text in (
-        ("sweep", run_sweep, "run a batch of touchdown cases from a config ([cases])"),
-        ("sensitivity", run_sensitivity, "Jacobians of peak loads w.r.t. the design, per case"),
+
+    from .console import add_quiet, help_texts
+
+    for name, run, text, epilog in (
+        (
+            "sweep",
+            run_sweep,
+            "run a batch of touchdown cases from a config ([cases])",
+            SWEEP_EPILOG,
+        ),
+        (
+            "sensitivity",
+            run_sensitivity,
+            "Jacobians of peak loads w.r.t. the design, per case",
+            SENSITIVITY_EPILOG,
+        ),
     ):
-        p = subparsers.add_parser(name, help=text)
+        p = subparsers.add_parser(
+            name,
+            help=text,
+            **help_texts(
+                text[0].upper() + text[1:] + ".",
+                epilog,
+            ),
+        )
         p.add_argument("config", type=Path)
         p.add_argument("--out", type=Path, required=True, help="output folder")
-        p.add_argument("--quiet", action="store_true", help="no progress bar")
+        add_quiet(p)
         p.add_argument("--force", action="store_true", help="replace an earlier run in --out")
         p.set_defaults(func=_cmd(run))

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from . import files as _io
+from .units import with_units
 
 
 def _by_gear(names, values, touched=None):
@@ -19,10 +20,11 @@ def _by_gear(names, values, touched=None):
 
 
 def landing_metrics(traj, settings, stroke_ft=None, two_mass=False) -> dict:
-    """metrics.json of a landing, over t >= 0. A gear that never touches has 0 peak force
-    and smooth peak, and null stroke, times and `bottomed`.
-    With `stroke_ft` (G,; None entries allowed): whether each gear reached its full stroke
-    (`bottomed`) and, for a two-mass (oleo) gear, whether having compressed it came back to
+    """metrics.json of a landing, over t >= 0 (`write_landing` adds its `units` block). A
+    gear that never touches has 0 peak force and smooth peak, and null (no such value) stroke
+    and times. With `stroke_ft` (G,; None entries allowed): whether each gear reached its full
+    stroke (`bottomed`: false for a gear that never touches, null only where no `stroke_ft`
+    is given) and, for a two-mass (oleo) gear, whether having compressed it came back to
     top-out (`topped_out`, the strut at s <= 0 on the output grid)."""
     L = traj.loads
     names = traj.gear_names
@@ -57,7 +59,7 @@ def landing_metrics(traj, settings, stroke_ft=None, two_mass=False) -> dict:
     if stroke_ft is not None:
         s, peak = np.asarray(traj.stroke_ft), np.asarray(L.peak_stroke_ft)
         extra["bottomed"] = {
-            n: None if stroke_ft[i] is None or not touched[i] else bool(peak[i] >= stroke_ft[i])
+            n: None if stroke_ft[i] is None else bool(touched[i] and peak[i] >= stroke_ft[i])
             for i, n in enumerate(names)
         }
     if stroke_ft is not None and two_mass:
@@ -109,12 +111,13 @@ def history_columns(traj, two_mass=False) -> dict[str, np.ndarray]:
 
 
 def write_landing(out_dir, traj, settings, title: str = "", stroke_ft=None, two_mass=False) -> dict:
-    """Write metrics.json, history.csv and landing.png into `out_dir`; return the metrics.
+    """Write metrics.json (with its `units` block), history.csv and landing.png into
+    `out_dir`; return the metrics.
     A two-mass gear's history adds each strut's force and tyre's deflection."""
     from .plots import landing_figure
 
     out = Path(out_dir)
-    metrics = landing_metrics(traj, settings, stroke_ft, two_mass)
+    metrics = with_units(landing_metrics(traj, settings, stroke_ft, two_mass))
     _io.write_json(out / "metrics.json", metrics)
     _io.write_csv(out / "history.csv", history_columns(traj, two_mass))
     _io.save_figure(landing_figure(traj, title), out / "landing.png")
