@@ -8,8 +8,10 @@ import pytest
 from helpers import approx
 
 import landing_jax as lj
-from landing_jax.io.cli import main
+from landing_jax.io.cli import SIMULATE_EPILOG, build_parser, main
 from landing_jax.io.config import read_config, simulation_from_config
+from landing_jax.io.console import landing_table
+from landing_jax.io.units import missing_units, units_block
 
 BASE = """
 [aircraft]
@@ -109,13 +111,46 @@ def test_extends_merges_and_reports_missing_parent(tmp_path):
         _load(tmp_path, 'extends = "nope.toml"\n', "orphan.toml")
 
 
-def test_simulate_cli_writes_outputs(tmp_path):
+def test_simulate_cli_writes_outputs(tmp_path, capsys):
     cfg = tmp_path / "sim.toml"
-    # nose-up pitch of 20 deg keeps the nose gear off the deck for 0.3 s
-    cfg.write_text(BASE.replace("pitch_deg = 3.0", "pitch_deg = 20.0"))
+    # nose-up pitch of 20 deg keeps the nose gear off the deck for 0.3 s; strokes (which the
+    # linear gear's dynamics do not see): the left main's below its 0.61 ft peak, none for the
+    # right main, and one for the nose that never touches
+    strokes = "[gear.left_main]\nstroke_ft = 0.5\n[gear.nose]\nstroke_ft = 0.8\n"
+    cfg.write_text(BASE.replace("pitch_deg = 3.0", "pitch_deg = 20.0") + strokes)
     out = tmp_path / "out"
     assert main(["simulate", str(cfg), "--out", str(out)]) == 0
+    printed = capsys.readouterr()
     metrics = json.loads((out / "metrics.json").read_text())
+    # bottomed: null only without a stroke; a gear that never touches has not bottomed
+    assert metrics["max_stroke_ft"]["left_main"] > 0.5
+    assert metrics["bottomed"] == {"left_main": True, "right_main": None, "nose": False}
+    # every number in metrics.json has its unit in the `units` block
+    assert missing_units(metrics) == [] and next(iter(metrics)) == "units"
+    units = metrics["units"]
+    assert units["peak_force_lb"].startswith("lbf") and units["max_stroke_ft"].startswith("ft")
+    assert units["first_contact_s"] == "s" and units["peak_load_factor"].startswith("g: n_z")
+    # the console table: aligned rows, inches in its header, "no contact" for the nose
+    table = printed.out.splitlines()[1:5]
+    assert "max stroke (in)" in table[0] and len({len(r) for r in table}) == 1, table
+    nose = table[3].split()
+    assert nose[:3] == ["nose", "0.0", "—"] and "no contact" in table[3]
+    assert "never" not in printed.out
+    left = table[1].split()
+    assert float(left[2]) == approx(12 * metrics["max_stroke_ft"]["left_main"], abs=5e-4)
+    # a line on stderr as each stage starts
+    stages = [ln for ln in printed.err.splitlines() if ln.startswith("landing-jax simulate [")]
+    assert len(stages) == 2 and "solving" in stages[0] and "writing" in stages[1]
+    # every file written is one `simulate --help` lists
+    assert {f.name for f in out.iterdir()} == {
+        "metrics.json",
+        "history.csv",
+        "landing.png",
+        "resolved.json",
+        ".landing_jax_run",
+    }
+    for f in out.iterdir():
+        assert f"  {f.name}  " in SIMULATE_EPILOG, f.name
     assert metrics["contact"] == "smooth"
     for key in ("peak_force_lb", "max_stroke_ft", "first_contact_s"):
         assert set(metrics[key]) == {"left_main", "right_main", "nose"}
@@ -133,3 +168,108 @@ def test_simulate_cli_writes_outputs(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[solver]\nduraton_s = 1.0\n")
     assert main(["simulate", str(bad), "--out", str(out)]) == 2
+
+
+def test_version(capsys):
+    import importlib.metadata
+    import subprocess
+    import sys
+    import tomllib
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    version = tomllib.loads((root / "pyproject.toml").read_text())["project"]["version"]
+    assert lj.__version__ == version == importlib.metadata.version("landing_jax")
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0
+    assert capsys.readouterr().out.startswith(f"landing-jax {version} (jax ")
+    run = subprocess.run(
+        [sys.executable, "-m", "landing_jax", "--version"], capture_output=True, text=True
+    )
+    assert run.returncode == 0 and run.stdout.startswith(f"landing-jax {version} ")
+
+
+COMMAND_NAMES = ("simulate", "sweep", "sensitivity", "optimize", "run")
+
+
+@pytest.mark.parametrize("command", COMMAND_NAMES)
+def test_one_spelling_for_quiet(command):
+    parser = build_parser()
+    extra = [] if command == "run" else ["--out", "o"]
+    for flags, quiet in (([], False), (["--quiet"], True), (["--no-progress"], True)):
+        args = parser.parse_args([command, "c.toml", *extra, *flags])
+        assert args.quiet is quiet, flags
+    sub = parser._subparsers._group_actions[0].choices[command]
+    text = sub.format_help()
+    assert "--quiet" in text and "--no-progress" not in text  # the old spelling is hidden
+
+
+@pytest.mark.parametrize("command", COMMAND_NAMES)
+def test_help_lists_outputs_and_an_example_that_exists(command):
+    from pathlib import Path
+
+    from landing_jax.experiments.runner import plan
+
+    root = Path(__file__).resolve().parents[1]
+    sub = build_parser()._subparsers._group_actions[0].choices[command]
+    text = sub.format_help()
+    assert "metrics.json" in text and "example" in text
+    examples = re.findall(rf"landing-jax {command} (experiments/\S+\.toml)", text)
+    assert examples, text
+    for path in examples:
+        kind = plan(root / path).kind  # the config exists and validates
+        assert command == "run" or kind == command, path
+
+
+def test_run_help_lists_every_kind():
+    from landing_jax.experiments.cli import KIND_HELP
+    from landing_jax.experiments.runner import KINDS
+
+    assert list(KIND_HELP) == list(KINDS)
+    text = build_parser()._subparsers._group_actions[0].choices["run"].format_help()
+    for kind in KINDS:
+        assert re.search(rf"^  {kind} +\S", text, re.M), kind
+
+
+def test_landing_table_for_gears_that_never_touch():
+    metrics = {
+        "contact": "exact",
+        "peak_load_factor": 1.5,
+        "bottomed": {"a": True, "b": None, "c": False},
+        "peak_force_lb": {"a": 12345.678, "b": 0.0, "c": 0.0},
+        "max_stroke_ft": {"a": 0.25, "b": None, "c": None},
+        "first_contact_s": {"a": 0.0125, "b": None, "c": None},
+    }
+    lines = landing_table(metrics).splitlines()
+    assert lines[0] == "contact: exact   peak load factor: 1.500"
+    assert len({len(r) for r in lines[1:]}) == 1
+    assert lines[2].split() == ["a", "12345.7", "3.000", "0.01250", "yes"]
+    assert lines[3].split() == ["b", "0.0", "—", "no", "contact", "no", "stroke"]
+    assert lines[4].split() == ["c", "0.0", "—", "no", "contact", "no"]
+    del metrics["bottomed"]
+    assert "bottomed" not in landing_table(metrics)
+
+
+def test_units_block_takes_the_outermost_unit():
+    metrics = {
+        "units": {"stale": "x"},
+        "peak_force_lb": {"nose": {"p50": 1.0, "max": 2.0}},
+        "spearman_worst_load_vs_parameter": {"sink_rate_ft_s": 0.5},
+        "worst_case": {"case": 3, "gear": "nose", "parameters": {"pitch_deg": 2.0}},
+        "changes": [{"t_s": 0.1, "state": {"theta_dot_rad_s": 0.0}}],
+        "ok": True,
+        "parameters": {"damping_lb_s_ft.nose": 1500.0},
+        "mystery": {"x": 1.0},
+    }
+    assert units_block(metrics) == {
+        "peak_force_lb": "lbf, the deck's reaction on the gear, >= 0 (the gear only pushes)",
+        "spearman_worst_load_vs_parameter": "1 (Spearman rank correlation, -1 to 1)",
+        "case": "case index (row of cases.csv, from 0)",
+        "pitch_deg": "deg, positive nose-up",
+        "t_s": "s",
+        "theta_dot_rad_s": "rad/s, positive nose-up",
+        "damping_lb_s_ft": "lbf·s/ft",
+    }
+    assert missing_units(metrics) == ["mystery.x"]
+    assert missing_units(metrics, {"mystery": "widgets"}) == []

@@ -82,7 +82,7 @@ def test_outputs_and_byte_identical_rerun(tiny_run, tmp_path):
     v = sin["heave_amplitude_ft"] * w * np.cos(arg("heave")) + 150.0 * np.radians(
         sin["pitch_amplitude_deg"]
     ) * w * np.cos(arg("pitch"))
-    np.testing.assert_allclose(phase["deck_velocity_ft_s"], v, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(phase["deck_velocity_down_ft_s"], v, rtol=1e-12, atol=1e-12)
     roll = 1.0 - sin["roll_amplitude_deg"] * np.sin(arg("roll"))
     np.testing.assert_allclose(phase["relative_roll_deg"], roll, rtol=1e-12, atol=1e-12)
     seas = read_csv(out / "sea_states.csv")
@@ -176,7 +176,7 @@ def test_slow_heave_adds_its_velocity_to_the_sink(tmp_path, model):
     phase = read_csv(tmp_path / "phase_sweep.csv")
     psi = np.radians(phase["phase_deg"])
     v_deck = amp * omega * np.cos(psi)
-    np.testing.assert_allclose(phase["deck_velocity_ft_s"], v_deck, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(phase["deck_velocity_down_ft_s"], v_deck, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(phase["relative_sink_ft_s"], 24.6 - v_deck, rtol=1e-12)
     # still-deck landings at the relative sink speed (same chunk shape: no new compile)
     td = sim.touchdown

@@ -11,8 +11,9 @@ from helpers import approx
 
 import landing_jax as lj
 from landing_jax.io.cli import main
-from landing_jax.io.cli_batch import run_sensitivity, run_sweep
+from landing_jax.io.cli_batch import SENSITIVITY_EPILOG, SWEEP_EPILOG, run_sensitivity, run_sweep
 from landing_jax.io.config import read_config
+from landing_jax.io.units import missing_units
 
 CONFIG = """
 kind = "sweep"
@@ -110,16 +111,23 @@ def test_sweep_writes_tables_metrics_and_figures(sweep):
     assert float(row[f"{worst['gear']}_peak_force_lb"]) == worst["peak_force_lb"]
     assert worst["peak_force_lb"] == max(m["max"] for m in metrics["peak_force_lb"].values())
     assert float(row["sink_rate_ft_s"]) == worst["parameters"]["sink_rate_ft_s"]
-    relative = [float(r["sink_rate_ft_s"]) - float(r["deck_velocity_ft_s"]) for r in rows]
+    relative = [float(r["sink_rate_ft_s"]) - float(r["deck_velocity_down_ft_s"]) for r in rows]
     np.testing.assert_allclose([float(r["relative_sink_ft_s"]) for r in rows], relative)
     assert set(metrics["mean_force_elasticity"]) == set(lj.TRICYCLE)
     assert {r["status"] for r in rows} == {"ok"} and metrics["failed"] == 0
     assert metrics["status"]["ok"] == 32
     for name in ("cases.csv", "metrics.json"):  # no -0.0 anywhere (a zero load is 0.0)
         assert not re.search(r"-0\.0(?!\d)", (sweep / name).read_text()), name
+    # units: every number of metrics.json has one; the deck velocity's sign is in its name
+    assert missing_units(metrics) == [] and next(iter(metrics)) == "units"
+    assert "positive DOWN" in metrics["units"]["deck_velocity_down_ft_s"]
+    assert metrics["units"]["spearman_worst_load_vs_parameter"].startswith("1 (Spearman")
+    assert metrics["units"]["hs_ft"] == "ft" and metrics["units"]["case"].startswith("case index")
+    for f in sweep.iterdir():  # `sweep --help` names every file the sweep writes
+        assert f.name == ".landing_jax_run" or f.name in SWEEP_EPILOG, f.name
 
 
-def test_sweep_matches_the_library_and_is_deterministic(sweep, config, tmp_path):
+def test_sweep_matches_the_library_and_is_deterministic(sweep, config, tmp_path, capsys):
     raw = read_config(config)
     cases = lj.cases_from_config(raw, str(config))
     rows = _rows(sweep / "cases.csv")
@@ -127,7 +135,12 @@ def test_sweep_matches_the_library_and_is_deterministic(sweep, config, tmp_path)
         [float(r["hs_ft"]) for r in rows], np.asarray(cases.parameters["hs_ft"])
     )
     raw["sweep"]["figures"] = False
-    metrics = run_sweep(raw, str(config), tmp_path, progress=False)
+    capsys.readouterr()
+    metrics = run_sweep(raw, str(config), tmp_path, progress=True)
+    # a line on stderr as each stage starts, the sensitivities' too (~30 s of the sweep)
+    err = capsys.readouterr().err
+    stages = re.findall(r"^landing-jax sweep \[ *[\d.]+ s\]: (\w+)", err, re.M)
+    assert stages == ["solving", "writing", "sensitivities", "done"], err
     assert (tmp_path / "metrics.json").read_bytes() == (sweep / "metrics.json").read_bytes()
     assert (tmp_path / "cases.csv").read_bytes() == (sweep / "cases.csv").read_bytes()
     assert metrics["count"] == 32
@@ -142,6 +155,9 @@ def test_sensitivity_command(config, tmp_path):
     assert metrics["mean_force_elasticity"]["nose"]["weight_lb"] == approx(np.mean(e))
     mean = _rows(tmp_path / "elasticity_mean.csv")
     assert [r["gear"] for r in mean] == list(lj.TRICYCLE)
+    assert missing_units(metrics) == [] and metrics["units"]["weight_lb"] == "lbf"
+    for f in tmp_path.iterdir():  # `sensitivity --help` names every file it writes
+        assert f.name in SENSITIVITY_EPILOG, f.name
 
 
 def test_bad_config_exits_2(tmp_path, capsys):

@@ -344,7 +344,7 @@ def touchdown_deck_state(cases, pitch_deg: float, roll_deg: float) -> dict[str, 
     theta_s = np.degrees(np.asarray(motion[:, 1], float))
     phi_s = np.degrees(np.asarray(motion[:, 2], float))
     return {
-        "deck_velocity_ft_s": np.asarray(deck_velocity_at_spot(cases.deck), float),
+        "deck_velocity_down_ft_s": np.asarray(deck_velocity_at_spot(cases.deck), float),
         "deck_pitch_deg": theta_s,
         "deck_roll_deg": phi_s,
         "relative_pitch_deg": pitch_deg - theta_s,
@@ -378,9 +378,9 @@ def _sweep_metrics(names, phase_deg, force, f_still, cols, dm) -> dict:
     out = {
         "n_phases": int(len(phase_deg)),
         "sweep_period_s": float(dm["sweep_period_s"]),
-        "deck_velocity_ft_s": {
-            "min": float(np.min(cols["deck_velocity_ft_s"])),
-            "max": float(np.max(cols["deck_velocity_ft_s"])),
+        "deck_velocity_down_ft_s": {
+            "min": float(np.min(cols["deck_velocity_down_ft_s"])),
+            "max": float(np.max(cols["deck_velocity_down_ft_s"])),
         },
         "relative_sink_ft_s": {"min": float(np.min(rel)), "max": float(np.max(rel))},
         "relative_roll_deg": {
@@ -421,7 +421,7 @@ def _sea_state_metrics(names, sea_states, cols, loads, f_still) -> dict:
                 g: float(np.percentile(force[m, i], 99) / f_still[i]) for i, g in enumerate(names)
             },
             "relative_sink_ft_s": _pct(cols["relative_sink_ft_s"][m]),
-            "deck_velocity_ft_s": _pct(cols["deck_velocity_ft_s"][m]),
+            "deck_velocity_down_ft_s": _pct(cols["deck_velocity_down_ft_s"][m]),
             "abs_deck_roll_deg": _pct(np.abs(cols["deck_roll_deg"][m])),
             "peak_load_factor": _pct(np.asarray(loads.peak_load_factor)[m]),
             "correlation_with_relative_sink": {
@@ -465,7 +465,7 @@ def phase_figure(names, phase_deg, force, f_still, cols, sink, spot_force=None, 
     plt = _plt()
     k = 1000.0
     force, f_still = np.asarray(force, float) / k, np.asarray(f_still, float) / k
-    up = -np.asarray(cols["deck_velocity_ft_s"], float)
+    up = -np.asarray(cols["deck_velocity_down_ft_s"], float)
     fig, ax = plt.subplots(2, 2, figsize=(13.0, 8.0), gridspec_kw={"width_ratios": [1.6, 1]})
     _phase_panel(
         ax[0, 0], names, phase_deg, force, f_still, up, "sinusoidal deck (heave, pitch, roll)"
@@ -567,7 +567,7 @@ def run(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     loads, elapsed = _solve(sim, dm, groups, cases, progress)
     td = sim.resolved["touchdown"]
     state = touchdown_deck_state(cases, td["pitch_deg"], td["roll_deg"])
-    state["relative_sink_ft_s"] = float(td["sink_rate_ft_s"]) - state["deck_velocity_ft_s"]
+    state["relative_sink_ft_s"] = float(td["sink_rate_ft_s"]) - state["deck_velocity_down_ft_s"]
     part_loads, part_state = _split_groups(groups, loads, state)
     phase_cols, ss_cols = _tables(sim, dm, seas, part_loads, part_state)
     _io.write_csv(out / "phase_sweep.csv", phase_cols)

@@ -100,7 +100,7 @@ def case_columns(cases) -> dict[str, np.ndarray]:
     for k, v in params.items():
         cols[k] = np.asarray(v, float)
     v_deck = np.asarray(deck_velocity_at_spot(cases.deck))
-    cols["deck_velocity_ft_s"] = v_deck
+    cols["deck_velocity_down_ft_s"] = v_deck
     cols["relative_sink_ft_s"] = np.asarray(cases.touchdown.sink_rate_ft_s) - v_deck
     return cols
 
@@ -448,7 +448,7 @@ def _cmd(run):
 
 SWEEP_EPILOG = """\
 writes into DIR:
-  cases.csv      one row per case: its drawn parameters, deck_velocity_ft_s (the deck's
+  cases.csv      one row per case: its drawn parameters, deck_velocity_down_ft_s (the deck's
                  vertical velocity at the spot at t = 0, positive DOWN), relative_sink_ft_s,
                  status, per gear peak force (lbf), peak stroke (ft), first contact and time
                  of peak (s), peak load factor, solver steps

@@ -5,7 +5,8 @@ A field's unit comes from its name, as for config keys (`peak_force_lb` -> lbf, 
 `SUFFIXES`, longest first, or `NAMED` for names that carry no unit suffix (counts, ratios,
 load factors). A number inherits the unit of the outermost key on its path that has one, so
 `peak_force_lb.left_main.p95` is in lbf and `spearman_worst_load_vs_parameter.sink_rate_ft_s` is
-a correlation, not a speed. `units_block(metrics)` maps each such key to its unit (with the sign
+a correlation, not a speed; a design parameter `stiffness_lb_ft.nose` has the unit of
+`stiffness_lb_ft`. `units_block(metrics)` maps each such key to its unit (with the sign
 convention in `SIGNS`); `missing_units(metrics)` lists the paths of numbers it cannot place
 (the tests require none).
 
@@ -72,9 +73,9 @@ SIGNS = {
     "pitch_deg": "positive nose-up",
     "roll_deg": "positive right-wing-down",
     "sink_rate_ft_s": "positive down",
-    "deck_velocity_ft_s": "the deck's vertical velocity at the touchdown spot at t = 0, "
+    "deck_velocity_down_ft_s": "the deck's vertical velocity at the touchdown spot at t = 0, "
     "positive DOWN (a rising deck is negative)",
-    "relative_sink_ft_s": "sink_rate_ft_s - deck_velocity_ft_s, positive closing",
+    "relative_sink_ft_s": "sink_rate_ft_s - deck_velocity_down_ft_s, positive closing",
     "max_stroke_ft": "compression positive",
     "peak_stroke_ft": "compression positive",
     "peak_force_lb": "the deck's reaction on the gear, >= 0 (the gear only pushes)",
@@ -109,9 +110,10 @@ def _walk(x, path, named, found, missing):
             _walk(v, (*path, f"[{i}]"), named, found, missing)
     elif _is_number(x):
         for key in path:  # the outermost key that has a unit decides
-            unit = None if key[0] == "[" else unit_of(key, named)
+            field = key.split(".")[0]  # a design parameter `field.gear`: the field's unit
+            unit = None if key[0] == "[" else unit_of(field, named)
             if unit is not None:
-                found.setdefault(key, unit)
+                found.setdefault(field, unit)
                 return
         missing.append(".".join(path))
 
