@@ -131,8 +131,9 @@ def test_simulate_cli_writes_outputs(tmp_path, capsys):
     assert units["peak_force_lb"].startswith("lbf") and units["max_stroke_ft"].startswith("ft")
     assert units["first_contact_s"] == "s" and units["peak_load_factor"].startswith("g: n_z")
     # the console table: aligned rows, inches in its header, "no contact" for the nose
-    table = printed.out.splitlines()[1:5]
-    assert "max stroke (in)" in table[0] and len({len(r) for r in table}) == 1, table
+    table = printed.out.splitlines()[1:6]
+    assert "max stroke (in)" in table[0] and len({len(r) for r in table[:4]}) == 1, table
+    assert table[4] == "bottomed: left_main yes, right_main not checked (no stroke_ft), nose no"
     nose = table[3].split()
     assert nose[:3] == ["nose", "0.0", "—"] and "no contact" in table[3]
     assert "never" not in printed.out
@@ -243,18 +244,19 @@ def test_landing_table_for_gears_that_never_touch():
     }
     lines = landing_table(metrics).splitlines()
     assert lines[0] == "contact: exact   peak load factor: 1.500"
-    assert len({len(r) for r in lines[1:]}) == 1
-    assert lines[2].split() == ["a", "12345.7", "3.000", "0.01250", "yes"]
-    assert lines[3].split() == ["b", "0.0", "—", "no", "contact", "no", "stroke"]
-    assert lines[4].split() == ["c", "0.0", "—", "no", "contact", "no"]
+    assert len({len(r) for r in lines[1:5]}) == 1
+    assert lines[2].split() == ["a", "12345.7", "3.000", "0.01250"]
+    assert lines[3].split() == ["b", "0.0", "—", "no", "contact"]
+    assert lines[4] == lines[3].replace("b", "c", 1)
+    assert lines[5] == "bottomed: a yes, b not checked (no stroke_ft), c no"
     del metrics["bottomed"]
-    assert "bottomed" not in landing_table(metrics)
+    assert len(landing_table(metrics).splitlines()) == 5
 
 
-def test_units_block_takes_the_outermost_unit():
+def test_units_block_takes_the_innermost_unit():
     metrics = {
         "units": {"stale": "x"},
-        "peak_force_lb": {"nose": {"p50": 1.0, "max": 2.0}},
+        "peak_force_lb": {"nose": {"p50": 1.0, "max": 2.0, "phase_of_max_deg": 90.0}},
         "spearman_worst_load_vs_parameter": {"sink_rate_ft_s": 0.5},
         "worst_case": {"case": 3, "gear": "nose", "parameters": {"pitch_deg": 2.0}},
         "changes": [{"t_s": 0.1, "state": {"theta_dot_rad_s": 0.0}}],
@@ -264,6 +266,7 @@ def test_units_block_takes_the_outermost_unit():
     }
     assert units_block(metrics) == {
         "peak_force_lb": "lbf, the deck's reaction on the gear, >= 0 (the gear only pushes)",
+        "phase_of_max_deg": "deg",
         "spearman_worst_load_vs_parameter": "1 (Spearman rank correlation, -1 to 1)",
         "case": "case index (row of cases.csv, from 0)",
         "pitch_deg": "deg, positive nose-up",

@@ -43,6 +43,16 @@ from pathlib import Path
 
 import numpy as np
 
+METRICS_UNITS = {
+    "n_phases": "deck phases (cases of the phase sweep)",
+    "max_over_still": "1 (ratio to the still deck's peak load)",
+    "min_over_still": "1 (ratio to the still deck's peak load)",
+    "p99_over_still": "1 (ratio to the still deck's peak load)",
+    "correlation_with_relative_sink": "1 (Pearson correlation of the peak load, -1 to 1)",
+    "correlation_with_relative_roll": "1 (Pearson correlation of the peak load, -1 to 1)",
+}
+"""metrics.json's fields without a unit suffix (`landing_jax.io.units`)."""
+
 SECTION = "deck_motion"
 PERCENTILES = (50, 90, 99)
 
@@ -559,6 +569,7 @@ def run(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     """Run the experiment; write metrics.json, phase_sweep.csv, sea_states.csv and the figures
     into `out_dir`; return the metrics."""
     from landing_jax.io import files as _io
+    from landing_jax.io.units import with_units
 
     sim, dm = _resolve(raw, source)
     out = Path(out_dir)
@@ -574,6 +585,7 @@ def run(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     _io.write_csv(out / "sea_states.csv", ss_cols)
     metrics = _metrics(sim, dm, part_loads, part_state, ss_cols)
     metrics["max_solver_steps"] = int(np.max(np.asarray(loads.n_steps)))
+    metrics = with_units(metrics, METRICS_UNITS)
     _io.write_json(out / "metrics.json", metrics)
     if dm["figures"]:
         _figures(raw, source, out, sim, dm, part_loads, part_state, ss_cols)

@@ -51,6 +51,21 @@ import numpy as np
 
 from landing_jax.io import files as _io
 from landing_jax.io.schema import ConfigError, Key, is_finite_number, validate, where
+from landing_jax.io.units import with_units
+
+METRICS_UNITS = {
+    "strut_efficiency": "1 (see efficiency_definitions)",
+    "gear_efficiency": "1 (see efficiency_definitions)",
+    "textbook_efficiency_band": "1 (strut efficiency)",
+    "peak_stroke_fraction": "1 (of the stroke from top-out to max stroke)",
+    "stroke_used_fraction": "1 (max stroke / stroke_ft)",
+    "damping_share_at_peak": "1 (share of the peak strut force not from the air spring)",
+    "load_factor": "g: peak ground force / dropped weight",
+    "n_steps": "solver steps",
+    "compression_ratio": "1 (air volume extended / at full stroke)",
+    "lift_ratio": "1 (lift / weight)",
+}
+"""metrics.json's fields without a unit suffix (`landing_jax.io.units`)."""
 
 KIND = "drop_test"
 SECTION = "drop_test"
@@ -512,6 +527,7 @@ def run(raw: dict, source: str, out_dir: Path, progress: bool = True) -> dict:
         "design": design,
         "drops": [m for _, m in drops],
     }
+    metrics = with_units(metrics, METRICS_UNITS)
     _io.write_json(out / "metrics.json", metrics)
     if dt["figures"]:
         title = raw.get("name", Path(source).stem)

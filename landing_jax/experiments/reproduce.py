@@ -37,6 +37,10 @@ from landing_jax import bisect_root
 from landing_jax.io import files as _io
 from landing_jax.io.plots import pyplot as _plt
 from landing_jax.io.schema import ConfigError, Key, non_negative, positive, validate, where
+from landing_jax.io.units import with_units
+
+METRICS_UNITS: dict[str, str] = {}
+"""metrics.json's fields without a unit suffix (`landing_jax.io.units`)."""
 
 KIND = "reproduce_paper"
 
@@ -691,7 +695,7 @@ def _write_outputs(out: Path, r, aircraft, sol, traj_d, damped, metrics) -> None
     from landing_jax.io.outputs import history_columns
 
     traj, phases = sol["traj"], sol["phases"]
-    _io.write_json(out / "metrics.json", metrics)
+    _io.write_json(out / "metrics.json", with_units(metrics, METRICS_UNITS))
     _io.write_csv(out / "phases.csv", _phase_columns(phases, aircraft.gear_names))
     hist = history_columns(traj)
     events = np.asarray(traj.contact_change_s, float)

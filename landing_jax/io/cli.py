@@ -40,7 +40,7 @@ def _cmd_simulate(args) -> int:
     sim = simulation_from_config(raw, source=str(args.config))
     out = Path(args.out)
     with run_folder(out, "simulate", force=args.force):
-        stage("solving the landing (the first run compiles, ~10-30 s)")
+        stage("solving the landing (the first run compiles)")
         traj = simulate(sim.aircraft, sim.touchdown, sim.deck, sim.settings)
         _io.write_json(out / "resolved.json", sim.resolved)
         stage("writing metrics.json, history.csv and landing.png")

@@ -53,16 +53,10 @@ class Stages:
 
 def landing_table(metrics: dict) -> str:
     """The console summary of one landing's metrics.json: a row per gear, columns aligned;
-    strokes in inches (the files hold ft), a gear that never touches prints "no contact"."""
-    head = [
-        ("gear", "<", 12),
-        ("peak force (lbf)", ">", 18),
-        ("max stroke (in)", ">", 17),
-        ("first contact (s)", ">", 19),
-    ]
-    bottomed = metrics.get("bottomed")
-    if bottomed is not None:
-        head.append(("bottomed", ">", 11))
+    strokes in inches (the files hold ft), a gear that never touches prints "no contact";
+    then, with `bottomed` in the metrics, a line saying which gear reached its full stroke."""
+    head = (("gear", "<", 12), ("peak force (lbf)", ">", 18), ("max stroke (in)", ">", 17))
+    head += (("first contact (s)", ">", 19),)
     row = lambda cells: "".join(f"{c:{a}{w}}" for c, (_, a, w) in zip(cells, head))
     lines = [
         f"contact: {metrics['contact']}   peak load factor: {metrics['peak_load_factor']:.3f}",
@@ -70,14 +64,18 @@ def landing_table(metrics: dict) -> str:
     ]
     for g, f in metrics["peak_force_lb"].items():
         s, t = metrics["max_stroke_ft"][g], metrics["first_contact_s"][g]
-        cells = [
-            g,
-            format(f, ".1f"),
-            DASH if s is None else format(12 * s, ".3f"),
-            NO_CONTACT if t is None else format(t, ".5f"),
-        ]
-        if bottomed is not None:
-            b = bottomed[g]
-            cells.append("no stroke" if b is None else ("yes" if b else "no"))
-        lines.append(row(cells))
+        lines.append(
+            row(
+                [
+                    g,
+                    format(f, ".1f"),
+                    DASH if s is None else format(12 * s, ".3f"),
+                    NO_CONTACT if t is None else format(t, ".5f"),
+                ]
+            )
+        )
+    bottomed = metrics.get("bottomed")
+    if bottomed is not None:
+        word = {True: "yes", False: "no", None: "not checked (no stroke_ft)"}
+        lines.append("bottomed: " + ", ".join(f"{g} {word[b]}" for g, b in bottomed.items()))
     return "\n".join(lines)

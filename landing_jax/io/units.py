@@ -3,19 +3,22 @@ sign matters (docs/conventions.md, "Units and signs in the outputs").
 
 A field's unit comes from its name, as for config keys (`peak_force_lb` -> lbf, `t_s` -> s):
 `SUFFIXES`, longest first, or `NAMED` for names that carry no unit suffix (counts, ratios,
-load factors). A number inherits the unit of the outermost key on its path that has one, so
-`peak_force_lb.left_main.p95` is in lbf and `spearman_worst_load_vs_parameter.sink_rate_ft_s` is
-a correlation, not a speed; a design parameter `stiffness_lb_ft.nose` has the unit of
-`stiffness_lb_ft`. `units_block(metrics)` maps each such key to its unit (with the sign
-convention in `SIGNS`); `missing_units(metrics)` lists the paths of numbers it cannot place
-(the tests require none).
+load factors). A number takes the unit of the innermost key on its path that has one, so
+`peak_force_lb.left_main.p95` is in lbf and `peak_force_lb.left_main.phase_of_max_deg` in deg;
+under a field keyed by parameter names (`BY_PARAMETER`) the field's unit holds, so
+`spearman_worst_load_vs_parameter.sink_rate_ft_s` is a correlation, not a speed; a design
+parameter `stiffness_lb_ft.nose` has the unit of `stiffness_lb_ft`. `units_block(metrics)`
+maps each such key to its unit (with the sign convention in `SIGNS`); `missing_units(metrics)`
+lists the paths of numbers it cannot place (the tests require none).
 
-All lengths in files are ft (inches appear only on the console and in figures, labelled).
+Every result length in files is in ft (inches appear only on the console and in figures,
+labelled); an oleo strut's design parameters keep their config keys' units (in, in², in³).
 """
 
 from __future__ import annotations
 
 SUFFIXES = (
+    ("_lb_s2_ft2", "lbf·s²/ft²"),
     ("_lb_s_ft", "lbf·s/ft"),
     ("_slug_ft2", "slug·ft²"),
     ("_ft_lb", "ft·lbf"),
@@ -27,13 +30,14 @@ SUFFIXES = (
     ("_per_s", "1/s"),
     ("_in3", "in³"),
     ("_in2", "in²"),
+    ("_ft2", "ft²"),
+    ("_psia", "psia (absolute)"),
     ("_psi", "psia (absolute)"),
     ("_rad", "rad"),
     ("_deg", "deg"),
     ("_ft", "ft"),
     ("_lb", "lbf"),
     ("_in", "in"),
-    ("_ft2", "ft²"),
     ("_s", "s"),
 )
 """Field-name suffix -> unit (the project's rule: a name carries its unit)."""
@@ -62,6 +66,15 @@ NAMED = {
     "efficiency": "1 (E / (F_peak × stroke_peak))",
 }
 """Fields whose names carry no unit suffix."""
+
+BY_PARAMETER = {
+    "spearman_worst_load_vs_parameter",
+    "mean_force_elasticity",
+    "mean_stroke_elasticity",
+    "p95_abs_force_elasticity",
+}
+"""Fields whose entries are keyed by parameter names (`sink_rate_ft_s`, `weight_lb`): their
+unit is the field's, not the parameter's."""
 
 SIGNS = {
     "z_ft": "positive down (CG heave)",
@@ -109,11 +122,12 @@ def _walk(x, path, named, found, missing):
         for i, v in enumerate(x):
             _walk(v, (*path, f"[{i}]"), named, found, missing)
     elif _is_number(x):
-        for key in path:  # the outermost key that has a unit decides
-            field = key.split(".")[0]  # a design parameter `field.gear`: the field's unit
-            unit = None if key[0] == "[" else unit_of(field, named)
+        keys = [k.split(".")[0] for k in path if k[0] != "["]  # `field.gear`: the field's unit
+        forcing = [k for k in keys if k in BY_PARAMETER]
+        for key in forcing[:1] or reversed(keys):
+            unit = unit_of(key, named)
             if unit is not None:
-                found.setdefault(field, unit)
+                found.setdefault(key, unit)
                 return
         missing.append(".".join(path))
 
