@@ -5,6 +5,7 @@ compile once per contact mode."""
 
 import copy
 import csv
+import json
 import math
 from pathlib import Path
 
@@ -16,6 +17,7 @@ from landing_jax._cases import pad_components
 from landing_jax.experiments import deck_motion as dm
 from landing_jax.io.config import _merge, read_config
 from landing_jax.io.schema import ConfigError
+from landing_jax.io.units import missing_units
 
 CONFIG = Path(__file__).resolve().parents[1] / "experiments" / "deck_motion_effect.toml"
 SOURCE = str(CONFIG)
@@ -72,6 +74,8 @@ def test_outputs_and_byte_identical_rerun(tiny_run, tmp_path):
         "deck_motion_sea_states.png",
     ):
         assert (out / f).is_file(), f
+    on_disk = json.loads((out / "metrics.json").read_text())  # every number has its unit
+    assert missing_units(on_disk) == [] and next(iter(on_disk)) == "units"
     phase = read_csv(out / "phase_sweep.csv")
     np.testing.assert_array_equal(phase["phase_deg"], 360.0 * np.arange(N_PHASES) / N_PHASES)
     # the spot's deck velocity and the relative roll against d_i of docs/conventions.md at the spot

@@ -19,6 +19,7 @@ from landing_jax.experiments import drop_test as dt
 from landing_jax.experiments.runner import run_experiment
 from landing_jax.io.config import _merge, read_config
 from landing_jax.io.schema import ConfigError
+from landing_jax.io.units import missing_units
 
 CONFIG = Path(__file__).resolve().parents[1] / "experiments" / "drop_test_oleo.toml"
 SOURCE = str(CONFIG)
@@ -96,6 +97,8 @@ def test_runner_end_to_end_and_byte_identical(tiny_run, tmp_path):
         assert (out / f).is_file(), f
     resolved = json.loads((out / "resolved.json").read_text())
     assert resolved["kind"] == "drop_test"
+    on_disk = json.loads((out / "metrics.json").read_text())  # every number has its unit
+    assert missing_units(on_disk) == [] and on_disk["units"]["strut_efficiency"].startswith("1")
     assert resolved["config"]["drop_test"]["sink_rates_ft_s"] == [10.0]
     assert metrics["design_sink_rate_ft_s"] == 10.0 and len(metrics["drops"]) == 1
     cols = read_csv(out / "drop_10_ft_s.csv")

@@ -15,6 +15,7 @@ from helpers import approx
 
 import optimize as opt
 from landing_jax.io.schema import ConfigError
+from landing_jax.io.units import missing_units
 from optimize import _loop
 from optimize import cli as _cli
 
@@ -162,6 +163,7 @@ def test_command_line(built, uninterrupted, tmp_path):
     ):
         assert (out / f).is_file(), f
     m = json.loads((out / "metrics.json").read_text())
+    assert missing_units(m) == [] and next(iter(m)) == "units"  # every number has its unit
     gears = ("left_main", "right_main", "nose")
     for d in ("baseline", "optimized"):
         for b in ("train", "heldout"):

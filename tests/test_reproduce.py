@@ -19,6 +19,7 @@ from scipy.optimize import brentq
 import landing_jax as lj
 from landing_jax.experiments import reproduce as rp
 from landing_jax.io.config import read_config
+from landing_jax.io.units import missing_units
 
 CONFIG = Path(__file__).resolve().parents[1] / "experiments" / "kolar2003_reproduction.toml"
 FILES = (
@@ -144,7 +145,9 @@ def test_files_and_phase_table(result):
         assert (out / name).stat().st_size > 0
     for name in FILES[3:]:
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert json.loads((out / "metrics.json").read_text())["tau1_s"] == m["tau1_s"]
+    on_disk = json.loads((out / "metrics.json").read_text())
+    assert on_disk["tau1_s"] == m["tau1_s"]
+    assert missing_units(on_disk) == [] and on_disk["units"]["eigenvalues_rad2_s2"] == "rad²/s²"
     rows = list(csv.DictReader((out / "phases.csv").open()))
     assert [r["in_contact"] for r in rows[:3]] == [
         "right_main",

@@ -63,7 +63,6 @@ METRICS_UNITS = {
     "load_factor": "g: peak ground force / dropped weight",
     "n_steps": "solver steps",
     "compression_ratio": "1 (air volume extended / at full stroke)",
-    "lift_ratio": "1 (lift / weight)",
 }
 """metrics.json's fields without a unit suffix (`landing_jax.io.units`)."""
 

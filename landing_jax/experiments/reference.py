@@ -140,7 +140,8 @@ def sections() -> list[Section]:
         tyre_stiffness_lb_ft="the preset's, else required (or a tyre table)",
         tyre_deflection_ft="none (a linear tyre)",
         tyre_force_lb="none (a linear tyre)",
-        stroke_ft="the preset's; else required (oleo), none (linear: bottoming is not checked)",
+        stroke_ft="the oleo preset's; else required (oleo), optional (linear; the kolar2003 "
+        "preset has none): without it `bottomed` and `cases_at_full_stroke` are null",
     )
     ranges = (
         *_cases.TOUCHDOWN_PARAMETERS,

@@ -39,7 +39,16 @@ from landing_jax.io.plots import pyplot as _plt
 from landing_jax.io.schema import ConfigError, Key, non_negative, positive, validate, where
 from landing_jax.io.units import with_units
 
-METRICS_UNITS: dict[str, str] = {}
+METRICS_UNITS = {
+    "comparison": "each row's `unit` (relative_difference: 1)",
+    "comparison_summary": "rows",
+    "roll_deg_for_paper_tau1": "deg, positive right-wing-down",
+    "peak_force_change_vs_undamped": "1 (relative change)",
+    "max_abs_state_difference_at_phase_changes": "state units (ft, rad, ft/s, rad/s)",
+    "max_rel_peak_force_difference": "1 (relative)",
+    "max_rel_peak_stroke_difference": "1 (relative)",
+    "phase": "phase index (from 0)",
+}
 """metrics.json's fields without a unit suffix (`landing_jax.io.units`)."""
 
 KIND = "reproduce_paper"

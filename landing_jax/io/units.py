@@ -20,6 +20,7 @@ from __future__ import annotations
 SUFFIXES = (
     ("_lb_s2_ft2", "lbf·s²/ft²"),
     ("_lb_s_ft", "lbf·s/ft"),
+    ("_rad2_s2", "rad²/s²"),
     ("_slug_ft2", "slug·ft²"),
     ("_ft_lb", "ft·lbf"),
     ("_lb_ft", "lbf/ft"),
@@ -38,6 +39,7 @@ SUFFIXES = (
     ("_ft", "ft"),
     ("_lb", "lbf"),
     ("_in", "in"),
+    ("_lb_s", "lbf·s"),
     ("_s", "s"),
 )
 """Field-name suffix -> unit (the project's rule: a name carries its unit)."""
@@ -64,6 +66,7 @@ NAMED = {
     "mean_stroke_elasticity": "1 (d ln stroke_peak / d ln p)",
     "p95_abs_force_elasticity": "1 (|d ln F_peak / d ln p|, 95th percentile over cases)",
     "efficiency": "1 (E / (F_peak × stroke_peak))",
+    "lift_ratio": "1 (lift / weight)",
 }
 """Fields whose names carry no unit suffix."""
 
@@ -141,8 +144,10 @@ def units_block(metrics: dict, named: dict | None = None) -> dict[str, str]:
 
 
 def missing_units(metrics: dict, named: dict | None = None) -> list[str]:
-    """Paths (`a.b.[0].c`) of the numbers in `metrics` that no key gives a unit (a `units`
-    block at the top is skipped)."""
+    """Paths (`a.b.[0].c`) of the numbers in `metrics` that no key gives a unit: by its name
+    (`unit_of`), `named`, or the `units` block at the top of `metrics` (a metrics.json read
+    back: each number must have its unit there)."""
+    named = {**metrics.get("units", {}), **(named or {})}
     missing: list[str] = []
     _walk(metrics, (), named, {}, missing)
     return missing
