@@ -52,6 +52,7 @@ examples:
 
 
 METRICS_UNITS = {
+    "worst_peak_force_lb_overall": "lbf (the worst over gears and cases)",
     "worst_case": "case index of each gear's worst peak load (from 0)",
     "worst_normalised_load": "1 (peak force / the gear's reference load)",
     "stroke_violation": "1 (max stroke / stroke_ft - 1)",
