@@ -266,7 +266,11 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     if n_sens and sim.settings.contact == "smooth":
         stage(f"sensitivities of the first {n_sens} cases ([sweep] sensitivity_cases; compiles)")
         sens = batch_sensitivities(
-            sim.aircraft, cases.slice(0, n_sens), sim.settings, chunk_size=min(n_sens, 32)
+            sim.aircraft,
+            cases.slice(0, n_sens),
+            sim.settings,
+            chunk_size=min(n_sens, 32),
+            progress="sweep sensitivities" if progress else False,
         )
         mean_e = _nanmean(np.asarray(sens.force_elasticity))
         metrics["mean_force_elasticity"] = {
