@@ -5,6 +5,7 @@ compile once per contact mode."""
 
 import copy
 import csv
+import json
 import math
 from pathlib import Path
 
@@ -16,6 +17,7 @@ from landing_jax._cases import pad_components
 from landing_jax.experiments import deck_motion as dm
 from landing_jax.io.config import _merge, read_config
 from landing_jax.io.schema import ConfigError
+from landing_jax.io.units import missing_units
 
 CONFIG = Path(__file__).resolve().parents[1] / "experiments" / "deck_motion_effect.toml"
 SOURCE = str(CONFIG)
@@ -72,6 +74,8 @@ def test_outputs_and_byte_identical_rerun(tiny_run, tmp_path):
         "deck_motion_sea_states.png",
     ):
         assert (out / f).is_file(), f
+    on_disk = json.loads((out / "metrics.json").read_text())  # every number has its unit
+    assert missing_units(on_disk) == [] and next(iter(on_disk)) == "units"
     phase = read_csv(out / "phase_sweep.csv")
     np.testing.assert_array_equal(phase["phase_deg"], 360.0 * np.arange(N_PHASES) / N_PHASES)
     # the spot's deck velocity and the relative roll against d_i of docs/conventions.md at the spot
@@ -82,7 +86,7 @@ def test_outputs_and_byte_identical_rerun(tiny_run, tmp_path):
     v = sin["heave_amplitude_ft"] * w * np.cos(arg("heave")) + 150.0 * np.radians(
         sin["pitch_amplitude_deg"]
     ) * w * np.cos(arg("pitch"))
-    np.testing.assert_allclose(phase["deck_velocity_ft_s"], v, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(phase["deck_velocity_down_ft_s"], v, rtol=1e-12, atol=1e-12)
     roll = 1.0 - sin["roll_amplitude_deg"] * np.sin(arg("roll"))
     np.testing.assert_allclose(phase["relative_roll_deg"], roll, rtol=1e-12, atol=1e-12)
     seas = read_csv(out / "sea_states.csv")
@@ -176,7 +180,7 @@ def test_slow_heave_adds_its_velocity_to_the_sink(tmp_path, model):
     phase = read_csv(tmp_path / "phase_sweep.csv")
     psi = np.radians(phase["phase_deg"])
     v_deck = amp * omega * np.cos(psi)
-    np.testing.assert_allclose(phase["deck_velocity_ft_s"], v_deck, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(phase["deck_velocity_down_ft_s"], v_deck, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(phase["relative_sink_ft_s"], 24.6 - v_deck, rtol=1e-12)
     # still-deck landings at the relative sink speed (same chunk shape: no new compile)
     td = sim.touchdown
