@@ -15,6 +15,8 @@ from ._cases import pad_components as pad_components
 from ._cases import sea_state_cases as sea_state_cases
 from ._deck import Deck as Deck
 from ._dynamics import Landing as Landing
+from ._energy import StrutEnergy as StrutEnergy
+from ._energy import strut_energy as strut_energy
 from ._gear import AbstractGear as AbstractGear
 from ._gear import LinearGear as LinearGear
 from ._modal import ModalSolution as ModalSolution

@@ -96,6 +96,7 @@ def _simulate_run(raw, source, out_dir, progress=True, resume=False):
         title=raw.get("name", Path(source).stem),
         stroke_ft=sim.stroke_ft,
         two_mass=sim.aircraft.gear.two_mass,
+        sim=sim,
     )
     print(f"peak forces (lbf): {metrics['peak_force_lb']}")
     return metrics

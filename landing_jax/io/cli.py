@@ -46,6 +46,7 @@ def _cmd_simulate(args) -> int:
             title=Path(args.config).stem,
             stroke_ft=sim.stroke_ft,
             two_mass=sim.aircraft.gear.two_mass,
+            sim=sim,
         )
     _print_summary(metrics)
     print(f"wrote {out}/metrics.json, history.csv, landing.png")

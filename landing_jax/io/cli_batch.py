@@ -6,8 +6,11 @@
         DIR/metrics.json     count, cases per status, per-gear peak-load and stroke
                              percentiles, the worst case
         DIR/resolved.json    the config with every default filled in
+        DIR/worst_case.csv, worst_<gear>.csv  the histories of the worst case and of each
+                             gear's worst case (time, per gear force, stroke, stroke rate,
+                             deck displacement; n_z)
         DIR/peak_load_hist.png, peak_load_vs_parameters.png, elasticity_heatmap.png,
-        DIR/worst_case.png
+        DIR/worst_case.png, worst_<gear>.png
     landing-jax sensitivity CONFIG.toml --out DIR
         DIR/jacobians.csv    one row per (case, gear): status, peak load and stroke, their
                              derivatives and elasticities w.r.t. every design parameter
@@ -164,6 +167,16 @@ def sweep_metrics(cols, loads, gear_names, stroke_ft=None) -> dict:
             "peak_force_lb": float(force[w, g]),
             "parameters": {k: float(cols[k][w]) for k in param_names},
         }
+    worst_g = worst_cases(loads, gear_names)
+    per_gear = {
+        g: {
+            "case": w,
+            "peak_force_lb": float(force[w, i]),
+            "parameters": {k: float(cols[k][w]) for k in param_names},
+        }
+        for i, g in enumerate(gear_names)
+        if (w := worst_g.get(g)) is not None
+    }
     influence = {k: _spearman(np.asarray(cols[k])[ok], worst_per_case[ok]) for k in param_names}
     at_full = lambda i: int(np.sum(stroke[:, i] >= stroke_ft[i]))  # (NaN: False)
     return {
@@ -175,6 +188,7 @@ def sweep_metrics(cols, loads, gear_names, stroke_ft=None) -> dict:
         "never_touched": {n: int(np.sum(ok & ~touched[:, i])) for i, n in enumerate(gear_names)},
         "peak_load_factor": _percentiles(r["peak_load_factor"]),
         "worst_case": worst,
+        "worst_case_per_gear": per_gear,
         "spearman_worst_load_vs_parameter": influence,
         "max_solver_steps": int(np.max(np.asarray(loads.n_steps))),
         **(
@@ -253,7 +267,8 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
             load_vs_parameters(cols_ok, force_ok, names, top, title),
             out / "peak_load_vs_parameters.png",
         )
-        _worst_case_figure(sim, cases, metrics["worst_case"]["case"], out / "worst_case.png")
+    if ok.any():
+        write_worst_cases(sim, cases, cols, metrics, out, figures=sw["figures"])
     n_sens = min(sw["sensitivity_cases"], cases.n_cases)
     if n_sens and sim.settings.contact == "smooth":
         sens = batch_sensitivities(
@@ -307,13 +322,46 @@ def _nanmean(x):
     return np.where(n > 0, total / np.maximum(n, 1), np.nan)
 
 
-def _worst_case_figure(sim, cases, i, path):
-    from .._simulate import simulate
-    from .plots import landing_figure
+def worst_cases(loads, gear_names) -> dict[str, int]:
+    """{gear: the solved case with that gear's largest peak load}."""
+    force = _results(loads)["peak_force_lb"]
+    ok = np.isfinite(force).any(axis=0)
+    return {g: int(np.nanargmax(force[:, i])) for i, g in enumerate(gear_names) if ok[i]}
 
-    td, dk = cases.case(i)
-    traj = simulate(sim.aircraft, td, dk, sim.settings)
-    _io.save_figure(landing_figure(traj, f"worst case {i}"), path)
+
+def write_worst_cases(sim, cases, cols, metrics, out, figures=True) -> dict:
+    """Solve the worst case (`metrics["worst_case"]`) and each gear's worst case again and write
+    each history, `worst_case.csv` and `worst_<gear>.csv` (time, per gear force, stroke, stroke
+    rate, deck displacement; n_z), and with `figures` its `plots.landing_figure`
+    (`worst_case.png`, `worst_<gear>.png`). Returns {file stem: case}."""
+    from .._simulate import simulate
+    from .outputs import deck_displacement_ft, history_columns
+    from .plots import case_title, deck_label, landing_figure
+
+    names = sim.aircraft.gear_names
+    per_gear = metrics.get("worst_case_per_gear") or {}
+    todo = {"worst_case": metrics["worst_case"]["case"]}
+    todo.update({f"worst_{g}": w["case"] for g, w in per_gear.items()})
+    two_mass = sim.aircraft.gear.two_mass
+    for stem, i in todo.items():
+        td, dk = cases.case(i)
+        traj = simulate(sim.aircraft, td, dk, sim.settings)
+        deck_ft = deck_displacement_ft(dk, sim.aircraft, traj.time_s)
+        _io.write_csv(out / f"{stem}.csv", history_columns(traj, two_mass, deck_ft))
+        if not figures:
+            continue
+        params = {k: float(np.asarray(v)[i]) for k, v in cols.items()}
+        peak = np.asarray(traj.loads.peak_force_lb)
+        g = int(np.argmax(peak)) if stem == "worst_case" else names.index(stem[len("worst_") :])
+        head = (
+            f"{'worst case' if stem == 'worst_case' else f'worst {names[g]}'}: case {i} of "
+            f"{cases.n_cases}, {names[g]} peak {peak[g]:,.0f} lbf"
+        )
+        text = case_title(
+            td, deck_label(sim.resolved.get("deck"), params), params["deck_velocity_ft_s"]
+        )
+        _io.save_figure(landing_figure(traj, f"{head}\n{text}", deck_ft), out / f"{stem}.png")
+    return todo
 
 
 def sensitivity_columns(sens) -> dict[str, np.ndarray]:

@@ -18,6 +18,44 @@ def _by_gear(names, values, touched=None):
     return out
 
 
+ENERGY_DEFINITIONS = {
+    "energy_absorbed_ft_lb": "E_i = integral of F_strut,i * stroke_rate_i dt from t = 0 to gear "
+    "i's maximum stroke (ft lbf, trapezoid rule on history.csv's grid)",
+    "strut_efficiency": "eta_i = E_i / (F_peak,i * s_peak,i): peak strut force up to the maximum "
+    "stroke times the maximum stroke (1/2 for a linear spring); null if the gear never compressed",
+    "n_z": "CG load factor n_z(t) = sum_i F_i(t) / W, F_i the deck's reaction on gear i, W the "
+    "aircraft's weight (history.csv column n_z; 1 carries the weight)",
+}
+"""What metrics.json's energy, efficiency and n_z fields mean (written into it as `definitions`)."""
+
+
+def deck_displacement_ft(deck, aircraft, time_s) -> np.ndarray:
+    """(n, G): the deck's displacement d_i(t) under each gear's position (x_i, y_i), ft, positive
+    DOWN (docs/conventions.md); zero for a still deck or None."""
+    import jax
+
+    t = np.asarray(time_s)
+    if deck is None:
+        return np.zeros((t.size, len(aircraft.gear_names)))
+    d = jax.vmap(lambda tt: deck.surface_ft(tt, aircraft.gear_x_ft, aircraft.gear_y_ft)[0])(t)
+    return np.asarray(d)
+
+
+def energy_metrics(traj) -> dict:
+    """metrics.json's per-gear `energy_absorbed_ft_lb`, `strut_efficiency` and
+    `time_of_max_stroke_s`, and `peak_n_z` (`lj.strut_energy`)."""
+    from .._energy import strut_energy
+
+    e = strut_energy(traj)
+    names = traj.gear_names
+    return {
+        "energy_absorbed_ft_lb": _by_gear(names, e.energy_absorbed_ft_lb),
+        "strut_efficiency": _by_gear(names, e.efficiency),
+        "time_of_max_stroke_s": _by_gear(names, e.time_of_max_stroke_s),
+        "peak_n_z": float(e.peak_n_z),
+    }
+
+
 def landing_metrics(traj, settings, stroke_ft=None, two_mass=False) -> dict:
     """metrics.json of a landing, over t >= 0. A gear that never touches has 0 peak force
     and smooth peak, and null stroke, times and `bottomed`.
@@ -75,6 +113,8 @@ def landing_metrics(traj, settings, stroke_ft=None, two_mass=False) -> dict:
         "time_of_peak_force_s": _by_gear(names, L.time_of_peak_force_s, touched),
         "smooth_peak_force_lb": _by_gear(names, L.smooth_peak_force_lb),
         "peak_load_factor": float(L.peak_load_factor),
+        **energy_metrics(traj),
+        "definitions": ENERGY_DEFINITIONS,
         "contact_changes": changes,
         "solver_steps": int(L.n_steps),
         "settings": {
@@ -86,7 +126,10 @@ def landing_metrics(traj, settings, stroke_ft=None, two_mass=False) -> dict:
     }
 
 
-def history_columns(traj, two_mass=False) -> dict[str, np.ndarray]:
+def history_columns(traj, two_mass=False, deck_ft=None) -> dict[str, np.ndarray]:
+    """history.csv's columns: time, CG state, per gear stroke, stroke rate, force (the deck's
+    reaction; a two-mass gear adds strut force and tyre deflection) and, with `deck_ft` (n, G),
+    the deck's displacement under it (ft, down +); n_z = sum F / W."""
     q, qd = np.asarray(traj.q), np.asarray(traj.q_dot)
     cols = {
         "time_s": np.asarray(traj.time_s),
@@ -104,18 +147,41 @@ def history_columns(traj, two_mass=False) -> dict[str, np.ndarray]:
         if two_mass:
             cols[f"{n}_strut_force_lb"] = np.asarray(traj.strut_force_lb)[:, i]
             cols[f"{n}_tyre_deflection_ft"] = np.asarray(traj.tyre_deflection_ft)[:, i]
-    cols["load_factor"] = np.asarray(traj.load_factor)
+        if deck_ft is not None:
+            cols[f"{n}_deck_displacement_ft"] = np.asarray(deck_ft)[:, i]
+    cols["n_z"] = np.asarray(traj.load_factor)
     return cols
 
 
-def write_landing(out_dir, traj, settings, title: str = "", stroke_ft=None, two_mass=False) -> dict:
+def deck_velocity_at_spot_ft_s(deck) -> float:
+    """The deck's vertical velocity (ft/s, down +) at the touchdown spot at t = 0."""
+    if deck is None:
+        return 0.0
+    return float(deck.surface_ft(0.0, np.zeros(1), np.zeros(1))[1][0])
+
+
+def write_landing(
+    out_dir, traj, settings, title: str = "", stroke_ft=None, two_mass=False, sim=None
+) -> dict:
     """Write metrics.json, history.csv and landing.png into `out_dir`; return the metrics.
-    A two-mass gear's history adds each strut's force and tyre's deflection."""
-    from .plots import landing_figure
+    A two-mass gear's history adds each strut's force and tyre's deflection. With `sim` (the
+    config's `Simulation`) the history and figure add the deck under each gear and the figure's
+    title states the case (sink, attitude, deck, deck speed at contact)."""
+    from .plots import case_title, deck_label, landing_figure
 
     out = Path(out_dir)
     metrics = landing_metrics(traj, settings, stroke_ft, two_mass)
+    deck_ft = None
+    if sim is not None:
+        deck_ft = deck_displacement_ft(sim.deck, sim.aircraft, traj.time_s)
+        case = case_title(
+            sim.touchdown,
+            deck_label(sim.resolved.get("deck")),
+            deck_velocity_at_spot_ft_s(sim.deck),
+        )
+        title = f"{title}: {case}" if title else case
     _io.write_json(out / "metrics.json", metrics)
-    _io.write_csv(out / "history.csv", history_columns(traj, two_mass))
-    _io.save_figure(landing_figure(traj, title), out / "landing.png")
+    _io.write_csv(out / "history.csv", history_columns(traj, two_mass, deck_ft))
+    eff = [np.nan if v is None else v for v in metrics["strut_efficiency"].values()]
+    _io.save_figure(landing_figure(traj, title, deck_ft, eff), out / "landing.png")
     return metrics
