@@ -437,7 +437,7 @@ def _sea_state_metrics(names, sea_states, cols, loads, f_still) -> dict:
 # --- figures ----------------------------------------------------------------------------------
 
 
-def _phase_panel(ax, names, phase_deg, force, f_still, up, title):
+def _phase_panel(ax, names, phase_deg, force, f_still, v_deck, title):
     for i, g in enumerate(names):
         ax.plot(phase_deg, force[:, i], "-o", ms=2.5, color=f"C{i}", label=g)
         ax.axhline(f_still[i], color=f"C{i}", ls="--", lw=0.9, label=f"{g}, still deck")
@@ -447,9 +447,9 @@ def _phase_panel(ax, names, phase_deg, force, f_still, up, title):
     ax.grid(alpha=0.3)
     ax.set_title(title, fontsize=9)
     axr = ax.twinx()
-    axr.plot(phase_deg, up, ":", color="0.25", lw=1.6, label="deck velocity at spot (up +)")
+    axr.plot(phase_deg, v_deck, ":", color="0.25", lw=1.6, label="deck velocity at spot (down +)")
     axr.axhline(0.0, color="0.6", lw=0.6)
-    axr.set_ylabel("deck vertical velocity at spot, up + (ft/s)", fontsize=8)
+    axr.set_ylabel("deck vertical velocity at spot, down + (ft/s)", fontsize=8)
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = axr.get_legend_handles_labels()
     ax.legend(h1 + h2, l1 + l2, fontsize=6.5, loc="upper right", ncol=2)
@@ -457,18 +457,19 @@ def _phase_panel(ax, names, phase_deg, force, f_still, up, title):
 
 def phase_figure(names, phase_deg, force, f_still, cols, sink, spot_force=None, title=""):
     """Left: peak load per gear vs touchdown phase on the sinusoidal deck (top) and on the
-    spot-heave deck (bottom, if given), still deck dashed, the deck's upward velocity at the spot
-    on a second axis. Right: the aircraft's attitude relative to the deck vs phase (top) and
-    peak / still vs relative sink / sink (bottom)."""
+    spot-heave deck (bottom, if given), still deck dashed, the deck's vertical velocity at the
+    spot (down +, as cases.csv and docs/conventions.md) on a second axis. Right: the aircraft's
+    attitude relative to the deck vs phase (top) and peak / still vs relative sink / sink
+    (bottom)."""
     from landing_jax.io.plots import pyplot as _plt
 
     plt = _plt()
     k = 1000.0
     force, f_still = np.asarray(force, float) / k, np.asarray(f_still, float) / k
-    up = -np.asarray(cols["deck_velocity_ft_s"], float)
+    v_deck = np.asarray(cols["deck_velocity_ft_s"], float)  # down + (a rising deck < 0)
     fig, ax = plt.subplots(2, 2, figsize=(13.0, 8.0), gridspec_kw={"width_ratios": [1.6, 1]})
     _phase_panel(
-        ax[0, 0], names, phase_deg, force, f_still, up, "sinusoidal deck (heave, pitch, roll)"
+        ax[0, 0], names, phase_deg, force, f_still, v_deck, "sinusoidal deck (heave, pitch, roll)"
     )
     if spot_force is not None:
         spot_force = np.asarray(spot_force, float) / k
@@ -478,7 +479,7 @@ def phase_figure(names, phase_deg, force, f_still, cols, sink, spot_force=None, 
             phase_deg,
             spot_force,
             f_still,
-            up,
+            v_deck,
             "the spot's vertical motion only (deck rotation removed)",
         )
     else:

@@ -374,7 +374,8 @@ def load_stroke_figure(sim, drops, title=""):
         label="air spring F_air(s)",
     )
     a.axvline(stroke, color="0.5", ls=":", lw=1)
-    a.text(stroke, a.get_ylim()[1] * 0.97, " S", va="top", color="0.4")
+    a.text(stroke, a.get_ylim()[1] * 0.97, " full stroke", va="top", ha="right", rotation=90,
+           color="0.4", fontsize=8)  # fmt: skip
     a.set_xlabel("strut stroke s (ft)")
     a.set_ylabel("strut force (1000 lbf)")
     a.set_title("strut: compression (bold, peak dotted) and rebound")
@@ -454,9 +455,9 @@ def history_figure(sim, drops, title=""):
         )
     a.plot([], [], "k--", lw=0.8, label="ground (tyre) force")
     b.plot([], [], "k--", lw=0.8, label="tyre deflection (0: wheel off the ground)")
-    b.axhline(stroke, color="0.5", ls=":", lw=1)
-    a.set_ylabel("force (1000 lbf)")
-    b.set_ylabel("stroke, deflection (ft)")
+    b.axhline(stroke, color="0.5", ls=":", lw=1, label=f"full stroke {stroke:g} ft")
+    a.set_ylabel("force (1000 lbf, compression +)")
+    b.set_ylabel("stroke, tyre deflection (ft, compression +)")
     b.set_xlabel("time from contact (s)")
     for ax in (a, b):
         ax.grid(alpha=0.3)
@@ -514,7 +515,12 @@ def run(raw: dict, source: str, out_dir: Path, progress: bool = True) -> dict:
     }
     _io.write_json(out / "metrics.json", metrics)
     if dt["figures"]:
-        title = raw.get("name", Path(source).stem)
+        weight, lift = float(sim.aircraft.weight_lb), float(sim.aircraft.lift_ratio)
+        sinks = ", ".join(f"{m['sink_rate_ft_s']:g}" for _, m in drops)
+        title = (
+            f"{raw.get('name', Path(source).stem)}: one main gear, dropped weight "
+            f"{weight:,.0f} lb, lift {lift:g} × weight, still platform, sink {sinks} ft/s"
+        )
         _io.save_figure(load_stroke_figure(sim, drops, title), out / "load_stroke.png")
         _io.save_figure(history_figure(sim, drops, title), out / "history.png")
     return metrics

@@ -1056,8 +1056,8 @@ def phases_figure(traj, modal, phases, n_points, gear_matrix, stiffness_lb_ft):
     for col in range(n_col):
         _phase_panels(axes[:, col], col, phases[col], modal, traj, n_points, g, k)
     fig.suptitle(
-        "Kolar (2003) Figs. 2-12 reproduced: undamped, still deck, sink 24.6 ft/s "
-        "(lines: modal closed form; dots: landing_jax exact mode)",
+        f"Kolar (2003) Figs. 2-12 reproduced: undamped, still deck, {_case(traj)}\n"
+        "lines: modal closed form; dots: landing_jax exact mode",
         fontsize=10,
     )
     fig.tight_layout()
@@ -1065,9 +1065,9 @@ def phases_figure(traj, modal, phases, n_points, gear_matrix, stiffness_lb_ft):
 
 
 _PANEL_LABELS = (
-    "displacement (in)",
-    "angle (rad)",
-    "heave rate (in/s)",
+    "heave down +, stroke compression + (in)",
+    "pitch nose-up +, roll right-wing-down + (rad)",
+    "heave rate, down + (in/s)",
     "angular rate (rad/s)",
     "gear load (1000 lbf)",
 )
@@ -1175,10 +1175,20 @@ def landing_figure(traj, phases, tau1_paper, tau2_paper):
             rotation=90 if ph["duration_s"] < 0.02 * t_max else 0,
         )
     ax[4].set_xlabel("time from touchdown (s)")
-    ax[0].set_title("Kolar (2003) landing, undamped, exact contact: phases shaded\n\n", fontsize=10)
+    ax[0].set_title(
+        f"Kolar (2003) landing, undamped, exact contact, still deck, {_case(traj)}: "
+        "phases shaded\n\n",
+        fontsize=10,
+    )
     ax[4].set_xlim(0, t_max)
     fig.tight_layout()
     return fig
+
+
+def _case(traj) -> str:
+    """`sink 24.6 ft/s, pitch 3.00°, roll 1.00°`: the touchdown, from the trajectory's start."""
+    pitch, roll = np.degrees(float(traj.q[0, 1])), np.degrees(float(traj.q[0, 2]))
+    return f"sink {float(traj.q_dot[0, 0]):.1f} ft/s, pitch {pitch:.2f}°, roll {roll:.2f}°"
 
 
 def _mark_phases(a, phases, t_max, t_end, taus_paper, legend) -> None:
@@ -1203,28 +1213,32 @@ def damped_figure(traj, traj_d, damping):
     """Gear loads and strokes, undamped (the paper) against damped."""
     plt = _plt()
     names = traj.gear_names
+    ends = [
+        float(e) for tr in (traj, traj_d) for e in np.asarray(tr.contact_change_s) if np.isfinite(e)
+    ]
+    t_end = min(float(traj.time_s[-1]), 1.4 * max(ends)) if ends else float(traj.time_s[-1])
     fig, ax = plt.subplots(2, 1, figsize=(8.0, 6.5), sharex=True)
     for tr, ls, tag in ((traj, "-", "undamped"), (traj_d, "--", "damped")):
         t = np.asarray(tr.time_s)
+        w = t <= t_end  # the shown window only, so that each axis fits the data it shows
         for j, n in enumerate(names):
             c = _GEAR_COLOURS.get(n, f"C{j + 4}")
-            ax[0].plot(t, np.asarray(tr.force_lb)[:, j] / 1000, color=c, ls=ls, label=f"{n}, {tag}")
-            ax[1].plot(t, 12 * np.asarray(tr.stroke_ft)[:, j], color=c, ls=ls)
+            f = np.asarray(tr.force_lb)[w, j] / 1000
+            ax[0].plot(t[w], f, color=c, ls=ls, label=f"{n}, {tag}")
+            ax[1].plot(t[w], 12 * np.asarray(tr.stroke_ft)[w, j], color=c, ls=ls)
     ax[1].axhline(0, color="0.5", lw=0.6)
     ax[0].set_ylabel("gear load (1000 lbf)")
-    ax[1].set_ylabel("stroke (in; < 0: off the deck)")
+    ax[1].set_ylabel("stroke (in, compression +; < 0: off the deck)")
     ax[1].set_xlabel("time from touchdown (s)")
     cs = ", ".join(f"{_SHORT.get(n, n)} {v:g}" for n, v in damping.items())
     ax[0].set_title(
-        f"undamped (the paper) vs damped (c = {cs} lbf s/ft), exact contact", fontsize=10
+        f"undamped (the paper) vs damped (c = {cs} lbf s/ft), exact contact\n"
+        f"{_case(traj)}, still deck",
+        fontsize=10,
     )
     for a in ax:
         a.grid(alpha=0.3)
     ax[0].legend(fontsize=7, ncol=2)
-    ends = [
-        float(e) for tr in (traj, traj_d) for e in np.asarray(tr.contact_change_s) if np.isfinite(e)
-    ]
-    if ends:
-        ax[1].set_xlim(0, min(float(traj.time_s[-1]), 1.4 * max(ends)))
+    ax[1].set_xlim(0, t_end)
     fig.tight_layout()
     return fig

@@ -7,6 +7,65 @@ import numpy as np
 
 from .plots import pyplot as _plt
 
+AXIS_NAMES = {
+    "sink_rate_ft_s": "sink rate (ft/s)",
+    "relative_sink_ft_s": "relative sink speed, sink − deck velocity (ft/s)",
+    "deck_velocity_ft_s": "deck vertical velocity at contact (ft/s, down +)",
+    "pitch_deg": "pitch at touchdown (deg, nose-up +)",
+    "roll_deg": "roll at touchdown (deg, right-wing-down +)",
+    "pitch_rate_deg_s": "pitch rate at touchdown (deg/s, nose-up +)",
+    "roll_rate_deg_s": "roll rate at touchdown (deg/s, right-wing-down +)",
+    "gap_ft": "height of the lowest gear above the deck (ft)",
+    "time_offset_s": "touchdown time in the ship's motion (s)",
+    "touchdown_aft_ft": "touchdown spot aft of the motion centre (ft)",
+    "touchdown_starboard_ft": "touchdown spot to starboard (ft)",
+    "hs_ft": "significant wave height H_s (ft)",
+    "modal_period_s": "modal wave period T_p (s)",
+    "heading_deg": "ship heading to the waves (deg)",
+    "ship_speed_kn": "ship speed (kn)",
+}
+"""Axis names of a sweep's case columns (cases.csv's names) in words, with their units."""
+
+_UNITS = (
+    ("_lb_s_ft", "lbf s/ft"),
+    ("_slug_ft2", "slug ft²"),
+    ("_ft_s", "ft/s"),
+    ("_deg_s", "deg/s"),
+    ("_lb_ft", "lbf/ft"),
+    ("_deg", "deg"),
+    ("_ft", "ft"),
+    ("_lb", "lbf"),
+    ("_s", "s"),
+)
+
+
+def axis_name(column: str) -> str:
+    """A case column or design parameter in words: `AXIS_NAMES`, else its name with the unit
+    suffix as a unit (`stiffness.nose_lb_ft` -> `stiffness, nose (lbf/ft)`)."""
+    if column in AXIS_NAMES:
+        return AXIS_NAMES[column]
+    for suffix, unit in _UNITS:
+        if column.endswith(suffix):
+            return f"{_words(column[: -len(suffix)])} ({unit})"
+    return _words(column)
+
+
+def parameter_label(name: str) -> str:
+    """A design parameter without its unit (elasticities have none): `stiffness_lb_ft.nose` ->
+    `stiffness, nose`; `iyy_slug_ft2` -> `I_yy`."""
+    base, _, gear = name.partition(".")
+    for suffix, _unit in _UNITS:
+        if base.endswith(suffix):
+            base = base[: -len(suffix)]
+            break
+    inertia = {"ixx": "I_xx", "iyy": "I_yy", "izz": "I_zz", "ixz": "I_xz"}
+    base = inertia.get(base) or _words(base)
+    return base + (f", {_words(gear)}" if gear else "")
+
+
+def _words(name: str) -> str:
+    return name.replace(".", ", ").replace("_", " ")
+
 
 def peak_load_histograms(peak_force_lb, gear_names, title: str = "", bins: int = 40):
     """One histogram of peak gear load (1000 lbf) per gear, with p50/p95/p99 marked."""
@@ -38,7 +97,7 @@ def load_vs_parameters(columns: dict, peak_force_lb, gear_names, names, title: s
         x = np.asarray(columns[name], float)
         for i, g in enumerate(gear_names):
             ax.scatter(x, f[:, i], s=4, alpha=0.5, label=g, color=f"C{i}")
-        ax.set_xlabel(name)
+        ax.set_xlabel(axis_name(name), fontsize=8)
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("peak gear load (1000 lbf)")
     axes[0][0].legend(fontsize=7, markerscale=3)
@@ -49,33 +108,38 @@ def load_vs_parameters(columns: dict, peak_force_lb, gear_names, names, title: s
 
 
 def elasticity_heatmap(elasticity, gear_names, parameter_names, title: str = ""):
-    """Heat map of (G, P) elasticities d ln F_i / d ln p_j with the numbers written in."""
+    """Heat map of (G, P) elasticities d ln F_i / d ln p_j with the numbers written in, one row
+    per gear, each with its own symmetric colour scale (a nose's elasticity ten times the
+    mains' would otherwise wash out every main-gear cell)."""
     plt = _plt()
     e = np.asarray(elasticity, float)
-    lim = max(float(np.nanmax(np.abs(e))) if np.isfinite(e).any() else 1.0, 1e-3)
-    fig, ax = plt.subplots(figsize=(1.0 + 0.85 * len(parameter_names), 1.6 + 0.5 * len(gear_names)))
-    im = ax.imshow(e, cmap="RdBu_r", vmin=-lim, vmax=lim, aspect="auto")
-    ax.set_xticks(range(len(parameter_names)))
-    ax.set_xticklabels(
-        [
-            p.replace("_lb_ft", "")
-            .replace("_lb_s_ft", "")
-            .replace("_slug_ft2", "")
-            .replace("_lb", "")
-            for p in parameter_names
-        ],
-        rotation=45,
-        ha="right",
-        fontsize=8,
+    n_g, n_p = e.shape
+    fig, axes = plt.subplots(
+        n_g, 1, figsize=(2.2 + 0.95 * n_p, 1.3 + 0.75 * n_g), squeeze=False, sharex=True
     )
-    ax.set_yticks(range(len(gear_names)))
-    ax.set_yticklabels(gear_names, fontsize=8)
-    for i in range(e.shape[0]):
-        for j in range(e.shape[1]):
-            txt = "—" if not np.isfinite(e[i, j]) else f"{e[i, j]:.2f}"
-            ax.text(j, i, txt, ha="center", va="center", fontsize=7)
-    fig.colorbar(im, ax=ax, label="d ln F_peak / d ln p")
-    if title:
-        ax.set_title(title, fontsize=9)
+    for i, (ax, gear) in enumerate(zip(axes[:, 0], gear_names)):
+        row = e[i : i + 1]
+        finite = np.isfinite(row)
+        lim = max(float(np.max(np.abs(row[finite]))) if finite.any() else 1.0, 1e-3)
+        im = ax.imshow(row, cmap="RdBu_r", vmin=-lim, vmax=lim, aspect="auto")
+        ax.set_yticks([0])
+        ax.set_yticklabels([gear], fontsize=8)
+        for j in range(n_p):
+            v = row[0, j]
+            txt = "—" if not np.isfinite(v) else f"{v:.2f}"
+            dark = np.isfinite(v) and abs(v) > 0.6 * lim
+            ax.text(j, 0, txt, ha="center", va="center", fontsize=7, color="w" if dark else "k")
+        cb = fig.colorbar(im, ax=ax, pad=0.01, aspect=6)
+        cb.ax.tick_params(labelsize=6)
+    last = axes[-1, 0]
+    last.set_xticks(range(n_p))
+    last.set_xticklabels(
+        [parameter_label(p) for p in parameter_names], rotation=40, ha="right", fontsize=7
+    )
+    fig.supylabel("gear (colour scale per gear)", fontsize=8)
+    fig.suptitle(
+        (title + "\n" if title else "") + "elasticity d ln F_peak / d ln p (dimensionless)",
+        fontsize=9,
+    )
     fig.tight_layout()
     return fig

@@ -1,0 +1,111 @@
+"""The figure helpers draw the panels, labels and scales they promise (matplotlib Figures
+inspected, no files): landing.png / worst_case.png, the elasticity heat map, readable axes."""
+
+import matplotlib
+import numpy as np
+import pytest
+from helpers import EXACT, single_gear_aircraft
+
+import landing_jax as lj
+from landing_jax.io import plots, plots_batch
+
+matplotlib.use("Agg")
+
+
+@pytest.fixture(scope="module")
+def drop():
+    """The single-gear exact drop of test_energy.py (same compiled solve)."""
+    ac = single_gear_aircraft(300_000.0)
+    td = lj.Touchdown(24.6)
+    traj = lj.simulate(ac, td, None, EXACT)
+    return ac, td, traj
+
+
+def test_landing_figure_has_every_panel_with_one_unit_per_axis(drop):
+    ac, td, traj = drop
+    deck = lj.Deck.sinusoidal(heave_amplitude_ft=3.0, heave_period_s=8.0)
+    from landing_jax.io.outputs import deck_displacement_ft
+
+    deck_ft = deck_displacement_ft(deck, ac, traj.time_s)
+    # the deck's heave 3 sin(2 pi t / 8), down +, under the gear at the CG: an independent sine
+    t = np.asarray(traj.time_s)
+    np.testing.assert_allclose(deck_ft[:, 0], 3.0 * np.sin(2 * np.pi * t / 8.0), atol=1e-12)
+    title = plots.case_title(td, plots.deck_label({"model": "still"}), 0.0)
+    fig = plots.landing_figure(traj, title, deck_ft, [0.5])
+    axes = fig.axes
+    assert [a.get_title() for a in axes] == list(plots.PANELS)
+    by = dict(zip(plots.PANELS, axes))
+    units = {
+        "gear force": "(1000 lbf)",
+        "load-stroke loop": "(1000 lbf)",
+        "stroke": "(in, compression +)",
+        "stroke rate": "(ft/s, compression +)",
+        "deck under each gear": "(in, down +)",
+        "heave": "(in, down +)",
+        "attitude": "(deg)",
+    }
+    for name, unit in units.items():
+        assert by[name].get_ylabel().endswith(unit), name
+        assert by[name].get_ylabel().count(" (") == 1, name  # one unit per axis
+    assert by["CG load factor"].get_ylabel() == "CG load factor n_z = Σ F / W"
+    assert by["load-stroke loop"].get_xlabel() == "stroke (in, compression +)"
+    assert all(
+        a.get_xlabel() == "time from touchdown (s)"
+        for n, a in by.items()
+        if n != "load-stroke loop"
+    )
+    # legends name the gear (with its efficiency in the loop) and the contact change is named
+    assert [t.get_text() for t in by["load-stroke loop"].get_legend().get_texts()] == [
+        "center (η = 0.50)"
+    ]
+    assert [t.get_text() for t in by["gear force"].texts] == ["+center"]
+    assert "sink 24.6 ft/s, pitch 0.0°, roll 0.0°; still deck" in fig._suptitle.get_text()
+    assert "deck vertical speed at contact +0.00 ft/s (+ down)" in fig._suptitle.get_text()
+    # the time axis fitted to the contact: the spring lets go at pi sqrt(m/k) = 0.118 s
+    t_off = np.pi * np.sqrt(float(ac.mass_slug) / 300_000.0)
+    assert t_off < by["stroke"].get_xlim()[1] < 0.3
+    # the deck panel plots d(t) - d(0) in inches
+    line = by["deck under each gear"].get_lines()[0]
+    y = line.get_ydata()
+    assert y[0] == 0.0 and np.max(y) == pytest.approx(
+        12 * 3.0 * np.sin(2 * np.pi * line.get_xdata()[-1] / 8)
+    )
+    matplotlib.pyplot.close(fig)
+
+
+def test_deck_labels_state_the_model():
+    assert plots.deck_label({"model": "still"}) == "still deck"
+    sin = {"model": "sinusoidal", "heave_amplitude_ft": 3.0, "roll_amplitude_deg": 3.0}
+    assert plots.deck_label(sin) == "sinusoidal deck (heave 3 ft, roll 3°)"
+    spec = plots.deck_label(
+        {"model": "spectral"},
+        {"sea_state": 5, "hs_ft": 9.78, "modal_period_s": 11.66, "time_offset_s": 175.8},
+    )
+    assert spec == "spectral deck (sea state 5, H_s 9.8 ft, T_p 11.7 s, t₀ 176 s)"
+
+
+def test_heatmap_has_a_colour_scale_per_gear():
+    """A nose elasticity of 26.6 beside mains' 0.3-0.6 (sweep_ss5): each row scaled to itself."""
+    e = np.array([[0.31, -0.14, 0.57], [0.13, 0.39, 0.43], [-1.45, 2.71, 26.6]])
+    names = ["stiffness_lb_ft.left_main", "damping_lb_s_ft.nose", "iyy_slug_ft2"]
+    fig = plots_batch.elasticity_heatmap(e, ["left_main", "right_main", "nose"], names)
+    images = [im for a in fig.axes for im in a.get_images()]
+    assert [im.get_clim() for im in images] == [(-0.57, 0.57), (-0.43, 0.43), (-26.6, 26.6)]
+    labels = [t.get_text() for t in fig.axes[2].get_xticklabels()]  # the last gear's row
+    assert labels == ["stiffness, left main", "damping, nose", "I_yy"]
+    matplotlib.pyplot.close(fig)
+
+
+def test_load_vs_parameters_names_its_axes_in_words():
+    cols = {
+        "relative_sink_ft_s": np.arange(4.0),
+        "deck_velocity_ft_s": np.arange(4.0),
+        "x_deg": np.ones(4),
+    }
+    fig = plots_batch.load_vs_parameters(cols, np.ones((4, 1)), ["nose"], list(cols))
+    assert [a.get_xlabel() for a in fig.axes] == [
+        "relative sink speed, sink − deck velocity (ft/s)",
+        "deck vertical velocity at contact (ft/s, down +)",
+        "x (deg)",
+    ]
+    matplotlib.pyplot.close(fig)
