@@ -58,16 +58,21 @@ def distribution_figure(
 
 
 def worst_case_figure(names, panels):
-    """`panels`: list of (title, t (n,), force_before (n, G), force_after (n, G))."""
+    """`panels`: list of (title, t (n,), force_before (n, G), force_after (n, G)); the time axis
+    ends a little after the last instant any gear pushes."""
     plt = _plt()
     fig, ax = plt.subplots(1, len(panels), figsize=(6 * len(panels), 3.8), squeeze=False)
     for a, (title, t, fb, fa) in zip(ax[0], panels):
+        t = np.asarray(t)
         for i, n in enumerate(names):
             a.plot(t, fb[:, i] / 1000, color=f"C{i}", ls="--", lw=1, label=f"{n} baseline")
             a.plot(t, fa[:, i] / 1000, color=f"C{i}", lw=1.5, label=f"{n} optimized")
+        pushing = np.flatnonzero(np.any((np.asarray(fb) > 0) | (np.asarray(fa) > 0), axis=1))
+        if pushing.size and pushing[-1] < t.size - 1:
+            a.set_xlim(t[0], min(t[-1], 1.25 * t[pushing[-1]] + 0.02 * (t[-1] - t[0])))
         a.set_title(title, fontsize=9)
         a.set_xlabel("time from touchdown (s)")
-        a.set_ylabel("gear load (1000 lbf)")
+        a.set_ylabel("deck reaction on the gear (1000 lbf)")
         a.grid(alpha=0.3)
         a.legend(fontsize=7)
     fig.tight_layout()

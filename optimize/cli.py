@@ -431,13 +431,17 @@ def _figures(out: Path, problem, extras, result, designs, data, metrics) -> None
             ),
             out / "peak_distributions_vs_compare.png",
         )
-    panels = []
+    panels, worst = [], {}
     for d in ("baseline", "optimized"):
         case, gear = np.unravel_index(np.argmax(ph[d]), ph[d].shape)
-        before, after = data[("baseline", "heldout")], data[("optimized", "heldout")]
+        worst.setdefault((int(case), int(gear)), []).append(d)
+    before, after = data[("baseline", "heldout")], data[("optimized", "heldout")]
+    for (case, gear), ds in worst.items():  # one panel where both designs share a case
+        whose = " and ".join(ds) + (" designs" if len(ds) > 1 else " design")
         panels.append(
             (
-                f"worst held-out case for the {d} design (case {int(case)}, {names[gear]})",
+                f"worst held-out case for the {whose}: case {case}, {names[gear]} "
+                f"{ph[ds[0]][case, gear]:,.0f} lbf",
                 before["time_s"][case],
                 before["force_lb"][case],
                 after["force_lb"][case],
