@@ -130,6 +130,17 @@ def test_simulate_cli_writes_outputs(tmp_path):
     header = (out / "history.csv").read_text().splitlines()[0].split(",")
     assert header[0] == "time_s" and "nose_force_lb" in header
     assert (out / "landing.png").stat().st_size > 10_000
+    # energy, efficiency and n_z: a gear that never touches absorbs 0 and has no efficiency
+    assert metrics["energy_absorbed_ft_lb"]["nose"] == 0.0
+    assert metrics["strut_efficiency"]["nose"] is None
+    for g in ("left_main", "right_main"):  # a spring-damper's loop lies between 1/2 and 1
+        assert metrics["energy_absorbed_ft_lb"][g] > 0 and 0.5 < metrics["strut_efficiency"][g] < 1
+    assert set(metrics["definitions"]) == {"energy_absorbed_ft_lb", "strut_efficiency", "n_z"}
+    rows = np.genfromtxt(out / "history.csv", delimiter=",", names=True)
+    total = sum(rows[f"{g}_force_lb"] for g in lj.TRICYCLE)
+    assert rows["n_z"] == approx(total / 13_700.0, rel=1e-12, abs=1e-15)
+    assert metrics["peak_n_z"] == approx(rows["n_z"].max(), rel=1e-12)
+    assert not np.any(rows["nose_deck_displacement_ft"])  # a still deck
     bad = tmp_path / "bad.toml"
     bad.write_text("[solver]\nduraton_s = 1.0\n")
     assert main(["simulate", str(bad), "--out", str(out)]) == 2

@@ -58,11 +58,13 @@ def test_landing_figure_has_every_panel_with_one_unit_per_axis(drop):
     assert [t.get_text() for t in by["load-stroke loop"].get_legend().get_texts()] == [
         "center (η = 0.50)"
     ]
-    assert [t.get_text() for t in by["gear force"].texts] == ["+center"]
+    marks = [(t.get_text(), t.xy[0]) for t in by["gear force"].texts]
+    t_off = np.pi * np.sqrt(float(ac.mass_slug) / 300_000.0)  # the spring lets go (closed form)
+    assert [m[0] for m in marks] == ["+center", "−center"] and marks[0][1] == 0.0
+    assert marks[1][1] == pytest.approx(t_off, rel=1e-6)
     assert "sink 24.6 ft/s, pitch 0.0°, roll 0.0°; still deck" in fig._suptitle.get_text()
     assert "deck vertical speed at contact +0.00 ft/s (+ down)" in fig._suptitle.get_text()
     # the time axis fitted to the contact: the spring lets go at pi sqrt(m/k) = 0.118 s
-    t_off = np.pi * np.sqrt(float(ac.mass_slug) / 300_000.0)
     assert t_off < by["stroke"].get_xlim()[1] < 0.3
     # the deck panel plots d(t) - d(0) in inches
     line = by["deck under each gear"].get_lines()[0]

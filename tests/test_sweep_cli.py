@@ -162,3 +162,29 @@ def test_spearman_matches_scipy_and_is_null_for_constant_parameters():
     y = x**2 + rng.normal(0, 3, 40)
     assert _spearman(x, y) == approx(spearmanr(x, y).statistic, rel=1e-12)
     assert _spearman(np.zeros(40), y) is None
+
+
+def test_sweep_writes_the_worst_cases_histories(sweep):
+    """worst_case.csv and worst_<gear>.csv: the history of the case with the largest peak (of
+    any gear, and of each gear), re-solved: its force on the output grid peaks at cases.csv's
+    peak (the continuous solution's), n_z = sum F / W, the deck under each gear is a column."""
+    metrics = json.loads((sweep / "metrics.json").read_text())
+    rows = _rows(sweep / "cases.csv")
+    assert set(metrics["worst_case_per_gear"]) == set(lj.TRICYCLE)
+    stems = {"worst_case": metrics["worst_case"]["gear"]} | {f"worst_{g}": g for g in lj.TRICYCLE}
+    for stem, gear in stems.items():
+        assert (sweep / f"{stem}.png").stat().st_size > 0, stem
+        hist = _rows(sweep / f"{stem}.csv")
+        w = metrics["worst_case"] if stem == "worst_case" else metrics["worst_case_per_gear"][gear]
+        peak = float(rows[w["case"]][f"{gear}_peak_force_lb"])
+        assert w["peak_force_lb"] == peak
+        assert peak == max(float(r[f"{gear}_peak_force_lb"]) for r in rows)
+        col = lambda name: np.array([float(r[name]) for r in hist])
+        # grid peak vs the interpolated peak of the continuous solution: measured <= 2e-5 below
+        grid_peak = col(f"{gear}_force_lb").max()
+        assert grid_peak <= peak * (1 + 1e-9) and grid_peak == approx(peak, rel=2e-4)
+        total = sum(col(f"{g}_force_lb") for g in lj.TRICYCLE)
+        assert col("n_z") == approx(total / 13_700.0, rel=1e-12, abs=1e-15)
+        for g in lj.TRICYCLE:
+            assert f"{g}_deck_displacement_ft" in hist[0] and f"{g}_stroke_rate_ft_s" in hist[0]
+        assert np.ptp(col(f"{gear}_deck_displacement_ft")) > 0  # a moving (spectral) deck

@@ -1065,9 +1065,9 @@ def phases_figure(traj, modal, phases, n_points, gear_matrix, stiffness_lb_ft):
 
 
 _PANEL_LABELS = (
-    "heave down +, stroke compression + (in)",
-    "pitch nose-up +, roll right-wing-down + (rad)",
-    "heave rate, down + (in/s)",
+    "displacement (in)",
+    "angle (rad)",
+    "heave rate (in/s)",
     "angular rate (rad/s)",
     "gear load (1000 lbf)",
 )
@@ -1090,7 +1090,7 @@ def _phase_panels(ax, col, ph, modal, traj, n_points, g, k) -> None:
     forces = np.where(active[None], k * strokes, 0.0)
     sel = (t_grid >= t0) & (t_grid <= t1)
     ms = dict(ls="none", marker="o", ms=2.5, alpha=0.6)
-    ax[0].plot(tt, 12 * y[:, 0], "k", label="heave z")
+    ax[0].plot(tt, 12 * y[:, 0], "k", label="heave z (down +)")
     ax[0].plot(t_grid[sel], 12 * q[sel, 0], color="k", **ms)
     for j, n in enumerate(names):
         c = _GEAR_COLOURS.get(n, f"C{j + 4}")
@@ -1100,12 +1100,12 @@ def _phase_panels(ax, col, ph, modal, traj, n_points, g, k) -> None:
         ax[4].plot(tt, forces[:, j] / 1000, color=c, label=n)
         ax[4].plot(t_grid[sel], force_g[sel, j] / 1000, color=c, **ms)
         ax[0].plot(t_grid[sel], 12 * stroke_g[sel, j], color=c, **ms)
-    ax[1].plot(tt, y[:, 1], "C1", label="pitch θ")
-    ax[1].plot(tt, y[:, 2], "C4", label="roll φ")
+    ax[1].plot(tt, y[:, 1], "C1", label="pitch θ (nose-up +)")
+    ax[1].plot(tt, y[:, 2], "C4", label="roll φ (right-wing-down +)")
     ax[1].plot(t_grid[sel], q[sel, 1], color="C1", **ms)
     ax[1].plot(t_grid[sel], q[sel, 2], color="C4", **ms)
     ax[1].axhline(0, color="0.5", lw=0.6)
-    ax[2].plot(tt, 12 * y[:, 3], "k", label="heave rate ż")
+    ax[2].plot(tt, 12 * y[:, 3], "k", label="heave rate ż (down +)")
     ax[2].plot(t_grid[sel], 12 * qd[sel, 0], color="k", **ms)
     ax[3].plot(tt, y[:, 4], "C1", label="pitch rate θ̇")
     ax[3].plot(tt, y[:, 5], "C4", label="roll rate φ̇")
@@ -1143,15 +1143,15 @@ def landing_figure(traj, phases, tau1_paper, tau2_paper):
     q, qd = np.asarray(traj.q)[keep], np.asarray(traj.q_dot)[keep]
     stroke, force = np.asarray(traj.stroke_ft)[keep], np.asarray(traj.force_lb)[keep]
     fig, ax = plt.subplots(5, 1, figsize=(8.0, 12.0), sharex=True)
-    ax[0].plot(t, 12 * q[:, 0], "k", label="heave z")
+    ax[0].plot(t, 12 * q[:, 0], "k", label="heave z (down +)")
     for j, n in enumerate(names):
         c = _GEAR_COLOURS.get(n, f"C{j + 4}")
         ax[0].plot(t, 12 * stroke[:, j], color=c, ls="--", lw=1, label=f"stroke {n}")
         ax[4].plot(t, force[:, j] / 1000, color=c, label=n)
-    ax[1].plot(t, q[:, 1], "C1", label="pitch θ")
-    ax[1].plot(t, q[:, 2], "C4", label="roll φ")
+    ax[1].plot(t, q[:, 1], "C1", label="pitch θ (nose-up +)")
+    ax[1].plot(t, q[:, 2], "C4", label="roll φ (right-wing-down +)")
     ax[1].axhline(0, color="0.5", lw=0.6)
-    ax[2].plot(t, 12 * qd[:, 0], "k", label="heave rate ż")
+    ax[2].plot(t, 12 * qd[:, 0], "k", label="heave rate ż (down +)")
     ax[3].plot(t, qd[:, 1], "C1", label="pitch rate θ̇")
     ax[3].plot(t, qd[:, 2], "C4", label="roll rate φ̇")
     for a, lab in zip(
@@ -1176,8 +1176,8 @@ def landing_figure(traj, phases, tau1_paper, tau2_paper):
         )
     ax[4].set_xlabel("time from touchdown (s)")
     ax[0].set_title(
-        f"Kolar (2003) landing, undamped, exact contact, still deck, {_case(traj)}: "
-        "phases shaded\n\n",
+        f"Kolar (2003) landing, undamped, exact contact: phases shaded\n"
+        f"still deck, {_case(traj)}\n\n",
         fontsize=10,
     )
     ax[4].set_xlim(0, t_max)

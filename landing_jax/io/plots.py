@@ -152,7 +152,8 @@ def landing_figure(traj, title: str = "", deck_ft=None, efficiency=None):
     if deck_ft is None or still:
         ax["deck under each gear"].text(
             0.5, 0.5, "still deck: d_i = 0" if still else "deck motion not given",
-            ha="center", va="center", transform=ax["deck under each gear"].transAxes,
+            ha="center", va="bottom", transform=ax["deck under each gear"].transAxes,
+            bbox=dict(facecolor="w", edgecolor="0.7"),
         )  # fmt: skip
     labels = {
         "gear force": "deck reaction on the gear (1000 lbf)",
