@@ -18,11 +18,12 @@ def convergence_figure(history: list[dict], constraint_tol: float, best_step: in
     ax[0].set_ylabel("peak load / reference")
     names = [k for k in history[0] if k.startswith("violation_")]
     for k in names:
-        ax[1].plot(steps, [r[k] for r in history], label=k.replace("violation_", "") + " max g")
+        name = k.replace("violation_", "")
+        ax[1].plot(steps, [r[k] for r in history], label=f"{name}: worst g over the training cases")
     ax[1].axhline(constraint_tol, color="r", lw=0.8, ls=":", label=f"tolerance {constraint_tol:g}")
     ax[1].axhline(0.0, color="k", lw=0.6)
     ax[1].set_yscale("symlog", linthresh=1e-3)
-    ax[1].set_ylabel("worst relative violation")
+    ax[1].set_ylabel("worst relative violation g (> 0: violated)")
     ax[1].set_xlabel("step")
     for a in ax:
         a.grid(alpha=0.3)
@@ -34,7 +35,8 @@ def convergence_figure(history: list[dict], constraint_tol: float, best_step: in
 def distribution_figure(
     names, before: np.ndarray, after: np.ndarray, title: str, labels=("baseline", "optimized")
 ):
-    """Histograms of per-case peak load per gear (N, G), before and after."""
+    """Histograms of per-case peak load per gear (N, G), before and after, each one's maximum
+    a solid line."""
     plt = _plt()
     g = len(names)
     fig, ax = plt.subplots(1, g, figsize=(3.6 * g, 3.4), squeeze=False)
@@ -45,8 +47,8 @@ def distribution_figure(
         bins = np.linspace(lo, hi, 31)
         a.hist(before[:, i] / 1000, bins, alpha=0.55, label=labels[0])
         a.hist(after[:, i] / 1000, bins, alpha=0.55, label=labels[1])
-        a.axvline(before[:, i].max() / 1000, color="C0", lw=1)
-        a.axvline(after[:, i].max() / 1000, color="C1", lw=1)
+        a.axvline(before[:, i].max() / 1000, color="C0", lw=1, label=f"{labels[0]} max")
+        a.axvline(after[:, i].max() / 1000, color="C1", lw=1, label=f"{labels[1]} max")
         a.set_title(n, fontsize=9)
         a.set_xlabel("peak load (1000 lbf)")
         a.grid(alpha=0.3)

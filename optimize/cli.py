@@ -440,7 +440,7 @@ def _figures(out: Path, problem, extras, result, designs, data, metrics) -> None
         whose = " and ".join(ds) + (" designs" if len(ds) > 1 else " design")
         panels.append(
             (
-                f"worst held-out case for the {whose}: case {case}, {names[gear]} "
+                f"worst held-out case for the {whose}\ncase {case}, {names[gear]} "
                 f"{ph[ds[0]][case, gear]:,.0f} lbf",
                 before["time_s"][case],
                 before["force_lb"][case],

@@ -246,7 +246,12 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     metrics = sweep_metrics(cols, loads, names, sim.stroke_ft)
     status = {"status": _status.names(loads.status)}
     _io.write_csv(out / "cases.csv", {**cols, **status, **loads_columns(loads, names)})
-    title = f"{Path(source).stem}: {cases.n_cases} cases"
+    from .plots import deck_label
+
+    sea = {"sea_state": study.resolved.get("sea_state")} if study.resolved.get("sea_state") else {}
+    title = (
+        f"{Path(source).stem}: {cases.n_cases} cases, {deck_label(sim.resolved.get('deck'), sea)}"
+    )
     ok = np.asarray(loads.status) == _status.Status.ok
     if sw["figures"] and ok.any():
         from .plots_batch import load_vs_parameters, peak_load_histograms
@@ -441,7 +446,7 @@ def run_sensitivity(raw: dict, source: str, out_dir, progress: bool = True) -> d
     _io.write_json(out / "metrics.json", metrics)
     _io.save_figure(
         elasticity_heatmap(
-            mean_f, names, pnames, f"mean d ln F_peak / d ln p over {cases.n_cases} cases"
+            mean_f, names, pnames, f"{Path(source).stem}: mean over {cases.n_cases} cases"
         ),
         out / "elasticity_heatmap.png",
     )
