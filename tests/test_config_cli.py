@@ -133,8 +133,9 @@ def test_simulate_cli_writes_outputs(tmp_path):
     # energy, efficiency and n_z: a gear that never touches absorbs 0 and has no efficiency
     assert metrics["energy_absorbed_ft_lb"]["nose"] == 0.0
     assert metrics["strut_efficiency"]["nose"] is None
-    for g in ("left_main", "right_main"):  # a spring-damper's loop lies between 1/2 and 1
-        assert metrics["energy_absorbed_ft_lb"][g] > 0 and 0.5 < metrics["strut_efficiency"][g] < 1
+    for g in ("left_main", "right_main"):  # undamped linear springs: the triangle, eta = 1/2
+        assert metrics["energy_absorbed_ft_lb"][g] > 0
+        assert metrics["strut_efficiency"][g] == approx(0.5, rel=1e-3)  # left main: -1.8e-4
     assert set(metrics["definitions"]) == {"energy_absorbed_ft_lb", "strut_efficiency", "n_z"}
     rows = np.genfromtxt(out / "history.csv", delimiter=",", names=True)
     total = sum(rows[f"{g}_force_lb"] for g in lj.TRICYCLE)
