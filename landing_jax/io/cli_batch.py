@@ -339,6 +339,7 @@ def write_worst_cases(sim, cases, cols, metrics, out, figures=True) -> dict:
     each history, `worst_case.csv` and `worst_<gear>.csv` (time, per gear force, stroke, stroke
     rate, deck displacement; n_z), and with `figures` its `plots.landing_figure`
     (`worst_case.png`, `worst_<gear>.png`). Returns {file stem: case}."""
+    from .._energy import strut_energy
     from .._simulate import simulate
     from .outputs import deck_displacement_ft, history_columns
     from .plots import case_title, deck_label, landing_figure
@@ -348,9 +349,12 @@ def write_worst_cases(sim, cases, cols, metrics, out, figures=True) -> dict:
     todo = {"worst_case": metrics["worst_case"]["case"]}
     todo.update({f"worst_{g}": w["case"] for g, w in per_gear.items()})
     two_mass = sim.aircraft.gear.two_mass
+    solved = {}  # the overall worst case is also one gear's: solved once
     for stem, i in todo.items():
         td, dk = cases.case(i)
-        traj = simulate(sim.aircraft, td, dk, sim.settings)
+        if i not in solved:
+            solved[i] = simulate(sim.aircraft, td, dk, sim.settings)
+        traj = solved[i]
         deck_ft = deck_displacement_ft(dk, sim.aircraft, traj.time_s)
         _io.write_csv(out / f"{stem}.csv", history_columns(traj, two_mass, deck_ft))
         if not figures:
@@ -365,7 +369,8 @@ def write_worst_cases(sim, cases, cols, metrics, out, figures=True) -> dict:
         text = case_title(
             td, deck_label(sim.resolved.get("deck"), params), params["deck_velocity_ft_s"]
         )
-        _io.save_figure(landing_figure(traj, f"{head}\n{text}", deck_ft), out / f"{stem}.png")
+        eff = np.asarray(strut_energy(traj).efficiency)
+        _io.save_figure(landing_figure(traj, f"{head}\n{text}", deck_ft, eff), out / f"{stem}.png")
     return todo
 
 
