@@ -18,11 +18,12 @@ def convergence_figure(history: list[dict], constraint_tol: float, best_step: in
     ax[0].set_ylabel("peak load / reference")
     names = [k for k in history[0] if k.startswith("violation_")]
     for k in names:
-        ax[1].plot(steps, [r[k] for r in history], label=k.replace("violation_", "") + " max g")
+        name = k.replace("violation_", "")
+        ax[1].plot(steps, [r[k] for r in history], label=f"{name}: worst g over the training cases")
     ax[1].axhline(constraint_tol, color="r", lw=0.8, ls=":", label=f"tolerance {constraint_tol:g}")
     ax[1].axhline(0.0, color="k", lw=0.6)
     ax[1].set_yscale("symlog", linthresh=1e-3)
-    ax[1].set_ylabel("worst relative violation")
+    ax[1].set_ylabel("worst relative violation g (> 0: violated)")
     ax[1].set_xlabel("step")
     for a in ax:
         a.grid(alpha=0.3)
@@ -34,7 +35,8 @@ def convergence_figure(history: list[dict], constraint_tol: float, best_step: in
 def distribution_figure(
     names, before: np.ndarray, after: np.ndarray, title: str, labels=("baseline", "optimized")
 ):
-    """Histograms of per-case peak load per gear (N, G), before and after."""
+    """Histograms of per-case peak load per gear (N, G), before and after, each one's maximum
+    a solid line."""
     plt = _plt()
     g = len(names)
     fig, ax = plt.subplots(1, g, figsize=(3.6 * g, 3.4), squeeze=False)
@@ -45,8 +47,8 @@ def distribution_figure(
         bins = np.linspace(lo, hi, 31)
         a.hist(before[:, i] / 1000, bins, alpha=0.55, label=labels[0])
         a.hist(after[:, i] / 1000, bins, alpha=0.55, label=labels[1])
-        a.axvline(before[:, i].max() / 1000, color="C0", lw=1)
-        a.axvline(after[:, i].max() / 1000, color="C1", lw=1)
+        a.axvline(before[:, i].max() / 1000, color="C0", lw=1, label=f"{labels[0]} max")
+        a.axvline(after[:, i].max() / 1000, color="C1", lw=1, label=f"{labels[1]} max")
         a.set_title(n, fontsize=9)
         a.set_xlabel("peak load (1000 lbf)")
         a.grid(alpha=0.3)
@@ -58,16 +60,21 @@ def distribution_figure(
 
 
 def worst_case_figure(names, panels):
-    """`panels`: list of (title, t (n,), force_before (n, G), force_after (n, G))."""
+    """`panels`: list of (title, t (n,), force_before (n, G), force_after (n, G)); the time axis
+    ends a little after the last instant any gear pushes."""
     plt = _plt()
     fig, ax = plt.subplots(1, len(panels), figsize=(6 * len(panels), 3.8), squeeze=False)
     for a, (title, t, fb, fa) in zip(ax[0], panels):
+        t = np.asarray(t)
         for i, n in enumerate(names):
             a.plot(t, fb[:, i] / 1000, color=f"C{i}", ls="--", lw=1, label=f"{n} baseline")
             a.plot(t, fa[:, i] / 1000, color=f"C{i}", lw=1.5, label=f"{n} optimized")
+        pushing = np.flatnonzero(np.any((np.asarray(fb) > 0) | (np.asarray(fa) > 0), axis=1))
+        if pushing.size and pushing[-1] < t.size - 1:
+            a.set_xlim(t[0], min(t[-1], 1.25 * t[pushing[-1]] + 0.02 * (t[-1] - t[0])))
         a.set_title(title, fontsize=9)
         a.set_xlabel("time from touchdown (s)")
-        a.set_ylabel("gear load (1000 lbf)")
+        a.set_ylabel("deck reaction on the gear (1000 lbf)")
         a.grid(alpha=0.3)
         a.legend(fontsize=7)
     fig.tight_layout()

@@ -51,6 +51,7 @@ def _cmd_simulate(args) -> int:
             title=Path(args.config).stem,
             stroke_ft=sim.stroke_ft,
             two_mass=sim.aircraft.gear.two_mass,
+            sim=sim,
         )
     print(landing_table(metrics))
     print(f"wrote {out}/metrics.json, history.csv, landing.png")
@@ -60,11 +61,12 @@ def _cmd_simulate(args) -> int:
 SIMULATE_EPILOG = """\
 writes into DIR:
   metrics.json   per gear: peak force (lbf), max stroke (ft), first contact and time of peak
-                 force (s), smooth peak, bottomed; peak load factor; contact changes with the
-                 state at each; solver settings; a `units` block naming each field's unit
+                 force (s), smooth peak, bottomed, energy absorbed (ft lbf) and strut
+                 efficiency; peak load factor n_z; contact changes with the state at each;
+                 solver settings; a `units` block naming each field's unit
   history.csv    one row per output time: time_s, CG state (z_ft down, theta_rad nose-up,
                  phi_rad right-wing-down, and their rates), per gear stroke_ft (compression
-                 positive), stroke_rate_ft_s, force_lb, load_factor
+                 positive), stroke_rate_ft_s, force_lb, deck_displacement_ft (down +); n_z
   landing.png    the landing's figure
   resolved.json  the config with every default filled in
   .landing_jax_run  the marker that makes DIR a run folder (--force replaces its files only)

@@ -6,8 +6,11 @@
         DIR/metrics.json     count, cases per status, per-gear peak-load and stroke
                              percentiles, the worst case
         DIR/resolved.json    the config with every default filled in
+        DIR/worst_case.csv, worst_<gear>.csv  the histories of the worst case and of each
+                             gear's worst case (time, per gear force, stroke, stroke rate,
+                             deck displacement; n_z)
         DIR/peak_load_hist.png, peak_load_vs_parameters.png, elasticity_heatmap.png,
-        DIR/worst_case.png
+        DIR/worst_case.png, worst_<gear>.png
     landing-jax sensitivity CONFIG.toml --out DIR
         DIR/jacobians.csv    one row per (case, gear): status, peak load and stroke, their
                              derivatives and elasticities w.r.t. every design parameter
@@ -166,6 +169,16 @@ def sweep_metrics(cols, loads, gear_names, stroke_ft=None) -> dict:
             "peak_force_lb": float(force[w, g]),
             "parameters": {k: float(cols[k][w]) for k in param_names},
         }
+    worst_g = worst_cases(loads, gear_names)
+    per_gear = {
+        g: {
+            "case": w,
+            "peak_force_lb": float(force[w, i]),
+            "parameters": {k: float(cols[k][w]) for k in param_names},
+        }
+        for i, g in enumerate(gear_names)
+        if (w := worst_g.get(g)) is not None
+    }
     influence = {k: _spearman(np.asarray(cols[k])[ok], worst_per_case[ok]) for k in param_names}
     at_full = lambda i: int(np.sum(stroke[:, i] >= stroke_ft[i]))  # (NaN: False)
     return {
@@ -177,6 +190,7 @@ def sweep_metrics(cols, loads, gear_names, stroke_ft=None) -> dict:
         "never_touched": {n: int(np.sum(ok & ~touched[:, i])) for i, n in enumerate(gear_names)},
         "peak_load_factor": _percentiles(r["peak_load_factor"]),
         "worst_case": worst,
+        "worst_case_per_gear": per_gear,
         "spearman_worst_load_vs_parameter": influence,
         "max_solver_steps": int(np.max(np.asarray(loads.n_steps))),
         **(
@@ -237,7 +251,12 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     metrics = sweep_metrics(cols, loads, names, sim.stroke_ft)
     status = {"status": _status.names(loads.status)}
     _io.write_csv(out / "cases.csv", {**cols, **status, **loads_columns(loads, names)})
-    title = f"{Path(source).stem}: {cases.n_cases} cases"
+    from .plots import deck_label
+
+    sea = {"sea_state": study.resolved.get("sea_state")} if study.resolved.get("sea_state") else {}
+    title = (
+        f"{Path(source).stem}: {cases.n_cases} cases, {deck_label(sim.resolved.get('deck'), sea)}"
+    )
     ok = np.asarray(loads.status) == _status.Status.ok
     if sw["figures"] and ok.any():
         from .plots_batch import load_vs_parameters, peak_load_histograms
@@ -260,8 +279,11 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
             load_vs_parameters(cols_ok, force_ok, names, top, title),
             out / "peak_load_vs_parameters.png",
         )
-        stage(f"figures: worst case {metrics['worst_case']['case']} (one more solve, compiles)")
-        _worst_case_figure(sim, cases, metrics["worst_case"]["case"], out / "worst_case.png")
+    if ok.any():
+        stage(
+            f"worst cases: case {metrics['worst_case']['case']} and each gear's (solves, compiles)"
+        )
+        write_worst_cases(sim, cases, cols, metrics, out, figures=sw["figures"])
     n_sens = min(sw["sensitivity_cases"], cases.n_cases)
     if n_sens and sim.settings.contact == "smooth":
         stage(f"sensitivities of the first {n_sens} cases ([sweep] sensitivity_cases; compiles)")
@@ -323,13 +345,51 @@ def _nanmean(x):
     return np.where(n > 0, total / np.maximum(n, 1), np.nan)
 
 
-def _worst_case_figure(sim, cases, i, path):
-    from .._simulate import simulate
-    from .plots import landing_figure
+def worst_cases(loads, gear_names) -> dict[str, int]:
+    """{gear: the solved case with that gear's largest peak load}."""
+    force = _results(loads)["peak_force_lb"]
+    ok = np.isfinite(force).any(axis=0)
+    return {g: int(np.nanargmax(force[:, i])) for i, g in enumerate(gear_names) if ok[i]}
 
-    td, dk = cases.case(i)
-    traj = simulate(sim.aircraft, td, dk, sim.settings)
-    _io.save_figure(landing_figure(traj, f"worst case {i}"), path)
+
+def write_worst_cases(sim, cases, cols, metrics, out, figures=True) -> dict:
+    """Solve the worst case (`metrics["worst_case"]`) and each gear's worst case again and write
+    each history, `worst_case.csv` and `worst_<gear>.csv` (time, per gear force, stroke, stroke
+    rate, deck displacement; n_z), and with `figures` its `plots.landing_figure`
+    (`worst_case.png`, `worst_<gear>.png`). Returns {file stem: case}."""
+    from .._energy import strut_energy
+    from .._simulate import simulate
+    from .outputs import deck_displacement_ft, history_columns
+    from .plots import case_title, deck_label, landing_figure
+
+    names = sim.aircraft.gear_names
+    per_gear = metrics.get("worst_case_per_gear") or {}
+    todo = {"worst_case": metrics["worst_case"]["case"]}
+    todo.update({f"worst_{g}": w["case"] for g, w in per_gear.items()})
+    two_mass = sim.aircraft.gear.two_mass
+    solved = {}  # the overall worst case is also one gear's: solved once
+    for stem, i in todo.items():
+        td, dk = cases.case(i)
+        if i not in solved:
+            solved[i] = simulate(sim.aircraft, td, dk, sim.settings)
+        traj = solved[i]
+        deck_ft = deck_displacement_ft(dk, sim.aircraft, traj.time_s)
+        _io.write_csv(out / f"{stem}.csv", history_columns(traj, two_mass, deck_ft))
+        if not figures:
+            continue
+        params = {k: float(np.asarray(v)[i]) for k, v in cols.items()}
+        peak = np.asarray(traj.loads.peak_force_lb)
+        g = int(np.argmax(peak)) if stem == "worst_case" else names.index(stem[len("worst_") :])
+        head = (
+            f"{'worst case' if stem == 'worst_case' else f'worst {names[g]}'}: case {i} of "
+            f"{cases.n_cases}, {names[g]} peak {peak[g]:,.0f} lbf"
+        )
+        text = case_title(
+            td, deck_label(sim.resolved.get("deck"), params), params["deck_velocity_down_ft_s"]
+        )
+        eff = np.asarray(strut_energy(traj).efficiency)
+        _io.save_figure(landing_figure(traj, f"{head}\n{text}", deck_ft, eff), out / f"{stem}.png")
+    return todo
 
 
 def sensitivity_columns(sens) -> dict[str, np.ndarray]:
@@ -414,7 +474,7 @@ def run_sensitivity(raw: dict, source: str, out_dir, progress: bool = True) -> d
     _io.write_json(out / "metrics.json", metrics)
     _io.save_figure(
         elasticity_heatmap(
-            mean_f, names, pnames, f"mean d ln F_peak / d ln p over {cases.n_cases} cases"
+            mean_f, names, pnames, f"{Path(source).stem}: mean over {cases.n_cases} cases"
         ),
         out / "elasticity_heatmap.png",
     )
@@ -458,7 +518,10 @@ writes into DIR:
                  of peak (s), peak load factor, solver steps
   metrics.json   cases per status, per-gear percentiles of peak load and stroke, cases at full
                  stroke, the worst case, rank correlations, mean elasticities; a `units` block
-  peak_load_hist.png, peak_load_vs_parameters.png, worst_case.png, elasticity_heatmap.png
+  peak_load_hist.png, peak_load_vs_parameters.png, elasticity_heatmap.png
+  worst_case.csv/.png, worst_<gear>.csv/.png   the worst case overall and each gear's: time
+                 histories (force, stroke, stroke rate, deck displacement per gear, n_z) and
+                 their figure
   resolved.json  the config with every default filled in
 
 example:
