@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from helpers import EXACT, approx
 from scipy.optimize import brentq
+from test_closed_forms import paper_eigenvalues
 
 import landing_jax as lj
 from landing_jax.experiments import reproduce as rp
@@ -76,9 +77,16 @@ def test_eigenvalue_matches_the_paper(result):
     assert abs(lam[2] - 3106) <= 0.5  # the paper's "3106", to its rounding
     row = m["comparison"][0]
     assert row["paper"] == 3106.0 and row["matches"] is True
-    for p in m["phases"]:  # every phase's eigenvalues are those of its contact set
-        want = lj.phase_eigenvalues(lj.kolar2003(), p["in_contact"])
-        np.testing.assert_allclose(p["eigenvalues_rad2_s2"], want, rtol=1e-12, atol=1e-9)
+    # every phase's eigenvalues are those of the paper's eqs. (6)-(8) for its contact set, written
+    # out by hand (the paper prints only phase I's); and docs/experiments.md's table quotes phase
+    # II's and III's non-zero ones to 0.1 (rad/s)^2
+    quoted = {2: [1491.6, 4721.2], 3: [1318.9, 3260.9, 4721.2]}
+    for p in m["phases"]:
+        want = paper_eigenvalues(p["in_contact"])
+        np.testing.assert_allclose(p["eigenvalues_rad2_s2"], want, rtol=1e-10, atol=1e-9)
+        lam = np.asarray(p["eigenvalues_rad2_s2"])
+        if len(p["in_contact"]) in quoted:
+            np.testing.assert_allclose(lam[lam > 0], quoted[len(p["in_contact"])], atol=0.05)
 
 
 def test_taus_exact_vs_modal_vs_closed_form(result):

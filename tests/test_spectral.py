@@ -27,17 +27,82 @@ def _record(deck, t):
     return out
 
 
-def test_spectrum_area_is_hs_squared_over_16():
+G_FT_S2 = 32.174
+
+
+def ittc_spectrum(w, hs, tp):
+    """The ITTC two-parameter (Bretschneider / modified Pierson-Moskowitz) spectrum, as
+    published in terms of the modal frequency w_p = 2 pi / T_p (Lewis (ed.), *Principles of
+    Naval Architecture* vol. III, SNAME 1989, sec. 2.6; ITTC 1978), written here in NumPy:
+    S(w) = (5/16) H_s^2 w_p^4 / w^5 exp(-(5/4) (w_p / w)^4)."""
+    wp = 2 * np.pi / tp
+    return 5 / 16 * hs**2 * wp**4 / w**5 * np.exp(-1.25 * (wp / w) ** 4)
+
+
+def ittc_173_691(w, hs, t1):
+    """The same spectrum in ITTC's numerical form with the mean period T_1:
+    S(w) = 173 H_s^2 / (T_1^4 w^5) exp(-691 / (T_1^4 w^4)) (ITTC 1978)."""
+    return 173 * hs**2 / (t1**4 * w**5) * np.exp(-691 / (t1**4 * w**4))
+
+
+def hand_raos(w, ship):
+    """The ship response of landing_jax/_spectral.py's docstring, written out in NumPy from it
+    (not from its code): quasi-static response (heave -eta, pitch k cos mu, roll -k sin mu) x
+    box-hull Froude-Krylov averaging x e^{-kT} x a 1-DOF oscillator at the encounter frequency."""
+    f = lambda x: float(np.asarray(x))
+    k = w**2 / G_FT_S2
+    mu = np.radians(f(ship.heading_deg))
+    u = k * f(ship.length_ft) * abs(np.cos(mu)) / 2
+    v = k * f(ship.beam_ft) * abs(np.sin(mu)) / 2
+    we = np.abs(w - k * f(ship.speed_ft_s) * np.cos(mu))
+    moment = lambda x: 3 * (np.sin(x) - x * np.cos(x)) / x**3
+    decay = np.exp(-k * f(ship.draft_ft))
+
+    def oscillator(period, zeta):
+        r = we * f(period) / (2 * np.pi)
+        return 1 / (1 - r**2 + 2j * f(zeta) * r)
+
+    heave = -1j * np.sinc(u / np.pi) * np.sinc(v / np.pi) * decay
+    pitch = k * np.cos(mu) * moment(u) * decay
+    roll = -k * np.sin(mu) * moment(v) * decay
+    return (
+        heave * oscillator(ship.heave_period_s, ship.heave_damping),
+        pitch * oscillator(ship.pitch_period_s, ship.pitch_damping),
+        roll * oscillator(ship.roll_period_s, ship.roll_damping),
+    )
+
+
+def test_spectrum_is_the_published_ittc_formula():
+    """`wave_spectrum` is the hard-coded ITTC formula (to rounding); ITTC's 173/691 form with
+    T_1 = 0.772 T_p agrees to the rounding of its three constants (measured 7.7e-3 where S is
+    above 1 % of its peak, 1.8e-3 above the modal frequency); the area is H_s^2 / 16 (quad)."""
     hs, tp = 10.0, 9.7
-    spectrum = lambda w: float(sp.wave_spectrum(np.float64(w), hs, tp))
+    w = np.linspace(0.2, 5.0, 97)
+    got = np.asarray(sp.wave_spectrum(jnp.asarray(w), hs, tp))
+    np.testing.assert_allclose(got, ittc_spectrum(w, hs, tp), rtol=1e-12)
+    band = got > 1e-2 * got.max()
+    np.testing.assert_allclose(got[band], ittc_173_691(w, hs, 0.772 * tp)[band], rtol=1e-2)
+    spectrum = lambda x: float(sp.wave_spectrum(np.float64(x), hs, tp))
     m0, _ = integrate.quad(spectrum, 1e-3, 50.0, limit=200)
     assert m0 == approx(hs**2 / 16, rel=1e-6)
+
+
+def test_raos_are_the_documented_model():
+    """`response_operators` equals the NumPy RAOs written from the module's docstring, at the
+    default ship's heading and at beam and head seas."""
+    w = np.linspace(0.2, 2.5, 47)
+    for ship in (lj.ShipRAO(), lj.ShipRAO(heading_deg=90.0), lj.ShipRAO(heading_deg=180.0)):
+        got = sp.response_operators(jnp.asarray(w), ship)
+        for axis, want in enumerate(hand_raos(w, ship)):
+            np.testing.assert_allclose(np.asarray(got[axis]), want, rtol=1e-10, atol=1e-14)
 
 
 @pytest.mark.parametrize("sea_state", [3, 5, 6])
 def test_realised_significant_amplitudes_match_spectrum(sea_state):
     """2 std of a 4-hour record of each axis within 5% of 2 sqrt(m0) of the continuous
-    response spectrum |X|^2 S (integrated here with scipy.quad)."""
+    response spectrum |X|^2 S, with S the published ITTC formula and X the hand RAOs above (both
+    NumPy, integrated here with scipy.simpson): the deck's sinusoids against the model they
+    discretise."""
     preset = lj.SEA_STATES[sea_state]
     hs, tp = preset.hs_ft, preset.modal_period_s
     ship = lj.ShipRAO()
@@ -46,10 +111,10 @@ def test_realised_significant_amplitudes_match_spectrum(sea_state):
     realised = [2 * np.std(x) for x in _record(deck, t)]
     wp = 2 * np.pi / tp
     w = np.linspace(0.05 * wp, 20 * wp, 200_001)  # not the deck's band nor its resolution
-    spectrum = np.asarray(sp.wave_spectrum(jnp.asarray(w), hs, tp))
-    raos = sp.response_operators(jnp.asarray(w), ship)
+    spectrum = ittc_spectrum(w, hs, tp)
+    raos = hand_raos(w, ship)
     for axis in range(3):
-        m0 = integrate.simpson(np.abs(np.asarray(raos[axis])) ** 2 * spectrum, x=w)
+        m0 = integrate.simpson(np.abs(raos[axis]) ** 2 * spectrum, x=w)
         assert realised[axis] == approx(2 * np.sqrt(m0), rel=0.05), axis
     # the wave elevation itself: 4 std = H_s
     omega, a, psi = sp.wave_components(jax.random.key(0), hs, tp)

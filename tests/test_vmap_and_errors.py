@@ -187,9 +187,23 @@ def test_deck_velocity_enters_stroke_rate(kolar):
     f = lambda t: landing.strokes(t, y.at[:3].add(y[3:] * (t - 0.37)))[0]
     h = 1e-6
     np.testing.assert_allclose(rate, (f(0.37 + h) - f(0.37 - h)) / (2 * h), rtol=1e-7)
-    # and the deck's own velocity is part of it: a still deck gives a different rate
+    # and the deck's own velocity is part of it: the moving deck's rate less the still deck's is
+    # -d_i'(t), docs/conventions.md's d_i = h - X_i theta_s + Y_i phi_s differentiated by hand
+    # for helpers.moving_deck (X_i = x_i - 150 ft, Y_i = y_i + 5 ft; A sin(2 pi t / T + psi))
     still = lj.Landing.build(kolar, td, lj.Deck.still())
-    assert not np.allclose(still.strokes(0.37, y)[1], rate)
+    rate_of = lambda amp, period, phase: (
+        amp * 2 * np.pi / period * np.cos(2 * np.pi * 0.37 / period + phase)
+    )
+    heave = rate_of(3.0, 8.0, 0.4)
+    pitch = rate_of(np.deg2rad(1.5), 6.0, -0.7)
+    roll = rate_of(np.deg2rad(3.0), 9.0, 1.0)
+    a, b, c = 12.2867, 1.6167, 12.7933  # the paper's layout: gears (LM, RM, N)
+    x, yy = np.array([-b, -b, a]), np.array([-c / 2, c / 2, 0.0])
+    deck_rate = heave - (x - 150.0) * pitch + (yy + 5.0) * roll
+    np.testing.assert_allclose(
+        np.asarray(rate) - np.asarray(still.strokes(0.37, y)[1]), -deck_rate, rtol=1e-12
+    )
+    assert np.min(np.abs(deck_rate)) > 1.0  # ft/s: the deck's part is no rounding error
 
 
 def test_lowest_gear_touches_first(kolar):
