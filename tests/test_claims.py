@@ -141,10 +141,11 @@ def test_exact_matches_the_modal_solution_as_quoted(kolar, paper_exact):
 def test_rigid_smooth_batch_matches_exact_with_every_gear_down(kolar):
     """docs/experiments.md (rigid vs linear): smooth-contact batch peaks match single exact-mode
     landings to 1e-5 (measured <= 6.1e-6 on that experiment's cases). test_rigid_kinematics'
-    tall aircraft (contact points 5 ft below the CG) and solves, on a still deck (measured
-    6.1e-6, the nose) and on a mild moving deck where, unlike its moving-deck case, the nose
-    touches too (0.080 s, 8,250 lbf: measured 6.5e-5, the light nose load being the worst).
-    Tolerances ~10x those."""
+    tall aircraft (contact points 5 ft below the CG) and settings, on a still deck (measured
+    6.1e-6, the nose) and on a mild moving deck where, unlike the moving deck of its gradient
+    test, the nose touches too (0.080 s, 8,250 lbf: measured 6.5e-5, the light nose load being
+    the worst). Tolerances ~10x those. test_rigid_kinematics no longer repeats this check on a
+    deck where the nose never touches."""
     import test_rigid_kinematics as rk
 
     ac = rk.tall(damped(kolar), 5.0)

@@ -297,17 +297,16 @@ def test_rigid_peaks_match_independent_newton_euler(kolar):
 # --- 4. smooth contact, moving deck, batches, gradients, configs ------------------------------
 
 
-def test_rigid_smooth_batch_moving_deck_and_gradient(kolar):
-    """Smooth-contact rigid batch (still and moving deck) against exact rigid solves; the gradient
-    of the peak loads to the gear height against central finite differences."""
+def test_rigid_smooth_batch_gradient_moving_deck(kolar):
+    """The gradient of a smooth-contact rigid batch's peak loads (still and moving deck) to the
+    gear height against central finite differences. (Smooth rigid batch against exact rigid
+    solves, on a still deck and on a moving deck where every gear touches, is
+    test_claims.py::test_rigid_smooth_batch_matches_exact_with_every_gear_down; on this moving
+    deck the nose never touches.)"""
     ac = tall(damped(kolar), 5.0)
     td = lj.Touchdown.from_degrees(24.6, 3.0, 2.0)
     decks = (lj.Deck.still(), moving_deck())
     cases = lj.CaseBatch.stack([(td, d) for d in decks])
-    batch = lj.batch_loads(ac, cases, SMOOTH_RIGID)
-    for j, deck in enumerate(decks):
-        exact = lj.simulate(ac, td, deck, EXACT_RIGID).loads
-        np.testing.assert_allclose(batch.peak_force_lb[j], exact.peak_force_lb, rtol=2e-3, atol=1.0)
 
     def objective(h):
         a = eqx.tree_at(lambda x: x.gear_height_ft, ac, jnp.full(3, h))
