@@ -84,8 +84,11 @@ def test_open_orifice_strut_conserves_the_closed_form_air_spring_energy(exponent
 
 
 def test_energy_method_matches_conservation_on_the_paper_aircraft():
-    """Landing.energy_ft_lb (the library's own closed forms) is conserved to solver accuracy
-    with no oil force, friction or tyre damping, on the three-gear aircraft and a still deck."""
+    """docs/oleo.md: `Landing.energy_ft_lb` (the library's own closed forms) is conserved with no
+    oil force, friction or tyre damping, on the three-gear aircraft and a still deck, in exact
+    mode at rtol 1e-9: at every contact change and along the whole trajectory (its 101 output
+    points, the state rebuilt from the histories). Measured 6.1e-10 at the contact changes and
+    6.4e-10 along the trajectory, of the landing's energy; tolerance ~10x."""
     ac = _undamped_paper_oleo()
     # undamped, the gear bounces: 16 contact changes in 0.2 s (the default cap of 8 ended the
     # solve at 0.088 s, a truncation that went unreported until the cap's check was live)
@@ -94,13 +97,25 @@ def test_energy_method_matches_conservation_on_the_paper_aircraft():
     )
     traj = lj.simulate(ac, TOUCHDOWN, None, settings)
     landing = Landing.build(ac, TOUCHDOWN, lj.Deck.still())
-    # rebuild the full state on the grid by re-solving is not exposed; use the events' states
+    e0 = float(landing.energy_ft_lb(0.0, landing.initial_state(TOUCHDOWN)))
+    # the events' states (the solver's own, just after each contact change)
     states = np.asarray(traj.contact_change_state)[np.isfinite(np.asarray(traj.contact_change_s))]
     times = np.asarray(traj.contact_change_s)[np.isfinite(np.asarray(traj.contact_change_s))]
     assert len(times) >= 3  # right main, left main, nose at least
-    e0 = float(landing.energy_ft_lb(0.0, landing.initial_state(TOUCHDOWN)))
     e = [float(landing.energy_ft_lb(t, jnp.asarray(y))) for t, y in zip(times, states)]
-    assert np.max(np.abs(np.asarray(e) - e0)) / e0 < 1e-7
+    events_drift = np.max(np.abs(np.asarray(e) - e0)) / e0
+    # the trajectory: y = (q, q_dot, u, u_dot) with, on a still deck, the wheel's position u =
+    # the tyre deflection and its rate u_dot = w_dot - s_dot (w_i = z - x_i theta + y_i phi)
+    q, q_dot = np.asarray(traj.q), np.asarray(traj.q_dot)
+    x, y = np.asarray(ac.gear_x_ft), np.asarray(ac.gear_y_ft)
+    w_dot = q_dot[:, :1] - x * q_dot[:, 1:2] + y * q_dot[:, 2:3]
+    u, u_dot = np.asarray(traj.tyre_deflection_ft), w_dot - np.asarray(traj.stroke_rate_ft_s)
+    grid = np.concatenate([q, q_dot, u, u_dot], axis=1)
+    energy = jax.vmap(landing.energy_ft_lb)(jnp.asarray(traj.time_s), jnp.asarray(grid))
+    along = np.max(np.abs(np.asarray(energy) - e0)) / e0
+    assert events_drift < 7e-9 and along < 7e-9, (events_drift, along)
+    # the check has something to check: the energy moves between its forms (kinetic -> strut)
+    assert float(np.max(np.asarray(traj.strut_force_lb))) > 1e4
 
 
 def test_linearised_air_spring_on_a_stiff_tyre_reproduces_the_linear_gear():
@@ -210,14 +225,24 @@ def test_a_drop_beyond_the_air_springs_capacity_bottoms():
     stroke (0.8 ft, V0/V = 5) p0 V0/(n-1) (5^0.4 - 1) - p_atm A s = 8,300 ft lbf in its gas and
     ~3,100 in its tyre (35,500 lbf on 2e5 lbf/ft): a 14 ft/s drop (1/2 m v^2 = 18,400 ft lbf)
     must reach the stop, a 7 ft/s one (4,600) must not. Same compiled solve as the energy test."""
+    from landing_jax.io.cli_batch import sweep_metrics
     from landing_jax.io.outputs import landing_metrics
 
     settings = SETTINGS.replace(duration_s=0.16, n_output=321)
+    drops = []
     for sink, bottoms in ((14.0, True), (7.0, False)):
         traj = lj.simulate(drop_rig(1.4), lj.Touchdown(sink_rate_ft_s=sink), None, settings)
         m = landing_metrics(traj, settings, [0.8], two_mass=True)
         assert m["bottomed"] == {"main": bottoms}, sink
         assert (float(np.max(np.asarray(traj.stroke_ft))) > 0.8) == bottoms, sink
+        drops.append(traj.loads)
+    # a sweep's summary counts the case on the stop: cases_at_full_stroke (the two drops as a
+    # two-case batch, the 14 ft/s one first)
+    batch = jax.tree.map(lambda *x: jnp.stack(x), *drops)
+    cols = {"case": np.arange(2), "sink_rate_ft_s": np.array([14.0, 7.0])}
+    summary = sweep_metrics(cols, batch, ("main",), [0.8])
+    assert summary["cases_at_full_stroke"] == {"main": 1}
+    assert summary["peak_stroke_ft"]["main"]["max"] > 0.8
 
 
 def test_undamped_struts_top_out_and_the_cap_on_contact_changes_is_loud():
