@@ -39,8 +39,47 @@ def test_default_width_within_1e_3_of_exact(case):
     assert rel(sm.peak_force_lb, exact.peak_force_lb) < 1e-4
     assert rel(sm.peak_stroke_ft, exact.peak_stroke_ft) < 1e-4
     np.testing.assert_allclose(sm.first_contact_s, exact.first_contact_s, atol=1e-5)
-    # a damper makes the load jump to c v at touchdown; the exact peak sees it
-    assert np.all(exact.peak_force_lb > 0)
+
+
+def _heavily_damped_gear():
+    """One gear under the CG, k = 3e5 lbf/ft, c = 2e4 lbf s/ft, at 24.6 ft/s: c^2 > k m, so
+    the load F = c z' + k z falls from the first instant (dF/dt(0) = v (k - c^2/m) < 0) and
+    its peak is the damper's jump at touchdown, c v = 492,000 lbf at t = 0 (closed form). The
+    shapes of test_closed_forms' (exact) and test_smooth_peak_gap's (smooth) single gear."""
+    from helpers import single_gear_aircraft
+
+    ac, c, v = single_gear_aircraft(c=20_000.0), 20_000.0, 24.6
+    assert c**2 > 300_000.0 * float(ac.mass_slug)
+    return ac, lj.Touchdown(v), c * v
+
+
+def test_damper_jump_at_touchdown_is_c_v():
+    """docs/accuracy.md, "The smooth contact law": a damper makes the load jump to c v at
+    touchdown; exact mode's peak is that jump, c v at t = 0, to rounding."""
+    ac, td, jump = _heavily_damped_gear()
+    exact = lj.landing_loads(ac, td, None, EXACT)
+    assert float(exact.peak_force_lb[0]) == approx(jump, rel=1e-12)
+    assert float(exact.time_of_peak_force_s[0]) == 0.0
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the peak maximiser overshoots a smoothed damper jump: measured +5.2e-3 of c v at "
+    "eps = 1e-3 ft (+2.3e-3 at 5e-4), while the solution itself stays below c v + k eps",
+)
+def test_smooth_peak_of_a_damper_jump_is_not_above_the_jump():
+    """docs/accuracy.md, "Peaks are peaks of the continuous solution" and "within 1e-4 of
+    exact": on the heavily damped gear the smooth law's force S(delta) (k delta + c delta')
+    cannot exceed c v + k eps (delta' <= v, delta <= eps on the ramp; k eps / (c v) = 6e-4), and
+    a 10-microsecond output grid (lj.simulate, n_output 30001) peaks at -1.3e-3 of c v. The
+    reported peak is +5.2e-3 above c v (measured at the default eps = 1e-3 ft; +2.3e-3 at
+    5e-4 ft, so first order in eps), the Boltzmann smooth peak +5.1e-3: the per-step cubic
+    Hermite maximiser overshoots at the end of the switch's ramp. Fails until that is fixed."""
+    ac, td, jump = _heavily_damped_gear()
+    smooth = lj.landing_loads(ac, td, None, SMOOTH)
+    width = SMOOTH.contact_width_ft
+    assert float(smooth.peak_force_lb[0]) <= jump + 300_000.0 * width
+    assert float(smooth.peak_force_lb[0]) == approx(jump, rel=1e-3)
 
 
 def test_smooth_peak_gap(case):
@@ -56,6 +95,34 @@ def test_smooth_peak_gap(case):
     one = lj.landing_loads(single_gear_aircraft(), lj.Touchdown(24.6), None, SMOOTH)
     gap1 = float(one.smooth_peak_force_lb[0] / one.peak_force_lb[0] - 1)
     assert abs(gap1) < 10 * temperature**2
+
+
+FLOAT32 = SMOOTH.replace(rtol=1e-5, atol=1e-7)
+# measured (commit of this test): smooth float32 at rtol 1e-5 / atol 1e-7 against float64 exact
+# on this module's case, gears (left_main, right_main, nose); float64 smooth at the same
+# tolerances is 2.7e-5, 2.0e-4, 1.2e-4 off (the tolerance's error, not float32's)
+FLOAT32_ERRORS = {
+    "peak_force_lb": [4.9e-6, 1.6e-4, 3.7e-5],
+    "peak_stroke_ft": [6.7e-5, 1.5e-4, 3.5e-5],
+}
+
+
+def test_float32_smooth_agrees_with_float64_exact(case):
+    """docs/accuracy.md, "float32": smooth mode in float32 at rtol 1e-5 / atol 1e-7 on this
+    module's damped moving-deck landing gives peak loads and strokes within 10x the measured
+    FLOAT32_ERRORS (per gear) of float64 exact. Solved in this process with x64 switched off
+    for the call (the aircraft, touchdown and deck built inside, so every leaf is float32)."""
+    _, _, exact = case
+    with jax.enable_x64(False):
+        ac = damped(lj.kolar2003())
+        td = lj.Touchdown.from_degrees(20.0, pitch_deg=4.0, roll_deg=-1.5)
+        loads = lj.landing_loads(ac, td, moving_deck(), FLOAT32)
+        got = {f: np.asarray(getattr(loads, f)) for f in FLOAT32_ERRORS}
+    for f, measured in FLOAT32_ERRORS.items():
+        assert got[f].dtype == np.float32, f
+        err = np.abs(got[f].astype(float) / np.asarray(getattr(exact, f)) - 1)
+        print(f, err)
+        assert np.all(err < 10 * np.asarray(measured)), (f, err)
 
 
 def _with_gear(ac, k, c):
