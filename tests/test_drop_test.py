@@ -110,6 +110,44 @@ def test_runner_end_to_end_and_byte_identical(tiny_run, tmp_path):
         assert (again / f).read_bytes() == (out / f).read_bytes(), f
 
 
+# docs/experiments.md's drop-test table, the 10 ft/s row (and the text around it), as printed:
+# (metrics key, printed value, half a unit of its last printed digit). The docs' run has 4001
+# output points, the tiny run 801: measured 6e-5 apart in efficiency, and the grid peak of the
+# ground force 0.2 lbf below the 4001-point one (16,489.5 here), hence its 1 lbf.
+DOCS_10_FT_S = (
+    ("strut_efficiency", 0.830, 5e-4),
+    ("gear_efficiency", 0.795, 5e-4),
+    ("peak_strut_force_lb", 15_986.0, 0.5),
+    ("peak_ground_force_lb", 16_490.0, 1.0),
+    ("load_factor", 2.73, 5e-3),
+    ("max_stroke_ft", 0.668, 5e-4),
+    ("stroke_used_fraction", 0.84, 5e-3),
+    ("max_tyre_deflection_ft", 0.082, 5e-4),
+    ("peak_stroke_fraction", 0.23, 5e-3),
+    ("damping_share_at_peak", 0.73, 5e-3),
+    ("air_force_at_peak_lb", 4_271.0, 0.5),
+    ("time_of_lift_off_s", 0.24, 5e-3),
+    ("time_of_top_out_s", 0.44, 5e-3),
+    ("rebound_speed_at_top_out_ft_s", 3.7, 5e-2),
+)
+DOCS_GEAR = (
+    ("static_pressure_psia", 408.0, 0.5),
+    ("full_stroke_pressure_psia", 1_468.0, 0.5),
+    ("compression_ratio", 5.0, 0.05),
+)
+
+
+def test_the_docs_10_ft_s_row_as_printed(tiny_run):
+    """docs/experiments.md, "Drop test of an oleo gear": the 10 ft/s row of its table, the
+    air-spring force at the peak, lift-off and top-out times and the rebound speed, and the
+    gear's pressures and compression ratio, each to the rounding the page prints them with."""
+    m = tiny_run[2]
+    for table, rows in ((m["design"], DOCS_10_FT_S), (m["gear"], DOCS_GEAR)):
+        for key, printed, half_unit in rows:
+            assert table[key] == approx(printed, abs=half_unit), (key, table[key])
+    assert not m["design"]["bottomed"] and m["design"]["topped_out_on_rebound"]
+
+
 def test_efficiency_of_the_tuned_gear_is_in_the_textbook_band(tiny_run):
     """Currey (1988) ch. 5 / Conway (1958): oleo-pneumatic efficiency 0.75-0.90; the tuned
     strut at FAR 25.473's 10 ft/s (measured 0.8296; 4001 points 0.8296 too, 6e-5 apart)."""
