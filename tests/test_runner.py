@@ -6,6 +6,7 @@ that almost nothing compiles anew."""
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -114,7 +115,19 @@ def test_run_folder_holds_what_produced_it(simulate_runs):
     env = json.loads((a / "env.json").read_text())
     assert env["jax"]["x64"] is True and env["jax"]["backend"] == "cpu"
     assert env["packages"]["jax"] and env["packages"]["diffrax"]
-    assert env["git"]["commit"] is None or len(env["git"]["commit"]) == 40
+    # in a git checkout (this one, when the suite runs from the repository) the commit is a
+    # commit of it (HEAD's when the run started: not compared with HEAD now, which may move)
+    head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True)
+    if head.returncode == 0:
+        commit = env["git"]["commit"]
+        assert re.fullmatch(r"[0-9a-f]{40}", commit or ""), env["git"]
+        kind = subprocess.run(
+            ["git", "-C", str(ROOT), "cat-file", "-t", commit], capture_output=True
+        )
+        assert kind.stdout.decode().strip() == "commit", commit
+        assert isinstance(env["git"]["dirty"], bool)
+    else:
+        assert env["git"] == {"commit": None, "dirty": None}
     assert env["started"] <= env["finished"] and env["wall_s"] > 0
     assert "landing-jax run" in (a / "log.txt").read_text()
     on_disk = json.loads((a / "metrics.json").read_text())
@@ -147,11 +160,38 @@ def test_existing_run_folder_is_refused_unless_forced(simulate_runs, tmp_path, c
     assert (other / "thesis.tex").exists()
 
 
+# cases.csv's rows against lj.simulate of the same case alone (a single-case program, not the
+# batch's: agreement to solver tolerance at the config's rtol 1e-10; measured 3.6e-9 in peak
+# force and 4.1e-9 in peak stroke over cases 0, 1 and the worst, 2.4e-12 s in first contact)
+ROW_RTOL = 4e-8
+# jacobians.csv's force elasticities of case 1 against central differences of the same
+# single-case solve (step FD_STEP of each parameter), |E_csv - E_FD| <= JAC_TOL max(|E_FD|, 0.3):
+# measured 4.0e-6 (case 2: 1.8e-6; case 0, whose peaks sit near an argmax switch: 2.5e-4)
+FD_STEP, JAC_TOL, JAC_CASE = 1e-3, 4e-5, 1
+
+
 def test_sweep_and_sensitivity_kinds(tmp_path):
+    """The runner's sweep and sensitivity kinds on test_sweep_cli's config: 32 rows, and their
+    values are the library's. Rows 0, 1 and the worst case of cases.csv equal lj.simulate of that
+    case alone (the worst-case figure's compiled solve) in peak force, stroke and first contact;
+    jacobians.csv's force elasticities of case 1 equal central finite differences of it."""
+    import csv
+
+    from landing_jax._sensitivity import design_vector, parameter_names, with_design
+    from landing_jax.io.cli_batch import check_sweep_config
+
     cfg = _write(tmp_path, test_sweep_cli.CONFIG, "tiny_sweep")
     out, m = run_experiment(cfg, out=tmp_path / "sweep", progress=False)
-    rows = (out / "cases.csv").read_text().splitlines()
-    assert len(rows) == 1 + 32 and m["count"] == 32
+    rows = list(csv.DictReader((out / "cases.csv").open()))
+    assert len(rows) == 32 and m["count"] == 32
+    study, _ = check_sweep_config(read_config(cfg), str(cfg))
+    sim, cases = study.simulation, study.cases
+    alone = lambda aircraft, i: lj.simulate(aircraft, *cases.case(i), sim.settings).loads
+    for i in sorted({0, 1, m["worst_case"]["case"]}):
+        loads = alone(sim.aircraft, i)
+        for f in ("peak_force_lb", "peak_stroke_ft", "first_contact_s"):
+            got = [float(rows[i][f"{g}_{f}"]) for g in lj.TRICYCLE]
+            np.testing.assert_allclose(got, getattr(loads, f), rtol=ROW_RTOL, atol=1e-11)
     sens = _write(
         tmp_path,
         test_sweep_cli.CONFIG.replace('kind = "sweep"', 'kind = "sensitivity"'),
@@ -159,6 +199,26 @@ def test_sweep_and_sensitivity_kinds(tmp_path):
     )
     out, m = run_experiment(sens, out=tmp_path / "sens", progress=False)
     assert (out / "metrics.json").is_file() and (out / "elasticity_heatmap.png").is_file()
+    jac = [r for r in csv.DictReader((out / "jacobians.csv").open()) if r["case"] == str(JAC_CASE)]
+    assert [r["gear"] for r in jac] == list(lj.TRICYCLE)
+    force = np.array([float(r["peak_force_lb"]) for r in jac])
+    np.testing.assert_allclose(force, alone(sim.aircraft, JAC_CASE).peak_force_lb, rtol=ROW_RTOL)
+    p0 = design_vector(sim.aircraft)
+    for j, name in enumerate(parameter_names(sim.aircraft)):
+        h = FD_STEP * float(p0[j])
+        up, down = (
+            np.asarray(
+                alone(with_design(sim.aircraft, p0.at[j].add(s * h)), JAC_CASE).peak_force_lb
+            )
+            for s in (1.0, -1.0)
+        )
+        e_fd = (up - down) / (2 * h) * float(p0[j]) / force
+        e_csv = np.array([float(r[f"elasticity_force.{name}"]) for r in jac])
+        assert np.all(np.abs(e_csv - e_fd) <= JAC_TOL * np.maximum(np.abs(e_fd), 0.3)), (
+            name,
+            e_csv,
+            e_fd,
+        )
 
 
 OPTIMIZE = test_optimize_loop.CONFIG.replace("max_iter = 6", "max_iter = 40").replace(
