@@ -23,8 +23,12 @@ N_PHASES = dm.TINY["deck_motion"]["n_phases"]
 SOLVER_RTOL = 5e-6
 """Peak agreement of two smooth solves of the same landing that take different adaptive step
 sequences (batched vs alone; zero-amplitude padding changes the last bits of the deck sums, e.g.
-144 vs 152 steps): the peak accuracy of rtol = 1e-7 solves, measured <= 1.8e-6."""
-SMOOTH_VS_EXACT_RTOL = 1e-4  # default contact width 1e-3 ft (test_smooth_contact: ~2e-5)
+144 vs 152 steps): the peak accuracy of rtol = 1e-7 solves, measured <= 3.0e-6 (phase 135 deg's
+nose)."""
+SMOOTH_VS_EXACT_RTOL = 6e-5
+"""docs/experiments.md, deck motion: smooth-contact batch peaks match single exact-mode landings
+to within 1e-5. Measured on this tiny sweep (default contact width 1e-3 ft, rtol 1e-7): <= 6.0e-6
+over the still deck and all 8 phases (the nose at 270 deg the worst; 225 deg: 2.3e-7); 10x."""
 
 
 def tiny_raw(sinusoid=None, **deck_motion):
@@ -105,7 +109,8 @@ def test_outputs_and_byte_identical_rerun(tiny_run, tmp_path):
 
 def test_phase_cases_equal_single_landings(tiny_run, model):
     """A phase of the batched sweep = the same landing simulated alone (lj.landing_loads,
-    unpadded deck); and smooth contact = exact contact within the smooth-mode error."""
+    unpadded deck); and smooth contact = exact contact within SMOOTH_VS_EXACT_RTOL (the docs'
+    claim), on phases 0, 135 and 270 deg (270: the worst measured) and the still deck."""
     _, metrics, out = tiny_run
     sim, resolved = model
     names = metrics["gear_names"]
@@ -116,9 +121,8 @@ def test_phase_cases_equal_single_landings(tiny_run, model):
         deck = dm.sinusoidal_deck(resolved["sinusoid"], time_offset_s=phase["time_offset_s"][j])
         alone = lj.landing_loads(sim.aircraft, sim.touchdown, deck, sim.settings)
         np.testing.assert_allclose(batched[j], alone.peak_force_lb, rtol=SOLVER_RTOL)
-        if j != 6:
-            ref = lj.landing_loads(sim.aircraft, sim.touchdown, deck, exact)
-            np.testing.assert_allclose(batched[j], ref.peak_force_lb, rtol=SMOOTH_VS_EXACT_RTOL)
+        ref = lj.landing_loads(sim.aircraft, sim.touchdown, deck, exact)
+        np.testing.assert_allclose(batched[j], ref.peak_force_lb, rtol=SMOOTH_VS_EXACT_RTOL)
     still = lj.landing_loads(sim.aircraft, sim.touchdown, lj.Deck.still(), exact)
     f_still = [metrics["still"]["peak_force_lb"][g] for g in names]
     np.testing.assert_allclose(f_still, still.peak_force_lb, rtol=SMOOTH_VS_EXACT_RTOL)
