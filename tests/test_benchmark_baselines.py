@@ -2,7 +2,8 @@
 landing_jax.
 
 Baseline A (SciPy solve_ivp with contact events) is an independent implementation of the exact
-model: it must agree with landing_jax exact mode to 1e-4 relative. Baseline B (fixed-step RK4
+model: docs/benchmark.md quotes its agreement with landing_jax exact mode as 1.1e-7 (100 cases);
+on these 8 it is 8.8e-8, pinned at SCIPY_VS_EXACT. Baseline B (fixed-step RK4
 of the smooth model) must converge to landing_jax smooth mode and approach exact as dt -> 0.
 """
 
@@ -21,6 +22,9 @@ from landing_jax.io.config import read_config
 CONFIG = Path(__file__).resolve().parents[1] / "experiments" / "benchmark.toml"
 DURATION_S = 0.3  # the peaks of these cases occur in the first ~0.2 s
 N_CASES = 8
+SCIPY_VS_EXACT = 1e-6
+"""DOP853 baseline vs exact mode, relative peak-load error (B.relative_error) on the 8 cases:
+measured 8.8e-8 (docs/benchmark.md: 1.1e-7 on the run's 100); ~10x."""
 
 
 @pytest.fixture(scope="module")
@@ -65,14 +69,15 @@ def test_cases_are_deck_motion_landings_of_all_three_gears(setup):
 def test_scipy_baseline_agrees_with_exact_mode(setup):
     out = B.scipy_loop(setup["model"], setup["np_cases"], DURATION_S, method="DOP853")
     err = B.relative_error(out["peak_force_lb"], setup["exact"])
-    assert err < 1e-4, err
+    assert err < SCIPY_VS_EXACT, err
     assert np.all(out["n_phases"] >= 2), "every case has at least one contact change"
 
 
 def test_scipy_baseline_rk45_agrees_too(setup):
     idx = range(2)
     out = B.scipy_loop(setup["model"], setup["np_cases"], DURATION_S, idx=idx, method="RK45")
-    assert B.relative_error(out["peak_force_lb"], setup["exact"][:2]) < 1e-4
+    err = B.relative_error(out["peak_force_lb"], setup["exact"][:2])
+    assert err < 1.2e-7, err  # measured 1.2e-8 on these 2 cases
 
 
 def test_scipy_baseline_sees_gear_parameters(setup):
