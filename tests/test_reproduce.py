@@ -128,6 +128,46 @@ def test_attitude_study(result):
     assert m["paper_state_10_impulse"]["landing_jax_lb_s"] == approx(j, rel=1e-7)
 
 
+def test_the_docs_numbers_as_printed(result):
+    """docs/experiments.md, "Kolar (2003) reproduced": every number it quotes from this run, to
+    the rounding it prints (half a unit of the last digit): the fitted roll and the pitch bound,
+    tau2's latest value, the impulse that eq. (10) implies (and how many times the spring's it
+    is, and when the spring would reach it), the paper's zero-crossing criteria applied to our
+    solution, the table's states, and the undamped and damped peaks and strokes."""
+    _, m = result
+    s, imp, crit = m["attitude_study"], m["paper_state_10_impulse"], m["paper_criteria"]
+    rows = {r["quantity"]: r["landing_jax"] for r in m["comparison"]}
+    printed = [
+        (s["roll_deg_for_paper_tau1"], 0.896, 5e-4),
+        (s["pitch_max_for_nose_contact_deg"], 3.954, 5e-4),
+        (s["tau2_latest_s"], 0.0749, 5e-5),
+        (imp["paper_from_z_dot_lb_s"], 2674.0, 0.5),
+        (imp["paper_from_z_dot_lb_s"] / imp["landing_jax_lb_s"], 11.5, 0.05),
+        (imp["time_right_main_gives_paper_impulse_s"], 0.030, 5e-4),
+        (crit["roll_zero_crossing_s"], 0.027, 5e-4),
+        (crit["pitch_zero_crossing_s"], 0.090, 5e-4),
+        (m["tau1_s"], 0.00889, 5e-6),
+        (m["tau2_s"], 0.0394, 5e-5),
+        (rows["state at tau1 (eq. 10): z_dot"], 288.65, 5e-3),
+        (rows["state at tau1 (eq. 10): phi_dot"], -0.2857, 5e-5),
+        (rows["state at tau2 (eq. 11): theta"], 0.0440, 5e-5),
+    ]
+    for g, force, stroke_in, damped in (
+        ("left_main", 219_828.0, 8.79, 172_631.0),
+        ("right_main", 159_238.0, 6.37, 137_702.0),
+        ("nose", 44_614.0, 1.78, 30_203.0),
+    ):
+        printed += [
+            (m["peak_force_lb"][g], force, 0.5),
+            (12 * m["peak_stroke_ft"][g], stroke_in, 5e-3),
+            (m["damped"]["peak_force_lb"][g], damped, 0.5),
+        ]
+    for got, want, half_unit in printed:
+        assert got == approx(want, abs=half_unit), (got, want)
+    # eq. (10)'s z_dot and phi_dot imply the same impulse "to 0.1 %" (as rounded)
+    assert abs(imp["paper_from_z_dot_lb_s"] / imp["paper_from_phi_dot_lb_s"] - 1) < 1.5e-3
+
+
 def test_comparison_is_honest(result):
     _, m = result
     rows = {r["quantity"]: r for r in m["comparison"]}
