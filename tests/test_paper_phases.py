@@ -51,7 +51,8 @@ def test_state_at_phase_changes_matches_modal(paper):
 
 
 def test_energy_conserved_undamped(kolar, paper):
-    """T + sum 1/2 k delta^2 is constant with zero damping, lift = weight, still deck."""
+    """T + sum 1/2 k delta^2 is constant with zero damping, lift = weight, still deck (exact
+    mode's event states and the solution between them: every output point)."""
     td, traj, _ = paper
     landing = lj.Landing.build(kolar, td, lj.Deck.still())
     y = np.concatenate([np.asarray(traj.q), np.asarray(traj.q_dot)], axis=1)
@@ -63,4 +64,5 @@ def test_energy_conserved_undamped(kolar, paper):
     )
     e0 = 0.5 * float(kolar.mass_slug) * 24.6**2
     assert energy[0] == approx(e0, rel=1e-12)
-    assert np.max(np.abs(energy / e0 - 1)) < 1e-6
+    # docs/accuracy.md: conserved to 4e-12 over the 0.3 s (measured 4.0e-12); ~10x
+    assert np.max(np.abs(energy / e0 - 1)) < 4e-11

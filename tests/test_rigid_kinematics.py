@@ -119,7 +119,8 @@ def test_energy_conserved_undamped_large_attitude(kolar):
     e0 = 0.5 * float(ac.mass_slug) * 24.6**2
     assert np.asarray(traj.in_contact).any(axis=0).sum() >= 2  # two or three gears took part
     assert float(np.max(np.asarray(traj.loads.peak_force_lb))) > 1e5
-    assert np.max(np.abs(np.asarray(energy) / e0 - 1.0)) < 1e-8  # measured 2e-11; required: 1e-6
+    # docs/rigid-kinematics.md: "conserves energy to 2e-11" (measured 2e-11); ~10x
+    assert np.max(np.abs(np.asarray(energy) / e0 - 1.0)) < 2e-10
     # and the attitude really is large
     assert np.max(np.abs(np.asarray(traj.q[:, 1]))) > np.deg2rad(9.0)
 
@@ -280,15 +281,16 @@ def newton_euler_peaks(ac, td, duration_s):
 
 def test_rigid_peaks_match_independent_newton_euler(kolar):
     """Rolled, pitched touchdown (3 deg, 2 deg, 24.6 ft/s) with the contact points 5 ft below
-    the CG, a raked nose strut and I_xz != 0: peak strut loads and strokes agree to 1e-7."""
+    the CG, a raked nose strut and I_xz != 0: peak strut loads and strokes agree to 2e-8."""
     ac = tall(damped(kolar), 5.0, nose_rake_deg=8.0, ixz=1500.0)
     td = lj.Touchdown.from_degrees(24.6, 3.0, 2.0)
     loads = lj.simulate(ac, td, None, EXACT_RIGID).loads
     peak_f, peak_s = newton_euler_peaks(ac, td, DURATION_S)
     assert np.all(peak_f > 1e4)  # all three gears pushed
-    # measured 1.6e-9 and 1.8e-9 (required: 1e-4)
-    assert rel(loads.peak_force_lb, peak_f) < 1e-7
-    assert rel(loads.peak_stroke_ft, peak_s) < 1e-7
+    # docs/rigid-kinematics.md: "the same peak loads and strokes to 2e-9" (measured 1.6e-9 and
+    # 1.8e-9); ~10x
+    assert rel(loads.peak_force_lb, peak_f) < 2e-8
+    assert rel(loads.peak_stroke_ft, peak_s) < 2e-8
     # and the rigid kinematics matter here: the linear model's nose load is 66 % high
     lin = lj.simulate(ac, td, None, EXACT_LINEAR).loads
     assert rel(lin.peak_force_lb, peak_f) > 0.3
