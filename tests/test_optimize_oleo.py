@@ -296,6 +296,13 @@ preset = "kolar2003"
 """
 
 
+# measured on this config (optimized design; train and held-out design cases)
+OLEO_EFFICIENCY = {
+    "train": {"left_main": 0.87369, "nose": 0.70421},
+    "heldout": {"left_main": 0.87450, "nose": 0.70976},
+}
+
+
 def test_oleo_optimize_run_outputs_and_resume(tmp_path):
     """run_optimize on an oleo config (2 cases, 3 steps): design.json, metrics.json and
     history.csv name the oleo parameters per gear and group, with the config's bounds; a run
@@ -343,10 +350,17 @@ def test_oleo_optimize_run_outputs_and_resume(tmp_path):
     assert m["design"]["gear_model"] == "oleo" and m["design"]["parameters"] == list(OLEO)
     assert m["design"]["optimized"]["left_main"] == {p: lm[p] for p in OLEO}
     assert "linear_spring_damper_optimum" not in m  # a linear spring-damper's bound
-    for b in ("train", "heldout"):
+    # the struts' efficiency E / (F_strut S_used) in each batch's design case, as measured (the
+    # run is deterministic; abs 1e-3 lets the 101-sample trapezoid move a little), mains tied
+    for b, want in OLEO_EFFICIENCY.items():
+        eta = m["optimized"][b]["efficiency"]
+        assert eta["left_main"] == approx(eta["right_main"], rel=1e-12), b
         for g in ("left_main", "nose"):
-            eta = m["optimized"][b]["efficiency"][g]  # the strut's: E / (F_strut S_used)
-            assert 0.5 < eta <= 1.01, (b, g, eta)
+            assert eta[g] == approx(want[g], abs=1e-3), (b, g, eta[g])
+        # [compare]'s gear is the paper's undamped linear spring: eta = 1/2 exactly (F = k s),
+        # measured 0.49867 (the trapezoid on 101 samples against the exact peak); ~10x that gap
+        linear = m["compare"][b]["efficiency"]
+        assert linear["left_main"] == approx(0.5, abs=3e-2) and linear["nose"] is None, b
     header = (tmp_path / "a" / "history.csv").read_text().splitlines()[0].split(",")
     for col in (
         "main_air_precharge_psi",
