@@ -54,10 +54,14 @@ class SolverSettings:
     - `smooth_peak_temperature`: relative temperature of the differentiable peak.
     - `kinematics`: `"linear"` (the paper's small-angle kinematics, the default) or `"rigid"`
       (exact rotations, gear heights, strut axes and gyroscopic terms; `_kinematics.py`).
-    - `checkpoints`: how many states reverse mode keeps of the step loop (diffrax
-      `RecursiveCheckpointAdjoint`): `None`, diffrax's default (~log2 `max_steps`: least memory,
-      recomputes); `max_steps`: every step kept, no recomputation (gradients measured 1.3x (linear)
-      to 1.5-1.9x (oleo) faster; ~100 floats per step and case more memory). Forward unchanged.
+    - `checkpoints`: how many states reverse mode keeps of the step loop. `None` (default):
+      smooth mode keeps every step's (about 2.3 kB per step and case: exact gradients of the
+      discrete solve, no recomputation); exact mode's diffrax phases keep ~log2 `max_steps`
+      (RecursiveCheckpointAdjoint's default). Fewer checkpoints in smooth mode save memory
+      but recompute steps, which round differently from the forward pass: on the contact's
+      near-marginal step decisions the recomputed path drifts, and gradients were measured
+      up to 9e-3 off central differences (against 5e-5 with every step kept). Forward
+      results do not depend on it.
     """
 
     duration_s: float = 1.0

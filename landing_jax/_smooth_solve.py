@@ -19,7 +19,8 @@ step by step in the loop's state instead of saved per step and reduced afterward
 Memory per case is O(K G), not O(max_steps G): the batch paths (batch_loads, sweeps,
 sensitivities, optimisation) carry no row buffer. Reverse mode goes through
 `equinox.internal.while_loop(kind="checkpointed")` (as diffrax's RecursiveCheckpointAdjoint),
-with `settings.checkpoints`. `simulate` asks for a history: each accepted step's dense output
+keeping every step's state (`settings.checkpoints`: None) or as many as `checkpoints` says.
+`simulate` asks for a history: each accepted step's dense output
 (Tsit5's 4th-order interpolant) is then kept, and the regular grid evaluated from it.
 
 No host callback is in the program (no `eqx.error_if`, no `SaveAt(ts=...)`), so JAX's
@@ -151,6 +152,18 @@ def _clip(t_prev, t_next, target, keep):
     return jnp.where(clip, jnp.where(keep, target, t_prev + 0.5 * (target - t_prev)), t_next)
 
 
+def _band_entry_cap(sample: _Sample, width):
+    """Longest next step (s) that takes no gear more than half-way into its contact switch:
+    a gear above the switch (c < -eps) closing at c' > 0 reaches its centre c = 0 after
+    -c / c' (linearly). A step sized by the smooth flight before contact would otherwise
+    jump deep into the switch, whose force rises by the stiffness over a fraction of the
+    step: the step's Hermite cubic of the force is then a poor interpolant, and a late
+    (grazing) touchdown's peak came out 7e-4 low. +inf when no gear closes from above."""
+    closing = (sample.c < -width) & (sample.dc > 0)
+    cap = jnp.where(closing, -sample.c / jnp.where(closing, sample.dc, 1.0), jnp.inf)
+    return jax.lax.stop_gradient(jnp.min(cap))
+
+
 def _top_update(top: _Top, vmax, h, va, vb, da, db, use) -> _Top:
     """Insert this step (per gear, where `use`) in place of the lowest kept one if higher."""
     low = jnp.argmin(top.vmax, axis=0)  # (G,)
@@ -172,6 +185,7 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
     """
     duration = settings.duration_s
     n_gears = landing.aircraft.n_gears
+    width = landing.contact.width_ft
     step_control = controller(settings)
     t0 = jnp.asarray(t0, y0.dtype)
     end0 = jnp.where(t0 < 0, 0.0, duration)
@@ -228,6 +242,7 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
         t_next = _clip(t_prev, t_next, jnp.where(t_prev < 0, 0.0, duration), keep)
         sel = lambda a, b: jax.tree.map(lambda x, z: jnp.where(keep, x, z), a, b)
         sample1 = _sample(landing, s.t_next, y1, f1)
+        t_next = jnp.minimum(t_next, t_prev + _band_entry_cap(sel(sample1, s.sample), width))
 
         # the step [s.t, s.t_next] between s.sample and sample1, if kept and after touchdown
         use = keep & (s.t >= 0)
@@ -293,13 +308,18 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
             history=history,
         )
 
+    # Reverse mode keeps every step's state unless `settings.checkpoints` says fewer: a step
+    # recomputed from a checkpoint is compiled apart from the forward pass and rounds
+    # differently in the last bit, which the contact's many near-marginal step decisions turn
+    # into a slightly different path (gradients then off finite differences by up to ~1e-2).
+    checkpoints = settings.max_steps if settings.checkpoints is None else settings.checkpoints
     final = eqxi.while_loop(
         lambda s: s.t < duration,
         body,
         state,
         max_steps=settings.max_steps,
         kind="checkpointed",
-        checkpoints=settings.checkpoints,
+        checkpoints=checkpoints,
     )
     status = _status.record(_status.code(Status.ok), final.t < duration, Status.max_steps)
     g = n_gears

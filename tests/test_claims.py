@@ -28,6 +28,10 @@ FIELDS = (
 #   lj.simulate(lj.kolar2003(), rm_lm_n_touchdown(), None, EXACT).loads         (EXACT_GOLDEN)
 #   lj.simulate(damped(lj.kolar2003()), rm_lm_n_touchdown(), None, SMOOTH).loads (SMOOTH_GOLDEN)
 # printing each field with repr(np.asarray(x).tolist()); gears (left_main, right_main, nose).
+# SMOOTH_GOLDEN was produced again when the smooth solve became its own loop (the pre-roll ends
+# on a step at t = 0, steps capped on entering the contact switch): every field moved by at
+# most 6e-7 relative and the peaks came closer to exact mode (nose 2.5e-6 -> 1.9e-6, mains
+# 4e-8 -> 1.7e-8 and 1.5e-7).
 EXACT_GOLDEN = {
     "peak_force_lb": [219827.67720434457, 159238.35045481325, 44614.01804960494],
     "peak_stroke_ft": [0.732758924014482, 0.5307945015160441, 0.14871339349868315],
@@ -43,13 +47,13 @@ EXACT_GOLDEN_EVENTS_S = [
     0.08206577889185923,
     0.08858333032564052,
 ]
-SMOOTH_GOLDEN = {
-    "peak_force_lb": [172630.52946298843, 137701.99169235086, 30203.042686216064],
-    "peak_stroke_ft": [0.52406915624156, 0.43426981628548816, 0.09457861114457707],
-    "time_of_peak_force_s": [0.03092126252838198, 0.03037392996751113, 0.059492502680455556],
-    "first_contact_s": [0.008412603431435043, 1.8307861943480104e-09, 0.045603518432898345],
-    "peak_load_factor": 22.650915875552545,
-    "smooth_peak_force_lb": [172630.50722812527, 137701.9828241697, 30203.038905627916],
+SMOOTH_GOLDEN = {  # regenerated for the smooth solve's own loop (speed issue; see below)
+    "peak_force_lb": [172630.53940412088, 137701.9925798321, 30203.023849914567],
+    "peak_stroke_ft": [0.5240691894186589, 0.4342698180751855, 0.09457855856564824],
+    "time_of_peak_force_s": [0.030921228277078546, 0.030373950883261964, 0.05949252154846023],
+    "first_contact_s": [0.008412603436830672, 1.8307882344721814e-09, 0.04560351829918601],
+    "peak_load_factor": 22.65091678533758,
+    "smooth_peak_force_lb": [172630.51338223013, 137701.98298283684, 30203.020407313204],
 }
 GOLDEN_RTOL = 1e-10
 

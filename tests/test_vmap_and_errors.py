@@ -144,9 +144,11 @@ def test_non_finite_state_is_reported():
     fed in as solver rows here) fails the case as `non_finite`, with its message, instead of
     returning an infinite peak; the same rows made finite are `ok`."""
     from landing_jax import _status
-    from landing_jax._simulate import _loads
+    from landing_jax._simulate import _loads, _reduce_rows
 
-    loads = eqx.filter_jit(_loads)  # one small compile; eager bisection is slow
+    @eqx.filter_jit  # one small compile; eager bisection is slow
+    def loads(landing, t, rows, settings, n_steps, status):
+        return _loads(landing, _reduce_rows(landing, t, rows, settings), n_steps, status)
 
     ac = lj.kolar2003()
     landing = lj.Landing.build(ac, lj.Touchdown(24.6), lj.Deck.still())
