@@ -40,7 +40,8 @@ def _sines(t, amplitude, period, phase):
 FIT_TERMS = 16
 """Chebyshev terms per piece of a `DeckFit`."""
 FIT_TOLERANCE = 1e-9
-"""Largest `DeckFit.relative_error` a solve accepts."""
+"""Largest `DeckFit.relative_error` a solve accepts (in float32: 100 ulps, 1.2e-5, the
+rounding of the sums themselves)."""
 FIT_PIECE_S = 0.75
 """Longest piece (s) of a `DeckFit`: the window is cut into ceil(length / FIT_PIECE_S) equal
 pieces."""

@@ -386,7 +386,8 @@ def _solve(aircraft, touchdown, deck, settings, grid):
         lambda x, safe: jnp.where(bad, safe, x), (touchdown, deck), _harmless(touchdown, deck)
     )
     landing = Landing.build(aircraft, touchdown, deck, settings)
-    unresolved = landing.deck.relative_error > FIT_TOLERANCE
+    fit_error = landing.deck.relative_error  # the fit's own check, against its dtype's floor
+    unresolved = fit_error > max(FIT_TOLERANCE, 100 * float(jnp.finfo(fit_error.dtype).eps))
     status = _status.record(status, unresolved, Status.deck_unresolved)
     solve = {SmoothContact: _smooth_solve, ExactContact: _exact_solve}[type(landing.contact)]
     reduced, grid_y, events, n_steps, solved = solve(landing, touchdown, settings, grid)

@@ -82,12 +82,13 @@ CARRIED_RTOL = dict(  # measured: 6.0e-9, 3.3e-8, 3.6e-7, 7.5e-9, 1.4e-11, 1.2e-
 
 def test_carried_loads_equal_the_reduced_rows_of_diffraxs_steps(kolar):
     """From a touchdown with a gap (no pre-roll), step with diffrax's own `Tsit5.step` and
-    `PIDController.adapt_step_size` in a Python loop, keep every accepted step's row, and reduce
-    the rows with the row-based peak functions (`_simulate._reduce_rows`, exact mode's): the
-    loop's carried peaks, times, strokes, first contacts, load factor and smooth peak agree.
-    Not bitwise: the compiled loop and the step-by-step calls round differently in the last
-    bit, and the adaptive steps diverge after a dozen steps (as batched and unbatched solves
-    do), so this runs at rtol 1e-11 and checks to 10x the differences measured (stated)."""
+    `PIDController.adapt_step_size` (and the loop's cap on entering the switch) in a Python
+    loop, keep every accepted step's row, and reduce the rows with the row-based peak
+    functions (`_simulate._reduce_rows`, exact mode's): the loop's carried peaks, times,
+    strokes, first contacts, load factor and smooth peak agree. Not bitwise: the compiled loop
+    and the step-by-step calls round differently in the last bit, and the adaptive steps
+    diverge after a dozen steps (as batched and unbatched solves do), so this runs at rtol
+    1e-11 and checks to 10x the differences measured (stated)."""
     aircraft = damped(kolar)
     td = lj.Touchdown.from_degrees(20.0, pitch_deg=3.0, roll_deg=1.0, gap_ft=0.05)
     settings = SMOOTH.replace(rtol=1e-11, atol=1e-13)
@@ -99,6 +100,7 @@ def test_carried_loads_equal_the_reduced_rows_of_diffraxs_steps(kolar):
     term, solver = _smooth_solve.TERM, diffrax.Tsit5()
     control = _smooth_solve.controller(settings)
     duration = settings.duration_s
+    width = settings.contact_width_ft
 
     @jax.jit
     def attempt(t, t_next, y, solver_state, control_state):
@@ -107,7 +109,13 @@ def test_carried_loads_equal_the_reduced_rows_of_diffraxs_steps(kolar):
             t, t_next, y, y1, landing, err, 5, control_state
         )
         t_prev = jnp.minimum(t_prev, duration)
-        # diffrax's clip to t1: within 100 ulps of it or past, the end if kept, else halfway
+        # the loop's cap on entering the contact switch (its own rule, applied to the state the
+        # next step starts from), then diffrax's clip to t1: within 100 ulps of it or past, the
+        # end if kept, else halfway
+        y_next = jnp.where(keep, y1, y)
+        f_next = landing.vector_field(t_prev, y_next)
+        sample = _smooth_solve._sample(landing, t_prev, y_next, f_next)
+        t_next = jnp.minimum(t_next, t_prev + _smooth_solve._band_entry_cap(sample, width))
         clip = t_next > duration - 100 * jnp.finfo(float).eps * duration
         t_next = jnp.where(
             clip, jnp.where(keep, duration, t_prev + 0.5 * (duration - t_prev)), t_next

@@ -204,7 +204,7 @@ def sections() -> list[Section]:
             {
                 "rtol": tol(_settings.DEFAULT_RTOL),
                 "atol": tol(_settings.DEFAULT_ATOL),
-                "checkpoints": "diffrax's (~log2 max_steps states)",
+                "checkpoints": "smooth: every step; exact: diffrax's (~log2 max_steps)",
             },
         ),
         Section(

@@ -78,15 +78,16 @@ def main(argv=None) -> list[dict]:
     oleo = lj.strong_floats(lj.kolar2003_oleo())
     n = a.cases
     spectral, sinusoidal = _cases("spectral", n), _cases("sinusoidal", n)
-    loads = eqx.filter_jit(lambda ac, c: lj.batch_loads(ac, c, settings))
+    oleo_settings = settings.replace(max_steps=2048)  # a two-mass landing takes ~4x the steps
+    loads = eqx.filter_jit(lambda ac, c, s: lj.batch_loads(ac, c, s))
     theta = design_of(linear)
     objective = lambda th, c: robust_objective(th, linear, c, settings, 0.01, 1e5)
     value = eqx.filter_jit(objective)
     gradient = eqx.filter_jit(jax.value_and_grad(objective))
     rows = {
-        "spectral": lambda: _time(loads, linear, spectral),
-        "sinusoidal": lambda: _time(loads, linear, sinusoidal),
-        "oleo_sinusoidal": lambda: _time(loads, oleo, sinusoidal),
+        "spectral": lambda: _time(loads, linear, spectral, settings),
+        "sinusoidal": lambda: _time(loads, linear, sinusoidal, settings),
+        "oleo_sinusoidal": lambda: _time(loads, oleo, sinusoidal, oleo_settings),
         "objective_spectral": lambda: _time(value, theta, spectral),
         "gradient_spectral": lambda: _time(gradient, theta, spectral),
     }
@@ -94,17 +95,26 @@ def main(argv=None) -> list[dict]:
     print(
         f"{n} cases, {a.duration} s, float64, {jax.devices()[0].device_kind}, jax {jax.__version__}"
     )
-    print(f"{'row':20s} {'first s':>8s} {'wall ms/case':>13s} {'cpu ms/case':>12s} {'steps':>10s}")
+    print(
+        f"{'row':20s} {'first s':>8s} {'wall ms/case':>13s} {'cpu ms/case':>12s} "
+        f"{'steps mean/max':>15s} {'lockstep idle':>13s} {'failed':>6s}"
+    )
     for name, run in rows.items():
         if a.only and name not in a.only:
             continue
         first, wall, cpu, res = run()
-        steps = ""
+        steps = idle = failed = ""
         if isinstance(res, lj.Loads):
             s = jnp.asarray(res.n_steps)
             steps = f"{float(jnp.mean(s)):.0f}/{int(jnp.max(s))}"
+            # the share of lane-steps a vmapped loop spends on cases that have finished
+            idle = f"{1 - float(jnp.mean(s)) / int(jnp.max(s)):.0%}"
+            failed = str(int(jnp.sum(res.status != 0)))
         row = dict(row=name, first_s=first, wall_ms=1e3 * wall / n, cpu_ms=1e3 * cpu / n)
-        print(f"{name:20s} {first:8.1f} {row['wall_ms']:13.3f} {row['cpu_ms']:12.3f} {steps:>10s}")
+        print(
+            f"{name:20s} {first:8.1f} {row['wall_ms']:13.3f} {row['cpu_ms']:12.3f} "
+            f"{steps:>15s} {idle:>13s} {failed:>6s}"
+        )
         out.append(row)
     return out
 

@@ -224,7 +224,7 @@ SOLVER_SCHEMA = {  # the settings' rules; duration, tolerances and temperature n
     "checkpoints": _solver_key(
         "checkpoints",
         int,
-        "an integer >= 1 (reverse-mode checkpoints; max_steps: fastest gradients)",
+        "an integer >= 1 (reverse-mode checkpoints; fewer than max_steps saves memory, recomputes)",
     ),
 }
 
