@@ -14,7 +14,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "landing_jax"
-CORE = sorted(p for p in PACKAGE.glob("_*.py") if p.name != "__init__.py")
+# `__main__.py` is `python -m landing_jax`: the command line's entry, which belongs to the edge
+CORE = sorted(p for p in PACKAGE.glob("_*.py") if p.name not in ("__init__.py", "__main__.py"))
 EDGE = sorted((PACKAGE / "io").glob("*.py"))
 OUTSIDE = sorted(
     p

@@ -123,8 +123,10 @@ def test_sweep_writes_tables_metrics_and_figures(sweep):
     assert "positive DOWN" in metrics["units"]["deck_velocity_down_ft_s"]
     assert metrics["units"]["spearman_worst_load_vs_parameter"].startswith("1 (Spearman")
     assert metrics["units"]["hs_ft"] == "ft" and metrics["units"]["case"].startswith("case index")
+    gears = "|".join(metrics["peak_force_lb"])
     for f in sweep.iterdir():  # `sweep --help` names every file the sweep writes
-        assert f.name == ".landing_jax_run" or f.name in SWEEP_EPILOG, f.name
+        name = re.sub(rf"^worst_({gears})\.", "worst_<gear>.", f.name)
+        assert f.name == ".landing_jax_run" or name in SWEEP_EPILOG, f.name
 
 
 def test_sweep_matches_the_library_and_is_deterministic(sweep, config, tmp_path, capsys):
@@ -140,7 +142,7 @@ def test_sweep_matches_the_library_and_is_deterministic(sweep, config, tmp_path,
     # a line on stderr as each stage starts, the sensitivities' too (~30 s of the sweep)
     err = capsys.readouterr().err
     stages = re.findall(r"^landing-jax sweep \[ *[\d.]+ s\]: (\w+)", err, re.M)
-    assert stages == ["solving", "writing", "sensitivities", "done"], err
+    assert stages == ["solving", "writing", "worst", "sensitivities", "done"], err
     assert (tmp_path / "metrics.json").read_bytes() == (sweep / "metrics.json").read_bytes()
     assert (tmp_path / "cases.csv").read_bytes() == (sweep / "cases.csv").read_bytes()
     assert metrics["count"] == 32

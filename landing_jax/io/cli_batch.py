@@ -519,9 +519,9 @@ writes into DIR:
   metrics.json   cases per status, per-gear percentiles of peak load and stroke, cases at full
                  stroke, the worst case, rank correlations, mean elasticities; a `units` block
   peak_load_hist.png, peak_load_vs_parameters.png, elasticity_heatmap.png
-  worst_case.csv/.png, worst_<gear>.csv/.png   the worst case overall and each gear's: time
-                 histories (force, stroke, stroke rate, deck displacement per gear, n_z) and
-                 their figure
+  worst_case.csv, worst_case.png, worst_<gear>.csv, worst_<gear>.png
+                 the worst case overall and each gear's: time histories (force, stroke,
+                 stroke rate, deck displacement per gear, n_z) and their figure
   resolved.json  the config with every default filled in
 
 example:

@@ -66,6 +66,8 @@ NAMED = {
     "mean_stroke_elasticity": "1 (d ln stroke_peak / d ln p)",
     "p95_abs_force_elasticity": "1 (|d ln F_peak / d ln p|, 95th percentile over cases)",
     "efficiency": "1 (E / (F_peak × stroke_peak))",
+    "strut_efficiency": "1 (E / (F_strut,max × stroke_max), strut efficiency)",
+    "peak_n_z": "g: n_z = ΣF / W (deck reaction over weight), dimensionless",
     "lift_ratio": "1 (lift / weight)",
 }
 """Fields whose names carry no unit suffix."""
