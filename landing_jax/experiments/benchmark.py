@@ -674,6 +674,7 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
 
     jax.config.update("jax_enable_x64", True)
     from landing_jax.io import files as _io
+    from landing_jax.io.units import with_units
 
     from . import baselines as B
 
@@ -712,6 +713,7 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
     metrics["targets"] = _targets(metrics, bench)
     metrics["checks"] = checks
     metrics["elapsed_s"] = time.perf_counter() - t_start
+    metrics = with_units(metrics)  # the fields whose names carry a unit (io/units.py)
     _io.write_json(out_dir / "metrics.json", metrics)
     _write_table(out_dir / "benchmark.csv", run.rows, _io)
     _figure(metrics, run.rows, out_dir / "benchmark.png", _io)
@@ -1142,10 +1144,11 @@ def _scaling_stage(run: _Run, best_method: str, k_target) -> dict:
 
 
 def _profile_stage(run: _Run) -> list:
-    """[7/8] where the batched time goes: the smooth pass against max_steps (the rows it saves
-    per step), and the integration loop alone. Returns metrics["profile"]."""
+    """[7/8] where the batched time goes: the smooth pass against max_steps (which sizes the
+    reverse-mode step store, not the forward pass, since the loop carries its loads), and
+    diffrax's own loop on the same landing (`_solve_only`). Returns metrics["profile"]."""
     bench = run.bench
-    run.log("[7/8] profile: batched smooth pass against max_steps (rows saved per step)")
+    run.log("[7/8] profile: batched smooth pass against max_steps, and diffrax's bare loop")
     npf = min(bench["profile_cases"], run.n)
     prof = [
         run.measure(what="forward", mode="smooth", n=npf, max_steps=ms)

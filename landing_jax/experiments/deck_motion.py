@@ -38,6 +38,7 @@ relative sink speed is sink - deck velocity (a rising deck adds to the sink).
 from __future__ import annotations
 
 import math
+import sys
 import time
 from pathlib import Path
 
@@ -628,6 +629,7 @@ def _solve(sim, dm, groups, cases, progress):
             f"deck_motion: {n} cases (1 still, {dm['n_phases']} phases x {len(groups) - 2} "
             f"sinusoidal decks, {len(dm['sea_states'])} sea states x "
             f"{dm['cases_per_sea_state']}) in chunks of {chunk}",
+            file=sys.stderr,
             flush=True,
         )
     t0 = time.perf_counter()

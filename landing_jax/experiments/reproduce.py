@@ -29,6 +29,7 @@ kolar2003_damped.png.
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -244,8 +245,9 @@ def _paper_units(y) -> dict:
 
 
 def _log(progress, msg):
+    """A progress line, on stderr (as every command's stage lines)."""
     if progress:
-        print(msg, flush=True)
+        print(msg, file=sys.stderr, flush=True)
 
 
 # --- the landing, by both methods ------------------------------------------------------------
