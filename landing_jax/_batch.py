@@ -5,8 +5,10 @@ aircraft (the design) is shared by all cases.
 
 `batch_loads(aircraft, cases, settings)` is pure (jit/grad through it). With `chunk_size` it
 runs fixed-size chunks through one compiled function (the last chunk padded), so memory is
-bounded by the chunk, not the batch: the per-case rows kept for peak finding are
-`settings.max_steps` x (stroke, rate, force, force rate) x G floats. With `mesh` (see
+bounded by the chunk, not the batch: a smooth case carries its loads through the solve (a few
+hundred floats, whatever `max_steps`), and reverse mode keeps each of its steps (~2.3 kB per
+step, `SolverSettings.checkpoints`); an exact case keeps `max_steps` rows per contact phase
+for its peaks. With `mesh` (see
 `_sharding.case_mesh`) every chunk is split over the mesh's devices.
 
 A case that fails (the solver runs out of steps, a NaN parameter, ...) does not raise: its

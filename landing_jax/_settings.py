@@ -47,8 +47,9 @@ class SolverSettings:
     - `contact`: `"smooth"` (C^2 switch of half-width `contact_width_ft`, one integration,
       differentiable) or `"exact"` (every contact change located as an event; the reference).
     - `rtol`, `atol`: step-size tolerances (default: 1e-7/1e-9 smooth, 1e-10/1e-12 exact).
-    - `max_steps`: step cap per integration (per contact phase in exact mode); the rows kept
-      for peak finding scale with it.
+    - `max_steps`: step cap per integration (per contact phase in exact mode). Exact mode's
+      rows kept for peak finding scale with it, and so does the reverse-mode step store of
+      smooth mode; a smooth forward pass carries its loads and does not.
     - `max_contact_changes`: exact mode's cap on events (touchdowns and separations).
     - `n_output`: points of the regular output grid of `simulate` (>= 2).
     - `smooth_peak_temperature`: relative temperature of the differentiable peak.
