@@ -171,8 +171,7 @@ def _pre_roll_s(landing, y0, eps):
     at t = 0 was deeper before it, so the pre-roll also ends before any such gear would have
     been inside its switch: it would push during the pre-roll (a load before touchdown, and an
     impulse that changes the state at t = 0). 0 for a touchdown with a gap over 2 eps, or with
-    a receding gear
-    already inside its switch."""
+    a receding gear already inside its switch."""
     stroke0, rate0 = landing.contact_deflections(0.0, y0)
     lowest = jnp.argmax(stroke0)
     closing = jnp.maximum(rate0[lowest], 1e-6)

@@ -198,7 +198,6 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
     zeros = jnp.zeros(n_gears, y0.dtype)
     k = _peaks.SMOOTH_PEAK_STEPS
     kzeros = jnp.zeros((k, n_gears), y0.dtype)
-    starts_at_touchdown = t0 >= 0
     history = None
     if grid is not None:
         n = settings.max_steps
@@ -219,16 +218,7 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
         peak=jnp.full_like(sample0.v, -jnp.inf),  # each step's maximum includes its ends
         peak_t=jnp.zeros_like(sample0.v),
         top=_Top(jnp.full((k, n_gears), -jnp.inf, y0.dtype), *([kzeros] * 5)),
-        first=_First(
-            jnp.zeros(n_gears, bool),
-            starts_at_touchdown & (sample0.c > 0),
-            zeros,
-            zeros,
-            zeros,
-            zeros,
-            zeros,
-            zeros,
-        ),
+        first=_First(jnp.zeros(n_gears, bool), (t0 >= 0) & (sample0.c > 0), *([zeros] * 6)),
         history=history,
     )
 
