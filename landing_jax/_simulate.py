@@ -394,6 +394,23 @@ def _solve(aircraft, touchdown, deck, settings, grid):
     return landing, _loads(landing, reduced, n_steps, status), grid_y, events
 
 
+def _strong(tree):
+    """`tree` with weakly typed floating arrays (e.g. `jnp.full(3, 5.0)` put into an aircraft
+    with `eqx.tree_at`) made strongly typed, dtype kept, and Python floats made arrays of the
+    default float dtype. The compiled solve is keyed on its inputs' types: a weakly typed leaf
+    (or a Python float, which `filter_jit` treats as static) would compile a second program
+    for the same landing. Strongly typed arrays are returned as they are (no copy)."""
+
+    def fix(x):
+        if isinstance(x, float):
+            return jnp.asarray(x, dtype=jnp.result_type(float))
+        if isinstance(x, jax.Array) and x.aval.weak_type:
+            return jnp.asarray(x, dtype=x.dtype)
+        return x
+
+    return jax.tree.map(fix, tree)
+
+
 @eqx.filter_jit
 def _landing_loads(aircraft, touchdown, deck, settings) -> Loads:
     """The compiled solve, with no host callback in it (so JAX's persistent compilation cache
@@ -418,7 +435,7 @@ def landing_loads(
     **Returns:** [`Loads`][]. With `throw`, a failed solve raises an `EquinoxRuntimeError` with
     its [`Status`][]'s message (`batch_loads` uses `throw=False`: a status per case).
     """
-    loads = _landing_loads(aircraft, touchdown, deck, settings)
+    loads = _landing_loads(*_strong((aircraft, touchdown, deck)), settings)
     return _status.raise_if_failed(loads, loads.status) if throw else loads
 
 
@@ -436,7 +453,7 @@ def simulate(
     solve raises, as `landing_loads` does; with `throw=False` its `loads.status` says so (its
     histories are whatever the solver reached, not results).
     """
-    traj = _trajectory(aircraft, touchdown, deck, settings)
+    traj = _trajectory(*_strong((aircraft, touchdown, deck)), settings)
     return _status.raise_if_failed(traj, traj.loads.status) if throw else traj
 
 

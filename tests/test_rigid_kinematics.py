@@ -113,7 +113,8 @@ def test_energy_conserved_undamped_large_attitude(kolar):
     traj = lj.simulate(ac, td, None, EXACT_RIGID)
     landing = lj.Landing.build(ac, td, lj.Deck.still(), EXACT_RIGID)
     y = jnp.concatenate([traj.q, traj.q_dot], axis=1)
-    energy = jax.vmap(lambda t, y, a: landing.with_active(a).energy_ft_lb(t, y))(
+    # one compiled program (an eager vmap compiles each of its ~100 operations on its own)
+    energy = jax.jit(jax.vmap(lambda t, y, a: landing.with_active(a).energy_ft_lb(t, y)))(
         traj.time_s, y, traj.in_contact
     )
     e0 = 0.5 * float(ac.mass_slug) * 24.6**2
