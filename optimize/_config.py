@@ -39,7 +39,7 @@ from ._design import (
     gear_model,
     split_parameter,
 )
-from ._loop import OPTIMIZERS, SCHEDULES, LoopSpec
+from ._loop import FIRST_ORDER, OPTIMIZERS, SCHEDULES, LoopSpec
 from ._objective import OBJECTIVES, PEAKS, ObjectiveSpec
 
 _pos_int = lambda d, what="a positive integer": Key(int, d, lambda v: v >= 1, what)
@@ -56,21 +56,30 @@ OPTIMIZE_SCHEMA: dict[str, Key] = {
     "max_load_factor": positive(None),
     "max_rebound_ft_s": number(None, lambda v: v >= 0, "a number >= 0 (ft/s, upward)"),
     "rebound_samples": Key(int, 64, lambda v: v >= 2, "an integer >= 2"),
-    "constraint_tol": positive(1e-3, " (relative violation accepted as feasible)"),
+    "constraint_tol": positive(
+        1e-3, " (relative violation, and complementarity, accepted as feasible)"
+    ),
     # loop
-    "optimizer": choice("adam", OPTIMIZERS),
+    "optimizer": choice("lbfgs", OPTIMIZERS),
+    "kkt_tol": positive(1e-4, " (projected gradient of the augmented Lagrangian: the stop)"),
+    "max_iter": _pos_int(200),
+    "penalty": positive(10.0),
+    "penalty_growth": number(10.0, lambda v: v >= 1, "a factor >= 1"),
+    "penalty_max": positive(1e6),
+    "checkpoint_every": Key(int, 10, lambda v: v >= 0, "an integer >= 0 (0: never)"),
+    # L-BFGS only
+    "memory_size": _pos_int(10),
+    "max_step": positive(1.0, " (largest move of any unconstrained u in one trial step)"),
+    "max_linesearch": _pos_int(10),
+    # first-order only
     "learning_rate": positive(0.05),
     "schedule": choice("constant", SCHEDULES),
     "final_lr_factor": number(0.01, lambda v: 0 < v <= 1, "a factor in (0, 1]"),
     "warmup_steps": Key(int, 0, lambda v: v >= 0, "an integer >= 0"),
-    "max_iter": _pos_int(200),
-    "tol": number(1e-5, lambda v: v >= 0, "a relative tolerance >= 0"),
-    "patience": _pos_int(20),
-    "penalty": positive(10.0),
-    "penalty_growth": number(1.0, lambda v: v >= 1, "a factor >= 1"),
-    "penalty_max": positive(1e4),
     "multiplier_every": _pos_int(5),
-    "checkpoint_every": Key(int, 10, lambda v: v >= 0, "an integer >= 0 (0: never)"),
+    # opt-in stop on a stalled objective
+    "patience": _pos_int(None, "a positive integer (steps; default: off)"),
+    "tol": number(1e-5, lambda v: v >= 0, "a relative tolerance >= 0 (with patience)"),
     # evaluation
     "heldout_seed": seed(None, required=True),
     "heldout_count": _pos_int(None),
@@ -78,6 +87,16 @@ OPTIMIZE_SCHEMA: dict[str, Key] = {
     "eval_samples": Key(int, 2001, lambda v: v >= 11, "an integer >= 11 (output points)"),
 }
 """`[optimize]`: objective, constraints, loop and held-out evaluation."""
+
+LBFGS_KEYS = ("memory_size", "max_step", "max_linesearch")
+FIRST_ORDER_KEYS = (
+    "learning_rate",
+    "schedule",
+    "final_lr_factor",
+    "warmup_steps",
+    "multiplier_every",
+)
+"""Keys that only one kind of optimizer reads: given with the other, an error naming the key."""
 
 _PARAM = choice("free", ("free", "fixed"))
 
@@ -145,7 +164,16 @@ OPTIMIZE_SECTIONS: dict[str, dict[str, Key]] = {
 def optimize_options(raw: dict, source: str, sim=None) -> dict:
     """The validated `[optimize]` table; with `sim` (the config's `Simulation`) the held-out
     batch's size is checked against the memory limit too."""
-    o = validate(raw.get("optimize", {}), OPTIMIZE_SCHEMA, source, "optimize")
+    table = raw.get("optimize", {})
+    o = validate(table, OPTIMIZE_SCHEMA, source, "optimize")
+    own = LBFGS_KEYS if o["optimizer"] in FIRST_ORDER else FIRST_ORDER_KEYS
+    for key in own:
+        if key in table:
+            kind = "L-BFGS" if key in LBFGS_KEYS else "first-order optimizers"
+            raise ConfigError(
+                f"{where(source, 'optimize', key)}: a setting of {kind}; this run's optimizer "
+                f'is "{o["optimizer"]}" (L-BFGS takes its step from its line search)'
+            )
     if sim is None:
         return o
     from landing_jax.io.cases_config import case_floats
@@ -180,6 +208,10 @@ def specs_from_options(o: dict, source: str):
         cons = ConstraintSpec(o["max_load_factor"], o["max_rebound_ft_s"], o["rebound_samples"])
         loop = LoopSpec(
             optimizer=o["optimizer"],
+            kkt_tol=o["kkt_tol"],
+            memory_size=o["memory_size"],
+            max_step=o["max_step"],
+            max_linesearch=o["max_linesearch"],
             learning_rate=o["learning_rate"],
             schedule=o["schedule"],
             final_lr_factor=o["final_lr_factor"],

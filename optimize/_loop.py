@@ -1,23 +1,56 @@
-"""The optimisation loop: one jitted augmented-Lagrangian step with optax, a resumable driver.
+"""The optimisation loop: an augmented Lagrangian minimised by L-BFGS (default) or an optax
+first-order method, stopped on first-order optimality, resumable bitwise.
 
     problem = Problem(aircraft, space, cases, reference_lb, stroke_ft, ...)
-    result = run(problem, LoopSpec(max_iter=200), checkpoint_path="ckpt.npz")
+    result = run(problem, LoopSpec(), checkpoint_path="ckpt.npz")
 
-Step k (`step`, jitted once per problem structure): evaluate the batch at the design u_k, take
-the gradient of the augmented Lagrangian L(u) = J(u) + sum psi(g(u), lam_k, mu_k) (see
-`_constraints.py`), apply the optax update, and every `multiplier_every` steps update
-lam <- max(0, lam + mu g(u_k)) and mu <- min(mu * growth, mu_max). The step's report (objective,
-exact values, constraint violations, design) is of u_k, before the update.
+The problem: minimise J(u) subject to g_j(u) <= 0 (`_constraints.py`), u the unconstrained design
+(`_design.py`: p = exp(log lo + (log hi - log lo) s), s = sigmoid(u) in [0, 1]). One compiled
+function, `evaluate` (jitted once per problem structure, shared by every optimizer), returns the
+augmented Lagrangian L_A(u; lam, mu) = J(u) + sum psi(g(u), lam, mu), its gradient and a report;
+every other operation of the loop is a few host (numpy) operations on the 2-6 design variables.
 
-The driver returns the best iterate that meets every constraint to `constraint_tol` on the
-training cases (lowest exact objective), stops when that best has improved by less than a
-relative `tol` over `patience` steps or at `max_iter`, and checkpoints the full state and history
-every `checkpoint_every` steps, so that a run resumed from a checkpoint is bitwise the run that
-was not interrupted.
+**First-order optimality** (Nocedal & Wright 2006, sec. 17.4; the measures of ALGENCAN,
+Birgin & Martinez 2014): the gradient of L_A is that of the Lagrangian J + sum lam~_j g_j at the
+multiplier estimate lam~ = max(0, lam + mu g). Each evaluation reports
+
+- `kkt_residual` = || s - clip(s - dL_A/ds, 0, 1) ||_inf: the projected gradient in the design's
+  bounded variables s (each parameter's position in its log range); a component pushing against
+  an active bound counts zero, a fixed parameter never counts;
+- `feasibility` = max_j | max(g_j, -lam_j / mu) |: the worst violation and, for a constraint with
+  a multiplier, how far it is from active (complementarity);
+- `worst_violation` = max(0, max_j g_j), the worst relative constraint violation.
+
+The run stops (`converged`) at the first evaluation with `kkt_residual <= kkt_tol` and
+`feasibility <= constraint_tol`, or at `max_iter` evaluations of accepted points (steps); with
+`patience` set, also when the best feasible objective has improved by less than a relative `tol`
+over `patience` steps (opt-in, off by default).
+
+**L-BFGS** (`optimizer = "lbfgs"`, inner/outer augmented Lagrangian, N&W algorithm 17.4): the
+inner iterations minimise L_A at fixed (lam, mu) by L-BFGS (N&W algorithm 7.4, `memory_size`
+pairs) with a backtracking Armijo line search (sufficient decrease 1e-4, first trial step 1,
+shortened so that no u moves by more than `max_step`; a trial where a case fails to solve is
+rejected like one that does not decrease L_A). When `kkt_residual <= kkt_tol` (or the line search
+finds no decrease in `max_linesearch` halvings) the outer iteration updates
+lam <- max(0, lam + mu g), and mu <- min(mu * penalty_growth, penalty_max) if `feasibility` did
+not fall below a quarter of its value at the previous update (then the L-BFGS memory restarts:
+the Hessian changed); the point is evaluated again under the new multipliers. One step = one
+accepted point (a line-search step or a multiplier update); `evaluations` counts every solve
+of the batch, line-search trials included.
+
+**First-order** (`adam`, `adamw`, `sgd`, `rmsprop`, `adabelief`): one optax update per step at
+the rate of `schedule`, and every `multiplier_every` steps the same multiplier and penalty update.
+
+Each step's report (objective, exact values, constraint violations, residuals, step size, design)
+is of the accepted point u_k. The driver returns the best iterate that meets every constraint to
+`constraint_tol` on the training cases (lowest exact objective) and checkpoints the full state
+(design, optimizer state or L-BFGS memory, multipliers, penalty) and history every
+`checkpoint_every` steps, so that a run resumed from a checkpoint is bitwise the run that was not
+interrupted (the resumed run evaluates its checkpoint's point once more: deterministic).
 
 Every training case must solve: the run stops with `FailedCasesError` (naming how many cases
-failed, with which status, and at which step) at the first iterate where any case fails, before
-that step's update is kept or checkpointed.
+failed, with which status, and at which step) at the first accepted iterate where any case fails,
+before it is kept or checkpointed.
 """
 
 from __future__ import annotations
@@ -43,36 +76,49 @@ from ._constraints import ConstraintSpec
 from ._design import Design, DesignSpace, split_parameter
 from ._objective import ObjectiveSpec
 
-OPTIMIZERS = ("adam", "adamw", "sgd", "rmsprop", "adabelief")
+OPTIMIZERS = ("lbfgs", "adam", "adamw", "sgd", "rmsprop", "adabelief")
+FIRST_ORDER = OPTIMIZERS[1:]
 SCHEDULES = ("constant", "cosine", "exponential", "warmup_cosine")
+FEASIBILITY_DECREASE = 0.25
+"""mu grows at a multiplier update unless `feasibility` fell below this fraction of its value at
+the previous update."""
+ARMIJO = 1e-4
+"""Sufficient decrease of the L-BFGS line search: L_A(u + t d) <= L_A(u) + ARMIJO t grad . d."""
 
 
 @dataclasses.dataclass(frozen=True)
 class LoopSpec:
-    """Optimiser, schedule, augmented-Lagrangian and stopping settings (static, hashable).
+    """Optimiser, augmented-Lagrangian and stopping settings (static, hashable).
 
-    **Fields:** `optimizer` (one of `OPTIMIZERS`), `learning_rate` (in the unconstrained u),
+    **Fields:** `optimizer` (one of `OPTIMIZERS`; "lbfgs" the default), `kkt_tol` (the
+    projected-gradient residual accepted as stationary), `constraint_tol` (the relative
+    violation, and complementarity, accepted as feasible), `max_iter` (steps), `penalty` mu_0,
+    `penalty_growth`, `penalty_max`; L-BFGS: `memory_size`, `max_step` (the largest move of any
+    u in one trial step), `max_linesearch` (halvings); first-order: `learning_rate` (in u),
     `schedule` (one of `SCHEDULES`; decays to `final_lr_factor` x the rate over `max_iter`),
-    `warmup_steps`, `max_iter`, `tol` and `patience` (stopping), `penalty` mu_0,
-    `penalty_growth`, `penalty_max`, `multiplier_every`, `constraint_tol` (relative violation
-    accepted as feasible), `checkpoint_every` (steps; 0: never), `schedule_steps` (the decay
-    horizon of the schedule; default `max_iter`, so that a run stopped early with a smaller
-    `max_iter` keeps the schedule of the full run).
+    `warmup_steps`, `multiplier_every`, `schedule_steps` (the decay horizon of the schedule;
+    default `max_iter`, so that a run stopped early with a smaller `max_iter` keeps the
+    schedule of the full run); `patience` (None: off) and `tol` (an opt-in stop when the best
+    feasible objective stalls); `checkpoint_every` (steps; 0: never).
     """
 
-    optimizer: str = "adam"
+    optimizer: str = "lbfgs"
+    kkt_tol: float = 1e-4
+    constraint_tol: float = 1e-3
+    max_iter: int = 200
+    penalty: float = 10.0
+    penalty_growth: float = 10.0
+    penalty_max: float = 1e6
+    memory_size: int = 10
+    max_step: float = 1.0
+    max_linesearch: int = 10
     learning_rate: float = 0.05
     schedule: str = "constant"
     final_lr_factor: float = 0.01
     warmup_steps: int = 0
-    max_iter: int = 200
-    tol: float = 1e-5
-    patience: int = 20
-    penalty: float = 10.0
-    penalty_growth: float = 1.0
-    penalty_max: float = 1e4
     multiplier_every: int = 5
-    constraint_tol: float = 1e-3
+    patience: int | None = None
+    tol: float = 1e-5
     checkpoint_every: int = 10
     schedule_steps: int | None = None
 
@@ -90,29 +136,55 @@ class LoopSpec:
             bad("final_lr_factor", self.final_lr_factor, "in (0, 1]")
         if self.max_iter < 1:
             bad("max_iter", self.max_iter, "an integer >= 1")
+        if not self.kkt_tol > 0:
+            bad("kkt_tol", self.kkt_tol, "> 0")
+        if not self.constraint_tol > 0:
+            bad("constraint_tol", self.constraint_tol, "> 0")
         if not self.penalty > 0 or not self.penalty_growth >= 1:
             bad("penalty", (self.penalty, self.penalty_growth), "penalty > 0, growth >= 1")
+        if self.memory_size < 1:
+            bad("memory_size", self.memory_size, "an integer >= 1")
+        if not self.max_step > 0:
+            bad("max_step", self.max_step, "> 0")
+        if self.max_linesearch < 1:
+            bad("max_linesearch", self.max_linesearch, "an integer >= 1")
         if self.multiplier_every < 1:
             bad("multiplier_every", self.multiplier_every, "an integer >= 1")
+        if self.patience is not None and self.patience < 1:
+            bad("patience", self.patience, "an integer >= 1 (or none)")
         if self.checkpoint_every < 0:
             bad("checkpoint_every", self.checkpoint_every, "an integer >= 0")
 
 
+def learning_rate_at(spec: LoopSpec, step: int) -> float:
+    """The first-order rate of `spec`'s schedule at `step` (0 for L-BFGS: its step is the line
+    search's)."""
+    if spec.optimizer == "lbfgs":
+        return 0.0
+    return float(_schedule(spec)(step))
+
+
 @functools.cache
-def make_optimizer(spec: LoopSpec) -> optax.GradientTransformation:
-    """The optax transformation of `spec` (cached: one object per spec, so one compilation)."""
+def _schedule(spec: LoopSpec):
     lr = spec.learning_rate
     n = spec.max_iter if spec.schedule_steps is None else spec.schedule_steps
     if spec.schedule == "constant":
-        sched = optax.constant_schedule(lr)
-    elif spec.schedule == "cosine":
-        sched = optax.cosine_decay_schedule(lr, n, alpha=spec.final_lr_factor)
-    elif spec.schedule == "exponential":
-        sched = optax.exponential_decay(lr, n, spec.final_lr_factor)
-    else:
-        sched = optax.warmup_cosine_decay_schedule(
-            lr * spec.final_lr_factor, lr, max(spec.warmup_steps, 1), n, lr * spec.final_lr_factor
-        )
+        return optax.constant_schedule(lr)
+    if spec.schedule == "cosine":
+        return optax.cosine_decay_schedule(lr, n, alpha=spec.final_lr_factor)
+    if spec.schedule == "exponential":
+        return optax.exponential_decay(lr, n, spec.final_lr_factor)
+    return optax.warmup_cosine_decay_schedule(
+        lr * spec.final_lr_factor, lr, max(spec.warmup_steps, 1), n, lr * spec.final_lr_factor
+    )
+
+
+@functools.cache
+def make_optimizer(spec: LoopSpec) -> optax.GradientTransformation:
+    """The optax transformation of a first-order `spec` (cached: one object per spec, so one
+    compilation)."""
+    if spec.optimizer not in FIRST_ORDER:
+        raise ValueError(f"make_optimizer: {spec.optimizer!r} is not a first-order optimizer")
     make = dict(
         adam=optax.adam,
         adamw=optax.adamw,
@@ -120,7 +192,7 @@ def make_optimizer(spec: LoopSpec) -> optax.GradientTransformation:
         rmsprop=optax.rmsprop,
         adabelief=optax.adabelief,
     )[spec.optimizer]
-    return make(sched)
+    return make(_schedule(spec))
 
 
 class Problem(eqx.Module):
@@ -182,27 +254,57 @@ def evaluate_terms(problem: Problem, design: Design) -> dict:
     )
 
 
+class Memory(eqx.Module):
+    """The L-BFGS memory: the last `count` step and gradient-change pairs (s, y) of u, oldest
+    first, in the rows `memory_size - count ..` of `s` and `y` (flat u, the design's order)."""
+
+    s: Array
+    y: Array
+    count: Array
+
+
 class OptState(eqx.Module):
-    """Everything the loop carries: the design u, the optax state, multipliers (per constraint,
-    shapes of the constraint arrays), the penalty mu and the step count."""
+    """Everything the loop carries: the design u, the optimizer's state (optax's, or the L-BFGS
+    `Memory`), multipliers (per constraint, shapes of the constraint arrays), the penalty mu,
+    the step count, `feasibility` at the last multiplier update (inf before the first), the last
+    step size and the count of evaluations."""
 
     design: Design
-    opt_state: optax.OptState
+    opt_state: optax.OptState | Memory
     multipliers: dict
     penalty: Array
     step: Array
+    feasibility: Array
+    step_size: Array
+    evaluations: Array
+
+
+def _n_u(design: Design) -> int:
+    return sum(int(np.size(u)) for u in design.u)
 
 
 def init_state(problem: Problem, loop: LoopSpec, design: Design | None = None) -> OptState:
     design = problem.space.init() if design is None else design
     shapes = jax.eval_shape(evaluate_terms, problem, design)["constraints"]
     mult = {k: jnp.zeros(v.shape, v.dtype) for k, v in shapes.items()}
+    if loop.optimizer == "lbfgs":
+        n = _n_u(design)
+        opt_state = Memory(
+            s=jnp.zeros((loop.memory_size, n)),
+            y=jnp.zeros((loop.memory_size, n)),
+            count=jnp.asarray(0, jnp.int32),
+        )
+    else:
+        opt_state = make_optimizer(loop).init(design)
     return OptState(
         design=design,
-        opt_state=make_optimizer(loop).init(design),
+        opt_state=opt_state,
         multipliers=mult,
         penalty=jnp.asarray(loop.penalty, float),
         step=jnp.asarray(0, jnp.int32),
+        feasibility=jnp.asarray(np.inf),
+        step_size=jnp.asarray(0.0),
+        evaluations=jnp.asarray(0, jnp.int32),
     )
 
 
@@ -212,34 +314,150 @@ def _lagrangian(design, problem, multipliers, mu):
     return value, terms
 
 
+def kkt_residual(space: DesignSpace, design: Design, grad: Design):
+    """|| s - clip(s - dL/ds, 0, 1) ||_inf over the free parameters, s = sigmoid(u) each
+    parameter's position in its log range (dL/ds = dL/du / (s (1 - s)))."""
+    out = jnp.asarray(0.0)
+    for u, g, free in zip(design.u, grad.u, space.free):
+        s = jax.nn.sigmoid(u)
+        pg = s - jnp.clip(s - g / (s * (1.0 - s)), 0.0, 1.0)
+        out = jnp.maximum(out, jnp.max(jnp.where(free, jnp.abs(pg), 0.0)))
+    return out
+
+
+def feasibility(constraints: dict, multipliers: dict, mu):
+    """max_j | max(g_j, -lam_j / mu) |: violation and complementarity (see the module)."""
+    out = jnp.asarray(0.0)
+    for k, g in constraints.items():
+        out = jnp.maximum(out, jnp.max(jnp.abs(jnp.maximum(g, -multipliers[k] / mu))))
+    return out
+
+
 @eqx.filter_jit
-@eqx.debug.assert_max_traces(max_traces=None)  # counts traces: eqx.debug.get_num_traces(step)
-def step(problem: Problem, loop: LoopSpec, state: OptState) -> tuple[OptState, dict]:
-    """One augmented-Lagrangian step (pure; see the module docstring). Returns (state, report)."""
-    optimizer = make_optimizer(loop)
+@eqx.debug.assert_max_traces(max_traces=None)  # counts traces: eqx.debug.get_num_traces(evaluate)
+def evaluate(problem: Problem, design: Design, multipliers: dict, penalty):
+    """L_A, its gradient in u, the constraint values and the report of `design` (pure; the one
+    compiled function of the loop). Returns (value, grad, constraints, report)."""
     (value, terms), grad = jax.value_and_grad(_lagrangian, has_aux=True)(
-        state.design, problem, state.multipliers, state.penalty
+        design, problem, multipliers, penalty
     )
-    # optax mixes Python floats with its int32 step count (b1**count, min(count, steps)): it
-    # runs under standard dtype promotion even where the caller's is strict
-    with jax.numpy_dtype_promotion("standard"):
-        updates, opt_state = optimizer.update(grad, state.opt_state, state.design)
-    design = optax.apply_updates(state.design, updates)
-    now = (state.step + 1) % loop.multiplier_every == 0
-    new_mult = _constraints.update_multipliers(
-        terms["constraints"], state.multipliers, state.penalty
-    )
-    mult = jax.tree.map(lambda a, b: jnp.where(now, a, b), new_mult, state.multipliers)
-    mu = jnp.where(
-        now, jnp.minimum(state.penalty * loop.penalty_growth, loop.penalty_max), state.penalty
-    )
+    cons = terms["constraints"]
     report = {k: v for k, v in terms.items() if k != "constraints"}
     report["lagrangian"] = value
     report["grad_norm"] = optax.tree.norm(grad)
-    report["penalty"] = state.penalty
-    report["u"] = {split_parameter(p)[0]: u for p, u in zip(state.design.names, state.design.u)}
-    new = OptState(design, opt_state, mult, mu, state.step + 1)
-    return new, report
+    report["kkt_residual"] = kkt_residual(problem.space, design, grad)
+    report["feasibility"] = feasibility(cons, multipliers, penalty)
+    report["worst_violation"] = jnp.maximum(
+        0.0, jnp.max(jnp.stack([jnp.max(g) for g in cons.values()]))
+    )
+    report["multiplier_max"] = jnp.max(jnp.stack([jnp.max(m) for m in multipliers.values()]))
+    report["penalty"] = penalty
+    report["u"] = {split_parameter(p)[0]: u for p, u in zip(design.names, design.u)}
+    return value, grad, cons, report
+
+
+def _update_multipliers(loop: LoopSpec, state: OptState, cons: dict, feas) -> OptState:
+    """lam <- max(0, lam + mu g); mu grows unless `feas` fell below FEASIBILITY_DECREASE x its
+    value at the previous update (host arithmetic: deterministic)."""
+    mult = _constraints.update_multipliers(cons, state.multipliers, state.penalty)
+    grow = not float(feas) <= FEASIBILITY_DECREASE * float(state.feasibility)
+    mu = min(float(state.penalty) * loop.penalty_growth, loop.penalty_max) if grow else None
+    new = dataclasses.replace(
+        state,
+        multipliers=mult,
+        feasibility=jnp.asarray(float(feas)),
+    )
+    if mu is not None and mu != float(state.penalty):
+        new = dataclasses.replace(new, penalty=jnp.asarray(mu))
+        if isinstance(new.opt_state, Memory):  # the Hessian of L_A changed: restart the memory
+            new = dataclasses.replace(new, opt_state=_empty(new.opt_state))
+    return new
+
+
+@eqx.filter_jit
+def _optax_update(loop: LoopSpec, grad: Design, opt_state, design: Design):
+    # optax mixes Python floats with its int32 step count (b1**count, min(count, steps)): it
+    # runs under standard dtype promotion even where the caller's is strict
+    with jax.numpy_dtype_promotion("standard"):
+        updates, opt_state = make_optimizer(loop).update(grad, opt_state, design)
+    return optax.apply_updates(design, updates), opt_state
+
+
+def _first_order_advance(loop, state: OptState, grad, cons, report) -> OptState:
+    """One optax update from `state` (whose evaluation gave `grad`, `cons`, `report`) and, every
+    `multiplier_every` steps, the multiplier update at its point."""
+    lr = learning_rate_at(loop, int(state.step))
+    design, opt_state = _optax_update(loop, grad, state.opt_state, state.design)
+    new = state
+    if (int(state.step) + 1) % loop.multiplier_every == 0:
+        new = _update_multipliers(loop, state, cons, report["feasibility"])
+    return dataclasses.replace(
+        new,
+        design=design,
+        opt_state=opt_state,
+        step=state.step + 1,
+        step_size=jnp.asarray(lr),
+    )
+
+
+def step(problem: Problem, loop: LoopSpec, state: OptState) -> tuple[OptState, dict]:
+    """One first-order step (see the module docstring): evaluate `state`'s design, update.
+    Returns (state, report of the evaluated point)."""
+    if loop.optimizer not in FIRST_ORDER:
+        raise ValueError("step: a first-order optimizer; L-BFGS steps are taken by `run`")
+    _, grad, cons, report = evaluate(problem, state.design, state.multipliers, state.penalty)
+    return _first_order_advance(loop, state, grad, cons, report), report
+
+
+# ---------------------------------------------------------------------------------------------
+# L-BFGS on the host (2-6 variables)
+
+
+def _flat(design_like: Design) -> np.ndarray:
+    return np.concatenate([np.atleast_1d(np.asarray(u, float)) for u in design_like.u])
+
+
+def _unflat(like: Design, x: np.ndarray) -> Design:
+    out, i = {}, 0
+    for name, u in zip(like.names, like.u):
+        n = int(np.size(u))
+        out[name] = jnp.asarray(x[i : i + n].reshape(np.shape(u)))
+        i += n
+    return Design(out)
+
+
+def lbfgs_direction(grad: np.ndarray, s: np.ndarray, y: np.ndarray, count: int) -> np.ndarray:
+    """-H grad by the two-loop recursion (Nocedal & Wright 2006, algorithm 7.4), H0 = gamma I
+    with gamma = s.y / y.y of the newest pair (1 without pairs)."""
+    m = s.shape[0]
+    rows = range(m - count, m)
+    q = grad.copy()
+    alpha = {}
+    for i in reversed(rows):
+        rho = 1.0 / float(y[i] @ s[i])
+        alpha[i] = rho * float(s[i] @ q)
+        q = q - alpha[i] * y[i]
+    gamma = float(s[-1] @ y[-1]) / float(y[-1] @ y[-1]) if count else 1.0
+    r = gamma * q
+    for i in rows:
+        rho = 1.0 / float(y[i] @ s[i])
+        beta = rho * float(y[i] @ r)
+        r = r + s[i] * (alpha[i] - beta)
+    return -r
+
+
+def _empty(mem: Memory) -> Memory:
+    return Memory(jnp.zeros_like(mem.s), jnp.zeros_like(mem.y), jnp.asarray(0, jnp.int32))
+
+
+def _push(mem: Memory, s_new: np.ndarray, y_new: np.ndarray) -> Memory:
+    """Append a pair (dropping the oldest) if its curvature s.y is positive, else keep."""
+    if not float(s_new @ y_new) > 1e-12 * float(np.linalg.norm(s_new) * np.linalg.norm(y_new)):
+        return mem
+    s = np.concatenate([np.asarray(mem.s)[1:], s_new[None]])
+    y = np.concatenate([np.asarray(mem.y)[1:], y_new[None]])
+    count = min(int(mem.count) + 1, s.shape[0])
+    return Memory(jnp.asarray(s), jnp.asarray(y), jnp.asarray(count, jnp.int32))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -261,15 +479,19 @@ def _flatten_report(report: dict) -> dict:
 @dataclasses.dataclass
 class Result:
     """What `run` returns. `design` is the selected iterate (see `best_step`), `history` one
-    row per evaluated step (host lists), `feasible` whether it meets `constraint_tol`."""
+    row per step (host lists), `feasible` whether it meets `constraint_tol`, `converged`
+    whether the first-order optimality test stopped the run, `stop_reason` ("kkt",
+    "patience", "max_iter", or "no_decrease": L-BFGS found no decrease, steepest descent
+    included, with its multipliers already at their update)."""
 
     design: Design
     best_step: int
     feasible: bool
     converged: bool
     n_steps: int
-    history: dict
+    history: list
     state: OptState
+    stop_reason: str = "max_iter"
 
 
 def max_violation(row: dict) -> float:
@@ -283,9 +505,11 @@ def _best(history: list[dict], constraint_tol: float) -> tuple[int, bool]:
     return min(range(len(history)), key=lambda i: (max_violation(history[i]), i)), False
 
 
-def _converged(history: list[dict], loop: LoopSpec) -> bool:
+def _stalled(history: list[dict], loop: LoopSpec) -> bool:
+    """The opt-in patience stop: the best feasible exact objective improved by less than a
+    relative `tol` over the last `patience` steps."""
     n = len(history)
-    if n <= loop.patience:
+    if loop.patience is None or n <= loop.patience:
         return False
 
     def best_upto(m):
@@ -296,6 +520,10 @@ def _converged(history: list[dict], loop: LoopSpec) -> bool:
 
     now, before = best_upto(n), best_upto(n - loop.patience)
     return before is not None and before - now <= loop.tol * abs(now)
+
+
+def _optimal(row: dict, loop: LoopSpec) -> bool:
+    return row["kkt_residual"] <= loop.kkt_tol and row["feasibility"] <= loop.constraint_tol
 
 
 def save_checkpoint(path, state: OptState, history: list[dict], fingerprint: str) -> None:
@@ -325,6 +553,82 @@ def load_checkpoint(path, like: OptState, fingerprint: str) -> tuple[OptState, l
     return jax.tree.unflatten(treedef, new), meta["history"]
 
 
+class _Evaluator:
+    """`evaluate` at a state's multipliers, with host copies; counts evaluations."""
+
+    def __init__(self, problem: Problem):
+        self.problem = problem
+
+    def __call__(self, state: OptState, design: Design | None = None):
+        d = state.design if design is None else design
+        value, grad, cons, report = evaluate(self.problem, d, state.multipliers, state.penalty)
+        return float(value), _flat(grad), grad, cons, report
+
+
+def _row(report: dict, state: OptState) -> dict:
+    rep = dict(report)
+    rep.pop("status", None)
+    row = _flatten_report(rep)
+    row["step_size"] = float(state.step_size)
+    row["evaluations"] = int(state.evaluations)
+    return row
+
+
+def _lbfgs_advance(loop: LoopSpec, ev: _Evaluator, state: OptState, cur):
+    """One L-BFGS step: an inner line-search step, or (inner converged, or no decrease found)
+    the outer multiplier update at the same point. Returns (state, evaluation), or (state, None)
+    when no decrease was found and the outer iteration has nothing to change."""
+    value, g, grad, cons, report = cur
+    n_eval = int(state.evaluations)
+    if float(report["kkt_residual"]) > loop.kkt_tol:
+        mem = state.opt_state
+        x = _flat(state.design)
+        for restart in (False, True):  # no decrease along the L-BFGS direction: steepest descent
+            if restart and int(mem.count) == 0:
+                break
+            if restart:
+                mem = _empty(mem)
+            d = lbfgs_direction(g, np.asarray(mem.s), np.asarray(mem.y), int(mem.count))
+            slope = float(g @ d)
+            if not slope < 0:  # not a descent direction: restart from steepest descent
+                mem = _empty(mem)
+                d, slope = -g, -float(g @ g)
+            t = min(1.0, loop.max_step / max(float(np.max(np.abs(d))), 1e-300))
+            for _ in range(loop.max_linesearch):
+                trial = _unflat(state.design, x + t * d)
+                out = ev(state, trial)
+                n_eval += 1
+                ok = not np.any(np.asarray(out[4]["status"]) != 0) and np.isfinite(out[0])
+                if ok and out[0] <= value + ARMIJO * t * slope:
+                    new = dataclasses.replace(
+                        state,
+                        design=trial,
+                        opt_state=_push(mem, t * d, out[1] - g),
+                        step=state.step + 1,
+                        step_size=jnp.asarray(t),
+                        evaluations=jnp.asarray(n_eval, jnp.int32),
+                    )
+                    return new, out
+                t *= 0.5
+    # the outer iteration: new multipliers (and maybe penalty) at the same point
+    new = _update_multipliers(loop, state, cons, report["feasibility"])
+    same = float(new.penalty) == float(state.penalty) and all(
+        np.array_equal(np.asarray(new.multipliers[k]), np.asarray(state.multipliers[k]))
+        for k in state.multipliers
+    )
+    if same and float(report["kkt_residual"]) > loop.kkt_tol:
+        # no decrease found and nothing for the outer iteration to change: the run is stuck
+        # (a kink or the solver's noise at this point); the driver stops ("no_decrease")
+        return dataclasses.replace(state, evaluations=jnp.asarray(n_eval, jnp.int32)), None
+    new = dataclasses.replace(
+        new,
+        step=state.step + 1,
+        step_size=jnp.asarray(0.0),
+        evaluations=jnp.asarray(n_eval + 1, jnp.int32),
+    )
+    return new, ev(new)
+
+
 def run(
     problem: Problem,
     loop: LoopSpec = LoopSpec(),
@@ -336,7 +640,7 @@ def run(
     callback=None,
     design: Design | None = None,
 ) -> Result:
-    """Optimise `problem`; see the module docstring.
+    """Run the loop (see the module docstring) from `design` (default the space's start).
 
     **Arguments:** `checkpoint_path` (written every `loop.checkpoint_every` steps and at the
     end), `resume` (continue from it if it exists), `progress` (tqdm bar), `fingerprint` (a
@@ -349,6 +653,7 @@ def run(
         state, history = load_checkpoint(checkpoint_path, state, fingerprint)
     from tqdm.auto import tqdm
 
+    ev = _Evaluator(problem)
     bar = tqdm(
         total=loop.max_iter,
         initial=len(history),
@@ -356,30 +661,60 @@ def run(
         desc="optimize",
         dynamic_ncols=True,
     )
-    converged = _converged(history, loop)
+
+    def keep(state, cur):
+        require_ok(cur[4]["status"], f"optimize: the training cases at step {len(history)}")
+        row = _row(cur[4], state)
+        history.append(row)
+        i = len(history)
+        bar.update(1)
+        bar.set_postfix(
+            obj=f"{row['exact_objective']:.4f}",
+            kkt=f"{row['kkt_residual']:.1e}",
+            feas=f"{row['feasibility']:.1e}",
+        )
+        every = loop.checkpoint_every
+        if checkpoint_path is not None and every and i % every == 0:
+            save_checkpoint(checkpoint_path, state, history, fingerprint)
+        if callback is not None:
+            callback(i, row)
+
     try:
-        while len(history) < loop.max_iter and not converged:
-            new_state, report = step(problem, loop, state)
-            require_ok(report.pop("status"), f"optimize: the training cases at step {len(history)}")
-            state = new_state
-            row = _flatten_report(report)
-            history.append(row)
-            i = len(history)
-            converged = _converged(history, loop)
-            bar.update(1)
-            bar.set_postfix(obj=f"{row['exact_objective']:.4f}", viol=f"{max_violation(row):+.2e}")
-            every = loop.checkpoint_every
-            if checkpoint_path is not None and every and i % every == 0:
-                save_checkpoint(checkpoint_path, state, history, fingerprint)
-            if callback is not None:
-                callback(i, row)
+        cur = ev(state)  # a resumed run evaluates its checkpoint's point again (not counted)
+        if not history:
+            state = dataclasses.replace(state, evaluations=jnp.asarray(1, jnp.int32))
+            keep(state, cur)
+        reason = None
+        while reason is None:
+            if _optimal(history[-1], loop):
+                reason = "kkt"
+            elif _stalled(history, loop):
+                reason = "patience"
+            elif len(history) >= loop.max_iter:
+                reason = "max_iter"
+            else:
+                if loop.optimizer == "lbfgs":
+                    state, cur = _lbfgs_advance(loop, ev, state, cur)
+                    if cur is None:
+                        reason = "no_decrease"
+                        break
+                else:
+                    state = _first_order_advance(loop, state, cur[2], cur[3], cur[4])
+                    state = dataclasses.replace(state, evaluations=state.evaluations + 1)
+                    cur = ev(state)
+                keep(state, cur)
     finally:
         bar.close()
     if checkpoint_path is not None:
         save_checkpoint(checkpoint_path, state, history, fingerprint)
-    best, feasible = _best(history, loop.constraint_tol)
+    if reason == "kkt":  # the optimal point: the last, feasible to constraint_tol
+        best, feasible = len(history) - 1, True
+    else:
+        best, feasible = _best(history, loop.constraint_tol)
     row = history[best]
     best_design = problem.space.design(
         {p: jnp.asarray(row[f"u_{split_parameter(p)[0]}"]) for p in problem.space.parameters}
     )
-    return Result(best_design, best, feasible, converged, len(history), history, state)
+    return Result(
+        best_design, best, feasible, reason == "kkt", len(history), history, state, reason
+    )

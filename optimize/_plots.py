@@ -7,27 +7,39 @@ import numpy as np
 from landing_jax.io.plots import pyplot as _plt
 
 
-def convergence_figure(history: list[dict], constraint_tol: float, best_step: int):
-    """Objective (smooth and exact) and the worst relative violation of each constraint."""
+def convergence_figure(history: list[dict], constraint_tol: float, best_step: int, kkt_tol=None):
+    """Per step: the objective (smooth and exact); on log axes the KKT residual, feasibility
+    and worst violation against their tolerances, and the step size (the line search's or the
+    rate) with the penalty mu. Zeros (a feasible point, a multiplier update's step) are drawn
+    at the axis' floor."""
     plt = _plt()
     steps = np.arange(len(history))
-    fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    ax[0].plot(steps, [r["objective"] for r in history], label="smooth objective J")
-    ax[0].plot(steps, [r["exact_objective"] for r in history], label="exact (hard max)")
-    ax[0].axvline(best_step, color="0.5", ls="--", lw=0.8, label=f"selected (step {best_step})")
+    col = lambda k: np.asarray([r[k] for r in history], float)
+    fig, ax = plt.subplots(3, 1, figsize=(7, 8.5), sharex=True)
+    ax[0].plot(steps, col("objective"), label="smooth objective J")
+    ax[0].plot(steps, col("exact_objective"), label="exact (hard max)")
     ax[0].set_ylabel("peak load / reference")
-    names = [k for k in history[0] if k.startswith("violation_")]
-    for k in names:
-        name = k.replace("violation_", "")
-        ax[1].plot(steps, [r[k] for r in history], label=f"{name}: worst g over the training cases")
-    ax[1].axhline(constraint_tol, color="r", lw=0.8, ls=":", label=f"tolerance {constraint_tol:g}")
-    ax[1].axhline(0.0, color="k", lw=0.6)
-    ax[1].set_yscale("symlog", linthresh=1e-3)
-    ax[1].set_ylabel("worst relative violation g (> 0: violated)")
-    ax[1].set_xlabel("step")
+    floor = 1e-9
+    pos = lambda x: np.maximum(x, floor)
+    ax[1].plot(steps, pos(col("kkt_residual")), label="KKT residual (projected gradient)")
+    ax[1].plot(steps, pos(col("feasibility")), label="feasibility max|max(g, -λ/μ)|")
+    ax[1].plot(steps, pos(col("worst_violation")), ls=":", label="worst violation max(0, g)")
+    if kkt_tol is not None:
+        ax[1].axhline(kkt_tol, color="C0", lw=0.8, ls="--", label=f"kkt_tol {kkt_tol:g}")
+    ax[1].axhline(
+        constraint_tol, color="C1", lw=0.8, ls="--", label=f"constraint_tol {constraint_tol:g}"
+    )
+    ax[1].set_yscale("log")
+    ax[1].set_ylabel("residual (relative)")
+    ax[2].plot(steps, pos(col("step_size")), ".-", ms=3, label="step size (line search or rate)")
+    ax[2].plot(steps, col("penalty"), label="penalty μ")
+    ax[2].set_yscale("log")
+    ax[2].set_ylabel("step size, μ")
+    ax[2].set_xlabel("step")
     for a in ax:
+        a.axvline(best_step, color="0.5", ls="--", lw=0.8, label=f"selected (step {best_step})")
         a.grid(alpha=0.3)
-        a.legend(fontsize=8)
+        a.legend(fontsize=7)
     fig.tight_layout()
     return fig
 

@@ -38,7 +38,8 @@ OPTIMIZE_EPILOG = """\
 writes into DIR:
   design.json        the selected design: each gear's parameters with units and bounds, and
                      the baseline's
-  history.csv        one row per optax step: the objective, each constraint, the design
+  history.csv        one row per step: the objective, each constraint, the KKT residual,
+                     feasibility, step size, evaluations, the design
   metrics.json       baseline and optimized (and compare) on the train and held-out cases,
                      the improvement, the design, the optimisation; a `units` block
   convergence.png, peak_distributions.png, worst_case_history.png
@@ -68,6 +69,11 @@ METRICS_UNITS = {
     "selected_objective_smooth": "1 (loads normalised by the reference loads)",
     "selected_objective_exact": "1 (loads normalised by the reference loads)",
     "selected_violation": "1 (relative)",
+    "kkt_tol": "1 (projected gradient of the augmented Lagrangian, normalised log-parameters)",
+    "selected_kkt_residual": "1 (projected gradient of the augmented Lagrangian, normalised "
+    "log-parameters)",
+    "selected_feasibility": "1 (relative: violation and complementarity)",
+    "evaluations": "evaluations of the training batch (objective and gradient)",
 }
 """metrics.json's fields without a unit suffix (`landing_jax.io.units`)."""
 
@@ -78,7 +84,7 @@ def register(subparsers) -> None:
 
     p = subparsers.add_parser(
         "optimize",
-        help="size the gear's design parameters (optax)",
+        help="size the gear's design parameters (L-BFGS augmented Lagrangian)",
         **help_texts(
             "Size the gear's design parameters ([design]) for the lowest robust peak "
             "load over a [cases] batch within the stroke limits ([optimize]).",
@@ -301,8 +307,8 @@ def run_optimize(
     out = Path(out_dir)
     problem, loop, extras = build_problem(raw, source)
     stage(
-        f"optax loop on {problem.cases.n_cases} training cases (the first step compiles the "
-        "gradient)"
+        f"{loop.optimizer} loop on {problem.cases.n_cases} training cases (the first step "
+        "compiles the gradient)"
     )
     if max_iter is not None:
         loop = dataclasses.replace(loop, max_iter=max_iter, schedule_steps=loop.max_iter)
@@ -332,7 +338,7 @@ def run_optimize(
 
 
 def _optimise(problem, loop, out: Path, resume, progress, fingerprint, callback):
-    """The optax loop (`run`), checkpointing into out/checkpoint.npz; prints its wall time
+    """The loop (`run`), checkpointing into out/checkpoint.npz; prints its wall time
     with `progress` (not in metrics.json: re-runs stay byte-identical). Returns its result."""
     t0 = time.perf_counter()
     result = run(
@@ -393,11 +399,17 @@ def _summarise(metrics: dict, problem, extras, result, designs) -> None:
         "selected_step": result.best_step,
         "feasible_on_train": result.feasible,
         "converged": result.converged,
+        "stop_reason": result.stop_reason,
+        "optimizer": loop.optimizer,
+        "evaluations": result.history[-1]["evaluations"],
+        "kkt_tol": loop.kkt_tol,
         "constraint_tol": loop.constraint_tol,
         "objective": problem.objective.kind,
         "temperature": problem.objective.temperature,
         "selected_objective_smooth": best["objective"],
         "selected_objective_exact": best["exact_objective"],
+        "selected_kkt_residual": best["kkt_residual"],
+        "selected_feasibility": best["feasibility"],
         "selected_violation": {
             k[len("violation_") :]: v for k, v in best.items() if k.startswith("violation_")
         },
@@ -470,7 +482,12 @@ def _figures(out: Path, problem, extras, result, designs, data, metrics) -> None
     names = problem.aircraft.gear_names
     n_heldout = metrics["baseline"]["heldout"]["n_cases"]
     _io.save_figure(
-        _plots.convergence_figure(result.history, extras["loop"].constraint_tol, result.best_step),
+        _plots.convergence_figure(
+            result.history,
+            extras["loop"].constraint_tol,
+            result.best_step,
+            extras["loop"].kkt_tol,
+        ),
         out / "convergence.png",
     )
     ph = {d: data[(d, "heldout")]["peaks"]["peak_force_lb"] for d in designs}

@@ -99,7 +99,8 @@ def test_closed_form_matches_ode(truth):
         assert force.max() == approx(h, rel=1e-6)
 
 
-def test_optimizer_reaches_closed_form_optimum(truth):
+@pytest.fixture(scope="module")
+def single_gear():
     ac = lj.Aircraft(
         weight_lb=jnp.asarray(WEIGHT_LB),
         iyy_slug_ft2=jnp.asarray(1000.0),
@@ -111,46 +112,57 @@ def test_optimizer_reaches_closed_form_optimum(truth):
         gear_names=("gear",),
     )
     cases = lj.CaseBatch.stack([(lj.Touchdown(SINK_FT_S), lj.Deck.still())])
-    space = opt.design_space(
-        ac, bounds={"stiffness_lb_ft": (1e4, 1e7), "damping_lb_s_ft": (10.0, 1e6)}
-    )
+    return ac, cases
+
+
+@pytest.mark.parametrize("factor", [10.0, 0.1], ids=["10x_too_stiff", "10x_too_soft"])
+def test_default_settings_reach_closed_form_optimum(truth, single_gear, factor):
+    """Only the problem stated (the default [design] bounds, objective, constraints and loop:
+    L-BFGS on the augmented Lagrangian, stopped on its KKT residual), from a gear 10x too stiff
+    (k and c x 10: 25% over the optimal peak, the stroke 68% unused) and 10x too soft (/ 10:
+    the stroke overrun 3x): the optimum to 0.5% in peak force and damping ratio, the stroke met
+    to 1e-3, and the run stops on first-order optimality, not on its step cap."""
+    ac, cases = single_gear
+    start = {
+        "gear": {"stiffness_lb_ft": factor * truth["k"], "damping_lb_s_ft": factor * truth["c"]}
+    }
     problem = opt.Problem(
         ac,
-        space,
+        opt.design_space(ac, start=start),
         cases,
         reference_lb=jnp.asarray([WEIGHT_LB]),
         stroke_ft=jnp.asarray([STROKE_FT]),
         sink_ref_ft_s=jnp.asarray(SINK_FT_S),
         settings=lj.SolverSettings(duration_s=0.3),
-        objective=opt.ObjectiveSpec(peak="exact"),
+        objective=opt.ObjectiveSpec(),
         constraints=opt.ConstraintSpec(),
     )
-    loop = opt.LoopSpec(
-        learning_rate=0.05,
-        schedule="cosine",
-        max_iter=500,
-        patience=10**6,
-        penalty=10.0,
-        multiplier_every=5,
-        constraint_tol=1e-4,
-        checkpoint_every=0,
-    )
+    loop = opt.LoopSpec(checkpoint_every=0)
+    assert loop == opt.LoopSpec(checkpoint_every=0, optimizer="lbfgs")  # the default
     res = opt.run(problem, loop, progress=False)
-    assert res.feasible
-    v = space.group_values(res.design)
+    assert res.converged and res.stop_reason == "kkt" and res.feasible
+    assert res.n_steps < 100  # measured: 38 and 42 steps (docs/sizing.md)
+    first, row = res.history[0], res.history[res.best_step]
+    if factor > 1:  # the start is far off: the peak well above the optimum, stroke unused
+        assert first["worst_peak_force_lb"][0] > 1.2 * truth["force"]
+        assert first["max_stroke_ft"][0] < 0.5 * STROKE_FT
+    else:
+        assert first["max_stroke_ft"][0] > 2.0 * STROKE_FT
+    v = problem.space.group_values(res.design)
     k, c = float(v["stiffness_lb_ft"][0]), float(v["damping_lb_s_ft"][0])
     zeta = c / (2 * math.sqrt(k * truth["m"]))
-    row = res.history[res.best_step]
-    # the start is far off: zeta 0.155, 25% over the optimal peak force, stroke violated
-    first = res.history[0]
-    assert first["worst_peak_force_lb"][0] > 1.2 * truth["force"]
-    assert zeta == approx(truth["zeta"], rel=0.01)
-    assert row["worst_peak_force_lb"][0] == approx(truth["force"], rel=0.01)
-    assert row["max_stroke_ft"][0] <= STROKE_FT * (1 + 1e-4)
-    assert k == approx(truth["k"], rel=0.03)
+    assert zeta == approx(truth["zeta"], rel=5e-3)
+    assert row["worst_peak_force_lb"][0] == approx(truth["force"], rel=5e-3)
+    assert abs(row["max_stroke_ft"][0] / STROKE_FT - 1) <= 1e-3
+    # the stop's own measures, as reported
+    assert row["kkt_residual"] <= loop.kkt_tol and row["feasibility"] <= loop.constraint_tol
     # efficiency of the reached design, from its own peak force and stroke
     eta = (
         0.5 * truth["m"] * SINK_FT_S**2 / (row["worst_peak_force_lb"][0] * row["max_stroke_ft"][0])
     )
-    assert eta == approx(1 / (2 * truth["gh"]), rel=0.01)
-    assert np.isfinite(row["grad_norm"])
+    assert eta == approx(1 / (2 * truth["gh"]), rel=5e-3)
+    # the stroke constraint is active at the optimum: its multiplier is the force's
+    # sensitivity to the stroke, dJ/d(delta/S) = J (F_peak ~ 1/S at fixed energy), J = F/W
+    assert float(np.max(np.asarray(res.state.multipliers["stroke"]))) == approx(
+        truth["force"] / WEIGHT_LB, rel=0.02
+    )

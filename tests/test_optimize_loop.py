@@ -1,7 +1,10 @@
-"""The optax loop on the paper's aircraft: one compilation, bitwise resume, the command line.
+"""The loop on the paper's aircraft: one compilation, bitwise resume, the command line.
 
-A tiny problem (4 sinusoidal-deck cases, 0.3 s, 6 steps) so that the step compiles once for the
-whole module: every run below reuses it, which the recompile guard checks.
+A tiny problem (4 sinusoidal-deck cases, 0.3 s, 6 steps of the default L-BFGS) so that the
+evaluation compiles once for the whole module: every run below reuses it, which the recompile
+guard checks. `max_linesearch = 3` makes the first line search give up (its steepest-descent
+trials overshoot), so that the first steps take both branches of the loop: an outer multiplier
+update (step 1), then L-BFGS steps that fill the memory.
 """
 
 import json
@@ -56,8 +59,7 @@ atol = 1e-8
 [optimize]
 max_iter = 6
 checkpoint_every = 2
-multiplier_every = 2
-learning_rate = 0.1
+max_linesearch = 3
 heldout_seed = 8
 eval_samples = 101
 reference = "allowable"
@@ -78,15 +80,15 @@ def built():
 @pytest.fixture(scope="module")
 def uninterrupted(built):
     _, problem, loop = built
-    before = eqx.debug.get_num_traces(_loop.step)
+    before = eqx.debug.get_num_traces(_loop.evaluate)
     res = opt.run(problem, loop, progress=False)
-    return res, eqx.debug.get_num_traces(_loop.step) - before
+    return res, eqx.debug.get_num_traces(_loop.evaluate) - before
 
 
 def test_step_compiles_once(uninterrupted):
     res, traces = uninterrupted
-    assert res.n_steps == 6
-    assert traces <= 1  # 1, or 0 if an earlier test in this process compiled the same step
+    assert res.n_steps == 6 and res.stop_reason == "max_iter" and not res.converged
+    assert traces <= 1  # 1, or 0 if an earlier test in this process compiled the same function
 
 
 def test_history_is_consistent(built, uninterrupted):
@@ -120,10 +122,10 @@ def test_resume_reproduces_uninterrupted_run(built, uninterrupted, tmp_path):
     _, problem, loop = built
     ref, _ = uninterrupted
     ckpt = tmp_path / "ckpt.npz"
-    before = eqx.debug.get_num_traces(_loop.step)
+    before = eqx.debug.get_num_traces(_loop.evaluate)
 
     def interrupt(i, row):
-        if i == 3:
+        if i == 5:
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
@@ -131,14 +133,20 @@ def test_resume_reproduces_uninterrupted_run(built, uninterrupted, tmp_path):
             problem, loop, checkpoint_path=ckpt, progress=False, callback=interrupt, fingerprint="a"
         )
     state2, hist2 = _loop.load_checkpoint(ckpt, _loop.init_state(problem, loop), "a")
-    assert len(hist2) == 2 and int(state2.step) == 2  # the last checkpoint before the interrupt
+    assert len(hist2) == 4 and int(state2.step) == 3  # the last checkpoint before the interrupt
+    # the checkpoint carries what the next steps depend on: the multipliers of the outer update
+    # at step 1 (the first line search gave up), the penalty, and the L-BFGS memory since
+    assert [r["step_size"] for r in hist2[:2]] == [0.0, 0.0] and hist2[2]["step_size"] > 0
+    assert float(np.max(np.asarray(state2.multipliers["stroke"]))) > 0
+    assert int(state2.opt_state.count) == 2
+    assert float(state2.feasibility) == hist2[0]["feasibility"]  # of the update at step 1
     res = opt.run(problem, loop, checkpoint_path=ckpt, resume=True, progress=False, fingerprint="a")
     assert res.n_steps == ref.n_steps
     assert res.history == ref.history  # bitwise: floats compared exactly
     for a, b in zip(jax.tree.leaves(res.state), jax.tree.leaves(ref.state)):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
     assert res.best_step == ref.best_step
-    assert eqx.debug.get_num_traces(_loop.step) == before  # no recompilation across runs
+    assert eqx.debug.get_num_traces(_loop.evaluate) == before  # no recompilation across runs
     with pytest.raises(ValueError, match="another problem"):
         opt.run(problem, loop, checkpoint_path=ckpt, resume=True, progress=False, fingerprint="b")
 
@@ -148,10 +156,10 @@ def test_command_line(built, uninterrupted, tmp_path):
 
     cfg = tmp_path / "tiny.toml"
     cfg.write_text(CONFIG)
-    before = eqx.debug.get_num_traces(_loop.step)
+    before = eqx.debug.get_num_traces(_loop.evaluate)
     out = tmp_path / "run"
     assert main(["optimize", str(cfg), "--out", str(out), "--no-progress"]) == 0
-    assert eqx.debug.get_num_traces(_loop.step) == before  # same problem structure: the cached step
+    assert eqx.debug.get_num_traces(_loop.evaluate) == before  # same structure: the cached one
     for f in (
         "design.json",
         "history.csv",
@@ -171,8 +179,11 @@ def test_command_line(built, uninterrupted, tmp_path):
             assert set(e["worst_peak_force_lb"]) == set(gears)
             assert set(e["max_stroke_ft"]) == set(gears)
             for g in gears:
+                # E by the trapezoidal rule on 101 points (3 ms): its first interval misses up
+                # to half a damper's c v jump at touchdown, an error of order 1% of E here
+                # (1.0017 measured, the right main with c = 5,330 lb s/ft at step 2)
                 eta = e["efficiency"][g]
-                assert eta is None or 0 < eta <= 1.0 + 1e-3
+                assert eta is None or 0 < eta <= 1.0 + 1e-2
     # the baseline is the config's gear, evaluated on the training batch the loop saw
     res, _ = uninterrupted
     np.testing.assert_allclose(
@@ -207,8 +218,21 @@ def test_command_line(built, uninterrupted, tmp_path):
     rows = (out / "history.csv").read_text().splitlines()
     assert len(rows) == 1 + 6 and "exact_objective" in rows[0]
     header = rows[0].split(",")
-    for col in ("main_stiffness_lb_ft", "nose_damping_lb_s_ft", "worst_peak_force_lb_left_main"):
+    for col in (
+        "main_stiffness_lb_ft",
+        "nose_damping_lb_s_ft",
+        "worst_peak_force_lb_left_main",
+        "kkt_residual",
+        "feasibility",
+        "worst_violation",
+        "step_size",
+        "evaluations",
+    ):
         assert col in header, col
+    assert (
+        m["optimization"]["stop_reason"] == "max_iter" and m["optimization"]["optimizer"] == "lbfgs"
+    )
+    assert m["optimization"]["evaluations"] == res.history[-1]["evaluations"]
     assert not any(c.startswith("u_") for c in header)
     # the resolved config lists the default bounds used
     r = json.loads((out / "resolved.json").read_text())["design"]
@@ -220,6 +244,11 @@ def test_command_line(built, uninterrupted, tmp_path):
     "edit, words",
     [
         (("optimize", "learning_rat", 0.1), "learning_rat"),
+        (
+            ("optimize", "learning_rate", 0.1),
+            r"\[optimize\] learning_rate: a setting of first-order optimizers; this run's "
+            r'optimizer is "lbfgs"',
+        ),
         (("optimize", "objective", "worst"), "objective"),
         (("design", "stiffnes_min_lb_ft", 1.0), "stiffnes_min_lb_ft"),
         (
@@ -263,8 +292,9 @@ def test_failed_training_case_is_refused(built, uninterrupted):
     _, problem, loop = built
     sink = problem.cases.touchdown.sink_rate_ft_s
     bad = eqx.tree_at(lambda p: p.cases.touchdown.sink_rate_ft_s, problem, sink.at[2].set(jnp.nan))
-    before = eqx.debug.get_num_traces(_loop.step)
-    _, report = _loop.step(bad, loop, _loop.init_state(bad, loop))
+    before = eqx.debug.get_num_traces(_loop.evaluate)
+    s = _loop.init_state(bad, loop)
+    _, _, _, report = _loop.evaluate(bad, s.design, s.multipliers, s.penalty)
     assert np.asarray(report["status"]).tolist() == [0, 0, int(lj.Status.non_finite_touchdown), 0]
     assert np.isfinite(float(report["grad_norm"])) and float(report["grad_norm"]) > 0
     with pytest.raises(
@@ -273,4 +303,4 @@ def test_failed_training_case_is_refused(built, uninterrupted):
         r"failed \(non_finite_touchdown: 1; cases 2\)",
     ):
         opt.run(bad, loop, progress=False)
-    assert eqx.debug.get_num_traces(_loop.step) == before
+    assert eqx.debug.get_num_traces(_loop.evaluate) == before
