@@ -68,15 +68,15 @@ OPTIMIZE_SCHEMA: dict[str, Key] = {
     "penalty_max": positive(1e6),
     "checkpoint_every": Key(int, 10, lambda v: v >= 0, "an integer >= 0 (0: never)"),
     # L-BFGS only
-    "memory_size": _pos_int(10),
-    "max_step": positive(1.0, " (largest move of any unconstrained u in one trial step)"),
-    "max_linesearch": _pos_int(10),
+    "memory_size": _pos_int(10, "a positive integer (L-BFGS: (s, y) pairs kept)"),
+    "max_step": positive(1.0, " (L-BFGS: the largest move of any u in the first trial)"),
+    "max_linesearch": _pos_int(10, "a positive integer (L-BFGS: evaluations per line search)"),
     # first-order only
-    "learning_rate": positive(0.05),
+    "learning_rate": positive(0.05, " (first-order optimizers; a step in u)"),
     "schedule": choice("constant", SCHEDULES),
     "final_lr_factor": number(0.01, lambda v: 0 < v <= 1, "a factor in (0, 1]"),
     "warmup_steps": Key(int, 0, lambda v: v >= 0, "an integer >= 0"),
-    "multiplier_every": _pos_int(5),
+    "multiplier_every": _pos_int(5, "a positive integer (first-order: steps between updates)"),
     # opt-in stop on a stalled objective
     "patience": _pos_int(None, "a positive integer (steps; default: off)"),
     "tol": number(1e-5, lambda v: v >= 0, "a relative tolerance >= 0 (with patience)"),

@@ -28,15 +28,18 @@ over `patience` steps (opt-in, off by default).
 
 **L-BFGS** (`optimizer = "lbfgs"`, inner/outer augmented Lagrangian, N&W algorithm 17.4): the
 inner iterations minimise L_A at fixed (lam, mu) by L-BFGS (N&W algorithm 7.4, `memory_size`
-pairs) with a backtracking Armijo line search (sufficient decrease 1e-4, first trial step 1,
-shortened so that no u moves by more than `max_step`; a trial where a case fails to solve is
-rejected like one that does not decrease L_A). When `kkt_residual <= kkt_tol` (or the line search
-finds no decrease in `max_linesearch` halvings) the outer iteration updates
-lam <- max(0, lam + mu g), and mu <- min(mu * penalty_growth, penalty_max) if `feasibility` did
-not fall below a quarter of its value at the previous update (then the L-BFGS memory restarts:
-the Hessian changed); the point is evaluated again under the new multipliers. One step = one
-accepted point (a line-search step or a multiplier update); `evaluations` counts every solve
-of the batch, line-search trials included.
+pairs) with the weak Wolfe line search of Lewis & Overton (2013), which copes with the kinks of
+a worst case over many cases (first trial step 1, shortened so that no u moves by more than
+`max_step`; at most `max_linesearch` evaluations, then once more from steepest descent; a trial
+where a case fails to solve is rejected like one that does not decrease L_A). When
+`kkt_residual` falls below the inner tolerance max(kkt_tol, min(feasibility, 0.1)) (or no
+decrease is found) the outer iteration updates lam <- max(0, lam + mu g), and
+mu <- min(mu * penalty_growth, penalty_max) if `feasibility` did not fall below a quarter of its
+value at the previous update (then the L-BFGS memory restarts: the Hessian changed); the point
+is evaluated again under the new multipliers. One step = one accepted point (a line-search step
+or a multiplier update); `evaluations` counts every solve of the batch, line-search trials
+included. A point where no decrease is found and the multipliers no longer change ends the run
+(`no_decrease`).
 
 **First-order** (`adam`, `adamw`, `sgd`, `rmsprop`, `adabelief`): one optax update per step at
 the rate of `schedule`, and every `multiplier_every` steps the same multiplier and penalty update.
@@ -84,6 +87,8 @@ FEASIBILITY_DECREASE = 0.25
 the previous update."""
 ARMIJO = 1e-4
 """Sufficient decrease of the L-BFGS line search: L_A(u + t d) <= L_A(u) + ARMIJO t grad . d."""
+WOLFE = 0.9
+"""Weak Wolfe curvature condition of the line search: grad(u + t d) . d >= WOLFE grad(u) . d."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -574,13 +579,41 @@ def _row(report: dict, state: OptState) -> dict:
     return row
 
 
+def inner_tol(loop: LoopSpec, feas: float) -> float:
+    """The inner iterations' tolerance on the KKT residual: loose while the constraints are far
+    from met (no use polishing a minimiser of L_A whose multipliers are still wrong), `kkt_tol`
+    once `feasibility` is below it: max(kkt_tol, min(feasibility, 0.1))."""
+    return max(loop.kkt_tol, min(feas, 0.1))
+
+
+def _weak_wolfe(ev, state, x, value, g, d, slope, t, max_evals):
+    """The weak Wolfe line search of Lewis & Overton (2013, "Nonsmooth optimization via
+    quasi-Newton methods", sec. 4.2), made for kinks like the worst case's: bisect while the
+    sufficient decrease fails (or a case fails to solve), double while the slope along d is
+    still below WOLFE x the initial one. Returns (evaluations, (t, design, evaluation) or None);
+    out of evaluations it takes the last point with sufficient decrease, if any."""
+    lo, hi, best = 0.0, np.inf, None
+    for j in range(max_evals):
+        trial = _unflat(state.design, x + t * d)
+        out = ev(state, trial)
+        ok = not np.any(np.asarray(out[4]["status"]) != 0) and np.isfinite(out[0])
+        if not (ok and out[0] <= value + ARMIJO * t * slope):
+            hi = t
+        elif float(out[1] @ d) < WOLFE * slope:
+            lo, best = t, (t, trial, out)
+        else:
+            return j + 1, (t, trial, out)
+        t = 0.5 * (lo + hi) if np.isfinite(hi) else 2.0 * lo
+    return max_evals, best
+
+
 def _lbfgs_advance(loop: LoopSpec, ev: _Evaluator, state: OptState, cur):
     """One L-BFGS step: an inner line-search step, or (inner converged, or no decrease found)
     the outer multiplier update at the same point. Returns (state, evaluation), or (state, None)
     when no decrease was found and the outer iteration has nothing to change."""
     value, g, grad, cons, report = cur
     n_eval = int(state.evaluations)
-    if float(report["kkt_residual"]) > loop.kkt_tol:
+    if float(report["kkt_residual"]) > inner_tol(loop, float(report["feasibility"])):
         mem = state.opt_state
         x = _flat(state.design)
         for restart in (False, True):  # no decrease along the L-BFGS direction: steepest descent
@@ -594,22 +627,19 @@ def _lbfgs_advance(loop: LoopSpec, ev: _Evaluator, state: OptState, cur):
                 mem = _empty(mem)
                 d, slope = -g, -float(g @ g)
             t = min(1.0, loop.max_step / max(float(np.max(np.abs(d))), 1e-300))
-            for _ in range(loop.max_linesearch):
-                trial = _unflat(state.design, x + t * d)
-                out = ev(state, trial)
-                n_eval += 1
-                ok = not np.any(np.asarray(out[4]["status"]) != 0) and np.isfinite(out[0])
-                if ok and out[0] <= value + ARMIJO * t * slope:
-                    new = dataclasses.replace(
-                        state,
-                        design=trial,
-                        opt_state=_push(mem, t * d, out[1] - g),
-                        step=state.step + 1,
-                        step_size=jnp.asarray(t),
-                        evaluations=jnp.asarray(n_eval, jnp.int32),
-                    )
-                    return new, out
-                t *= 0.5
+            found = _weak_wolfe(ev, state, x, value, g, d, slope, t, loop.max_linesearch)
+            n_eval += found[0]
+            if found[1] is not None:
+                t, trial, out = found[1]
+                new = dataclasses.replace(
+                    state,
+                    design=trial,
+                    opt_state=_push(mem, t * d, out[1] - g),
+                    step=state.step + 1,
+                    step_size=jnp.asarray(t),
+                    evaluations=jnp.asarray(n_eval, jnp.int32),
+                )
+                return new, out
     # the outer iteration: new multipliers (and maybe penalty) at the same point
     new = _update_multipliers(loop, state, cons, report["feasibility"])
     same = float(new.penalty) == float(state.penalty) and all(

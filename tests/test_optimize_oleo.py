@@ -283,6 +283,7 @@ air_precharge_min_psi = 50.0
 [design.group.nose]
 orifice_diameter = "fixed"
 [optimize]
+optimizer = "adam"
 max_iter = 3
 checkpoint_every = 1
 learning_rate = 0.1

@@ -253,7 +253,8 @@ def sections() -> list[Section]:
         Section(
             "optimize",
             optimize["optimize"],
-            "kind optimize: objective, constraints, the optax loop, held-out evaluation",
+            "kind optimize: objective, constraints, the loop (L-BFGS or optax) and its stop, "
+            "held-out evaluation",
             defaults={"heldout_count": "[cases] count"},
         ),
         Section(
