@@ -10,8 +10,9 @@ from landing_jax.io.plots import pyplot as _plt
 def convergence_figure(history: list[dict], constraint_tol: float, best_step: int, kkt_tol=None):
     """Per step: the objective (smooth and exact); on log axes the KKT residual, feasibility
     and worst violation against their tolerances, and the step size (the line search's or the
-    rate) with the penalty mu. Zeros (a feasible point, a multiplier update's step) are drawn
-    at the axis' floor."""
+    rate) with the penalty mu. Zeros on the log axes (a point that meets every constraint, the
+    start's and a multiplier update's step size) are left out: gaps in the lines, and the
+    multiplier updates marked by an x on the penalty's line."""
     plt = _plt()
     steps = np.arange(len(history))
     col = lambda k: np.asarray([r[k] for r in history], float)
@@ -19,8 +20,7 @@ def convergence_figure(history: list[dict], constraint_tol: float, best_step: in
     ax[0].plot(steps, col("objective"), label="smooth objective J")
     ax[0].plot(steps, col("exact_objective"), label="exact (hard max)")
     ax[0].set_ylabel("peak load / reference")
-    floor = 1e-9
-    pos = lambda x: np.maximum(x, floor)
+    pos = lambda x: np.where(x > 0, x, np.nan)
     ax[1].plot(steps, pos(col("kkt_residual")), label="KKT residual (projected gradient)")
     ax[1].plot(steps, pos(col("feasibility")), label="feasibility max|max(g, -λ/μ)|")
     ax[1].plot(steps, pos(col("worst_violation")), ls=":", label="worst violation max(0, g)")
@@ -33,6 +33,8 @@ def convergence_figure(history: list[dict], constraint_tol: float, best_step: in
     ax[1].set_ylabel("residual (relative)")
     ax[2].plot(steps, pos(col("step_size")), ".-", ms=3, label="step size (line search or rate)")
     ax[2].plot(steps, col("penalty"), label="penalty μ")
+    outer = (col("step_size") == 0) & (steps > 0)
+    ax[2].plot(steps[outer], col("penalty")[outer], "x", color="C1", label="multiplier update")
     ax[2].set_yscale("log")
     ax[2].set_ylabel("step size, μ")
     ax[2].set_xlabel("step")
