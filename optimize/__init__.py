@@ -4,7 +4,8 @@ space = design_space(aircraft)                       # the gear's DESIGN_PARAMET
                                                      # groups, bounds, free/fixed
 problem = Problem(aircraft, space, cases, reference_lb, stroke_ft, sink_ref, settings,
                   ObjectiveSpec(), ConstraintSpec())
-result = run(problem, LoopSpec())                    # optax + augmented Lagrangian
+result = run(problem, LoopSpec())                    # L-BFGS (or optax) on the augmented
+                                                     # Lagrangian, stopped on its KKT residual
 """
 
 from ._config import DESIGN_SCHEMA as DESIGN_SCHEMA
@@ -22,6 +23,7 @@ from ._evaluate import linear_drop_optimum as linear_drop_optimum
 from ._loop import LoopSpec as LoopSpec
 from ._loop import Problem as Problem
 from ._loop import Result as Result
+from ._loop import evaluate as evaluate
 from ._loop import evaluate_terms as evaluate_terms
 from ._loop import init_state as init_state
 from ._loop import run as run
