@@ -325,7 +325,8 @@ def kkt_residual(space: DesignSpace, design: Design, grad: Design):
     out = jnp.asarray(0.0)
     for u, g, free in zip(design.u, grad.u, space.free):
         s = jax.nn.sigmoid(u)
-        pg = s - jnp.clip(s - g / (s * (1.0 - s)), 0.0, 1.0)
+        # at a bound s(1 - s) rounds to 0: the clip then gives 0 pushing out, |s - 0 or 1| in
+        pg = s - jnp.clip(s - g / jnp.maximum(s * (1.0 - s), 1e-300), 0.0, 1.0)
         out = jnp.maximum(out, jnp.max(jnp.where(free, jnp.abs(pg), 0.0)))
     return out
 
