@@ -171,3 +171,63 @@ def test_rebound_speed():
     np.testing.assert_allclose(v, [3.0, -2.0])
     spec = opt.ConstraintSpec(max_rebound_ft_s=1.0)
     assert spec.names == ("stroke", "rebound") and spec.needs_trajectory
+
+
+def test_lbfgs_direction_is_the_newton_step_on_a_quadratic():
+    """On f = x.A x / 2 with n A-conjugate pairs (s_i, y_i = A s_i) in memory, the two-loop
+    recursion returns -A^-1 g, the Newton step (BFGS's quadratic termination, N&W sec. 6.1);
+    with no pairs, steepest descent -g."""
+    from optimize._loop import lbfgs_direction
+
+    rng = np.random.default_rng(0)
+    m = rng.normal(size=(4, 4))
+    a = m @ m.T + 4 * np.eye(4)
+    _, vecs = np.linalg.eigh(a)
+    s = np.zeros((6, 4))
+    s[2:] = 0.3 * vecs.T  # A-conjugate (orthogonal eigenvectors), the oldest rows unused
+    y = s @ a
+    g = rng.normal(size=4)
+    np.testing.assert_allclose(lbfgs_direction(g, s, y, 4), -np.linalg.solve(a, g), rtol=1e-10)
+    np.testing.assert_array_equal(lbfgs_direction(g, s, y, 0), -g)
+
+
+def test_kkt_residual_projects_onto_the_bounds(kolar):
+    """|| s - clip(s - dL/ds, 0, 1) ||_inf, s = sigmoid(u): interior, the full |dL/ds|; at a
+    bound, zero for a gradient pushing out and the room left for one pushing in; a fixed
+    parameter never counts."""
+    from optimize._loop import kkt_residual
+
+    space = opt.design_space(kolar, free={"nose": {"damping": False}})
+    u = {"stiffness_lb_ft": jnp.asarray([0.0, 0.0]), "damping_lb_s_ft": jnp.asarray([-30.0, 0.0])}
+    design = space.design(u)
+    s_c = float(jax.nn.sigmoid(-30.0))  # 9.4e-14: the main damper at its lower bound
+
+    def res(gk, gc):
+        grad = space.design(
+            {"stiffness_lb_ft": jnp.asarray(gk), "damping_lb_s_ft": jnp.asarray(gc)}
+        )
+        return float(kkt_residual(space, design, grad))
+
+    # interior (s = 1/2, ds/du = 1/4): dL/ds = 4 dL/du
+    assert res([0.01, -0.02], [0.0, 0.0]) == approx(0.08, rel=1e-12)
+    # the main damper at its lower bound: pushing out (dL/du > 0) counts 0, inward it counts
+    assert res([0.0, 0.0], [1.0, 0.0]) == approx(s_c, rel=1e-6)
+    assert res([0.0, 0.0], [-1e-20, 0.0]) == approx(1e-20 / (s_c * (1 - s_c)), rel=1e-9)
+    # the nose damper is fixed: its gradient never counts
+    assert res([0.0, 0.0], [0.0, 5.0]) == 0.0
+
+
+def test_patience_is_opt_in():
+    """The patience stop only with `patience` set: the best feasible exact objective improved
+    by no more than tol over the last `patience` steps; infeasible rows do not count."""
+    from optimize._loop import _stalled
+
+    rows = [
+        {"exact_objective": v, "violation_stroke": g}
+        for v, g in [(2.0, 0.0), (1.5, 0.0), (1.5, 0.0), (1.0, 0.5), (1.5, 0.0)]
+    ]
+    assert not _stalled(rows, opt.LoopSpec())
+    assert _stalled(rows, opt.LoopSpec(optimizer="adam", patience=3, tol=1e-5))
+    assert not _stalled(rows, opt.LoopSpec(optimizer="adam", patience=4, tol=1e-5))
+    with pytest.raises(ValueError, match="patience"):
+        opt.LoopSpec(patience=0)
