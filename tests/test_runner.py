@@ -268,8 +268,6 @@ def test_killed_optimize_run_resumes_to_the_uninterrupted_design(tmp_path):
     assert json.loads((out / "env.json").read_text())["resumed"] is True
     assert resumed["optimized"]["heldout"]["worst_peak_force_lb_overall"] > 0
     # resuming a folder of another config is refused
-    other = _write(
-        tmp_path, OPTIMIZE.replace("max_linesearch = 3", "max_linesearch = 4"), "other"
-    )
+    other = _write(tmp_path, OPTIMIZE.replace("max_linesearch = 3", "max_linesearch = 4"), "other")
     with pytest.raises(lj.ConfigError, match="another config"):
         run_experiment(other, out=killed, resume=True, progress=False)
