@@ -32,6 +32,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import diffrax
+import equinox as eqx
 import equinox.internal as eqxi
 import jax
 import jax.numpy as jnp
@@ -55,6 +56,14 @@ def _vector_field(t, y, landing):
     return landing.vector_field(t, y)
 
 
+@eqx.filter_jit
+def _stage(landing, t, y):
+    """The vector field as a nested compiled call: traced once for all six stages of a step
+    (and their derivatives), where written out it is traced, differentiated and transposed six
+    times over; XLA inlines the calls, so the compiled step is the same."""
+    return landing.vector_field(t, y)
+
+
 def tsit5_step(landing, t0, t1, y0, f0):
     """One Tsit5 step [t0, t1] from y0 with f0 = f(t0, y0), written out stage by stage.
 
@@ -69,7 +78,7 @@ def tsit5_step(landing, t0, t1, y0, f0):
     y_stage = y0
     for c, row in zip(_C, _A):
         y_stage = y0 + h * sum(a * f for a, f in zip(row, fs))
-        fs.append(landing.vector_field(t0 + c * h, y_stage))
+        fs.append(_stage(landing, t0 + c * h, y_stage))
     y1 = y_stage  # the last row of the tableau is b: the 7th stage is at (t1, y1)
     y_error = h * sum(e * f for e, f in zip(_E, fs))
     return y1, y_error, h * jnp.stack(fs), fs[-1]
