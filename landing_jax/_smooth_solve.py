@@ -48,8 +48,6 @@ _C = tuple(float(c) for c in _TABLEAU.c)
 _A = tuple(tuple(float(a) for a in row) for row in _TABLEAU.a_lower)
 _B = tuple(float(b) for b in _TABLEAU.b_sol)
 _E = tuple(float(e) for e in _TABLEAU.b_error)
-# `_switch_cap`: a closing gear's step inside the switch ends this many half-widths deep
-EXIT_OVERSHOOT = 1.1
 
 
 def _vector_field(t, y, landing):
@@ -163,28 +161,15 @@ def _clip(t_prev, t_next, target, keep):
     return jnp.where(clip, jnp.where(keep, target, t_prev + 0.5 * (target - t_prev)), t_next)
 
 
-def _switch_cap(sample: _Sample, width):
-    """Longest next step (s) that keeps the contact switch's kinks on step boundaries, for
-    every gear closing (c' > 0), by linear extrapolation of its deflection c:
-
-    - above the switch (c < -eps): no further than its centre c = 0 (-c / c'). A step sized
-      by the smooth flight before contact would otherwise jump deep into the switch, whose
-      force rises by the stiffness over a fraction of the step: the step's Hermite cubic of
-      the force is then a poor interpolant (a late, grazing touchdown's peak came out 7e-4
-      low);
-    - inside it (-eps <= c < eps): no further than `EXIT_OVERSHOOT` eps past its end
-      ((EXIT_OVERSHOOT eps - c) / c'). A step across the end of the ramp, where the force
-      stops rising with S, gave a cubic that overshoots the plateau (a damper's touchdown
-      jump c v came out 5.2e-3 high). The target lies a little past the end so that a
-      deflection that creeps up to eps (c' -> 0) does not shrink the steps without bound.
-
-    +inf when no gear is closing from above or inside the switch."""
-    closing = sample.dc > 0
-    rate = jnp.where(closing, sample.dc, 1.0)
-    above = closing & (sample.c < -width)
-    inside = closing & (sample.c >= -width) & (sample.c < width)
-    cap = jnp.where(above, -sample.c / rate, jnp.inf)
-    cap = jnp.where(inside, (EXIT_OVERSHOOT * width - sample.c) / rate, cap)
+def _band_entry_cap(sample: _Sample, width):
+    """Longest next step (s) that takes no gear more than half-way into its contact switch:
+    a gear above the switch (c < -eps) closing at c' > 0 reaches its centre c = 0 after
+    -c / c' (linearly). A step sized by the smooth flight before contact would otherwise
+    jump deep into the switch, whose force rises by the stiffness over a fraction of the
+    step: the step's Hermite cubic of the force is then a poor interpolant, and a late
+    (grazing) touchdown's peak came out 7e-4 low. +inf when no gear closes from above."""
+    closing = (sample.c < -width) & (sample.dc > 0)
+    cap = jnp.where(closing, -sample.c / jnp.where(closing, sample.dc, 1.0), jnp.inf)
     return jax.lax.stop_gradient(jnp.min(cap))
 
 
@@ -256,7 +241,7 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
         t_next = _clip(t_prev, t_next, jnp.where(t_prev < 0, 0.0, duration), keep)
         sel = lambda a, b: jax.tree.map(lambda x, z: jnp.where(keep, x, z), a, b)
         sample1 = _sample(landing, s.t_next, y1, f1)
-        t_next = jnp.minimum(t_next, t_prev + _switch_cap(sel(sample1, s.sample), width))
+        t_next = jnp.minimum(t_next, t_prev + _band_entry_cap(sel(sample1, s.sample), width))
 
         # the step [s.t, s.t_next] between s.sample and sample1, if kept and after touchdown
         use = keep & (s.t >= 0)

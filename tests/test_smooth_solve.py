@@ -82,7 +82,7 @@ CARRIED_RTOL = dict(  # measured: 6.0e-9, 3.3e-8, 3.6e-7, 7.5e-9, 1.4e-11, 1.2e-
 
 def test_carried_loads_equal_the_reduced_rows_of_diffraxs_steps(kolar):
     """From a touchdown with a gap (no pre-roll), step with diffrax's own `Tsit5.step` and
-    `PIDController.adapt_step_size` (and the loop's caps at the contact switch) in a Python
+    `PIDController.adapt_step_size` (and the loop's cap on entering the switch) in a Python
     loop, keep every accepted step's row, and reduce the rows with the row-based peak
     functions (`_simulate._reduce_rows`, exact mode's): the loop's carried peaks, times,
     strokes, first contacts, load factor and smooth peak agree. Not bitwise: the compiled loop
@@ -109,13 +109,13 @@ def test_carried_loads_equal_the_reduced_rows_of_diffraxs_steps(kolar):
             t, t_next, y, y1, landing, err, 5, control_state
         )
         t_prev = jnp.minimum(t_prev, duration)
-        # the loop's caps at the contact switch (its own rule, applied to the state the
+        # the loop's cap on entering the contact switch (its own rule, applied to the state the
         # next step starts from), then diffrax's clip to t1: within 100 ulps of it or past, the
         # end if kept, else halfway
         y_next = jnp.where(keep, y1, y)
         f_next = landing.vector_field(t_prev, y_next)
         sample = _smooth_solve._sample(landing, t_prev, y_next, f_next)
-        t_next = jnp.minimum(t_next, t_prev + _smooth_solve._switch_cap(sample, width))
+        t_next = jnp.minimum(t_next, t_prev + _smooth_solve._band_entry_cap(sample, width))
         clip = t_next > duration - 100 * jnp.finfo(float).eps * duration
         t_next = jnp.where(
             clip, jnp.where(keep, duration, t_prev + 0.5 * (duration - t_prev)), t_next
