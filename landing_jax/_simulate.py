@@ -411,6 +411,13 @@ def _strong(tree):
     return jax.tree.map(fix, tree)
 
 
+def _inputs(aircraft, touchdown, deck):
+    """What the compiled solves take: no deck is the still deck (a one-component sinusoid of
+    zero amplitude), so still and sinusoidal decks share one compiled program, and every float
+    leaf is strongly typed (`_strong`)."""
+    return _strong((aircraft, touchdown, Deck.still() if deck is None else deck))
+
+
 @eqx.filter_jit
 def _landing_loads(aircraft, touchdown, deck, settings) -> Loads:
     """The compiled solve, with no host callback in it (so JAX's persistent compilation cache
@@ -435,7 +442,7 @@ def landing_loads(
     **Returns:** [`Loads`][]. With `throw`, a failed solve raises an `EquinoxRuntimeError` with
     its [`Status`][]'s message (`batch_loads` uses `throw=False`: a status per case).
     """
-    loads = _landing_loads(*_strong((aircraft, touchdown, deck)), settings)
+    loads = _landing_loads(*_inputs(aircraft, touchdown, deck), settings)
     return _status.raise_if_failed(loads, loads.status) if throw else loads
 
 
@@ -453,7 +460,7 @@ def simulate(
     solve raises, as `landing_loads` does; with `throw=False` its `loads.status` says so (its
     histories are whatever the solver reached, not results).
     """
-    traj = _trajectory(*_strong((aircraft, touchdown, deck)), settings)
+    traj = _trajectory(*_inputs(aircraft, touchdown, deck), settings)
     return _status.raise_if_failed(traj, traj.loads.status) if throw else traj
 
 

@@ -31,7 +31,11 @@ FIELDS = (
 # SMOOTH_GOLDEN was produced again when the smooth solve became its own loop (the pre-roll ends
 # on a step at t = 0, steps capped on entering the contact switch): every field moved by at
 # most 6e-7 relative and the peaks came closer to exact mode (nose 2.5e-6 -> 1.9e-6, mains
-# 4e-8 -> 1.7e-8 and 1.5e-7).
+# 4e-8 -> 1.7e-8 and 1.5e-7). Produced again (2026-12-20) when the six stages of a step began to
+# call the vector field through one nested compiled function and no deck became the still deck
+# passed at run time (the same arithmetic, compiled and rounded differently): every field moved
+# by at most 4.8e-9 relative (the nose's stroke; its peak 3.1e-10); against exact mode the
+# peaks are off by 1.7e-8, 1.5e-7 and 1.9e-6, as before.
 EXACT_GOLDEN = {
     "peak_force_lb": [219827.67720434457, 159238.35045481325, 44614.01804960494],
     "peak_stroke_ft": [0.732758924014482, 0.5307945015160441, 0.14871339349868315],
@@ -47,13 +51,13 @@ EXACT_GOLDEN_EVENTS_S = [
     0.08206577889185923,
     0.08858333032564052,
 ]
-SMOOTH_GOLDEN = {  # regenerated for the smooth solve's own loop (speed issue; see below)
-    "peak_force_lb": [172630.53940412088, 137701.9925798321, 30203.023849914567],
-    "peak_stroke_ft": [0.5240691894186589, 0.4342698180751855, 0.09457855856564824],
-    "time_of_peak_force_s": [0.030921228277078546, 0.030373950883261964, 0.05949252154846023],
-    "first_contact_s": [0.008412603436830672, 1.8307882344721814e-09, 0.04560351829918601],
-    "peak_load_factor": 22.65091678533758,
-    "smooth_peak_force_lb": [172630.51338223013, 137701.98298283684, 30203.020407313204],
+SMOOTH_GOLDEN = {  # regenerated for the stages' nested compiled call (see below)
+    "peak_force_lb": [172630.53939636686, 137701.99257938316, 30203.02385914857],
+    "peak_stroke_ft": [0.5240691893914713, 0.4342698180754546, 0.09457855861105474],
+    "time_of_peak_force_s": [0.030921228294903378, 0.03037395086309231, 0.059492521597792],
+    "first_contact_s": [0.008412603436830111, 1.830788234472182e-09, 0.045603518299193804],
+    "peak_load_factor": 22.650916784668066,
+    "smooth_peak_force_lb": [172630.5133775529, 137701.98298275974, 30203.020417060256],
 }
 GOLDEN_RTOL = 1e-10
 

@@ -74,7 +74,12 @@ def test_smooth_peak_of_a_damper_jump_is_not_above_the_jump():
     a 10-microsecond output grid (lj.simulate, n_output 30001) peaks at -1.3e-3 of c v. The
     reported peak is +5.2e-3 above c v (measured at the default eps = 1e-3 ft; +2.3e-3 at
     5e-4 ft, so first order in eps), the Boltzmann smooth peak +5.1e-3: the per-step cubic
-    Hermite maximiser overshoots at the end of the switch's ramp. Fails until that is fixed."""
+    Hermite maximiser overshoots at the end of the switch's ramp. Fails until that is fixed.
+    Tried (2026-12-20) and not kept: ending a closing gear's step just past the ramp (c = 1.1
+    eps) gives -1.0e-3 of c v here, but made the Boltzmann smooth peak of a peak on a damper's
+    jump depend on the step sequence (batched against single solves, test_vmap_equals_loop's
+    case 23 nose: 6.7e-4, against 4.9e-6 without); at 1.5 eps the overshoot stays (+4.6e-3).
+    The fix that remains: F evaluated from the dense state at the candidate time."""
     ac, td, jump = _heavily_damped_gear()
     smooth = lj.landing_loads(ac, td, None, SMOOTH)
     width = SMOOTH.contact_width_ft

@@ -75,6 +75,33 @@ def test_vmap_equals_loop(kolar):
     assert np.any(~np.isfinite(np.asarray(batched.first_contact_s)))
 
 
+def test_no_deck_the_still_deck_and_weak_types_share_one_compiled_solve(kolar):
+    """No deck is the still deck (a one-component sinusoid of zero amplitude), and a weakly
+    typed leaf (`eqx.tree_at(..., jnp.full(3, x))`) is made strong before the compiled solve:
+    `landing_loads` with no deck, `Deck.still()`, a sinusoidal deck and a weakly typed aircraft
+    runs one program (test_vmap_equals_loop's, so at most one new compile here), and the same
+    landing gives the same numbers, bit for bit, however it was passed."""
+    from landing_jax import _simulate
+
+    compiled = _simulate._landing_loads._cached._cache_size
+    ac = damped(kolar)
+    td, deck = _cases()[1]
+    before = compiled()
+    none = lj.landing_loads(ac, td, None, SMOOTH)
+    still = lj.landing_loads(ac, td, lj.Deck.still(), SMOOTH)
+    lj.landing_loads(ac, td, deck, SMOOTH)
+    weak = jnp.full(3, 2000.0)
+    assert weak.aval.weak_type
+    edit = lambda c: eqx.tree_at(lambda a: a.gear.damping_lb_s_ft, ac, c)
+    strong = lj.landing_loads(edit(jnp.asarray(np.full(3, 2000.0))), td, None, SMOOTH)
+    weakly = lj.landing_loads(edit(weak), td, None, SMOOTH)
+    assert compiled() - before <= 1
+    for field in ("peak_force_lb", "peak_stroke_ft", "first_contact_s"):
+        np.testing.assert_array_equal(np.asarray(getattr(none, field)), getattr(still, field))
+        np.testing.assert_array_equal(np.asarray(getattr(weakly, field)), getattr(strong, field))
+    assert float(none.peak_force_lb[0]) > 1e4
+
+
 def test_exact_vmap_equals_loop(kolar):
     """Exact mode batched with the aircraft shared (unbatched) across cases agrees with single
     solves at ~10x the measured differences (docs/accuracy.md). Case 19's nose
