@@ -4,12 +4,12 @@ from ._aircraft import GRAVITY_FT_S2 as GRAVITY_FT_S2
 from ._aircraft import TRICYCLE as TRICYCLE
 from ._aircraft import Aircraft as Aircraft
 from ._aircraft import kolar2003 as kolar2003
+from ._aircraft import single_gear as single_gear
 from ._aircraft import tricycle_layout as tricycle_layout
 from ._batch import CaseBatch as CaseBatch
 from ._batch import batch_loads as batch_loads
 from ._batch import map_chunks as map_chunks
 from ._batch import pad_cases as pad_cases
-from ._batch import strong_floats as strong_floats
 from ._cases import generate_cases as generate_cases
 from ._cases import pad_components as pad_components
 from ._cases import sea_state_cases as sea_state_cases
@@ -35,6 +35,7 @@ from ._simulate import Loads as Loads
 from ._simulate import Trajectory as Trajectory
 from ._simulate import landing_loads as landing_loads
 from ._simulate import simulate as simulate
+from ._simulate import strong_floats as strong_floats
 from ._spectral import SEA_STATES as SEA_STATES
 from ._spectral import ShipRAO as ShipRAO
 from ._spectral import sea_state_deck as sea_state_deck

@@ -128,6 +128,31 @@ def tricycle_layout(nose_arm_ft, main_arm_ft, track_ft):
     return x, y
 
 
+def single_gear(
+    weight_lb: float,
+    stiffness_lb_ft: float,
+    damping_lb_s_ft: float = 0.0,
+    *,
+    iyy_slug_ft2: float = 1000.0,
+    ixx_slug_ft2: float = 1000.0,
+    name: str = "gear",
+) -> Aircraft:
+    """One linear gear under the CG, lift = weight: a drop test. Only heave moves (the gear
+    at x = y = 0 exerts no pitch or roll moment, so the inertias do not enter the loads), so
+    the landing is the one-DOF mass on a spring-damper of the closed forms (m = W / g)."""
+    f = lambda v: jnp.asarray(v, dtype=float)  # strongly typed, as kolar2003's
+    return Aircraft(
+        weight_lb=f(weight_lb),
+        iyy_slug_ft2=f(iyy_slug_ft2),
+        ixx_slug_ft2=f(ixx_slug_ft2),
+        lift_ratio=f(1.0),
+        gear_x_ft=f([0.0]),
+        gear_y_ft=f([0.0]),
+        gear=LinearGear(f([stiffness_lb_ft]), f([damping_lb_s_ft])),
+        gear_names=(name,),
+    )
+
+
 KOLAR2003_LAYOUT_FT = {"nose_arm_ft": 12.2867, "main_arm_ft": 1.6167, "track_ft": 12.7933}
 """The paper's tricycle layout a, b, c (ft), as [`tricycle_layout`][] takes them."""
 

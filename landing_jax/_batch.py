@@ -26,7 +26,7 @@ import numpy as np
 from ._aircraft import Aircraft
 from ._deck import Deck
 from ._settings import SolverSettings
-from ._simulate import Loads, landing_loads
+from ._simulate import Loads, landing_loads, strong_floats
 from ._touchdown import Touchdown
 
 
@@ -72,18 +72,6 @@ def _vmapped(aircraft, cases, settings):
 
 
 _vmapped_jit = eqx.filter_jit(_vmapped)
-
-
-def strong_floats(tree):
-    """Floating leaves as strongly typed arrays of the default float dtype, so designs built
-    from Python numbers (weakly typed) and from configs share one compiled function."""
-
-    def fix(x):
-        if isinstance(x, float) or (hasattr(x, "dtype") and jnp.issubdtype(x.dtype, jnp.floating)):
-            return jnp.asarray(x, dtype=jnp.result_type(float))
-        return x
-
-    return jax.tree.map(fix, tree)
 
 
 def pad_cases(cases: CaseBatch, size: int) -> CaseBatch:

@@ -394,18 +394,17 @@ def _solve(aircraft, touchdown, deck, settings, grid):
     return landing, _loads(landing, reduced, n_steps, status), grid_y, events
 
 
-def _strong(tree):
-    """`tree` with weakly typed floating arrays (e.g. `jnp.full(3, 5.0)` put into an aircraft
-    with `eqx.tree_at`) made strongly typed, dtype kept, and Python floats made arrays of the
-    default float dtype. The compiled solve is keyed on its inputs' types: a weakly typed leaf
-    (or a Python float, which `filter_jit` treats as static) would compile a second program
-    for the same landing. Strongly typed arrays are returned as they are (no copy)."""
+def strong_floats(tree):
+    """Floating leaves (and Python floats) as strongly typed arrays of the default float dtype,
+    so designs built from Python numbers or `eqx.tree_at(..., jnp.full(3, 5.0))` (weakly typed)
+    and from configs share one compiled function: the compiled solves are keyed on their
+    inputs' types, and `filter_jit` treats a Python float as static. A leaf already of that
+    type is returned as it is (no copy). `simulate`, `landing_loads`, `batch_loads` and
+    `batch_sensitivities` apply it to what they are given."""
 
     def fix(x):
-        if isinstance(x, float):
+        if isinstance(x, float) or (hasattr(x, "dtype") and jnp.issubdtype(x.dtype, jnp.floating)):
             return jnp.asarray(x, dtype=jnp.result_type(float))
-        if isinstance(x, jax.Array) and x.aval.weak_type:
-            return jnp.asarray(x, dtype=x.dtype)
         return x
 
     return jax.tree.map(fix, tree)
@@ -414,8 +413,8 @@ def _strong(tree):
 def _inputs(aircraft, touchdown, deck):
     """What the compiled solves take: no deck is the still deck (a one-component sinusoid of
     zero amplitude), so still and sinusoidal decks share one compiled program, and every float
-    leaf is strongly typed (`_strong`)."""
-    return _strong((aircraft, touchdown, Deck.still() if deck is None else deck))
+    leaf is strongly typed (`strong_floats`)."""
+    return strong_floats((aircraft, touchdown, Deck.still() if deck is None else deck))
 
 
 @eqx.filter_jit

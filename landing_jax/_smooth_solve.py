@@ -58,7 +58,8 @@ def _vector_field(t, y, landing):
 def _stage(landing, t, y):
     """The vector field as a nested compiled call: traced once for all six stages of a step
     (and their derivatives), where written out it is traced, differentiated and transposed six
-    times over; XLA inlines the calls, so the compiled step is the same."""
+    times over. XLA inlines the calls: the same arithmetic, rounded a little differently (the
+    smooth golden values moved by at most 4.8e-9 relative when this came in)."""
     return landing.vector_field(t, y)
 
 

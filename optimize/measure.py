@@ -40,16 +40,7 @@ def _closed_form(args):
     g, h = _drop_factors(z)
     k = m * (v * g / s) ** 2
     c = 2 * z * math.sqrt(k * m)
-    ac = lj.Aircraft(
-        weight_lb=jnp.asarray(w),
-        iyy_slug_ft2=jnp.asarray(1000.0),
-        ixx_slug_ft2=jnp.asarray(1000.0),
-        lift_ratio=jnp.asarray(1.0),
-        gear_x_ft=jnp.zeros(1),
-        gear_y_ft=jnp.zeros(1),
-        gear=lj.LinearGear(jnp.asarray([3e5]), jnp.asarray([3000.0])),
-        gear_names=("gear",),
-    )
+    ac = lj.single_gear(w, 3e5, 3000.0)
     start = {"gear": {"stiffness_lb_ft": args.start * k, "damping_lb_s_ft": args.start * c}}
     problem = Problem(
         ac,

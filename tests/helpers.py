@@ -13,16 +13,9 @@ SMOOTH = lj.SolverSettings(contact="smooth", duration_s=DURATION_S)
 
 
 def single_gear_aircraft(k=300_000.0, c=0.0, weight_lb=13_700.0):
-    """One gear under the CG: heave only (pitch and roll do not couple)."""
-    return lj.Aircraft(
-        weight_lb=jnp.asarray(weight_lb),
-        iyy_slug_ft2=jnp.asarray(19_000.0),
-        ixx_slug_ft2=jnp.asarray(5_200.0),
-        lift_ratio=jnp.asarray(1.0),
-        gear_x_ft=jnp.zeros(1),
-        gear_y_ft=jnp.zeros(1),
-        gear=lj.LinearGear(jnp.asarray([k]), jnp.asarray([c])),
-        gear_names=("center",),
+    """One gear under the CG (`lj.single_gear`, the paper's inertias): heave only."""
+    return lj.single_gear(
+        weight_lb, k, c, iyy_slug_ft2=19_000.0, ixx_slug_ft2=5_200.0, name="center"
     )
 
 

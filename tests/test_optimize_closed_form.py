@@ -101,16 +101,7 @@ def test_closed_form_matches_ode(truth):
 
 @pytest.fixture(scope="module")
 def single_gear():
-    ac = lj.Aircraft(
-        weight_lb=jnp.asarray(WEIGHT_LB),
-        iyy_slug_ft2=jnp.asarray(1000.0),
-        ixx_slug_ft2=jnp.asarray(1000.0),
-        lift_ratio=jnp.asarray(1.0),
-        gear_x_ft=jnp.zeros(1),
-        gear_y_ft=jnp.zeros(1),
-        gear=lj.LinearGear(jnp.asarray([3e5]), jnp.asarray([3000.0])),
-        gear_names=("gear",),
-    )
+    ac = lj.single_gear(WEIGHT_LB, 3e5, 3000.0)
     cases = lj.CaseBatch.stack([(lj.Touchdown(SINK_FT_S), lj.Deck.still())])
     return ac, cases
 
