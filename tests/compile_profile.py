@@ -55,6 +55,7 @@ class CompileProfile:
         self.path = f"{path}.{worker}"
         self.spans = defaultdict(list)
         self.programs = []
+        self.compiles = []  # (program name, XLA compile s) of each compile of >= 0.5 s
         from jax._src import monitoring
 
         monitoring.register_event_time_span_listener(self._record)
@@ -68,10 +69,13 @@ class CompileProfile:
     def _record(self, event, start, end, **kwargs):
         if event in STAGES:
             self.spans[STAGES[event]].append((start, end))
+            if STAGES[event] == "compile_s" and end - start >= 0.5:
+                self.compiles.append((str(kwargs.get("fun_name", "?")), round(end - start, 2)))
 
     def pytest_runtest_logstart(self, nodeid, location):
         self.spans.clear()
         self.programs.clear()
+        self.compiles.clear()
         self.start = time.time()
 
     def pytest_runtest_logfinish(self, nodeid, location):
@@ -80,6 +84,7 @@ class CompileProfile:
             row[stage] = round(_union_s(self.spans[stage]), 3)
         row["programs"] = len(self.spans["compile_s"])
         row["keys"] = list(self.programs)
+        row["compiles"] = list(self.compiles)
         with open(self.path, "a") as f:
             f.write(json.dumps(row) + "\n")
 
@@ -102,6 +107,14 @@ def summary(prefix, top=40):
     print()
     for r in sorted(rows, key=lambda r: -r["wall_s"])[:top]:
         print(f"{r['test'][:90]:90s}" + "".join(f"{r[k]:8.1f}" for k in keys))
+    by_name = defaultdict(list)
+    for r in rows:
+        for name, seconds in r.get("compiles", []):
+            by_name[name].append(seconds)
+    if by_name:
+        print(f"\n{'program (compiles of >= 0.5 s)':42s}{'count':>8s}{'sum_s':>10s}{'max_s':>10s}")
+        for name, s in sorted(by_name.items(), key=lambda kv: -sum(kv[1]))[:top]:
+            print(f"{name[:42]:42s}{len(s):8d}{sum(s):10.1f}{max(s):10.1f}")
 
 
 if __name__ == "__main__":
