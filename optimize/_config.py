@@ -163,17 +163,20 @@ OPTIMIZE_SECTIONS: dict[str, dict[str, Key]] = {
 
 def optimize_options(raw: dict, source: str, sim=None) -> dict:
     """The validated `[optimize]` table; with `sim` (the config's `Simulation`) the held-out
-    batch's size is checked against the memory limit too."""
+    batch's size is checked against the memory limit too. Keys of the other kind of optimizer
+    that a `read_config` result inherits from a parent further up than its `optimizer` choice
+    are left out and listed under `"dropped"` (key: note)."""
     table = raw.get("optimize", {})
     o = validate(table, OPTIMIZE_SCHEMA, source, "optimize")
-    own = LBFGS_KEYS if o["optimizer"] in FIRST_ORDER else FIRST_ORDER_KEYS
-    for key in own:
-        if key in table:
-            kind = "L-BFGS" if key in LBFGS_KEYS else "first-order optimizers"
-            raise ConfigError(
-                f"{where(source, 'optimize', key)}: a setting of {kind}; this run's optimizer "
-                f'is "{o["optimizer"]}" (L-BFGS takes its step from its line search)'
-            )
+    dropped = _other_optimizers_keys(raw, table, o["optimizer"], source)
+    if dropped:
+        o = validate(
+            {k: v for k, v in table.items() if k not in dropped},
+            OPTIMIZE_SCHEMA,
+            source,
+            "optimize",
+        )
+        o["dropped"] = dropped
     if sim is None:
         return o
     from landing_jax.io.cases_config import case_floats
@@ -199,6 +202,33 @@ def optimize_options(raw: dict, source: str, sim=None) -> dict:
         floats = landing_floats(settings, ac.n_gears, ac.gear.two_mass, n_comp)
         check_memory(floats, chunk, source, blame=("optimize", key, o[key]))
     return o
+
+
+def _other_optimizers_keys(raw: dict, table: dict, optimizer: str, source: str) -> dict:
+    """The keys of `[optimize]` that belong to the other kind of optimizer and come only from an
+    `extends` parent further up than the `optimizer` choice: {key: note}, dropped (a child that
+    switches the optimizer does not inherit them). Such a key given in the file that makes the
+    choice, or in a file below it, is an error naming the key."""
+    from landing_jax.io.config import config_origin
+
+    here, _ = config_origin(raw, "optimize", "optimizer") if "optimizer" in table else (-1, None)
+    dropped = {}
+    for key in LBFGS_KEYS if optimizer in FIRST_ORDER else FIRST_ORDER_KEYS:
+        if key not in table:
+            continue
+        kind = "L-BFGS" if key in LBFGS_KEYS else "first-order optimizers"
+        depth, parent = config_origin(raw, "optimize", key)
+        if here < 0 or depth <= here:
+            raise ConfigError(
+                f"{where(source, 'optimize', key)}: a setting of {kind}; this run's optimizer "
+                f'is "{optimizer}"'
+                + (" (L-BFGS takes its step from its line search)" if kind != "L-BFGS" else "")
+            )
+        dropped[key] = (
+            f"{key} = {table[key]!r} from {parent.name} (extends) dropped: a setting of {kind}, "
+            f'and this config chose optimizer = "{optimizer}"'
+        )
+    return dropped
 
 
 def specs_from_options(o: dict, source: str):

@@ -190,7 +190,10 @@ def build_problem(raw: dict, source: str):
         objective=obj,
         constraints=cons,
     )
+    dropped = o.pop("dropped", {})
     resolved = dict(sim.resolved, optimize=o, design=design_resolved, cases=raw.get("cases", {}))
+    if dropped:  # the other optimizer's keys, inherited from a parent config (optimize_options)
+        resolved["notes"] = [f"[optimize] {note}" for note in dropped.values()]
     compare = compare_from_config(raw, source, names)
     if compare is not None:
         resolved["compare"] = compare[2]

@@ -266,6 +266,55 @@ def test_config_errors_name_the_key(edit, words):
         _cli.build_problem(raw, "tiny.toml")
 
 
+def test_a_child_config_switches_the_optimizer(tmp_path):
+    """`extends`: a child's `optimizer` choice drops the other optimizer's keys that it only
+    inherits (a note per key in resolved), while such a key given in the file that makes the
+    choice, or in a file that extends it, or with no choice made, is an error naming the key."""
+    from landing_jax.io.config import read_config
+
+    (tmp_path / "lbfgs.toml").write_text(CONFIG)  # optimizer by default; max_linesearch = 3
+    adam = 'optimizer = "adam"\nlearning_rate = 0.2\nschedule = "cosine"'
+    (tmp_path / "adam.toml").write_text(CONFIG.replace("max_linesearch = 3", adam))
+
+    def build(name, parent, optimize):
+        (tmp_path / name).write_text(f'extends = "{parent}"\n[optimize]\n{optimize}\n')
+        return _cli.build_problem(read_config(tmp_path / name), name)
+
+    lbfgs = 'optimizer = "lbfgs"\nmemory_size = 4'
+    _, loop, extras = build("to_lbfgs.toml", "adam.toml", lbfgs)
+    assert (loop.optimizer, loop.memory_size) == ("lbfgs", 4)
+    assert (loop.learning_rate, loop.schedule) == (0.05, "constant")  # the defaults
+    notes = extras["resolved"]["notes"]
+    assert notes == [
+        f"[optimize] {key} from adam.toml (extends) dropped: a setting of first-order "
+        'optimizers, and this config chose optimizer = "lbfgs"'
+        for key in ("learning_rate = 0.2", "schedule = 'cosine'")
+    ]
+    assert extras["resolved"]["optimize"]["schedule"] == "constant"
+    _, loop, extras = build("to_adam.toml", "lbfgs.toml", 'optimizer = "adam"')
+    assert (loop.optimizer, loop.max_linesearch) == ("adam", 10)
+    assert extras["resolved"]["notes"] == [
+        "[optimize] max_linesearch = 3 from lbfgs.toml (extends) dropped: a setting of L-BFGS, "
+        'and this config chose optimizer = "adam"'
+    ]
+    _, loop, extras = build("same.toml", "adam.toml", "max_iter = 3")
+    assert (loop.optimizer, loop.learning_rate, loop.max_iter) == ("adam", 0.2, 3)
+    assert "notes" not in extras["resolved"]
+    for name, parent, text, key in [
+        ("own.toml", "adam.toml", lbfgs + "\nwarmup_steps = 2", "warmup_steps"),
+        ("below.toml", "to_lbfgs.toml", "final_lr_factor = 0.1", "final_lr_factor"),
+        ("unchosen.toml", "lbfgs.toml", "learning_rate = 0.1", "learning_rate"),
+    ]:
+        with pytest.raises(
+            ConfigError,
+            match=rf"^{name}: \[optimize\] {key}: a setting of first-order optimizers; "
+            r'this run\'s optimizer is "lbfgs"',
+        ):
+            build(name, parent, text)
+    with pytest.raises(ConfigError, match=r'max_step: a setting of L-BFGS; .* is "adam"$'):
+        build("own_adam.toml", "lbfgs.toml", 'optimizer = "adam"\nmax_step = 2.0')
+
+
 def test_config_errors_design_and_stroke():
     raw = tomllib.loads(CONFIG)
     raw["design"] = {"groups": {"main": ["left_main", "right_main"], "nose": ["nosе"]}}

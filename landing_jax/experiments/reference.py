@@ -254,7 +254,13 @@ def sections() -> list[Section]:
             "optimize",
             optimize["optimize"],
             "kind optimize: objective, constraints, the loop (L-BFGS or optax) and its stop, "
-            "held-out evaluation",
+            "held-out evaluation. "
+            + ", ".join(f"`{k}`" for k in opt.LBFGS_KEYS)
+            + ' are L-BFGS\'s (`optimizer = "lbfgs"`), '
+            + ", ".join(f"`{k}`" for k in opt.FIRST_ORDER_KEYS)
+            + " the first-order optimizers'. A key of the other optimizer is an error, unless "
+            "it is only inherited (`extends`) from a file further up than the one that sets "
+            "`optimizer`: then it is dropped, with a note in resolved.json (`notes`)",
             defaults={"heldout_count": "[cases] count"},
         ),
         Section(

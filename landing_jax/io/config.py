@@ -301,9 +301,52 @@ def _read_toml(path: Path) -> dict:
         raise ConfigError(f"{path}: not valid TOML: arrays or tables nested too deeply") from None
 
 
-def read_config(path: str | Path) -> dict:
+class Config(dict):
+    """A config as `read_config` returns it: the merged tables (a plain dict to every reader),
+    which also knows which file of its `extends` chain gave each value.
+
+    `files`: the file, its parent, its parent's parent, ...; `origin(*path)`: the index in
+    `files` of the file that gave the value at `path` (`origin("optimize", "learning_rate")`),
+    None where no file did. A dict built any other way has no origins: `config_origin` says 0
+    (the config itself) for all of its keys.
+    """
+
+    files: tuple[Path, ...] = ()
+    depth: dict[tuple[str, ...], int] = {}
+
+    def origin(self, *path: str) -> int | None:
+        return self.depth.get(tuple(path))
+
+
+def config_origin(raw: dict, *path: str) -> tuple[int, Path | None]:
+    """(depth, file) of the value at `path`: depth 0 is the config itself, 1 its `extends`
+    parent, ...; a plain dict (built in code) gives (0, None) for every key."""
+    if not isinstance(raw, Config):
+        return 0, None
+    d = raw.origin(*path)
+    return (0, None) if d is None else (d, raw.files[d])
+
+
+def _leaf_paths(table: dict, prefix: tuple = ()):
+    for k, v in table.items():
+        if isinstance(v, dict):
+            yield from _leaf_paths(v, (*prefix, k))
+        else:
+            yield (*prefix, k)
+
+
+def _has_path(table, path) -> bool:
+    for k in path:
+        if not isinstance(table, dict) or k not in table:
+            return False
+        table = table[k]
+    return True
+
+
+def read_config(path: str | Path) -> Config:
     """Read a TOML config; `extends = "other.toml"` (relative to this file) is merged under it,
-    and so on up a chain of at most `MAX_EXTENDS` files (no cycles)."""
+    and so on up a chain of at most `MAX_EXTENDS` files (no cycles). The result records which
+    file gave each value (`Config.origin`)."""
     path = Path(path)
     chain = [_read_toml(path)]
     seen, here = [path.resolve()], path  # resolves: _read_toml read it
@@ -333,13 +376,20 @@ def read_config(path: str | Path) -> dict:
             raise ConfigError(f"{at}: {e}") from None
         seen.append(target)
         here = target
+    layers = list(chain)
     raw = chain.pop()
     try:
         while chain:
             raw = _merge(raw, chain.pop())
+        out = Config(raw)
+        out.files = tuple(seen)
+        out.depth = {
+            p: next(i for i, layer in enumerate(layers) if _has_path(layer, p))
+            for p in _leaf_paths(raw)
+        }
     except RecursionError:
         raise ConfigError(f"{path}: tables nested too deeply to merge with extends") from None
-    return raw
+    return out
 
 
 def config_seed(raw: dict, source: str) -> int:
