@@ -178,6 +178,30 @@ def test_relative_links_resolve_inside_the_repository(page):
         assert file.exists(), f"{page.name}: {target} does not exist"
 
 
+FIGURES = ROOT / "docs" / "figures"
+
+
+def _linked_figures() -> dict[str, str]:
+    """Each file of docs/figures that a Markdown link or image of README.md or a docs page
+    names: {file name: the first page that links it}."""
+    linked = {}
+    for page in PAGES:
+        for target in _LINK.findall(_text(page)):
+            file = (page.parent / target.split("#")[0]).resolve()
+            if file.parent == FIGURES:
+                linked.setdefault(file.name, str(page.relative_to(ROOT)))
+    return linked
+
+
+def test_every_figure_is_linked_and_every_linked_figure_exists():
+    linked = _linked_figures()
+    present = {f.name for f in FIGURES.iterdir() if not f.name.startswith(".")}
+    assert sorted(present - set(linked)) == [], "docs/figures: files no page links"
+    missing = {name: linked[name] for name in set(linked) - present}
+    assert missing == {}, "figures linked that docs/figures does not hold"
+    assert len(linked) >= 15  # the check finds the pages' figures (19 on 2026-12-20)
+
+
 @pytest.mark.parametrize(
     "block, ok",
     [
