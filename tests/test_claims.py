@@ -190,7 +190,8 @@ def test_smooth_error_falls_at_second_order_at_the_quoted_widths(kolar):
     """docs/accuracy.md, "The smooth contact law": the peak-load error against exact at
     eps = 0.01, 0.005, 0.0025 and 0.001 ft (the widths the docs quote) is the measured one to
     2 %, and its order between neighbouring widths is 2 to 0.02 (measured 2.001, 2.000, 2.001).
-    eps = 0.01 and 0.005 are test_smooth_converges_at_second_order's solves."""
+    The suite's one convergence-in-eps test (a looser one at 0.02, 0.01, 0.005 ft, order > 1.7,
+    was a subset of this and went, with its extra compile)."""
     from test_smooth_contact import TD
 
     ac, deck = damped(kolar), moving_deck()

@@ -19,18 +19,6 @@ def case(kolar):
     return ac, deck, lj.landing_loads(ac, TD, deck, EXACT)
 
 
-def test_smooth_converges_at_second_order(case):
-    """Error in peak force at widths 8, 4, 2 mm-ish (0.02, 0.01, 0.005 ft) falls ~4x per halving."""
-    ac, deck, exact = case
-    errs = []
-    for width in (0.02, 0.01, 0.005):
-        s = SMOOTH.replace(contact_width_ft=width, rtol=1e-9, atol=1e-11)
-        sm = lj.landing_loads(ac, TD, deck, s)
-        errs.append(rel(sm.peak_force_lb, exact.peak_force_lb))
-    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
-    assert np.all(orders > 1.7), (errs, orders)
-
-
 def test_default_width_within_1e_3_of_exact(case):
     """Damped gear, moving deck, default width and tolerances: peaks within 1e-3
     (measured ~2e-5)."""
