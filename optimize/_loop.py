@@ -45,11 +45,14 @@ included. A point where no decrease is found and the multipliers no longer chang
 the rate of `schedule`, and every `multiplier_every` steps the same multiplier and penalty update.
 
 Each step's report (objective, exact values, constraint violations, residuals, step size, design)
-is of the accepted point u_k. The driver returns the best iterate that meets every constraint to
-`constraint_tol` on the training cases (lowest exact objective) and checkpoints the full state
-(design, optimizer state or L-BFGS memory, multipliers, penalty) and history every
-`checkpoint_every` steps, so that a run resumed from a checkpoint is bitwise the run that was not
-interrupted (the resumed run evaluates its checkpoint's point once more: deterministic).
+is of the accepted point u_k; `multiplier_update` is 1 where that point was evaluated under
+multipliers just updated (L-BFGS: the outer iteration's step, of size 0; first-order: every
+`multiplier_every`-th step, the update made at the step before). The driver returns the best
+iterate that meets every constraint to `constraint_tol` on the training cases (lowest exact
+objective) and checkpoints the full state (design, optimizer state or L-BFGS memory,
+multipliers, penalty) and history every `checkpoint_every` steps, so that a run resumed from a
+checkpoint is bitwise the run that was not interrupted (the resumed run evaluates its
+checkpoint's point once more: deterministic).
 
 Every training case must solve: the run stops with `FailedCasesError` (naming how many cases
 failed, with which status, and at which step) at the first accepted iterate where any case fails,
@@ -571,13 +574,28 @@ class _Evaluator:
         return float(value), _flat(grad), grad, cons, report
 
 
-def _row(report: dict, state: OptState) -> dict:
+def _row(report: dict, state: OptState, multiplier_update: bool = False) -> dict:
     rep = dict(report)
     rep.pop("status", None)
     row = _flatten_report(rep)
     row["step_size"] = float(state.step_size)
     row["evaluations"] = int(state.evaluations)
+    row["multiplier_update"] = int(multiplier_update)
     return row
+
+
+def multiplier_update_steps(history: list[dict], loop: LoopSpec) -> np.ndarray:
+    """The steps whose point was evaluated under multipliers (and penalty) just updated: the
+    rows with `multiplier_update` = 1, or, for a history written before that column existed,
+    the rule that made them (L-BFGS: a step of size 0 after the first; first-order: every
+    `multiplier_every`-th step)."""
+    steps = np.arange(len(history))
+    if history and all("multiplier_update" in r for r in history):
+        return steps[np.asarray([r["multiplier_update"] for r in history], bool)]
+    if loop.optimizer == "lbfgs":
+        size = np.asarray([r["step_size"] for r in history], float)
+        return steps[(size == 0) & (steps > 0)]
+    return steps[(steps > 0) & (steps % loop.multiplier_every == 0)]
 
 
 def inner_tol(loop: LoopSpec, feas: float) -> float:
@@ -693,9 +711,9 @@ def run(
         dynamic_ncols=True,
     )
 
-    def keep(state, cur):
+    def keep(state, cur, multiplier_update=False):
         require_ok(cur[4]["status"], f"optimize: the training cases at step {len(history)}")
-        row = _row(cur[4], state)
+        row = _row(cur[4], state, multiplier_update)
         history.append(row)
         i = len(history)
         bar.update(1)
@@ -729,11 +747,13 @@ def run(
                     if cur is None:
                         reason = "no_decrease"
                         break
+                    updated = float(state.step_size) == 0.0  # the outer iteration's step
                 else:
+                    updated = (int(state.step) + 1) % loop.multiplier_every == 0
                     state = _first_order_advance(loop, state, cur[2], cur[3], cur[4])
                     state = dataclasses.replace(state, evaluations=state.evaluations + 1)
                     cur = ev(state)
-                keep(state, cur)
+                keep(state, cur, updated)
     finally:
         bar.close()
     if checkpoint_path is not None:

@@ -7,12 +7,21 @@ import numpy as np
 from landing_jax.io.plots import pyplot as _plt
 
 
-def convergence_figure(history: list[dict], constraint_tol: float, best_step: int, kkt_tol=None):
+def convergence_figure(
+    history: list[dict],
+    constraint_tol: float,
+    best_step: int,
+    kkt_tol=None,
+    multiplier_steps=None,
+    title: str = "",
+):
     """Per step: the objective (smooth and exact); on log axes the KKT residual, feasibility
     and worst violation against their tolerances, and the step size (the line search's or the
-    rate) with the penalty mu. Zeros on the log axes (a point that meets every constraint, the
-    start's and a multiplier update's step size) are left out: gaps in the lines, and the
-    multiplier updates marked by an x on the penalty's line."""
+    rate) with the penalty mu and the largest multiplier. Zeros on the log axes (a point that
+    meets every constraint, multipliers at 0, the start's and an L-BFGS multiplier update's
+    step size) are left out: gaps in the lines. The multiplier updates (`multiplier_steps`,
+    default the rows' `multiplier_update`; see `_loop.multiplier_update_steps`) are marked by
+    an x on the penalty's line."""
     plt = _plt()
     steps = np.arange(len(history))
     col = lambda k: np.asarray([r[k] for r in history], float)
@@ -30,24 +39,39 @@ def convergence_figure(history: list[dict], constraint_tol: float, best_step: in
         constraint_tol, color="C1", lw=0.8, ls="--", label=f"constraint_tol {constraint_tol:g}"
     )
     ax[1].set_yscale("log")
-    ax[1].set_ylabel("residual (relative)")
-    ax[2].plot(steps, pos(col("step_size")), ".-", ms=3, label="step size (line search or rate)")
+    ax[1].set_ylabel("residual (relative; 0 not drawn)")
+    ax[2].plot(
+        steps, pos(col("step_size")), ".-", ms=3, label="step size (L-BFGS line search) or rate"
+    )
     ax[2].plot(steps, col("penalty"), label="penalty μ")
-    outer = (col("step_size") == 0) & (steps > 0)
-    ax[2].plot(steps[outer], col("penalty")[outer], "x", color="C1", label="multiplier update")
+    if "multiplier_max" in history[0]:
+        ax[2].plot(steps, pos(col("multiplier_max")), color="C2", label="largest multiplier λ")
+    if multiplier_steps is None:
+        flags = [r.get("multiplier_update", 0) for r in history]
+        multiplier_steps = steps[np.asarray(flags, bool)]
+    outer = np.asarray(multiplier_steps, int)
+    ax[2].plot(
+        outer,
+        col("penalty")[outer],
+        "x",
+        color="C1",
+        label=f"multiplier update ({outer.size})",
+    )
     ax[2].set_yscale("log")
-    ax[2].set_ylabel("step size, μ")
+    ax[2].set_ylabel("step size, μ, λ (0 not drawn)")
     ax[2].set_xlabel("step")
     for a in ax:
         a.axvline(best_step, color="0.5", ls="--", lw=0.8, label=f"selected (step {best_step})")
         a.grid(alpha=0.3)
         a.legend(fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     return fig
 
 
 def distribution_figure(
-    names, before: np.ndarray, after: np.ndarray, title: str, labels=("baseline", "optimized")
+    names, before: np.ndarray, after: np.ndarray, title: str, labels=("baseline", "optimised")
 ):
     """Histograms of per-case peak load per gear (N, G), before and after, each one's maximum
     a solid line."""
@@ -82,7 +106,7 @@ def worst_case_figure(names, panels):
         t = np.asarray(t)
         for i, n in enumerate(names):
             a.plot(t, fb[:, i] / 1000, color=f"C{i}", ls="--", lw=1, label=f"{n} baseline")
-            a.plot(t, fa[:, i] / 1000, color=f"C{i}", lw=1.5, label=f"{n} optimized")
+            a.plot(t, fa[:, i] / 1000, color=f"C{i}", lw=1.5, label=f"{n} optimised")
         pushing = np.flatnonzero(np.any((np.asarray(fb) > 0) | (np.asarray(fa) > 0), axis=1))
         if pushing.size and pushing[-1] < t.size - 1:
             a.set_xlim(t[0], min(t[-1], 1.25 * t[pushing[-1]] + 0.02 * (t[-1] - t[0])))

@@ -31,7 +31,7 @@ from . import _config as _cfg
 from ._compare import compare_from_config
 from ._design import UNIT_LABELS, gear_model, split_parameter
 from ._evaluate import efficiencies, linear_drop_optimum, summarize
-from ._loop import Problem, batch_trajectories, run
+from ._loop import Problem, batch_trajectories, multiplier_update_steps, run
 from ._objective import static_load_lb
 
 OPTIMIZE_EPILOG = """\
@@ -39,7 +39,7 @@ writes into DIR:
   design.json        the selected design: each gear's parameters with units and bounds, and
                      the baseline's
   history.csv        one row per step: the objective, each constraint, the KKT residual,
-                     feasibility, step size, evaluations, the design
+                     feasibility, step size, evaluations, multiplier updates, the design
   metrics.json       baseline and optimized (and compare) on the train and held-out cases,
                      the improvement, the design, the optimisation; a `units` block
   convergence.png, peak_distributions.png, worst_case_history.png
@@ -123,7 +123,7 @@ def _cmd_optimize(args) -> int:
     b, o = m["baseline"]["heldout"], m["optimized"]["heldout"]
     print(
         f"held-out worst peak load: baseline {b['worst_peak_force_lb_overall']:.0f} lbf, "
-        f"optimized {o['worst_peak_force_lb_overall']:.0f} lbf "
+        f"optimised {o['worst_peak_force_lb_overall']:.0f} lbf "
         f"({100 * m['improvement']['heldout_worst_peak_change']:+.1f}%)"
     )
     print(f"stroke limits met on held-out cases: {o['meets_stroke']}; wrote {args.out}")
@@ -200,7 +200,9 @@ def build_problem(raw: dict, source: str):
     return (
         problem,
         loop,
-        dict(sim=sim, options=o, heldout=heldout, resolved=resolved, compare=compare),
+        dict(
+            sim=sim, options=o, heldout=heldout, resolved=resolved, compare=compare, source=source
+        ),
     )
 
 
@@ -478,6 +480,10 @@ def _history_columns(result, problem) -> dict[str, np.ndarray]:
     return {k: np.asarray(v) for k, v in cols.items()}
 
 
+_DESIGN_WORDS = {"baseline": "baseline", "optimized": "optimised"}
+"""The figures' words for metrics.json's design keys (the docs' spelling)."""
+
+
 def _figures(out: Path, problem, extras, result, designs, data, metrics) -> None:
     """convergence.png, peak_distributions.png (and _vs_compare), worst_case_history.png."""
     from . import _plots
@@ -490,6 +496,10 @@ def _figures(out: Path, problem, extras, result, designs, data, metrics) -> None
             extras["loop"].constraint_tol,
             result.best_step,
             extras["loop"].kkt_tol,
+            multiplier_update_steps(result.history, extras["loop"]),
+            f"{Path(extras['source']).stem}: {extras['loop'].optimizer}, {result.n_steps} steps, "
+            f"stopped on {result.stop_reason}; step {result.best_step} selected "
+            f"({'feasible' if result.feasible else 'least infeasible'} on the training cases)",
         ),
         out / "convergence.png",
     )
@@ -510,7 +520,10 @@ def _figures(out: Path, problem, extras, result, designs, data, metrics) -> None
                 ph["compare"],
                 ph["optimized"],
                 f"held-out peak loads ({n_heldout} cases)",
-                labels=(extras["compare"][0], "optimized"),
+                labels=(
+                    extras["compare"][0],
+                    f"optimised {gear_model(problem.aircraft.gear)} gear",
+                ),
             ),
             out / "peak_distributions_vs_compare.png",
         )
@@ -520,11 +533,16 @@ def _figures(out: Path, problem, extras, result, designs, data, metrics) -> None
         worst.setdefault((int(case), int(gear)), []).append(d)
     before, after = data[("baseline", "heldout")], data[("optimized", "heldout")]
     for (case, gear), ds in worst.items():  # one panel where both designs share a case
-        whose = " and ".join(ds) + (" designs" if len(ds) > 1 else " design")
+        whose = " and ".join(_DESIGN_WORDS[d] for d in ds) + (
+            " designs" if len(ds) > 1 else " design"
+        )
         panels.append(
             (
-                f"worst held-out case for the {whose}\ncase {case}, {names[gear]} "
-                f"{ph[ds[0]][case, gear]:,.0f} lbf",
+                f"worst held-out case for the {whose}\ncase {case}, {names[gear]}: "
+                + ", ".join(
+                    f"{_DESIGN_WORDS[d]} {ph[d][case, gear]:,.0f} lbf"
+                    for d in ("baseline", "optimized")
+                ),
                 before["time_s"][case],
                 before["force_lb"][case],
                 after["force_lb"][case],

@@ -7,11 +7,13 @@ trials overshoot), so that the first steps take both branches of the loop: an ou
 update (step 1), then L-BFGS steps that fill the memory.
 """
 
+import dataclasses
 import json
 import tomllib
 
 import equinox as eqx
 import jax
+import matplotlib
 import numpy as np
 import pytest
 from helpers import approx
@@ -227,6 +229,7 @@ def test_command_line(built, uninterrupted, tmp_path):
         "worst_violation",
         "step_size",
         "evaluations",
+        "multiplier_update",
     ):
         assert col in header, col
     assert (
@@ -238,6 +241,58 @@ def test_command_line(built, uninterrupted, tmp_path):
     r = json.loads((out / "resolved.json").read_text())["design"]
     assert (r["stiffness_min_lb_ft"], r["stiffness_max_lb_ft"]) == (1e4, 1e7)
     assert (r["damping_min_lb_s_ft"], r["damping_max_lb_s_ft"]) == (10.0, 1e6)
+
+
+def _marked_updates(result, problem, loop, path):
+    """history.csv's `multiplier_update` steps (written as the CLI writes it), its
+    multiplier_max and penalty columns, and the convergence figure's marker line (x, y)."""
+    from landing_jax.io import files as _io
+    from optimize import _plots
+
+    history = result.history
+    _io.write_csv(path, _cli._history_columns(result, problem))
+    table = np.genfromtxt(path, delimiter=",", names=True)
+    steps = np.flatnonzero(table["multiplier_update"] == 1)
+    fig = _plots.convergence_figure(
+        history, loop.constraint_tol, 0, loop.kkt_tol, _loop.multiplier_update_steps(history, loop)
+    )
+    (line,) = [ln for ln in fig.axes[2].get_lines() if ln.get_label().startswith("multiplier")]
+    marked = np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
+    matplotlib.pyplot.close(fig)
+    return steps, table["multiplier_max"], marked, table["penalty"]
+
+
+def test_convergence_figure_marks_the_multiplier_updates(built, uninterrupted, tmp_path):
+    """The x markers sit where history.csv says the multipliers were updated, for L-BFGS (the
+    outer iteration, step 1 here) and for Adam (every `multiplier_every` steps, whose steps
+    all have a non-zero rate); the multipliers (multiplier_max) change at those steps only,
+    and a history without the column (before it existed) gives the same steps by the rule."""
+    _, problem, loop = built
+    res, _ = uninterrupted
+    adam_loop = dataclasses.replace(
+        loop, optimizer="adam", learning_rate=0.2, multiplier_every=2, max_iter=5
+    )
+    adam = opt.run(problem, adam_loop, progress=False)
+    for name, r, lp, expected in (
+        ("lbfgs", res, loop, None),
+        ("adam", adam, adam_loop, [2, 4]),
+    ):
+        steps, mult, (x, y), penalty = _marked_updates(r, problem, lp, tmp_path / f"{name}.csv")
+        if expected is not None:
+            assert steps.tolist() == expected
+            assert all(row["step_size"] > 0 for row in r.history[1:])  # the old test's blind spot
+        else:  # L-BFGS: the outer iterations are the steps of size 0
+            sizes = np.asarray([row["step_size"] for row in r.history])
+            assert steps.tolist() == [i for i in range(1, len(sizes)) if sizes[i] == 0]
+            assert 1 in steps.tolist()
+        assert steps.size > 0
+        changed = np.flatnonzero(np.diff(mult) != 0) + 1
+        assert set(changed.tolist()) <= set(steps.tolist())
+        assert mult[steps[0]] > 0 and mult[steps[0] - 1] == 0  # the first update moved them
+        np.testing.assert_array_equal(x, steps)
+        np.testing.assert_array_equal(y, penalty[steps])
+        stripped = [{k: v for k, v in row.items() if k != "multiplier_update"} for row in r.history]
+        np.testing.assert_array_equal(_loop.multiplier_update_steps(stripped, lp), steps)
 
 
 @pytest.mark.parametrize(
