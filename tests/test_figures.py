@@ -38,7 +38,7 @@ def test_landing_figure_has_every_panel_with_one_unit_per_axis(drop):
     units = {
         "gear force": "(1000 lbf)",
         "load-stroke loop": "(1000 lbf)",
-        "stroke": "(in, compression +)",
+        "stroke": "(in, compression +; < 0: off the deck)",
         "stroke rate": "(ft/s, compression +)",
         "deck under each gear": "(in, down +)",
         "heave": "(in, down +)",
@@ -98,6 +98,25 @@ def test_heatmap_has_a_colour_scale_per_gear():
     matplotlib.pyplot.close(fig)
 
 
+def test_heatmap_rows_say_how_many_cases_each_mean_is_over():
+    """Elasticities of 4 cases where the nose never touches in case 1 (NaN, as batch
+    sensitivities give): each gear's row names the cases its means are over, the same count
+    that `_nanmean` averages (checked against the mean by hand)."""
+    from landing_jax.io.cli_batch import _defined, _nanmean
+
+    e = np.arange(4 * 3 * 2, dtype=float).reshape(4, 3, 2)  # (cases, gears, parameters)
+    e[1, 2, :] = np.nan  # the nose, case 1
+    e[3, 1, 0] = np.nan  # one entry of the right main: its means are over 3 and 4 cases
+    mean, n = _nanmean(e), _defined(e)
+    assert mean[2, 0] == (e[0, 2, 0] + e[2, 2, 0] + e[3, 2, 0]) / 3
+    fig = plots_batch.elasticity_heatmap(
+        mean, ["left_main", "right_main", "nose"], ["iyy_slug_ft2", "weight_lb"], counts=n
+    )
+    rows = [a.get_yticklabels()[0].get_text() for a in fig.axes if a.get_images()]
+    assert rows == ["left_main\n4 cases", "right_main\n3–4 cases", "nose\n3 cases"]
+    matplotlib.pyplot.close(fig)
+
+
 def test_load_vs_parameters_names_its_axes_in_words():
     cols = {
         "relative_sink_ft_s": np.arange(4.0),
@@ -110,4 +129,29 @@ def test_load_vs_parameters_names_its_axes_in_words():
         "deck vertical velocity at contact (ft/s, down +)",
         "x (deg)",
     ]
+    matplotlib.pyplot.close(fig)
+
+
+def test_benchmark_duration_axis_is_labelled_with_the_durations():
+    """The log duration axis of benchmark.png: its ticks are the durations measured, written as
+    numbers, no minor-tick labels (matplotlib's own wrote 3×10⁻¹ ... over each other)."""
+    from landing_jax.experiments.benchmark import _time_vs_duration
+
+    durations = [0.25, 0.5, 1.0, 2.0, 4.0]
+    dur = [
+        dict(
+            duration_s=d,
+            landing_jax=dict(n=1024, run_s=0.7 * d),
+            rk4=dict(run_s=9.0 * d),
+            scipy=dict(per_case_s=0.015),
+        )
+        for d in durations
+    ]
+    fig, ax = matplotlib.pyplot.subplots()
+    _time_vs_duration(ax, {"scaling": {"duration": dur}})
+    fig.canvas.draw()
+    assert list(ax.get_xticks()) == durations
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["0.25", "0.5", "1", "2", "4"]
+    assert all(t.get_text() == "" for t in ax.get_xticklabels(minor=True))
+    assert ax.get_ylabel() == "run time for 1024 cases (s)"
     matplotlib.pyplot.close(fig)

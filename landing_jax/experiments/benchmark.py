@@ -1477,6 +1477,12 @@ def _time_vs_duration(ax, metrics) -> None:
     ):
         if data:
             ax.loglog(*zip(*data), style, label=label)
+    durations = sorted({d for data in (d_lj, d_rk, d_sc) for d, _ in data})
+    if durations:  # the durations measured as plain numbers (a log axis labels 3 x 10^-1 ...)
+        from matplotlib.ticker import NullFormatter
+
+        ax.set_xticks(durations, [f"{d:g}" for d in durations])
+        ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("simulated duration (s)")
     ax.set_ylabel(f"run time for {nd} cases (s)")
     ax.set_title("time vs simulated duration")

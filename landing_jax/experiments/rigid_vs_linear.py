@@ -81,7 +81,11 @@ for label, style in (("linear", "--"), ("rigid_h5", "-")):
 ax.set_xlim(0.0, 0.15)
 ax.set_xlabel("time from touchdown (s); all gears off the deck after 0.1 s, 1 s simulated")
 ax.set_ylabel("gear load (1000 lbf)")
-ax.set_title("Kolar (2003) aircraft, 24.6 ft/s, 3° pitch, 2° roll: linear vs rigid kinematics")
+ax.set_title(
+    "Kolar (2003) aircraft, damped (c 3000/3000/1500 lbf s/ft), exact contact, still deck\n"
+    "sink 24.6 ft/s, pitch 3°, roll 2°: linear vs rigid kinematics",
+    fontsize=10,
+)
 ax.grid(alpha=0.3)
 ax.legend(fontsize=7, ncol=2)
 fig.tight_layout()

@@ -294,7 +294,8 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
             chunk_size=min(n_sens, 32),
             progress="sweep sensitivities" if progress else False,
         )
-        mean_e = _nanmean(np.asarray(sens.force_elasticity))
+        e_sweep = np.asarray(sens.force_elasticity)
+        mean_e = _nanmean(e_sweep)
         metrics["mean_force_elasticity"] = {
             g: dict(zip(sens.parameter_names, map(float, mean_e[i]))) for i, g in enumerate(names)
         }
@@ -308,7 +309,9 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
                     mean_e,
                     names,
                     sens.parameter_names,
-                    f"mean elasticity of peak load over {n_sens} cases",
+                    f"mean elasticity of peak load over the first {n_sens} cases, each gear's "
+                    "over those where it touches",
+                    counts=_defined(e_sweep),
                 ),
                 out / "elasticity_heatmap.png",
             )
@@ -335,6 +338,11 @@ def _warn_failed(status, what):
             "`status` column)",
             file=sys.stderr,
         )
+
+
+def _defined(x):
+    """How many cases (axis 0) have a defined (non-NaN) entry: what `_nanmean` averages."""
+    return np.sum(~np.isnan(np.asarray(x, float)), axis=0)
 
 
 def _nanmean(x):
@@ -474,7 +482,12 @@ def run_sensitivity(raw: dict, source: str, out_dir, progress: bool = True) -> d
     _io.write_json(out / "metrics.json", metrics)
     _io.save_figure(
         elasticity_heatmap(
-            mean_f, names, pnames, f"{Path(source).stem}: mean over {cases.n_cases} cases"
+            mean_f,
+            names,
+            pnames,
+            f"{Path(source).stem}: mean over {cases.n_cases} cases, each gear's over those "
+            "where it touches",
+            counts=_defined(e_f),
         ),
         out / "elasticity_heatmap.png",
     )

@@ -158,7 +158,7 @@ def landing_figure(traj, title: str = "", deck_ft=None, efficiency=None):
     labels = {
         "gear force": "deck reaction on the gear (1000 lbf)",
         "load-stroke loop": "deck reaction on the gear (1000 lbf)",
-        "stroke": "stroke (in, compression +)",
+        "stroke": "stroke (in, compression +; < 0: off the deck)",
         "stroke rate": "stroke rate (ft/s, compression +)",
         "deck under each gear": "deck displacement d_i(t) − d_i(0) (in, down +)",
         "CG load factor": "CG load factor n_z = Σ F / W",

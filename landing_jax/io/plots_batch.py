@@ -107,13 +107,24 @@ def load_vs_parameters(columns: dict, peak_force_lb, gear_names, names, title: s
     return fig
 
 
-def elasticity_heatmap(elasticity, gear_names, parameter_names, title: str = ""):
+def _cases_label(n) -> str:
+    """`n` (the cases behind each of a gear's means) in words: one number, or its range."""
+    n = np.atleast_1d(np.asarray(n, int))
+    lo, hi = int(n.min()), int(n.max())
+    return f"{lo} cases" if lo == hi else f"{lo}–{hi} cases"
+
+
+def elasticity_heatmap(elasticity, gear_names, parameter_names, title: str = "", counts=None):
     """Heat map of (G, P) elasticities d ln F_i / d ln p_j with the numbers written in, one row
     per gear, each with its own symmetric colour scale (a nose's elasticity ten times the
-    mains' would otherwise wash out every main-gear cell)."""
+    mains' would otherwise wash out every main-gear cell). `counts` ((G,) or (G, P)): how many
+    cases each mean is over (a gear that never touches in a case has no elasticity there),
+    written under each gear's name."""
     plt = _plt()
     e = np.asarray(elasticity, float)
     n_g, n_p = e.shape
+    if counts is not None:
+        counts = np.broadcast_to(np.asarray(counts, int).reshape(n_g, -1), (n_g, n_p))
     fig, axes = plt.subplots(
         n_g, 1, figsize=(2.2 + 0.95 * n_p, 1.3 + 0.75 * n_g), squeeze=False, sharex=True
     )
@@ -123,7 +134,8 @@ def elasticity_heatmap(elasticity, gear_names, parameter_names, title: str = "")
         lim = max(float(np.max(np.abs(row[finite]))) if finite.any() else 1.0, 1e-3)
         im = ax.imshow(row, cmap="RdBu_r", vmin=-lim, vmax=lim, aspect="auto")
         ax.set_yticks([0])
-        ax.set_yticklabels([gear], fontsize=8)
+        label = gear if counts is None else f"{gear}\n{_cases_label(counts[i])}"
+        ax.set_yticklabels([label], fontsize=8)
         for j in range(n_p):
             v = row[0, j]
             txt = "—" if not np.isfinite(v) else f"{v:.2f}"
