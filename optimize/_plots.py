@@ -63,7 +63,7 @@ def convergence_figure(
     for a in ax:
         a.axvline(best_step, color="0.5", ls="--", lw=0.8, label=f"selected (step {best_step})")
         a.grid(alpha=0.3)
-        a.legend(fontsize=7)
+        a.legend(fontsize=7, framealpha=0.6)  # the lines show through where it covers them
     if title:
         fig.suptitle(title, fontsize=9)
     fig.tight_layout()

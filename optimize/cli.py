@@ -480,6 +480,15 @@ def _history_columns(result, problem) -> dict[str, np.ndarray]:
     return {k: np.asarray(v) for k, v in cols.items()}
 
 
+def convergence_title(name, optimizer, steps, stop_reason, best_step, feasible) -> str:
+    """convergence.png's title: the run, its optimizer, steps, stop and the selected step."""
+    which = "feasible" if feasible else "least infeasible"
+    return (
+        f"{name}: {optimizer}, {steps} steps, stopped on {stop_reason}\n"
+        f"step {best_step} selected ({which} on the training cases)"
+    )
+
+
 _DESIGN_WORDS = {"baseline": "baseline", "optimized": "optimised"}
 """The figures' words for metrics.json's design keys (the docs' spelling)."""
 
@@ -497,9 +506,14 @@ def _figures(out: Path, problem, extras, result, designs, data, metrics) -> None
             result.best_step,
             extras["loop"].kkt_tol,
             multiplier_update_steps(result.history, extras["loop"]),
-            f"{Path(extras['source']).stem}: {extras['loop'].optimizer}, {result.n_steps} steps, "
-            f"stopped on {result.stop_reason}; step {result.best_step} selected "
-            f"({'feasible' if result.feasible else 'least infeasible'} on the training cases)",
+            convergence_title(
+                Path(extras["source"]).stem,
+                extras["loop"].optimizer,
+                result.n_steps,
+                result.stop_reason,
+                result.best_step,
+                result.feasible,
+            ),
         ),
         out / "convergence.png",
     )

@@ -115,6 +115,11 @@ def test_heatmap_rows_say_how_many_cases_each_mean_is_over():
     rows = [a.get_yticklabels()[0].get_text() for a in fig.axes if a.get_images()]
     assert rows == ["left_main\n4 cases", "right_main\n3–4 cases", "nose\n3 cases"]
     matplotlib.pyplot.close(fig)
+    # a mean that rounds to zero is written 0.00, whatever its sign
+    tiny = np.array([[-0.004, 0.004, -0.4]])
+    fig = plots_batch.elasticity_heatmap(tiny, ["nose"], ["a", "b", "c"])
+    assert [t.get_text() for t in fig.axes[0].texts] == ["0.00", "0.00", "-0.40"]
+    matplotlib.pyplot.close(fig)
 
 
 def test_load_vs_parameters_names_its_axes_in_words():

@@ -237,6 +237,29 @@ def test_command_line(built, uninterrupted, tmp_path):
     )
     assert m["optimization"]["evaluations"] == res.history[-1]["evaluations"]
     assert not any(c.startswith("u_") for c in header)
+    # convergence.png drawn again from the folder alone: the same markers, where history.csv
+    # says (step 1, the outer update after the first line search gave up), and, from a
+    # history.csv without the column (written before it existed), the same by the rule
+    from optimize.replot import convergence_from_run
+
+    flags = [int(r.split(",")[header.index("multiplier_update")]) for r in rows[1:]]
+    expected = [i for i, f in enumerate(flags) if f]
+    assert expected == [i for i, r in enumerate(res.history) if r["multiplier_update"]]
+    assert 1 in expected
+    old = tmp_path / "old"
+    old.mkdir()
+    for f in ("metrics.json", "resolved.json"):
+        (old / f).write_text((out / f).read_text())
+    drop = header.index("multiplier_update")
+    (old / "history.csv").write_text(
+        "\n".join(",".join(c for j, c in enumerate(r.split(",")) if j != drop) for r in rows)
+    )
+    for d in (out, old):
+        fig = convergence_from_run(d)
+        (line,) = [ln for ln in fig.axes[2].get_lines() if ln.get_label().startswith("multip")]
+        assert np.asarray(line.get_xdata()).tolist() == expected, d
+        assert "lbfgs, 6 steps, stopped on max_iter" in fig._suptitle.get_text()
+        matplotlib.pyplot.close(fig)
     # the resolved config lists the default bounds used
     r = json.loads((out / "resolved.json").read_text())["design"]
     assert (r["stiffness_min_lb_ft"], r["stiffness_max_lb_ft"]) == (1e4, 1e7)

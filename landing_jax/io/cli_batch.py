@@ -309,8 +309,8 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
                     mean_e,
                     names,
                     sens.parameter_names,
-                    f"mean elasticity of peak load over the first {n_sens} cases, each gear's "
-                    "over those where it touches",
+                    f"{Path(source).stem}: mean over the first {n_sens} of {cases.n_cases} "
+                    "cases, each gear's over those where it touches",
                     counts=_defined(e_sweep),
                 ),
                 out / "elasticity_heatmap.png",

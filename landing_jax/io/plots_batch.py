@@ -139,6 +139,7 @@ def elasticity_heatmap(elasticity, gear_names, parameter_names, title: str = "",
         for j in range(n_p):
             v = row[0, j]
             txt = "—" if not np.isfinite(v) else f"{v:.2f}"
+            txt = "0.00" if txt == "-0.00" else txt  # a sign the rounding left no digit for
             dark = np.isfinite(v) and abs(v) > 0.6 * lim
             ax.text(j, 0, txt, ha="center", va="center", fontsize=7, color="w" if dark else "k")
         cb = fig.colorbar(im, ax=ax, pad=0.01, aspect=6)
