@@ -160,3 +160,43 @@ def test_benchmark_duration_axis_is_labelled_with_the_durations():
     assert all(t.get_text() == "" for t in ax.get_xticklabels(minor=True))
     assert ax.get_ylabel() == "run time for 1024 cases (s)"
     matplotlib.pyplot.close(fig)
+
+
+def test_deck_motion_phase_legends_cover_no_curve():
+    """deck_motion_phase.png's phase panels: the legend sits in headroom above every curve (the
+    peak loads and the deck velocity on the twin axis), so no plotted point lies under it."""
+    from landing_jax.experiments.deck_motion import phase_figure
+
+    phase = np.arange(0.0, 361.0, 5.0)
+    rad = np.radians(phase)
+    force = 1000.0 * np.stack(
+        [170 + 40 * np.sin(rad), 140 + 50 * np.cos(rad), 40 + 20 * np.sin(rad)], 1
+    )
+    cols = {
+        "deck_velocity_down_ft_s": 4.0 * np.cos(rad),
+        "relative_roll_deg": 3.0 * np.sin(rad),
+        "relative_pitch_deg": 3.0 + 1.5 * np.cos(rad),
+        "relative_sink_ft_s": 24.6 + 4.0 * np.cos(rad),
+    }
+    names = ["left_main", "right_main", "nose"]
+    f_still = np.array([173e3, 138e3, 30e3])
+    fig = phase_figure(names, phase, force, f_still, cols, 24.6, spot_force=0.9 * force)
+    fig.canvas.draw()
+    legends = [a.get_legend() for a in fig.axes if a.get_legend() is not None]
+    phase_legends = [lg for lg in legends if len(lg.get_texts()) == 7]
+    assert len(phase_legends) == 2  # one per phase panel: 3 gears, 3 still decks, the deck
+    for lg in phase_legends:
+        box = lg.get_window_extent()
+        for a in lg.axes.get_shared_x_axes().get_siblings(lg.axes):  # the panel and its twin
+            for line in a.get_lines():
+                xy = line.get_transform().transform(np.c_[line.get_xdata(), line.get_ydata()])
+                s = np.linspace(0.0, 1.0, 50)[:, None, None]  # points along every segment
+                pts = (xy[:-1] + s * (xy[1:] - xy[:-1])).reshape(-1, 2)
+                inside = (
+                    (pts[:, 0] > box.x0)
+                    & (pts[:, 0] < box.x1)
+                    & (pts[:, 1] > box.y0)
+                    & (pts[:, 1] < box.y1)
+                )
+                assert not inside.any(), line.get_label()
+    matplotlib.pyplot.close(fig)

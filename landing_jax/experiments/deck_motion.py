@@ -461,9 +461,17 @@ def _phase_panel(ax, names, phase_deg, force, f_still, v_deck, title):
     axr.plot(phase_deg, v_deck, ":", color="0.25", lw=1.6, label="deck velocity at spot (down +)")
     axr.axhline(0.0, color="0.6", lw=0.6)
     axr.set_ylabel("deck vertical velocity at spot, down + (ft/s)", fontsize=8)
+    for a in (ax, axr):  # headroom above both axes' curves for the legend
+        lo, hi = a.get_ylim()
+        a.set_ylim(lo, hi + LEGEND_HEADROOM * (hi - lo))
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = axr.get_legend_handles_labels()
-    ax.legend(h1 + h2, l1 + l2, fontsize=6.5, loc="upper right", ncol=2)
+    axr.legend(h1 + h2, l1 + l2, fontsize=6.5, loc="upper center", ncol=4)
+
+
+LEGEND_HEADROOM = 0.3
+"""The phase panels' y ranges grow by this fraction of themselves at the top, so that the
+legend (on the twin axis, drawn above every curve) covers none of the curves."""
 
 
 def phase_figure(names, phase_deg, force, f_still, cols, sink, spot_force=None, title=""):
