@@ -38,7 +38,7 @@ def test_landing_figure_has_every_panel_with_one_unit_per_axis(drop):
     units = {
         "gear force": "(1000 lbf)",
         "load-stroke loop": "(1000 lbf)",
-        "stroke": "(in, compression +)",
+        "stroke": "(in, compression +; < 0: off the deck)",
         "stroke rate": "(ft/s, compression +)",
         "deck under each gear": "(in, down +)",
         "heave": "(in, down +)",
@@ -98,6 +98,30 @@ def test_heatmap_has_a_colour_scale_per_gear():
     matplotlib.pyplot.close(fig)
 
 
+def test_heatmap_rows_say_how_many_cases_each_mean_is_over():
+    """Elasticities of 4 cases where the nose never touches in case 1 (NaN, as batch
+    sensitivities give): each gear's row names the cases its means are over, the same count
+    that `_nanmean` averages (checked against the mean by hand)."""
+    from landing_jax.io.cli_batch import _defined, _nanmean
+
+    e = np.arange(4 * 3 * 2, dtype=float).reshape(4, 3, 2)  # (cases, gears, parameters)
+    e[1, 2, :] = np.nan  # the nose, case 1
+    e[3, 1, 0] = np.nan  # one entry of the right main: its means are over 3 and 4 cases
+    mean, n = _nanmean(e), _defined(e)
+    assert mean[2, 0] == (e[0, 2, 0] + e[2, 2, 0] + e[3, 2, 0]) / 3
+    fig = plots_batch.elasticity_heatmap(
+        mean, ["left_main", "right_main", "nose"], ["iyy_slug_ft2", "weight_lb"], counts=n
+    )
+    rows = [a.get_yticklabels()[0].get_text() for a in fig.axes if a.get_images()]
+    assert rows == ["left_main\n4 cases", "right_main\n3–4 cases", "nose\n3 cases"]
+    matplotlib.pyplot.close(fig)
+    # a mean that rounds to zero is written 0.00, whatever its sign
+    tiny = np.array([[-0.004, 0.004, -0.4]])
+    fig = plots_batch.elasticity_heatmap(tiny, ["nose"], ["a", "b", "c"])
+    assert [t.get_text() for t in fig.axes[0].texts] == ["0.00", "0.00", "-0.40"]
+    matplotlib.pyplot.close(fig)
+
+
 def test_load_vs_parameters_names_its_axes_in_words():
     cols = {
         "relative_sink_ft_s": np.arange(4.0),
@@ -110,4 +134,69 @@ def test_load_vs_parameters_names_its_axes_in_words():
         "deck vertical velocity at contact (ft/s, down +)",
         "x (deg)",
     ]
+    matplotlib.pyplot.close(fig)
+
+
+def test_benchmark_duration_axis_is_labelled_with_the_durations():
+    """The log duration axis of benchmark.png: its ticks are the durations measured, written as
+    numbers, no minor-tick labels (matplotlib's own wrote 3×10⁻¹ ... over each other)."""
+    from landing_jax.experiments.benchmark import _time_vs_duration
+
+    durations = [0.25, 0.5, 1.0, 2.0, 4.0]
+    dur = [
+        dict(
+            duration_s=d,
+            landing_jax=dict(n=1024, run_s=0.7 * d),
+            rk4=dict(run_s=9.0 * d),
+            scipy=dict(per_case_s=0.015),
+        )
+        for d in durations
+    ]
+    fig, ax = matplotlib.pyplot.subplots()
+    _time_vs_duration(ax, {"scaling": {"duration": dur}})
+    fig.canvas.draw()
+    assert list(ax.get_xticks()) == durations
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["0.25", "0.5", "1", "2", "4"]
+    assert all(t.get_text() == "" for t in ax.get_xticklabels(minor=True))
+    assert ax.get_ylabel() == "run time for 1024 cases (s)"
+    matplotlib.pyplot.close(fig)
+
+
+def test_deck_motion_phase_legends_cover_no_curve():
+    """deck_motion_phase.png's phase panels: the legend sits in headroom above every curve (the
+    peak loads and the deck velocity on the twin axis), so no plotted point lies under it."""
+    from landing_jax.experiments.deck_motion import phase_figure
+
+    phase = np.arange(0.0, 361.0, 5.0)
+    rad = np.radians(phase)
+    force = 1000.0 * np.stack(
+        [170 + 40 * np.sin(rad), 140 + 50 * np.cos(rad), 40 + 20 * np.sin(rad)], 1
+    )
+    cols = {
+        "deck_velocity_down_ft_s": 4.0 * np.cos(rad),
+        "relative_roll_deg": 3.0 * np.sin(rad),
+        "relative_pitch_deg": 3.0 + 1.5 * np.cos(rad),
+        "relative_sink_ft_s": 24.6 + 4.0 * np.cos(rad),
+    }
+    names = ["left_main", "right_main", "nose"]
+    f_still = np.array([173e3, 138e3, 30e3])
+    fig = phase_figure(names, phase, force, f_still, cols, 24.6, spot_force=0.9 * force)
+    fig.canvas.draw()
+    legends = [a.get_legend() for a in fig.axes if a.get_legend() is not None]
+    phase_legends = [lg for lg in legends if len(lg.get_texts()) == 7]
+    assert len(phase_legends) == 2  # one per phase panel: 3 gears, 3 still decks, the deck
+    for lg in phase_legends:
+        box = lg.get_window_extent()
+        for a in lg.axes.get_shared_x_axes().get_siblings(lg.axes):  # the panel and its twin
+            for line in a.get_lines():
+                xy = line.get_transform().transform(np.c_[line.get_xdata(), line.get_ydata()])
+                s = np.linspace(0.0, 1.0, 50)[:, None, None]  # points along every segment
+                pts = (xy[:-1] + s * (xy[1:] - xy[:-1])).reshape(-1, 2)
+                inside = (
+                    (pts[:, 0] > box.x0)
+                    & (pts[:, 0] < box.x1)
+                    & (pts[:, 1] > box.y0)
+                    & (pts[:, 1] < box.y1)
+                )
+                assert not inside.any(), line.get_label()
     matplotlib.pyplot.close(fig)
