@@ -164,17 +164,22 @@ def test_existing_run_folder_is_refused_unless_forced(simulate_runs, tmp_path, c
 # batch's: agreement to solver tolerance at the config's rtol 1e-10; measured 3.6e-9 in peak
 # force and 4.1e-9 in peak stroke over cases 0, 1 and the worst, 2.4e-12 s in first contact)
 ROW_RTOL = 4e-8
-# jacobians.csv's force elasticities of case 1 against central differences of the same
-# single-case solve (step FD_STEP of each parameter), |E_csv - E_FD| <= JAC_TOL max(|E_FD|, 0.3):
-# measured 4.0e-6 (case 2: 1.8e-6; case 0, whose peaks sit near an argmax switch: 2.5e-4)
-FD_STEP, JAC_TOL, JAC_CASE = 1e-3, 4e-5, 1
+# jacobians.csv's force elasticities of cases 0, 1 and 2 (all it holds) against central
+# differences of the same single-case solve (step FD_STEP of each parameter),
+# |E_csv - E_FD| <= JAC_TOL[case] max(|E_FD|, 0.3): measured 1.9e-5, 6.1e-6 and 2.4e-6 (the
+# worst: case 0's nose, 18,721 lbf, to the left main's stiffness), ~10x those. docs/accuracy.md,
+# "Gradients". Case 0 was 2.5e-4 before the smooth loop capped a step to enter the contact
+# switch at most half-way (58f4522): the nose's peak then depended on where a step happened to
+# cross into the switch, which a 1e-3 change of a parameter moves.
+FD_STEP, JAC_TOL = 1e-3, {0: 2e-4, 1: 6e-5, 2: 3e-5}
 
 
 def test_sweep_and_sensitivity_kinds(tmp_path):
     """The runner's sweep and sensitivity kinds on test_sweep_cli's config: 32 rows, and their
     values are the library's. Rows 0, 1 and the worst case of cases.csv equal lj.simulate of that
     case alone (the worst-case figure's compiled solve) in peak force, stroke and first contact;
-    jacobians.csv's force elasticities of case 1 equal central finite differences of it."""
+    jacobians.csv's force elasticities of each of its 3 cases equal central finite differences
+    of that case's single solve."""
     import csv
 
     from landing_jax._sensitivity import design_vector, parameter_names, with_design
@@ -199,26 +204,26 @@ def test_sweep_and_sensitivity_kinds(tmp_path):
     )
     out, m = run_experiment(sens, out=tmp_path / "sens", progress=False)
     assert (out / "metrics.json").is_file() and (out / "elasticity_heatmap.png").is_file()
-    jac = [r for r in csv.DictReader((out / "jacobians.csv").open()) if r["case"] == str(JAC_CASE)]
-    assert [r["gear"] for r in jac] == list(lj.TRICYCLE)
-    force = np.array([float(r["peak_force_lb"]) for r in jac])
-    np.testing.assert_allclose(force, alone(sim.aircraft, JAC_CASE).peak_force_lb, rtol=ROW_RTOL)
+    jacobians = list(csv.DictReader((out / "jacobians.csv").open()))
+    assert sorted({int(r["case"]) for r in jacobians}) == sorted(JAC_TOL)
     p0 = design_vector(sim.aircraft)
-    for j, name in enumerate(parameter_names(sim.aircraft)):
-        h = FD_STEP * float(p0[j])
-        up, down = (
-            np.asarray(
-                alone(with_design(sim.aircraft, p0.at[j].add(s * h)), JAC_CASE).peak_force_lb
+    for case, tol in JAC_TOL.items():
+        jac = [r for r in jacobians if r["case"] == str(case)]
+        assert [r["gear"] for r in jac] == list(lj.TRICYCLE)
+        force = np.array([float(r["peak_force_lb"]) for r in jac])
+        np.testing.assert_allclose(force, alone(sim.aircraft, case).peak_force_lb, rtol=ROW_RTOL)
+        for j, name in enumerate(parameter_names(sim.aircraft)):
+            h = FD_STEP * float(p0[j])
+            up, down = (
+                np.asarray(
+                    alone(with_design(sim.aircraft, p0.at[j].add(s * h)), case).peak_force_lb
+                )
+                for s in (1.0, -1.0)
             )
-            for s in (1.0, -1.0)
-        )
-        e_fd = (up - down) / (2 * h) * float(p0[j]) / force
-        e_csv = np.array([float(r[f"elasticity_force.{name}"]) for r in jac])
-        assert np.all(np.abs(e_csv - e_fd) <= JAC_TOL * np.maximum(np.abs(e_fd), 0.3)), (
-            name,
-            e_csv,
-            e_fd,
-        )
+            e_fd = (up - down) / (2 * h) * float(p0[j]) / force
+            e_csv = np.array([float(r[f"elasticity_force.{name}"]) for r in jac])
+            err = np.abs(e_csv - e_fd) / np.maximum(np.abs(e_fd), 0.3)
+            assert np.all(err <= tol), (case, name, err, e_csv, e_fd)
 
 
 OPTIMIZE = test_optimize_loop.CONFIG.replace("max_iter = 6", "max_iter = 40").replace(

@@ -35,9 +35,11 @@ def test_shapes_and_names(sens_setup):
 
 
 def test_jacobians_match_central_finite_differences(sens_setup):
-    """|E_AD - E_FD| <= 1e-4 max(|E_FD|, 0.1) for every gear, parameter and case, in the
-    elasticity form E = (dF/dp) p / F: 1e-4 relative for every elasticity above 0.1, and 1e-5
-    of the load per unit log-parameter below (where a relative error means nothing)."""
+    """docs/accuracy.md, "Gradients": |E_AD - E_FD| <= 1e-4 max(|E_FD|, 0.3) for every gear,
+    parameter and case, peak loads and strokes, in the elasticity form E = (dF/dp) p / F: 1e-4
+    relative for every elasticity above 0.3, and 3e-5 of the load per unit log-parameter below
+    (where a relative error means nothing). Measured 3.4e-5, 1.3e-5 and 4.6e-5 (cases 0, 1, 2;
+    the worst a nose stroke's, finite-difference noise: see test_runner's JAC_TOL)."""
     aircraft, cases, sens = sens_setup
     p0 = design_vector(aircraft)
     for i in range(N_CASES):
