@@ -106,13 +106,25 @@ def single_gear():
     return ac, cases
 
 
+# docs/sizing.md, "Choosing the optimizer" (the L-BFGS closed-form rows, the same loop as
+# `python -m optimize.measure closed_form --optimizer lbfgs --start F`), measured 2026-12-20 on
+# commit 668ac24: start factor -> (steps, evaluations, selected peak / optimum - 1,
+# zeta / zeta* - 1, stroke / S - 1)
+MEASURED = {
+    10.0: (29, 35, -1.738e-4, 3.09e-6, 1.728e-4),
+    0.1: (32, 38, -1.747e-4, 3.08e-6, 1.737e-4),
+}
+
+
 @pytest.mark.parametrize("factor", [10.0, 0.1], ids=["10x_too_stiff", "10x_too_soft"])
 def test_default_settings_reach_closed_form_optimum(truth, single_gear, factor):
     """Only the problem stated (the default [design] bounds, objective, constraints and loop:
     L-BFGS on the augmented Lagrangian, stopped on its KKT residual), from a gear 10x too stiff
     (k and c x 10: 25% over the optimal peak, the stroke 68% unused) and 10x too soft (/ 10:
-    the stroke overrun 3x): the optimum to 0.5% in peak force and damping ratio, the stroke met
-    to 1e-3, and the run stops on first-order optimality, not on its step cap."""
+    the stroke overrun 3x): the optimum in peak force and damping ratio, the stroke met to 1e-3,
+    and the run stops on first-order optimality, not on its step cap. docs/sizing.md's
+    figures for these two runs (MEASURED): steps to 3 and evaluations to 5 of the measured
+    counts, peak and zeta to 10x their measured distance from the optimum."""
     ac, cases = single_gear
     start = {
         "gear": {"stiffness_lb_ft": factor * truth["k"], "damping_lb_s_ft": factor * truth["c"]}
@@ -132,7 +144,9 @@ def test_default_settings_reach_closed_form_optimum(truth, single_gear, factor):
     assert loop == opt.LoopSpec(checkpoint_every=0, optimizer="lbfgs")  # the default
     res = opt.run(problem, loop, progress=False)
     assert res.converged and res.stop_reason == "kkt" and res.feasible
-    assert res.n_steps < 100  # measured: 38 and 42 steps (docs/sizing.md)
+    steps, evaluations, peak_off, zeta_off, _ = MEASURED[factor]
+    assert abs(res.n_steps - steps) <= 3, res.n_steps
+    assert abs(res.history[-1]["evaluations"] - evaluations) <= 5, res.history[-1]["evaluations"]
     first, row = res.history[0], res.history[res.best_step]
     if factor > 1:  # the start is far off: the peak well above the optimum, stroke unused
         assert first["worst_peak_force_lb"][0] > 1.2 * truth["force"]
@@ -142,8 +156,8 @@ def test_default_settings_reach_closed_form_optimum(truth, single_gear, factor):
     v = problem.space.group_values(res.design)
     k, c = float(v["stiffness_lb_ft"][0]), float(v["damping_lb_s_ft"][0])
     zeta = c / (2 * math.sqrt(k * truth["m"]))
-    assert zeta == approx(truth["zeta"], rel=5e-3)
-    assert row["worst_peak_force_lb"][0] == approx(truth["force"], rel=5e-3)
+    assert zeta == approx(truth["zeta"], rel=10 * abs(zeta_off))
+    assert row["worst_peak_force_lb"][0] == approx(truth["force"], rel=10 * abs(peak_off))
     assert abs(row["max_stroke_ft"][0] / STROKE_FT - 1) <= 1e-3
     # the stop's own measures, as reported
     assert row["kkt_residual"] <= loop.kkt_tol and row["feasibility"] <= loop.constraint_tol
