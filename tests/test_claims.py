@@ -204,3 +204,101 @@ def test_smooth_error_falls_at_second_order_at_the_quoted_widths(kolar):
     for wide, narrow in zip(widths, widths[1:]):
         order = np.log(errs[wide] / errs[narrow]) / np.log(wide / narrow)
         assert abs(order - 2) < 0.02, (wide, narrow, order)
+
+
+# docs/python-api.md's snippet printed (duration 0.5 s) these peaks and ratios; every peak
+# comes before 0.1 s, so the suite's 0.3-s solves (the worked example's and the paper
+# landing's compiled programs: a sinusoidal deck shares them) give the same peaks. Measured at
+# 0.3 s (commit 668ac24): the smooth peaks 162428.35, 127559.24, 25499.41 lbf; exact / smooth - 1
+# = -9.9e-8, -1.8e-7, -1.9e-6, as the snippet itself prints at 0.5 s.
+PYTHON_API_PEAKS = {"left_main": 162428.0, "right_main": 127559.0, "nose": 25499.0}
+PYTHON_API_EXACT_VS_SMOOTH = [-9.9e-08, -1.8e-07, -1.9e-06]
+
+
+def test_python_api_example_prints(kolar):
+    """docs/python-api.md, the worked example: `lj.simulate` of the paper's aircraft (dampers
+    3000 lbf s/ft on every gear) on a 2 ft, 8 s heave deck 150 ft aft prints its peaks rounded
+    to 1 lbf, and exact mode's peaks relative to them; pinned to the printed rounding (0.5 lbf)
+    and the ratios to 10x (|ratio| < 10 |printed|). The gradient and the 64-case batch are not
+    pinned here (each is a program of its own): running the snippet prints them."""
+    import equinox as eqx
+
+    aircraft = eqx.tree_at(lambda a: a.gear.damping_lb_s_ft, kolar, np.full(3, 3000.0))
+    np.testing.assert_array_equal(
+        np.asarray(aircraft.gear.damping_lb_s_ft),
+        np.asarray(lj.kolar2003(damping_lb_s_ft=3000.0).gear.damping_lb_s_ft),
+    )
+    deck = lj.Deck.sinusoidal(heave_amplitude_ft=2.0, heave_period_s=8.0, touchdown_aft_ft=150.0)
+    traj = lj.simulate(aircraft, rm_lm_n_touchdown(), deck, SMOOTH)
+    peaks = np.asarray(traj.loads.peak_force_lb)
+    assert np.all(np.asarray(traj.loads.time_of_peak_force_s) < 0.1)
+    for i, g in enumerate(traj.gear_names):
+        assert abs(peaks[i] - PYTHON_API_PEAKS[g]) <= 0.5, (g, peaks[i])
+    exact = lj.simulate(aircraft, rm_lm_n_touchdown(), deck, EXACT).loads
+    ratio = np.asarray(exact.peak_force_lb) / peaks - 1
+    assert np.all(np.abs(ratio) < 10 * np.abs(PYTHON_API_EXACT_VS_SMOOTH)), ratio
+
+
+# A load peak of the paper's phase-I frequency, F = sin(omega t) (omega^2 = 3106 (rad/s)^2),
+# sampled at step points h apart with the peak at a fraction `offset` of its step: what the
+# smooth loop hands `_peaks` (each step's ends, values and slopes), built here in closed form.
+OMEGA = 55.7
+OFFSETS = np.linspace(0.0, 1.0, 10, endpoint=False)
+
+
+def _sine_steps(h, offset):
+    t_star = np.pi / (2 * OMEGA)
+    t = t_star + h * (np.arange(-5, 6) - offset)  # 11 points: one shape, one compile
+    args = [np.asarray(t), np.sin(OMEGA * t)[:, None], OMEGA * np.cos(OMEGA * t)[:, None]]
+    return [*map(np.asarray, args), np.ones(len(t), bool)]
+
+
+def test_peak_of_the_continuous_solution_not_of_step_points():
+    """docs/accuracy.md, "Peaks are peaks of the continuous solution": on steps 1.8 ms apart the
+    largest step point is up to 1 - cos(omega h / 2) = 1.26e-3 below the peak (closed form;
+    5 ms: 9.7e-3), and the maximum of the steps' cubic Hermite interpolants (`_peaks.peak`)
+    is within 10x its measured error (2.6e-7; 5 ms: 1.6e-5) over 10 positions of the peak in
+    its step."""
+    from landing_jax import _peaks
+
+    for h, measured in ((1.8e-3, 2.6e-7), (5e-3, 1.6e-5)):
+        worst_points, worst_hermite = 0.0, 0.0
+        for offset in OFFSETS:
+            t, v, dv, valid = _sine_steps(h, offset)
+            worst_points = max(worst_points, 1 - v.max())
+            value, _ = _peaks.peak(t, v, dv, valid)
+            worst_hermite = max(worst_hermite, abs(float(value[0]) - 1))
+        assert worst_points == approx(1 - np.cos(OMEGA * h / 2), rel=1e-9), h
+        assert worst_hermite < 10 * measured, (h, worst_hermite)
+    assert 1 - np.cos(OMEGA * 1.8e-3 / 2) == approx(1.26e-3, abs=5e-6)
+
+
+def test_smooth_peak_quadrature_resolves_its_window(monkeypatch):
+    """docs/accuracy.md, "Peaks are peaks of the continuous solution": the smooth peak's weight
+    window (~1 ms here) on 5 ms steps. With 5 Gauss nodes per step its gap to the exact
+    (Hermite) peak swings with where the peak falls in its step: measured -1.3e-4 ... +2.4e-4;
+    with 8 x 5 nodes it is within -5.8e-7 ... 0, against the continuous integral's -T^2/8 =
+    -1.25e-7 (T = 1e-3; scipy quad of the weighted sine, an independent truth). 10x margins."""
+    from scipy.integrate import quad
+
+    from landing_jax import _peaks
+
+    temperature = 1e-3
+    weight = lambda x: np.exp((np.sin(x) - 1) / temperature)
+    num = quad(lambda x: np.sin(x) * weight(x), 0, np.pi, points=[np.pi / 2], epsabs=1e-14)[0]
+    den = quad(weight, 0, np.pi, points=[np.pi / 2], epsabs=1e-14)[0]
+    continuous = num / den + temperature / 2 - 1
+    assert continuous == approx(-(temperature**2) / 8, rel=1e-2)
+    gaps = {}
+    for subintervals in (1, _peaks.SMOOTH_PEAK_SUBINTERVALS):
+        monkeypatch.setattr(_peaks, "SMOOTH_PEAK_SUBINTERVALS", subintervals)
+        gaps[subintervals] = []
+        for offset in OFFSETS:
+            t, v, dv, valid = _sine_steps(5e-3, offset)
+            exact, _ = _peaks.peak(t, v, dv, valid)
+            smooth = _peaks.smooth_peak(t, v, dv, valid, temperature)
+            gaps[subintervals].append(float(smooth[0]) / float(exact[0]) - 1)
+    five, forty = np.asarray(gaps[1]), np.asarray(gaps[8])
+    assert 1e-4 < np.max(np.abs(five)) < 2.5e-3, five  # 5 nodes do not resolve it
+    assert np.all(np.abs(forty) < 6e-6), forty
+    assert np.all(np.abs(forty - continuous) < 6e-6), forty
