@@ -168,9 +168,9 @@ ROW_RTOL = 4e-8
 # differences of the same single-case solve (step FD_STEP of each parameter),
 # |E_csv - E_FD| <= JAC_TOL[case] max(|E_FD|, 0.3): measured 1.9e-5, 6.1e-6 and 2.4e-6 (the
 # worst: case 0's nose, 18,721 lbf, to the left main's stiffness), ~10x those. docs/accuracy.md,
-# "Gradients". Case 0 was 2.5e-4 before the smooth loop capped a step to enter the contact
-# switch at most half-way (58f4522): the nose's peak then depended on where a step happened to
-# cross into the switch, which a 1e-3 change of a parameter moves.
+# "Gradients". Case 0's error is the finite differences': its light, late nose peak jitters by
+# up to 8e-9 relative as a parameter moves the step sequence (the other peaks: <= 3e-9), and
+# it moves with the step control (2.5e-4 on e8ebcfd, 9.5e-5 on 58f4522, 1.9e-5 on 668ac24).
 FD_STEP, JAC_TOL = 1e-3, {0: 2e-4, 1: 6e-5, 2: 3e-5}
 
 

@@ -142,8 +142,10 @@ TIGHT = SMOOTH.replace(rtol=1e-10, atol=1e-12)
 def test_grad_peak_vs_finite_differences(case):
     """d(peak force of each gear)/d(k, c) by reverse mode vs central differences.
 
-    At tight tolerances (rtol 1e-10) the two agree to ~2e-5; at the default rtol 1e-7 the
-    gradient of the discretised solve differs from the true one by up to ~5e-4 (README).
+    At tight tolerances (rtol 1e-10) the two agree to 2.0e-5 of each peak's largest derivative;
+    at the default rtol 1e-7 the gradient of the discretised solve differs from the true one by
+    up to 2.4e-3 (docs/accuracy.md, "Gradients"; measured by `python -m
+    landing_jax.experiments.gradient_accuracy`, not here: a program of its own).
     """
     ac, deck, _ = case
     k0, c0 = ac.gear.stiffness_lb_ft, ac.gear.damping_lb_s_ft
