@@ -302,3 +302,39 @@ def test_smooth_peak_quadrature_resolves_its_window(monkeypatch):
     assert 1e-4 < np.max(np.abs(five)) < 2.5e-3, five  # 5 nodes do not resolve it
     assert np.all(np.abs(forty) < 6e-6), forty
     assert np.all(np.abs(forty - continuous) < 6e-6), forty
+
+
+# docs/rigid-kinematics.md's table (python -m landing_jax.experiments.rigid_vs_linear, 1 s):
+# peak loads (lbf), peak strokes (in) and peak load factor per column; gears (LM, RM, N)
+RIGID_TABLE = {
+    "linear": ([183_471, 115_875, 30_502], [6.59, 4.50, 1.15], 21.85),
+    "rigid_h0": ([183_392, 115_747, 31_011], None, 21.84),
+    "rigid_h5": ([184_017, 117_938, 18_354], [6.63, 4.57, 0.68], 22.03),
+}
+
+
+def test_rigid_vs_linear_table(kolar):
+    """docs/rigid-kinematics.md, the table and "the nose meets the deck later (0.055 s instead of
+    0.051 s)": the paper's aircraft with light dampers at 24.6 ft/s, 3 deg pitch, 2 deg roll on
+    a still deck, exact contact, linear and rigid with contact points 0 and 5 ft below the CG.
+    Every peak is before 0.1 s, so the suite's 0.3-s exact programs (the paper landing's and
+    the rigid test's above) give the script's 1-s numbers; pinned to their printed rounding."""
+    import test_rigid_kinematics as rk
+
+    td = lj.Touchdown.from_degrees(24.6, 3.0, 2.0)
+    ac = damped(kolar)
+    runs = {
+        "linear": lj.simulate(ac, td, None, EXACT).loads,
+        "rigid_h0": lj.simulate(rk.tall(ac, 0.0), td, None, rk.EXACT_RIGID).loads,
+        "rigid_h5": lj.simulate(rk.tall(ac, 5.0), td, None, rk.EXACT_RIGID).loads,
+    }
+    for label, (forces, strokes_in, factor) in RIGID_TABLE.items():
+        loads = runs[label]
+        assert np.all(np.asarray(loads.time_of_peak_force_s) < 0.1), label
+        assert np.asarray(loads.peak_force_lb) == approx(forces, abs=0.5), label
+        if strokes_in is not None:
+            assert 12 * np.asarray(loads.peak_stroke_ft) == approx(strokes_in, abs=0.005), label
+        assert float(loads.peak_load_factor) == approx(factor, abs=0.005), label
+    nose = lj.TRICYCLE.index("nose")
+    assert float(runs["linear"].first_contact_s[nose]) == approx(0.051, abs=5e-4)
+    assert float(runs["rigid_h5"].first_contact_s[nose]) == approx(0.055, abs=5e-4)
