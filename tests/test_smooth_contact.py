@@ -130,6 +130,35 @@ def test_float32_smooth_agrees_with_float64_exact(case):
         assert np.all(err < 10 * np.asarray(measured)), (f, err)
 
 
+# measured (commit 668ac24) on the worked example's still-deck landing over 0.3 s (helpers'
+# damped paper aircraft, RM -> LM -> N touchdown): float32 smooth at FLOAT32's tolerances
+# against float64 exact, gears (left_main, right_main, nose)
+FLOAT32_WORKED_EXAMPLE_ERRORS = {
+    "peak_force_lb": [9.3e-6, 1.5e-6, 1.3e-5],
+    "peak_stroke_ft": [1.2e-6, 4.6e-7, 3.1e-5],
+}
+
+
+def test_float32_on_the_worked_example(case):
+    """docs/accuracy.md, "float32", the worked example's still deck: float32 smooth within 10x
+    the measured FLOAT32_WORKED_EXAMPLE_ERRORS of float64 exact. The float32 solve is
+    test_float32_smooth_agrees_with_float64_exact's program (a still deck is a sinusoid of zero
+    amplitude), the float64 exact one this module's."""
+    from helpers import rm_lm_n_touchdown
+
+    ac = damped(lj.kolar2003())
+    exact = lj.landing_loads(ac, rm_lm_n_touchdown(), None, EXACT)
+    with jax.enable_x64(False):
+        loads = lj.landing_loads(
+            damped(lj.kolar2003()), rm_lm_n_touchdown(), lj.Deck.still(), FLOAT32
+        )
+        got = {f: np.asarray(getattr(loads, f)) for f in FLOAT32_WORKED_EXAMPLE_ERRORS}
+    for f, measured in FLOAT32_WORKED_EXAMPLE_ERRORS.items():
+        assert got[f].dtype == np.float32, f
+        err = np.abs(got[f].astype(float) / np.asarray(getattr(exact, f)) - 1)
+        assert np.all(err < 10 * np.asarray(measured)), (f, err)
+
+
 def _with_gear(ac, k, c):
     import equinox as eqx
 
