@@ -39,16 +39,18 @@ def _cases(n=64):
     return cases
 
 
-# Batched vs one-at-a-time smooth solves, relative error (measured, default rtol 1e-7, 64 cases):
-# median 4e-11 / max 9e-6 peak force, 5e-10 / 9e-6 stroke, 5e-15 / 3e-7 first contact,
-# 3e-10 / 1.2e-4 smooth peak. XLA's vectorised kernels differ from the scalar ones in the last
-# bit and adaptive step control turns that into a different step sequence, so agreement is to
-# the solver tolerance, not bitwise (tests/test_batch.py pins the bitwise batch-kernel cases).
+# Batched vs one-at-a-time smooth solves, relative error (measured, default rtol 1e-7, 64 cases,
+# commit 668ac24): median 1.2e-12 / max 5.1e-6 peak force, 3.2e-12 / 5.2e-6 stroke,
+# 2.8e-16 / 8.5e-9 first contact, 1.8e-12 / 4.9e-6 smooth peak (docs/accuracy.md; on commit
+# 1638e96 the medians were ~4e-11 and the smooth peak's max 1.2e-4). XLA's vectorised kernels
+# differ from the scalar ones in the last bit and adaptive step control turns that into a
+# different step sequence, so agreement is to the solver tolerance, not bitwise
+# (tests/test_batch.py pins the bitwise batch-kernel cases). Field: (max, median), ~10x.
 SMOOTH_BATCH_RTOL = {
-    "peak_force_lb": 3e-5,
-    "peak_stroke_ft": 3e-5,
-    "first_contact_s": 1e-6,
-    "smooth_peak_force_lb": 5e-4,
+    "peak_force_lb": (5e-5, 2e-11),
+    "peak_stroke_ft": (5e-5, 4e-11),
+    "first_contact_s": (1e-7, 1e-14),
+    "smooth_peak_force_lb": (5e-5, 2e-11),
 }
 
 
@@ -67,10 +69,10 @@ def test_vmap_equals_loop(kolar):
     cases = _cases()
     batched = lj.batch_loads(ac, lj.CaseBatch.stack(cases), SMOOTH)
     one_by_one = [lj.landing_loads(ac, td, deck, SMOOTH) for td, deck in cases]
-    for field, rtol in SMOOTH_BATCH_RTOL.items():
+    for field, (rtol, median) in SMOOTH_BATCH_RTOL.items():
         errs = _relative_errors(batched, one_by_one, field)
         assert errs.max() < rtol, (field, errs.max())
-        assert np.median(errs) < 1e-8, (field, np.median(errs))
+        assert np.median(errs) < median, (field, np.median(errs))
     # the batch really is mixed: some gear never touches within the window in some case
     assert np.any(~np.isfinite(np.asarray(batched.first_contact_s)))
 
