@@ -6,7 +6,11 @@ space.
     objective = "max"                # "max" | "mean" | "cvar"
     temperature = 0.02               # of the smooth worst case, in units of load / reference
     heldout_seed = 1001              # the held-out batch: [cases] drawn with this seed
+    stroke_margin = 0.0              # the constraint: stroke <= (1 - stroke_margin) limit
     [optimize.allowable_lb]          # with reference = "allowable": gear name = lbf
+    [optimize.outer]                 # the outer loop (_outer.py); rounds = 0: off
+    rounds = 3
+    pool_seed = 2001
 
     [design]                         # bounds for every group, overridden per group
     stiffness_min_lb_ft = 2.0e4
@@ -53,6 +57,11 @@ OPTIMIZE_SCHEMA: dict[str, Key] = {
     "reference": choice("static", ("static", "allowable")),
     "allowable_lb": Key(dict, {}, None, "a table of gear name = allowable load (lbf)"),
     # constraints
+    "stroke_margin": number(
+        0.0,
+        lambda v: 0 <= v < 1,
+        "a fraction in [0, 1) (of each gear's stroke kept in reserve: stroke <= (1 - m) limit)",
+    ),
     "max_load_factor": positive(None),
     "max_rebound_ft_s": number(None, lambda v: v >= 0, "a number >= 0 (ft/s, upward)"),
     "rebound_samples": Key(int, 64, lambda v: v >= 2, "an integer >= 2"),
@@ -85,8 +94,18 @@ OPTIMIZE_SCHEMA: dict[str, Key] = {
     "heldout_count": _pos_int(None),
     "eval_contact": choice("smooth", ("smooth", "exact")),
     "eval_samples": Key(int, 2001, lambda v: v >= 11, "an integer >= 11 (output points)"),
+    "outer": Key(dict, {}, None, "a table [optimize.outer] (the outer loop)"),
 }
 """`[optimize]`: objective, constraints, loop and held-out evaluation."""
+
+OUTER_SCHEMA: dict[str, Key] = {
+    "rounds": Key(int, 0, lambda v: v >= 0, "an integer >= 0 (re-optimisations; 0: off)"),
+    "pool_seed": seed(None, " (the candidate pool: [cases] drawn with this seed)"),
+    "pool_count": _pos_int(None, "a positive integer (candidate pool cases)"),
+    "add_per_round": _pos_int(8, "a positive integer (pool cases added to training per round)"),
+}
+"""`[optimize.outer]`: the outer loop that adds the pool cases the design handles worst
+(`_outer.py`)."""
 
 LBFGS_KEYS = ("memory_size", "max_step", "max_linesearch")
 FIRST_ORDER_KEYS = (
@@ -177,6 +196,7 @@ def optimize_options(raw: dict, source: str, sim=None) -> dict:
             "optimize",
         )
         o["dropped"] = dropped
+    o["outer"] = _outer_options(o["outer"], raw, source)
     if sim is None:
         return o
     from landing_jax.io.cases_config import case_floats
@@ -191,6 +211,11 @@ def optimize_options(raw: dict, source: str, sim=None) -> dict:
             source,
             ("optimize", "heldout_count", o["heldout_count"]),
         )
+    if o["outer"]["rounds"]:
+        n = o["outer"]["pool_count"]
+        check_memory(
+            {"cases": case_floats(sim, n_comp)}, n, source, ("optimize.outer", "pool_count", n)
+        )
     cases = raw.get("cases", {})
     chunk = cases.get("chunk_size", 256) if isinstance(cases, dict) else 1
     count = cases.get("count") if isinstance(cases, dict) else None
@@ -202,6 +227,34 @@ def optimize_options(raw: dict, source: str, sim=None) -> dict:
         floats = landing_floats(settings, ac.n_gears, ac.gear.two_mass, n_comp)
         check_memory(floats, chunk, source, blame=("optimize", key, o[key]))
     return o
+
+
+def _outer_options(table, raw: dict, source: str) -> dict:
+    """The validated `[optimize.outer]` table; with `rounds` >= 1 `pool_seed` is required,
+    `pool_count` defaults to 4 x the [cases] count and must hold every slot (rounds x
+    add_per_round). The seeds' distinctness is checked where the training seed is known."""
+    sec = "optimize.outer"
+    t = validate(table, OUTER_SCHEMA, source, sec)
+    if not t["rounds"]:
+        return t
+    if t["pool_seed"] is None:
+        raise ConfigError(
+            f"{where(source, sec, 'pool_seed')}: missing; the outer loop (rounds = "
+            f"{t['rounds']}) draws its pool with it"
+        )
+    if t["pool_count"] is None:
+        cases = raw.get("cases", {})
+        count = cases.get("count") if isinstance(cases, dict) else None
+        t["pool_count"] = 4 * count if isinstance(count, int) and count >= 1 else None
+        if t["pool_count"] is None:
+            raise ConfigError(f"{where(source, sec, 'pool_count')}: missing; [cases] has no count")
+    slots = t["rounds"] * t["add_per_round"]
+    if t["pool_count"] < slots:
+        raise ConfigError(
+            f"{where(source, sec, 'pool_count')} = {t['pool_count']}: fewer than rounds x "
+            f"add_per_round = {slots} cases the rounds may add"
+        )
+    return t
 
 
 def _other_optimizers_keys(raw: dict, table: dict, optimizer: str, source: str) -> dict:
@@ -235,7 +288,9 @@ def specs_from_options(o: dict, source: str):
     """(ObjectiveSpec, ConstraintSpec, LoopSpec) of a validated [optimize] table."""
     try:
         obj = ObjectiveSpec(o["objective"], o["temperature"], o["cvar_alpha"], o["peak"])
-        cons = ConstraintSpec(o["max_load_factor"], o["max_rebound_ft_s"], o["rebound_samples"])
+        cons = ConstraintSpec(
+            o["max_load_factor"], o["max_rebound_ft_s"], o["rebound_samples"], o["stroke_margin"]
+        )
         loop = LoopSpec(
             optimizer=o["optimizer"],
             kkt_tol=o["kkt_tol"],

@@ -203,7 +203,9 @@ def make_optimizer(spec: LoopSpec) -> optax.GradientTransformation:
 class Problem(eqx.Module):
     """A gear-sizing problem: the aircraft (layout, mass; its gear is the baseline design), the
     design space, the training cases, each gear's reference load R_i (lbf) and available stroke
-    S_i (ft), and the static solver, objective and constraint settings."""
+    S_i (ft), and the static solver, objective and constraint settings. `case_weight` (N,),
+    None by default: 1 for a training case in use, 0 for an unused slot of the outer loop's
+    padded batch (`_outer.py`), which takes no part in the objective, constraints or report."""
 
     aircraft: Aircraft
     space: DesignSpace
@@ -214,6 +216,7 @@ class Problem(eqx.Module):
     settings: SolverSettings = eqx.field(static=True)
     objective: ObjectiveSpec = eqx.field(static=True)
     constraints: ConstraintSpec = eqx.field(static=True)
+    case_weight: Array | None = None
 
     def __check_init__(self):
         if self.settings.contact != "smooth":
@@ -239,6 +242,7 @@ def evaluate_terms(problem: Problem, design: Design) -> dict:
         traj = None
         loads = batch_loads(aircraft, problem.cases, problem.settings)
     ref = problem.reference_lb
+    w = problem.case_weight
     cons = _constraints.constraint_values(
         loads,
         problem.stroke_ft,
@@ -246,15 +250,22 @@ def evaluate_terms(problem: Problem, design: Design) -> dict:
         aircraft.weight_lb,
         problem.sink_ref_ft_s,
         traj,
+        w,
     )
+    peak, stroke, status = loads.peak_force_lb, loads.peak_stroke_ft, loads.status
+    if w is not None:  # an unused slot of a padded batch: no load, no stroke, no failure
+        used = w > 0
+        peak = jnp.where(used[:, None], peak, 0.0)
+        stroke = jnp.where(used[:, None], stroke, 0.0)
+        status = jnp.where(used, status, 0)
     return dict(
-        objective=_objective.objective(loads, ref, problem.objective),
-        exact_objective=_objective.exact_objective(loads, ref, problem.objective),
+        objective=_objective.objective(loads, ref, problem.objective, w),
+        exact_objective=_objective.exact_objective(loads, ref, problem.objective, w),
         constraints=cons,
         violation=_constraints.worst_violation(cons),
-        worst_peak_force_lb=jnp.max(loads.peak_force_lb, axis=0),
-        max_stroke_ft=jnp.max(loads.peak_stroke_ft, axis=0),
-        status=loads.status,  # (N,) per case; the driver refuses any failure
+        worst_peak_force_lb=jnp.max(peak, axis=0),
+        max_stroke_ft=jnp.max(stroke, axis=0),
+        status=status,  # (N,) per case; the driver refuses any failure
         **problem.space.group_values(design),  # each design parameter per group
     )
 
@@ -670,15 +681,17 @@ def run(
     fingerprint: str = "",
     callback=None,
     design: Design | None = None,
+    start: OptState | None = None,
 ) -> Result:
     """Run the loop (see the module docstring) from `design` (default the space's start).
 
     **Arguments:** `checkpoint_path` (written every `loop.checkpoint_every` steps and at the
     end), `resume` (continue from it if it exists), `progress` (tqdm bar), `fingerprint` (a
     string identifying the config; a checkpoint of another is refused), `callback(i, row)`
-    after each step (an exception there stops the run: the checkpoint stays).
+    after each step (an exception there stops the run: the checkpoint stays), `start` (a whole
+    initial state, e.g. a warm start with multipliers; instead of `design`).
     """
-    state = init_state(problem, loop, design)
+    state = init_state(problem, loop, design) if start is None else start
     history: list[dict] = []
     if resume and checkpoint_path is not None and Path(checkpoint_path).exists():
         state, history = load_checkpoint(checkpoint_path, state, fingerprint)

@@ -14,6 +14,10 @@ allowable), r_ni = P_ni / R_i for case n and gear i. Three aggregates:
 P_ni is the smooth-in-time peak `Loads.smooth_peak_force_lb` (`peak = "smooth"`) or the exact
 Hermite peak `Loads.peak_force_lb` (`peak = "exact"`; differentiable almost everywhere by the
 envelope theorem). Whatever the gradient sees, `exact_objective` reports the non-smooth value.
+
+With a weight per case (`case_weight`, 1 or 0: the outer loop's padded training batch,
+`_outer.py`) a case of weight 0 takes no part: it is left out of the sums and maxima, the mean
+is over the cases in use, and CVaR's tail has ceil((1 - alpha) N_used) cases.
 """
 
 from __future__ import annotations
@@ -86,10 +90,32 @@ def normalised_peaks(loads: Loads, reference_lb, peak: str):
     return p / reference_lb
 
 
-def objective(loads: Loads, reference_lb, spec: ObjectiveSpec):
-    """The smooth objective J (scalar) of a batch of `loads` (leading case axis)."""
+def _masked_top_mean(x, alpha, weight):
+    """`_top_mean` over the cases of weight > 0: a fixed shape, a traced tail count."""
+    used = weight > 0
+    n = jnp.sum(used.astype(x.dtype))
+    k = jnp.maximum(1.0, jnp.ceil((1.0 - alpha) * n - 1e-9))
+    top = -jnp.sort(-jnp.where(used, x, -jnp.inf))  # descending, unused last
+    take = jnp.arange(x.shape[0], dtype=x.dtype) < k
+    return jnp.sum(jnp.where(take, top, 0.0)) / k
+
+
+def _weighted(per_case, spec, weight):
+    used = weight > 0
+    if spec.kind == "mean":
+        return jnp.sum(jnp.where(used, per_case, 0.0)) / jnp.sum(used.astype(per_case.dtype))
+    return _masked_top_mean(per_case, spec.cvar_alpha, weight)
+
+
+def objective(loads: Loads, reference_lb, spec: ObjectiveSpec, case_weight=None):
+    """The smooth objective J (scalar) of a batch of `loads` (leading case axis); with
+    `case_weight` (N,) only the cases of weight > 0 (see the module)."""
     r = normalised_peaks(loads, reference_lb, spec.peak)
     t = spec.temperature
+    if case_weight is not None:
+        if spec.kind == "max":  # an unused case at -inf: weight 0 in the sum, no gradient
+            return _soft_max(jnp.where((case_weight > 0)[:, None], r, -jnp.inf), t)
+        return _weighted(_soft_max(r, t, axis=1), spec, case_weight)
     if spec.kind == "max":
         return _soft_max(r, t)
     per_case = _soft_max(r, t, axis=1)
@@ -98,10 +124,14 @@ def objective(loads: Loads, reference_lb, spec: ObjectiveSpec):
     return _top_mean(per_case, spec.cvar_alpha)
 
 
-def exact_objective(loads: Loads, reference_lb, spec: ObjectiveSpec):
+def exact_objective(loads: Loads, reference_lb, spec: ObjectiveSpec, case_weight=None):
     """The same aggregate with the exact peaks and hard maxima (what the smooth one tracks)."""
     r = loads.peak_force_lb / reference_lb
     per_case = jnp.max(r, axis=1)
+    if case_weight is not None:
+        if spec.kind == "max":
+            return jnp.max(jnp.where(case_weight > 0, per_case, -jnp.inf))
+        return _weighted(per_case, spec, case_weight)
     if spec.kind == "max":
         return jnp.max(per_case)
     if spec.kind == "mean":

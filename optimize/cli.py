@@ -31,8 +31,9 @@ from . import _config as _cfg
 from ._compare import compare_from_config
 from ._design import UNIT_LABELS, gear_model, split_parameter
 from ._evaluate import efficiencies, linear_drop_optimum, summarize
-from ._loop import Problem, batch_trajectories, run
+from ._loop import Problem, batch_trajectories
 from ._objective import static_load_lb
+from ._outer import OuterSpec, run_outer
 
 OPTIMIZE_EPILOG = """\
 writes into DIR:
@@ -41,9 +42,11 @@ writes into DIR:
   history.csv        one row per step: the objective, each constraint, the KKT residual,
                      feasibility, step size, evaluations, the design
   metrics.json       baseline and optimized (and compare) on the train and held-out cases,
-                     the improvement, the design, the optimisation; a `units` block
+                     the improvement, the design, the optimisation, the held-out verdict
+                     (heldout: feasible, cases over, stroke / limit, worst load) and the
+                     outer loop's rounds; a `units` block
   convergence.png, peak_distributions.png, worst_case_history.png
-  checkpoint.npz     the loop's state, for --resume
+  checkpoint.npz     the loop's state, for --resume (checkpoint_round<r>.npz: outer rounds)
   resolved.json      the config with every default filled in
 
 examples:
@@ -74,6 +77,19 @@ METRICS_UNITS = {
     "log-parameters)",
     "selected_feasibility": "1 (relative: violation and complementarity)",
     "evaluations": "evaluations of the training batch (objective and gradient)",
+    "stroke_margin": "1 (fraction of each gear's stroke kept in reserve by the constraint)",
+    "stroke_utilisation": "1 (max stroke / available stroke, the unmargined limit)",
+    "pool_worst_stroke_utilisation": "1 (max over pool cases and gears of stroke / available "
+    "stroke)",
+    "pool_cases_over_stroke": "cases",
+    "training_cases": "cases",
+    "pool_count": "cases",
+    "added_pool_cases": "case index of the pool (from 0)",
+    "added_per_round": "cases",
+    "round": "outer round (from 0)",
+    "rounds": "outer rounds (re-optimisations) at most",
+    "rounds_run": "outer rounds run (0: the first optimisation only)",
+    "pool_seed": "seed",
 }
 """metrics.json's fields without a unit suffix (`landing_jax.io.units`)."""
 
@@ -100,8 +116,9 @@ def register(subparsers) -> None:
         "--max-iter",
         type=int,
         default=None,
-        help="stop after this many steps in all (the schedule keeps the config's "
-        "max_iter as its horizon; with --resume: evaluate a checkpoint early)",
+        help="stop after this many steps in all (per round with [optimize.outer]; the "
+        "schedule keeps the config's max_iter as its horizon; with --resume: evaluate a "
+        "checkpoint early)",
     )
     p.set_defaults(func=_cmd_optimize)
 
@@ -126,7 +143,10 @@ def _cmd_optimize(args) -> int:
         f"optimized {o['worst_peak_force_lb_overall']:.0f} lbf "
         f"({100 * m['improvement']['heldout_worst_peak_change']:+.1f}%)"
     )
-    print(f"stroke limits met on held-out cases: {o['meets_stroke']}; wrote {args.out}")
+    print(
+        f"stroke limits met on held-out cases: {o['meets_stroke']} "
+        f"({o['cases_over_stroke']} of {o['n_cases']} over); wrote {args.out}"
+    )
     return 0
 
 
@@ -178,6 +198,24 @@ def build_problem(raw: dict, source: str):
             "must differ from the training seed"
         )
     heldout = _cases(raw, source, seed=o["heldout_seed"], count=heldout_count)
+    ot = o["outer"]
+    outer = OuterSpec(ot["rounds"], ot["add_per_round"])
+    pool = None
+    if outer.rounds:
+        sec = "optimize.outer"
+        if raw["cases"].get("generator") == "grid":
+            raise ConfigError(
+                f"{where(source, sec, 'rounds')}: the outer loop draws its pool with another "
+                'seed, and a [cases] generator = "grid" gives the same cases for every seed'
+            )
+        seeds = {"training": raw["cases"].get("seed", raw.get("seed", 0))}
+        seeds["held-out"] = o["heldout_seed"]
+        for what, other in seeds.items():
+            if ot["pool_seed"] == other:
+                raise ConfigError(
+                    f"{where(source, sec, 'pool_seed')} = {other}: must differ from the {what} seed"
+                )
+        pool = _cases(raw, source, seed=ot["pool_seed"], count=ot["pool_count"])
     sink_ref = float(np.max(np.asarray(train.touchdown.sink_rate_ft_s)))
     problem = Problem(
         aircraft=aircraft,
@@ -200,7 +238,15 @@ def build_problem(raw: dict, source: str):
     return (
         problem,
         loop,
-        dict(sim=sim, options=o, heldout=heldout, resolved=resolved, compare=compare),
+        dict(
+            sim=sim,
+            options=o,
+            heldout=heldout,
+            resolved=resolved,
+            compare=compare,
+            outer=outer,
+            pool=pool,
+        ),
     )
 
 
@@ -238,6 +284,33 @@ def _per_gear(names, arr):
     return {n: (None if not np.isfinite(v) else float(v)) for n, v in zip(names, arr)}
 
 
+def _eval_settings(problem, extras):
+    o = extras["options"]
+    return problem.settings.replace(contact=o["eval_contact"], n_output=o["eval_samples"])
+
+
+def _eval_chunk(extras) -> int:
+    """The evaluation's chunk size: [cases] chunk_size, at most the larger of the training
+    (as configured) and held-out counts; the outer loop's pool is judged in the same chunks, so
+    that one compilation serves it too."""
+    chunk = int(extras["resolved"]["cases"].get("chunk_size", 256))
+    return min(chunk, max(extras["n_train"], extras["heldout"].n_cases))
+
+
+def _pool_judge(problem, extras):
+    """judge(design) -> (P, G) peak strokes (ft) of the pool, simulated as the final evaluation
+    simulates the held-out cases (`eval_contact`, `eval_samples`, the same chunks)."""
+    settings, chunk, pool = _eval_settings(problem, extras), _eval_chunk(extras), extras["pool"]
+
+    def judge(design):
+        ac = problem.space.apply(problem.aircraft, design)
+        tr = map_chunks(lambda c: _trajectories_jit(ac, c, settings), pool, chunk)
+        require_ok(tr.loads.status, "optimize: judging a design on the outer loop's pool")
+        return np.asarray(tr.loads.peak_stroke_ft)
+
+    return judge
+
+
 def _evaluate_all(problem, extras, designs: dict) -> tuple[dict, dict]:
     """metrics per design and batch, and the trajectories the figures need.
 
@@ -245,13 +318,11 @@ def _evaluate_all(problem, extras, designs: dict) -> tuple[dict, dict]:
     chunks: one compilation serves both designs and both batches, and gives each case's exact
     peaks and the energies of the efficiency.
     """
-    o = extras["options"]
     names = problem.aircraft.gear_names
     g = len(names)
-    settings = problem.settings.replace(contact=o["eval_contact"], n_output=o["eval_samples"])
+    settings = _eval_settings(problem, extras)
     batches = {"train": problem.cases, "heldout": extras["heldout"]}
-    chunk = int(extras["resolved"]["cases"].get("chunk_size", 256))
-    chunk = min(chunk, max(b.n_cases for b in batches.values()))
+    chunk = _eval_chunk(extras)
     metrics, data = {}, {}
     for d, ac in designs.items():
         metrics[d] = {}
@@ -316,8 +387,12 @@ def run_optimize(
     if max_iter is not None:
         loop = dataclasses.replace(loop, max_iter=max_iter, schedule_steps=loop.max_iter)
     extras["loop"] = loop
+    extras["n_train"] = problem.cases.n_cases
     _io.write_json(out / "resolved.json", extras["resolved"])
-    result = _optimise(problem, loop, out, resume, progress, _fingerprint(raw), _callback)
+    result, rounds, problem = _optimise(
+        problem, loop, extras, out, resume, progress, _fingerprint(raw), _callback
+    )
+    extras["rounds"] = rounds
     designs = {
         "baseline": problem.aircraft,
         "optimized": problem.space.apply(problem.aircraft, result.design),
@@ -340,13 +415,20 @@ def run_optimize(
     return metrics
 
 
-def _optimise(problem, loop, out: Path, resume, progress, fingerprint, callback):
-    """The loop (`run`), checkpointing into out/checkpoint.npz; prints its wall time
-    with `progress` (not in metrics.json: re-runs stay byte-identical). Returns its result."""
+def _optimise(problem, loop, extras, out: Path, resume, progress, fingerprint, callback):
+    """The loop (`run`, inside the outer loop of `[optimize.outer]` when it has rounds),
+    checkpointing into out/checkpoint.npz (and checkpoint_round<r>.npz); prints its wall time
+    with `progress` (not in metrics.json: re-runs stay byte-identical). Returns (result, the
+    outer rounds' records, the training problem of the last round: its cases in use)."""
     t0 = time.perf_counter()
-    result = run(
+    outer = extras["outer"]
+    judge = _pool_judge(problem, extras) if outer.rounds else None
+    result, rounds, final = run_outer(
         problem,
         loop,
+        outer,
+        extras["pool"],
+        judge,
         checkpoint_path=out / "checkpoint.npz",
         resume=resume,
         progress=progress,
@@ -355,8 +437,9 @@ def _optimise(problem, loop, out: Path, resume, progress, fingerprint, callback)
     )
     wall_opt = time.perf_counter() - t0
     if progress:
-        print(f"optimisation: {result.n_steps} steps in {wall_opt:.1f} s")
-    return result
+        how = f" over {len(rounds)} outer rounds" if rounds else ""
+        print(f"optimisation: {result.n_steps} steps{how} in {wall_opt:.1f} s")
+    return result, rounds, final
 
 
 def _summarise(metrics: dict, problem, extras, result, designs) -> None:
@@ -397,6 +480,29 @@ def _summarise(metrics: dict, problem, extras, result, designs) -> None:
         },
     }
     loop = extras["loop"]
+    h = om["heldout"]
+    metrics["heldout"] = {
+        "feasible": h["meets_stroke"],
+        "cases_over_stroke": h["cases_over_stroke"],
+        "n_cases": h["n_cases"],
+        "stroke_utilisation": {n: h["max_stroke_ft"][n] / h["stroke_ft"][n] for n in names},
+        "worst_peak_force_lb": h["worst_peak_force_lb_overall"],
+        "stroke_margin": problem.constraints.stroke_margin,
+    }
+    outer, rounds = extras["outer"], extras.get("rounds", [])
+    if outer.rounds:
+        ot = extras["options"]["outer"]
+        last = rounds[-1]
+        metrics["outer"] = {
+            "rounds": outer.rounds,
+            "added_per_round": outer.add_per_round,
+            "pool_count": ot["pool_count"],
+            "pool_seed": ot["pool_seed"],
+            "rounds_run": len(rounds) - 1,
+            "pool_met": last["pool_cases_over_stroke"] == 0,
+            "training_cases": last["training_cases"],
+            "per_round": rounds,
+        }
     metrics["optimization"] = {
         "steps": result.n_steps,
         "selected_step": result.best_step,

@@ -157,3 +157,59 @@ def test_default_settings_reach_closed_form_optimum(truth, single_gear, factor):
     assert float(np.max(np.asarray(res.state.multipliers["stroke"]))) == approx(
         truth["force"] / WEIGHT_LB, rel=0.02
     )
+
+
+def test_outer_loop_adds_the_worst_pool_case(truth):
+    """The outer loop (`[optimize.outer]`) on the same drop: trained on one case at 10 ft/s, the
+    optimum uses the whole stroke there, so a pool case at 12 ft/s needs 12/10 of it (the linear
+    gear's stroke is proportional to the sink speed: delta_max = (v / omega) g(zeta)). The outer
+    loop judges the design on the pool, adds its worst case (the 12 ft/s one) in the padded slot,
+    and the warm-started re-optimisation reaches the closed-form optimum of 12 ft/s, which meets
+    the stroke on every pool case."""
+    from optimize import _outer
+
+    ac = lj.single_gear(WEIGHT_LB, 3e5, 3000.0)
+    cases = lj.CaseBatch.stack([(lj.Touchdown(SINK_FT_S), lj.Deck.still())])
+    sinks = (9.0, 12.0, 11.0, 10.5)
+    pool = lj.CaseBatch.stack([(lj.Touchdown(v), lj.Deck.still()) for v in sinks])
+    start = {"gear": {"stiffness_lb_ft": truth["k"], "damping_lb_s_ft": truth["c"]}}
+    settings = lj.SolverSettings(duration_s=0.3)
+    problem = opt.Problem(
+        ac,
+        opt.design_space(ac, start=start),
+        cases,
+        reference_lb=jnp.asarray([WEIGHT_LB]),
+        stroke_ft=jnp.asarray([STROKE_FT]),
+        sink_ref_ft_s=jnp.asarray(SINK_FT_S),
+        settings=settings,
+        objective=opt.ObjectiveSpec(),
+        constraints=opt.ConstraintSpec(),
+    )
+
+    def judge(design):
+        loads = lj.batch_loads(problem.space.apply(ac, design), pool, settings, chunk_size=4)
+        return np.asarray(loads.peak_stroke_ft)
+
+    loop = opt.LoopSpec(checkpoint_every=0)
+    spec = _outer.OuterSpec(rounds=2, add_per_round=1)
+    res, rounds, final = _outer.run_outer(problem, loop, spec, pool, judge, progress=False)
+    assert [r["round"] for r in rounds] == [0, 1]  # met after one re-optimisation, not two
+    first, second = rounds
+    assert first["training_cases"] == 1 and second["training_cases"] == 2
+    assert first["stop_reason"] == "kkt" and second["stop_reason"] == "kkt"
+    # the inner loop alone: the stroke met at 10 ft/s, 12/10 of it used at 12 ft/s
+    assert first["pool_worst_stroke_utilisation"] == approx(12.0 / SINK_FT_S, rel=2e-3)
+    assert first["pool_cases_over_stroke"] == 3  # 12, 11 and 10.5 ft/s
+    assert first["added_pool_cases"] == [1]  # the worst, 12 ft/s
+    # ... and after: every pool case within the stroke, the worst one at it
+    assert second["pool_cases_over_stroke"] == 0 and second["added_pool_cases"] == []
+    assert second["pool_worst_stroke_utilisation"] == approx(1.0, abs=1.5e-3)
+    # the design is the closed-form optimum at 12 ft/s: k* ~ v^2, c* ~ v, zeta* unchanged
+    v = problem.space.group_values(res.design)
+    k, c = float(v["stiffness_lb_ft"][0]), float(v["damping_lb_s_ft"][0])
+    assert k == approx(truth["k"] * 1.44, rel=1e-2)
+    assert c / (2 * math.sqrt(k * truth["m"])) == approx(truth["zeta"], rel=5e-3)
+    # the training set the design was last sized on: the original case and the added one
+    np.testing.assert_array_equal(np.asarray(final.cases.touchdown.sink_rate_ft_s), [10.0, 12.0])
+    assert final.case_weight is None
+    assert [r["round"] for r in res.history] == [0] * first["steps"] + [1] * second["steps"]
