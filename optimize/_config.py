@@ -60,7 +60,7 @@ OPTIMIZE_SCHEMA: dict[str, Key] = {
     "stroke_margin": number(
         0.0,
         lambda v: 0 <= v < 1,
-        "a fraction in [0, 1) (of each gear's stroke kept in reserve: stroke <= (1 - m) limit)",
+        "a fraction in [0, 1) (the training constraint: stroke <= (1 - stroke_margin) x stroke_ft)",
     ),
     "max_load_factor": positive(None),
     "max_rebound_ft_s": number(None, lambda v: v >= 0, "a number >= 0 (ft/s, upward)"),

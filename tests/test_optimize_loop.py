@@ -251,6 +251,26 @@ def test_command_line(built, uninterrupted, tmp_path):
         ),
         (("optimize", "objective", "worst"), "objective"),
         (("design", "stiffnes_min_lb_ft", 1.0), "stiffnes_min_lb_ft"),
+        (("optimize", "stroke_margin", 1.0), r"\[optimize\] stroke_margin = 1.0: expected a fr"),
+        (("optimize", "outer", {"round": 1}), r"\[optimize.outer\]: unknown key 'round'"),
+        (("optimize", "outer", {"rounds": -1}), r"\[optimize.outer\] rounds = -1: expected"),
+        (("optimize", "outer", {"rounds": 1}), r"\[optimize.outer\] pool_seed: missing"),
+        (
+            ("optimize", "outer", {"rounds": 1, "pool_seed": 8}),
+            r"\[optimize.outer\] pool_seed = 8: must differ from the held-out seed",
+        ),
+        (
+            ("optimize", "outer", {"rounds": 1, "pool_seed": 7}),
+            r"\[optimize.outer\] pool_seed = 7: must differ from the training seed",
+        ),
+        (
+            (
+                "optimize",
+                "outer",
+                {"rounds": 2, "pool_seed": 9, "pool_count": 5, "add_per_round": 3},
+            ),
+            r"\[optimize.outer\] pool_count = 5: fewer than rounds x add_per_round = 6",
+        ),
         (
             ("design", "orifice_diameter_min_in", 0.1),
             r"\[design\] orifice_diameter_min_in: a key of oleo gear; "
@@ -353,3 +373,49 @@ def test_failed_training_case_is_refused(built, uninterrupted):
     ):
         opt.run(bad, loop, progress=False)
     assert eqx.debug.get_num_traces(_loop.evaluate) == before
+
+
+OUTER = "\n[optimize.outer]\nrounds = 1\nadd_per_round = 2\npool_count = 6\npool_seed = 9\n"
+
+
+def test_outer_loop_command_line_and_resume(tmp_path):
+    """The outer loop through the command line on the tiny problem (4 training cases, 2 padded
+    slots, a pool of 6): metrics.json's rounds and held-out verdict agree with the files, and a
+    run interrupted in round 1 and resumed (`--resume`) is bitwise the uninterrupted one."""
+    # 2 steps a round: the start and the outer multiplier update at the same point (the first
+    # line search gives up, see the module), so round 0 selects the paper's gear, over 0.45 ft
+    tiny = CONFIG.replace("max_iter = 6", "max_iter = 2").replace(
+        "checkpoint_every = 2", "checkpoint_every = 1"
+    )
+    raw = tomllib.loads(tiny + OUTER)
+    before = eqx.debug.get_num_traces(_loop.evaluate)
+    m = _cli.run_optimize(raw, "tiny.toml", tmp_path / "a", progress=False)
+    assert eqx.debug.get_num_traces(_loop.evaluate) - before <= 1  # one shape for every round
+    assert missing_units(m) == []
+    o = m["outer"]
+    assert (o["rounds"], o["added_per_round"], o["pool_count"]) == (1, 2, 6)
+    first = o["per_round"][0]
+    assert first["training_cases"] == 4 and first["steps"] == 2 and first["selected_step"] == 0
+    assert first["pool_cases_over_stroke"] > 0 and first["pool_worst_stroke_utilisation"] > 1
+    assert len(first["added_pool_cases"]) == 2 and o["rounds_run"] == 1
+    assert o["training_cases"] == 6 and m["optimized"]["train"]["n_cases"] == 6
+    rows = (tmp_path / "a" / "history.csv").read_text().splitlines()
+    assert len(rows) == 1 + 4 and "round" in rows[0].split(",")
+    assert m["optimization"]["steps"] == 4 and m["optimization"]["selected_step"] >= 2
+    h, oh = m["heldout"], m["optimized"]["heldout"]
+    assert h["feasible"] == oh["meets_stroke"] and h["cases_over_stroke"] == oh["cases_over_stroke"]
+    assert h["worst_peak_force_lb"] == oh["worst_peak_force_lb_overall"]
+    for g in ("left_main", "right_main", "nose"):
+        assert h["stroke_utilisation"][g] == approx(oh["max_stroke_ft"][g] / 0.45, rel=1e-12)
+
+    def interrupt(i, row):
+        if i == 3:  # round 1's first step, after its checkpoint
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        _cli.run_optimize(raw, "tiny.toml", tmp_path / "b", progress=False, _callback=interrupt)
+    assert (tmp_path / "b" / "checkpoint_round1.npz").is_file()
+    m2 = _cli.run_optimize(raw, "tiny.toml", tmp_path / "b", resume=True, progress=False)
+    assert m2 == m
+    for f in ("history.csv", "design.json", "metrics.json"):
+        assert (tmp_path / "b" / f).read_bytes() == (tmp_path / "a" / f).read_bytes(), f

@@ -155,6 +155,59 @@ def test_augmented_lagrangian_terms():
     )
 
 
+def test_case_weights_leave_unused_slots_out():
+    """The outer loop's padded batch: with weights (1 used, 0 unused) every objective and its
+    exact twin equal the unweighted one on the used cases alone, an unused slot gets no
+    gradient, and its constraints read -1 (no multiplier, no penalty)."""
+    rng = np.random.default_rng(1)
+    peak = rng.uniform(1.0, 3.0, (12, 3))
+    peak[[3, 7, 8]] *= 10.0  # unused slots with the largest loads: they must not count
+    w = np.ones(12)
+    w[[3, 7, 8]] = 0.0
+    used = w > 0
+    ref = jnp.asarray([1.0, 2.0, 0.5])
+    for spec in (
+        opt.ObjectiveSpec("max", 0.05),
+        opt.ObjectiveSpec("mean", 0.05),
+        opt.ObjectiveSpec("cvar", 0.05, 0.75),  # 9 used: the ceil(0.25 x 9) = 3 worst
+    ):
+        for f in (_objective.objective, _objective.exact_objective):
+            weighted = float(f(_loads(peak), ref, spec, jnp.asarray(w)))
+            assert weighted == approx(float(f(_loads(peak[used]), ref, spec)), rel=1e-12)
+        g = jax.grad(lambda p: _objective.objective(_loads(p), ref, spec, jnp.asarray(w)))(
+            jnp.asarray(peak)
+        )
+        assert np.all(np.asarray(g)[~used] == 0.0) and np.all(np.isfinite(np.asarray(g)))
+    stroke = jnp.asarray([[0.5, 1.2], [1.1, 0.2]])
+    loads = _loads(np.ones((2, 2)), stroke=stroke)
+    spec = opt.ConstraintSpec()
+    vals = _constraints.constraint_values(
+        loads, jnp.asarray([1.0, 1.0]), spec, 1.0, 1.0, case_weight=jnp.asarray([0.0, 1.0])
+    )
+    np.testing.assert_allclose(vals["stroke"], [[-1.0, -1.0], [0.1, -0.8]])
+    lam0 = _constraints.init_multipliers(vals)
+    assert float(_constraints.penalty(vals, lam0, 10.0)) == approx(10.0 / 2 * 0.1**2)
+    lam = _constraints.update_multipliers(vals, lam0, 10.0)
+    np.testing.assert_allclose(lam["stroke"], [[0.0, 0.0], [1.0, 0.0]])
+
+
+def test_stroke_margin():
+    """stroke_margin m: g = delta / (S (1 - m)) - 1, so delta = S (1 - m) is the boundary."""
+    stroke = jnp.asarray([[0.76, 0.8], [0.72, 0.4]])
+    loads = _loads(np.ones((2, 2)), stroke=stroke)
+    s = jnp.asarray([0.8, 0.8])
+    vals = _constraints.constraint_values(
+        loads, s, opt.ConstraintSpec(stroke_margin=0.05), 1.0, 1.0
+    )
+    np.testing.assert_allclose(vals["stroke"], np.asarray(stroke) / 0.76 - 1.0, rtol=1e-12)
+    assert float(vals["stroke"][0, 0]) == approx(0.0, abs=1e-15)
+    plain = _constraints.constraint_values(loads, s, opt.ConstraintSpec(), 1.0, 1.0)
+    np.testing.assert_array_equal(plain["stroke"], np.asarray(stroke) / 0.8 - 1.0)
+    for m in (-0.1, 1.0):
+        with pytest.raises(ValueError, match="stroke_margin"):
+            opt.ConstraintSpec(stroke_margin=m)
+
+
 def test_rebound_speed():
     from types import SimpleNamespace
 

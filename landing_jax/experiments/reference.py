@@ -264,6 +264,16 @@ def sections() -> list[Section]:
             defaults={"heldout_count": "[cases] count"},
         ),
         Section(
+            "optimize.outer",
+            opt.OUTER_SCHEMA,
+            "kind optimize: the outer loop. After the optimisation, the selected design is "
+            "judged on a candidate pool (`pool_count` cases of [cases] drawn with `pool_seed`; "
+            "the held-out cases stay unseen); while a pool case exceeds its stroke, the "
+            "`add_per_round` worst are added to the training cases and the design is "
+            "re-optimised from where it is, `rounds` times at most",
+            defaults={"pool_seed": "required with rounds >= 1", "pool_count": "4 x [cases] count"},
+        ),
+        Section(
             "design",
             optimize["design"],
             "kind optimize: the design space (bounds for "
