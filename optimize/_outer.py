@@ -110,11 +110,15 @@ def round_checkpoint(path: Path | None, r: int) -> Path | None:
 
 def _combined(results: list[Result]) -> Result:
     """One Result of the rounds: the last round's design and state, every round's history
-    (each row with its `round`), steps counted over all rounds."""
-    history, offset = [], 0
+    (each row with its `round`; `evaluations` counted on from the rounds before), steps counted
+    over all rounds."""
+    history, offset, evals = [], 0, 0
     for r, res in enumerate(results):
-        history += [dict(row, round=r) for row in res.history]
+        history += [
+            dict(row, round=r, evaluations=row["evaluations"] + evals) for row in res.history
+        ]
         offset += res.n_steps
+        evals += res.history[-1]["evaluations"]
     last = results[-1]
     return dataclasses.replace(
         last,

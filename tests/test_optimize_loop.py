@@ -401,6 +401,9 @@ def test_outer_loop_command_line_and_resume(tmp_path):
     assert o["training_cases"] == 6 and m["optimized"]["train"]["n_cases"] == 6
     rows = (tmp_path / "a" / "history.csv").read_text().splitlines()
     assert len(rows) == 1 + 4 and "round" in rows[0].split(",")
+    col = rows[0].split(",").index("evaluations")
+    evals = [int(float(r.split(",")[col])) for r in rows[1:]]
+    assert evals == sorted(evals) and evals[2] > evals[1]  # counted on over the rounds
     assert m["optimization"]["steps"] == 4 and m["optimization"]["selected_step"] >= 2
     h, oh = m["heldout"], m["optimized"]["heldout"]
     assert h["feasible"] == oh["meets_stroke"] and h["cases_over_stroke"] == oh["cases_over_stroke"]
