@@ -4,8 +4,9 @@ experiment runner's entry point).
 DIR receives `design.json` (the selected design with units, bounds and the baseline),
 `history.csv` (one row per step), `metrics.json` (`baseline` and `optimized`, each on `train`
 and `heldout` cases, and `design`: the gear model and each gear's design parameters, baseline
-and optimized), `convergence.png`, `peak_distributions.png`, `worst_case_history.png`,
-`resolved.json` and `checkpoint.npz` (for `--resume`).
+and optimized; `heldout`: the verdict on the held-out cases; `outer`: the outer loop's rounds),
+`convergence.png`, `peak_distributions.png`, `worst_case_history.png`, `resolved.json` and
+`checkpoint.npz` (for `--resume`; `checkpoint_round<r>.npz` for the outer loop's rounds).
 """
 
 from __future__ import annotations

@@ -7,9 +7,10 @@ optimizer"); one JSON line per run on stdout.
 `closed_form`: the one-gear drop of tests/test_optimize_closed_form.py (gear under the CG, still
 deck, lift = weight, W 10,000 lb; default 10 ft/s onto 0.25 ft in 0.3 s), from the optimum's
 k and c times `--start`; reported against the closed-form optimum (`linear_drop_optimum`).
-`ss5`: experiments/gear_sizing_ss5.toml cut down to 16 training cases; with `--optimizer lbfgs`
-its first-order settings are dropped (the loop's defaults), with a first-order optimizer the
-config's own loop is kept. Either runs `--max-iter` steps at most, without checkpoints.
+`ss5`: experiments/gear_sizing_ss5.toml cut down to 16 training cases, without its stroke margin
+and outer loop; with `--optimizer lbfgs` its first-order settings are dropped (the loop's
+defaults), with a first-order optimizer the config's own loop is kept. Either runs `--max-iter`
+steps at most, without checkpoints.
 """
 
 from __future__ import annotations
@@ -64,6 +65,8 @@ def _ss5(args):
     raw["cases"]["count"] = raw["cases"]["chunk_size"] = 16
     o = raw["optimize"]
     o.update(heldout_count=16, eval_samples=201)
+    for key in ("stroke_margin", "outer"):  # the inner loop alone, as docs/sizing.md measured it
+        o.pop(key, None)
     if args.optimizer == "lbfgs":
         for key in ("optimizer", "learning_rate", "schedule", "multiplier_every", "patience"):
             o.pop(key, None)
