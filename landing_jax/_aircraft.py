@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
 from ._gear import AbstractGear, LinearGear
@@ -157,12 +158,13 @@ KOLAR2003_LAYOUT_FT = {"nose_arm_ft": 12.2867, "main_arm_ft": 1.6167, "track_ft"
 """The paper's tricycle layout a, b, c (ft), as [`tricycle_layout`][] takes them."""
 
 
-def kolar2003(damping_lb_s_ft: float = 0.0, gear_height_ft: float = 0.0) -> Aircraft:
+def kolar2003(damping_lb_s_ft=0.0, gear_height_ft: float = 0.0) -> Aircraft:
     """The paper's aircraft and gear (Kolar 2003, section 3).
 
     W = 13,700 lb; a = 12.2867 ft; b = 1.6167 ft; c = 12.7933 ft; I_xx = 5,200 slug ft^2;
     I_yy = 19,000 slug ft^2; k = 300,000 lb/ft on each gear. The paper gives no damping; pass
-    `damping_lb_s_ft` to give every gear the same damper. Lift equals weight.
+    `damping_lb_s_ft` (lbf s/ft) to give every gear the same damper, or one per gear in
+    `TRICYCLE` order (left main, right main, nose). Lift equals weight.
 
     For the rigid kinematics: every gear's contact point `gear_height_ft` below the CG (the
     paper gives none; default 0), struts vertical in the body, I_zz = I_xx + I_yy (not in the
@@ -173,9 +175,8 @@ def kolar2003(damping_lb_s_ft: float = 0.0, gear_height_ft: float = 0.0) -> Airc
     # strongly typed leaves (dtype given), as a config-built aircraft has: one compiled
     # simulation serves both
     f = lambda v: jnp.asarray(v, dtype=float)
-    gear = LinearGear(
-        stiffness_lb_ft=f([300_000.0] * n), damping_lb_s_ft=f([float(damping_lb_s_ft)] * n)
-    )
+    damping = np.broadcast_to(np.asarray(damping_lb_s_ft, dtype=float), (n,))
+    gear = LinearGear(stiffness_lb_ft=f([300_000.0] * n), damping_lb_s_ft=f(damping))
     return Aircraft(
         weight_lb=f(13_700.0),
         iyy_slug_ft2=f(19_000.0),

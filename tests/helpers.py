@@ -32,20 +32,11 @@ def damped(aircraft, mains=3000.0, nose=1500.0):
 
 
 def moving_deck():
-    """A lively sinusoidal deck: heave, pitch and roll, touchdown 150 ft aft of the centre."""
-    return lj.Deck.sinusoidal(
-        heave_amplitude_ft=3.0,
-        heave_period_s=8.0,
-        heave_phase_rad=0.4,
-        pitch_amplitude_rad=np.deg2rad(1.5),
-        pitch_period_s=6.0,
-        pitch_phase_rad=-0.7,
-        roll_amplitude_rad=np.deg2rad(3.0),
-        roll_period_s=9.0,
-        roll_phase_rad=1.0,
-        touchdown_aft_ft=150.0,
-        touchdown_starboard_ft=5.0,
-    )
+    """A lively sinusoidal deck: heave, pitch and roll, touchdown 150 ft aft of the centre
+    (the one `python -m landing_jax.experiments.gradient_accuracy` measures on)."""
+    from landing_jax.experiments.gradient_accuracy import moving_deck as deck
+
+    return deck()
 
 
 def rel(a, b):

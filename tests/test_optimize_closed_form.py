@@ -106,6 +106,22 @@ def single_gear():
     return ac, cases
 
 
+def _drop_problem(ac, cases, start):
+    """The closed-form drop as a sizing problem with every default: one gear, its stroke
+    `STROKE_FT`, loads against the weight, from the design `start`."""
+    return opt.Problem(
+        ac,
+        opt.design_space(ac, start=start),
+        cases,
+        reference_lb=jnp.asarray([WEIGHT_LB]),
+        stroke_ft=jnp.asarray([STROKE_FT]),
+        sink_ref_ft_s=jnp.asarray(SINK_FT_S),
+        settings=lj.SolverSettings(duration_s=0.3),
+        objective=opt.ObjectiveSpec(),
+        constraints=opt.ConstraintSpec(),
+    )
+
+
 # docs/sizing.md, "Choosing the optimizer" (the L-BFGS closed-form rows, the same loop as
 # `python -m optimize.measure closed_form --optimizer lbfgs --start F`), measured 2026-12-20 on
 # commit 668ac24: start factor -> (steps, evaluations, selected peak / optimum - 1,
@@ -129,17 +145,7 @@ def test_default_settings_reach_closed_form_optimum(truth, single_gear, factor):
     start = {
         "gear": {"stiffness_lb_ft": factor * truth["k"], "damping_lb_s_ft": factor * truth["c"]}
     }
-    problem = opt.Problem(
-        ac,
-        opt.design_space(ac, start=start),
-        cases,
-        reference_lb=jnp.asarray([WEIGHT_LB]),
-        stroke_ft=jnp.asarray([STROKE_FT]),
-        sink_ref_ft_s=jnp.asarray(SINK_FT_S),
-        settings=lj.SolverSettings(duration_s=0.3),
-        objective=opt.ObjectiveSpec(),
-        constraints=opt.ConstraintSpec(),
-    )
+    problem = _drop_problem(ac, cases, start)
     loop = opt.LoopSpec(checkpoint_every=0)
     assert loop == opt.LoopSpec(checkpoint_every=0, optimizer="lbfgs")  # the default
     res = opt.run(problem, loop, progress=False)
@@ -187,18 +193,8 @@ def test_outer_loop_adds_the_worst_pool_case(truth):
     sinks = (9.0, 12.0, 11.0, 10.5)
     pool = lj.CaseBatch.stack([(lj.Touchdown(v), lj.Deck.still()) for v in sinks])
     start = {"gear": {"stiffness_lb_ft": truth["k"], "damping_lb_s_ft": truth["c"]}}
-    settings = lj.SolverSettings(duration_s=0.3)
-    problem = opt.Problem(
-        ac,
-        opt.design_space(ac, start=start),
-        cases,
-        reference_lb=jnp.asarray([WEIGHT_LB]),
-        stroke_ft=jnp.asarray([STROKE_FT]),
-        sink_ref_ft_s=jnp.asarray(SINK_FT_S),
-        settings=settings,
-        objective=opt.ObjectiveSpec(),
-        constraints=opt.ConstraintSpec(),
-    )
+    problem = _drop_problem(ac, cases, start)
+    settings = problem.settings
 
     def judge(design):
         loads = lj.batch_loads(problem.space.apply(ac, design), pool, settings, chunk_size=4)

@@ -44,7 +44,6 @@ WIDE_RANGES = dict(
 
 def case_sets(n: int, seed: int) -> dict:
     """{name: (aircraft, CaseBatch)} of the two sets, n cases each."""
-    import equinox as eqx
     import jax
     import jax.numpy as jnp
 
@@ -57,9 +56,7 @@ def case_sets(n: int, seed: int) -> dict:
     ss5 = lj.sea_state_cases(half, seed=seed, sea_state=5, **WIDE_RANGES)
     ss6 = lj.sea_state_cases(n - half, seed=seed + 1, sea_state=6, **WIDE_RANGES)
     wide = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), ss5, ss6)
-    damped = eqx.tree_at(
-        lambda a: a.gear.damping_lb_s_ft, lj.kolar2003(), jnp.asarray([3000.0, 3000.0, 1500.0])
-    )
+    damped = lj.kolar2003((3000.0, 3000.0, 1500.0))
     raw = read_config(ROOT / "experiments" / "sweep_ss5.toml")
     raw["cases"] = dict(raw["cases"], count=n, seed=seed)
     study = case_study_from_config(raw, "sweep_ss5.toml", sections=("sweep",))

@@ -22,33 +22,36 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 
 
-def _case():
-    import jax.numpy as jnp
+def moving_deck():
+    """The suite's lively sinusoidal deck (tests/helpers.moving_deck): 3 ft heave, 1.5 deg pitch
+    and 3 deg roll, the touchdown point 150 ft aft of the motion centre and 5 ft to starboard."""
+    import numpy as np
 
     import landing_jax as lj
 
-    ac = lj.kolar2003()
-    import equinox as eqx
-
-    ac = eqx.tree_at(lambda a: a.gear.damping_lb_s_ft, ac, jnp.asarray([3000.0, 3000.0, 1500.0]))
-    deck = lj.Deck.sinusoidal(
+    return lj.Deck.sinusoidal(
         heave_amplitude_ft=3.0,
         heave_period_s=8.0,
         heave_phase_rad=0.4,
-        pitch_amplitude_rad=math.radians(1.5),
+        pitch_amplitude_rad=np.deg2rad(1.5),
         pitch_period_s=6.0,
         pitch_phase_rad=-0.7,
-        roll_amplitude_rad=math.radians(3.0),
+        roll_amplitude_rad=np.deg2rad(3.0),
         roll_period_s=9.0,
         roll_phase_rad=1.0,
         touchdown_aft_ft=150.0,
         touchdown_starboard_ft=5.0,
     )
+
+
+def _case():
+    import landing_jax as lj
+
+    ac = lj.kolar2003((3000.0, 3000.0, 1500.0))
     td = lj.Touchdown.from_degrees(20.0, pitch_deg=4.0, roll_deg=-1.5)
-    return ac, td, deck
+    return ac, td, moving_deck()
 
 
 def measure(rtol: float, atol: float | None = None) -> dict:

@@ -23,9 +23,7 @@ import landing_jax as lj  # noqa: E402
 from landing_jax.io.files import save_figure  # noqa: E402
 from landing_jax.io.plots import pyplot as _plt  # noqa: E402
 
-ac0 = eqx.tree_at(
-    lambda a: a.gear.damping_lb_s_ft, lj.kolar2003(), jnp.asarray([3000.0, 3000.0, 1500.0])
-)
+ac0 = lj.kolar2003((3000.0, 3000.0, 1500.0))
 td = lj.Touchdown.from_degrees(24.6, 3.0, 2.0)
 st = lj.SolverSettings(contact="exact", duration_s=1.0, max_contact_changes=16)
 runs = {}

@@ -311,8 +311,10 @@ class Config(dict):
     (the config itself) for all of its keys.
     """
 
-    files: tuple[Path, ...] = ()
-    depth: dict[tuple[str, ...], int] = {}
+    def __init__(self, tables: dict, files: tuple[Path, ...], depth: dict[tuple[str, ...], int]):
+        super().__init__(tables)
+        self.files = files
+        self.depth = depth
 
     def origin(self, *path: str) -> int | None:
         return self.depth.get(tuple(path))
@@ -381,12 +383,14 @@ def read_config(path: str | Path) -> Config:
     try:
         while chain:
             raw = _merge(raw, chain.pop())
-        out = Config(raw)
-        out.files = tuple(seen)
-        out.depth = {
-            p: next(i for i, layer in enumerate(layers) if _has_path(layer, p))
-            for p in _leaf_paths(raw)
-        }
+        out = Config(
+            raw,
+            tuple(seen),
+            {
+                p: next(i for i, layer in enumerate(layers) if _has_path(layer, p))
+                for p in _leaf_paths(raw)
+            },
+        )
     except RecursionError:
         raise ConfigError(f"{path}: tables nested too deeply to merge with extends") from None
     return out
