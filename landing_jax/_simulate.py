@@ -230,8 +230,6 @@ def _exact_solve(landing, touchdown, settings, grid):
             diffrax.SubSaveAt(t0=True, steps=True, fn=_channels),
             diffrax.SubSaveAt(t1=True),
         ]
-        if grid is not None:
-            subs.append(diffrax.SubSaveAt(ts=jnp.clip(grid, t_start, duration)))
         sol = diffrax.diffeqsolve(
             TERM,
             diffrax.Tsit5(),
@@ -240,7 +238,10 @@ def _exact_solve(landing, touchdown, settings, grid):
             None,
             y_start,
             args=phase_landing,
-            saveat=diffrax.SaveAt(subs=subs),
+            # the output grid from the steps' dense output, not `SubSaveAt(ts=...)`: diffrax
+            # checks saved times with `eqx.error_if`, a host callback, and JAX's persistent
+            # cache does not store a program holding one (the same Tsit5 interpolant either way)
+            saveat=diffrax.SaveAt(subs=subs, dense=grid is not None),
             event=event,
             stepsize_controller=controller(settings),
             max_steps=settings.max_steps,
@@ -266,7 +267,9 @@ def _exact_solve(landing, touchdown, settings, grid):
             status=status,
         )
         if grid is not None:
-            out["grid_t"], out["grid_y"] = sol.ts[2], sol.ys[2]
+            # this phase's part of the grid: [t_start, t_end] of a phase that took a step
+            out["grid_ok"] = (grid >= t_start) & (grid <= t_end) & (t_end > t_start)
+            out["grid_y"] = jax.vmap(sol.evaluate)(jnp.clip(grid, t_start, t_end))
         return (t_end, y_end, new_active), out
 
     (t_final, _, _), ph = jax.lax.scan(
@@ -279,11 +282,14 @@ def _exact_solve(landing, touchdown, settings, grid):
     rows = jax.tree.map(lambda a: a.reshape((-1,) + a.shape[2:]), ph["rows"])
     grid_y = grid_active = None
     if grid is not None:
-        ok = jnp.isfinite(ph["grid_t"]) & (grid[None, :] >= ph["t_start"][:, None])
+        ok = ph["grid_ok"]
         n_phase = ok.shape[0]
         which = jnp.max(jnp.where(ok, jnp.arange(n_phase)[:, None], -1), axis=0)
         which = jnp.maximum(which, 0)
         grid_y = ph["grid_y"][which, jnp.arange(grid.shape[0])]
+        # grid points no phase reached (the solve stopped early): inf, as diffrax saves them
+        reached = jnp.any(ok, axis=0)
+        grid_y = jnp.where(reached[:, None], grid_y, jnp.inf)
         grid_active = ph["active"][which]
     # the first phase's start is t = 0, not an event; events end phases that did not reach T
     happened = ph["t_end"] < duration

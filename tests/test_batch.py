@@ -179,6 +179,8 @@ assert jax.device_count() == 2, jax.devices()
 sys.path.insert(0, {tests!r})
 import landing_jax as lj
 from landing_jax._sharding import case_mesh, shard_cases
+from landing_jax.io.cache import enable_compilation_cache
+enable_compilation_cache()  # as conftest.py does for the suite's own processes
 import pickle
 import test_batch as tb
 cases = pickle.load(open({cases!r}, "rb"))

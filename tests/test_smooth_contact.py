@@ -171,17 +171,28 @@ def test_grad_peak_vs_finite_differences(case):
     k0, c0 = ac.gear.stiffness_lb_ft, ac.gear.damping_lb_s_ft
 
     def objective(k, c):  # mixes every gear's exact and smooth (Boltzmann) peaks
-        loads = lj.landing_loads(_with_gear(ac, k, c), TD, deck, TIGHT)
-        return jnp.sum(loads.peak_force_lb * jnp.array([1.0, 0.5, 2.0])) + jnp.sum(
+        # throw=False and the status returned: a traced `throw` puts eqx.error_if's host
+        # callbacks into the program, which JAX's persistent cache does not store
+        loads = lj.landing_loads(_with_gear(ac, k, c), TD, deck, TIGHT, throw=False)
+        value = jnp.sum(loads.peak_force_lb * jnp.array([1.0, 0.5, 2.0])) + jnp.sum(
             loads.smooth_peak_force_lb * jnp.array([0.3, 1.0, 0.2])
         )
+        return value, loads.status
 
-    gk, gc = jax.jit(jax.grad(objective, argnums=(0, 1)))(k0, c0)  # one program: see test_rigid_*
+    # one program: see test_rigid_*
+    (gk, gc), status = jax.jit(jax.grad(objective, argnums=(0, 1), has_aux=True))(k0, c0)
+    assert int(status) == lj.Status.ok
     objective = jax.jit(objective)
+
+    def value(*args):
+        v, status = objective(*args)
+        assert int(status) == lj.Status.ok
+        return v
+
     for i in range(3):
         for g, base, step, which in ((gk, k0, 300.0, 0), (gc, c0, 10.0, 1)):
             e = jnp.zeros(3).at[i].set(step)
             args_p = (k0 + e, c0) if which == 0 else (k0, c0 + e)
             args_m = (k0 - e, c0) if which == 0 else (k0, c0 - e)
-            fd = (objective(*args_p) - objective(*args_m)) / (2 * step)
+            fd = (value(*args_p) - value(*args_m)) / (2 * step)
             assert float(g[i]) == approx(float(fd), rel=1e-4, abs=1e-8)
