@@ -43,8 +43,8 @@ from ._design import (
     gear_model,
     split_parameter,
 )
-from ._loop import FIRST_ORDER, OPTIMIZERS, SCHEDULES, LoopSpec
 from ._objective import OBJECTIVES, PEAKS, ObjectiveSpec
+from ._spec import FIRST_ORDER, OPTIMIZERS, SCHEDULES, LoopSpec
 
 _pos_int = lambda d, what="a positive integer": Key(int, d, lambda v: v >= 1, what)
 

@@ -39,7 +39,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._loop import Problem, Result, init_state, run
+from ._loop import Result, init_state, run
+from ._problem import Problem
 
 
 @dataclasses.dataclass(frozen=True)

@@ -20,7 +20,7 @@ def convergence_figure(
     rate) with the penalty mu and the largest multiplier. Zeros on the log axes (a point that
     meets every constraint, multipliers at 0, the start's and an L-BFGS multiplier update's
     step size) are left out: gaps in the lines. The multiplier updates (`multiplier_steps`,
-    default the rows' `multiplier_update`; see `_loop.multiplier_update_steps`) are marked by
+    default the rows' `multiplier_update`; see `_history.multiplier_update_steps`) are marked by
     an x on the penalty's line."""
     plt = _plt()
     steps = np.arange(len(history))

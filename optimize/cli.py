@@ -32,9 +32,10 @@ from . import _config as _cfg
 from ._compare import compare_from_config
 from ._design import UNIT_LABELS, gear_model, split_parameter
 from ._evaluate import efficiencies, linear_drop_optimum, summarize
-from ._loop import Problem, batch_trajectories, multiplier_update_steps
+from ._history import multiplier_update_steps
 from ._objective import static_load_lb
 from ._outer import OuterSpec, run_outer
+from ._problem import Problem, batch_trajectories
 
 OPTIMIZE_EPILOG = """\
 writes into DIR:

@@ -31,7 +31,7 @@ def convergence_from_run(run_dir):
     """The convergence figure of the run in `run_dir` (a matplotlib Figure)."""
     from . import _plots
     from ._config import specs_from_options
-    from ._loop import multiplier_update_steps
+    from ._history import multiplier_update_steps
     from .cli import convergence_title
 
     run_dir = Path(run_dir)

@@ -21,7 +21,7 @@ from helpers import approx
 import optimize as opt
 from landing_jax.io.schema import ConfigError
 from landing_jax.io.units import missing_units
-from optimize import _loop
+from optimize import _history, _loop
 from optimize import cli as _cli
 
 CONFIG = """
@@ -277,7 +277,11 @@ def _marked_updates(result, problem, loop, path):
     table = np.genfromtxt(path, delimiter=",", names=True)
     steps = np.flatnonzero(table["multiplier_update"] == 1)
     fig = _plots.convergence_figure(
-        history, loop.constraint_tol, 0, loop.kkt_tol, _loop.multiplier_update_steps(history, loop)
+        history,
+        loop.constraint_tol,
+        0,
+        loop.kkt_tol,
+        _history.multiplier_update_steps(history, loop),
     )
     (line,) = [ln for ln in fig.axes[2].get_lines() if ln.get_label().startswith("multiplier")]
     marked = np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
@@ -315,7 +319,7 @@ def test_convergence_figure_marks_the_multiplier_updates(built, uninterrupted, t
         np.testing.assert_array_equal(x, steps)
         np.testing.assert_array_equal(y, penalty[steps])
         stripped = [{k: v for k, v in row.items() if k != "multiplier_update"} for row in r.history]
-        np.testing.assert_array_equal(_loop.multiplier_update_steps(stripped, lp), steps)
+        np.testing.assert_array_equal(_history.multiplier_update_steps(stripped, lp), steps)
 
 
 @pytest.mark.parametrize(

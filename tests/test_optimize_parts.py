@@ -230,7 +230,7 @@ def test_lbfgs_direction_is_the_newton_step_on_a_quadratic():
     """On f = x.A x / 2 with n A-conjugate pairs (s_i, y_i = A s_i) in memory, the two-loop
     recursion returns -A^-1 g, the Newton step (BFGS's quadratic termination, N&W sec. 6.1);
     with no pairs, steepest descent -g."""
-    from optimize._loop import lbfgs_direction
+    from optimize._lbfgs import lbfgs_direction
 
     rng = np.random.default_rng(0)
     m = rng.normal(size=(4, 4))
@@ -248,7 +248,7 @@ def test_kkt_residual_projects_onto_the_bounds(kolar):
     """|| s - clip(s - dL/ds, 0, 1) ||_inf, s = sigmoid(u): interior, the full |dL/ds|; at a
     bound, zero for a gradient pushing out and the room left for one pushing in; a fixed
     parameter never counts."""
-    from optimize._loop import kkt_residual
+    from optimize._problem import kkt_residual
 
     space = opt.design_space(kolar, free={"nose": {"damping": False}})
     u = {"stiffness_lb_ft": jnp.asarray([0.0, 0.0]), "damping_lb_s_ft": jnp.asarray([-30.0, 0.0])}

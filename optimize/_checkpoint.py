@@ -1,0 +1,43 @@
+"""The loop's checkpoints: the state's leaves (exact dtypes) and the history (JSON; floats
+round-trip exactly) in one .npz, written atomically; a checkpoint of another problem or config
+(its fingerprint) is refused."""
+
+from __future__ import annotations
+
+import io
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from landing_jax.io.files import write_atomic
+
+from ._state import OptState
+
+
+def save_checkpoint(path, state: OptState, history: list[dict], fingerprint: str) -> None:
+    """State leaves (exact dtypes) and history (JSON; floats round-trip exactly), atomically."""
+    leaves = jax.tree.leaves(state)
+    arrays = {f"leaf_{i:03d}": np.asarray(x) for i, x in enumerate(leaves)}
+    meta = json.dumps({"fingerprint": fingerprint, "history": history})
+    buf = io.BytesIO()
+    np.savez(buf, meta=np.asarray(meta), **arrays)
+    write_atomic(path, buf.getvalue())
+
+
+def load_checkpoint(path, like: OptState, fingerprint: str) -> tuple[OptState, list[dict]]:
+    with np.load(path) as z:
+        meta = json.loads(str(z["meta"]))
+        if meta["fingerprint"] != fingerprint:
+            raise ValueError(
+                f"{path}: checkpoint is of another problem or config; delete it or drop --resume"
+            )
+        leaves, treedef = jax.tree.flatten(like)
+        new = []
+        for i, ref in enumerate(leaves):
+            a = z[f"leaf_{i:03d}"]
+            if a.shape != np.shape(ref) or a.dtype != np.asarray(ref).dtype:
+                raise ValueError(f"{path}: checkpoint leaf {i} has shape/dtype {a.shape} {a.dtype}")
+            new.append(jnp.asarray(a))
+    return jax.tree.unflatten(treedef, new), meta["history"]

@@ -1,0 +1,153 @@
+"""The sizing problem and its one compiled function, `evaluate`.
+
+The problem: minimise J(u) subject to g_j(u) <= 0 (`_constraints.py`), u the unconstrained design
+(`_design.py`: p = exp(log lo + (log hi - log lo) s), s = sigmoid(u) in [0, 1]). `evaluate`
+(jitted once per problem structure, shared by every optimizer) returns the augmented Lagrangian
+L_A(u; lam, mu) = J(u) + sum psi(g(u), lam, mu), its gradient and a report; every other
+operation of the loop (`_loop.py`) is a few host (numpy) operations on the 2-6 design variables.
+
+**First-order optimality** (Nocedal & Wright 2006, sec. 17.4; the measures of ALGENCAN,
+Birgin & Martinez 2014): the gradient of L_A is that of the Lagrangian J + sum lam~_j g_j at the
+multiplier estimate lam~ = max(0, lam + mu g). Each evaluation reports
+
+- `kkt_residual` = || s - clip(s - dL_A/ds, 0, 1) ||_inf: the projected gradient in the design's
+  bounded variables s (each parameter's position in its log range); a component pushing against
+  an active bound counts zero, a fixed parameter never counts;
+- `feasibility` = max_j | max(g_j, -lam_j / mu) |: the worst violation and, for a constraint with
+  a multiplier, how far it is from active (complementarity);
+- `worst_violation` = max(0, max_j g_j), the worst relative constraint violation.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import optax
+from jaxtyping import Array
+
+from landing_jax import Aircraft, CaseBatch, SolverSettings, batch_loads, simulate
+
+from . import _constraints, _objective
+from ._constraints import ConstraintSpec
+from ._design import Design, DesignSpace, split_parameter
+from ._objective import ObjectiveSpec
+
+
+class Problem(eqx.Module):
+    """A gear-sizing problem: the aircraft (layout, mass; its gear is the baseline design), the
+    design space, the training cases, each gear's reference load R_i (lbf) and available stroke
+    S_i (ft), and the static solver, objective and constraint settings. `case_weight` (N,),
+    None by default: 1 for a training case in use, 0 for an unused slot of the outer loop's
+    padded batch (`_outer.py`), which takes no part in the objective, constraints or report."""
+
+    aircraft: Aircraft
+    space: DesignSpace
+    cases: CaseBatch
+    reference_lb: Array
+    stroke_ft: Array
+    sink_ref_ft_s: Array
+    settings: SolverSettings = eqx.field(static=True)
+    objective: ObjectiveSpec = eqx.field(static=True)
+    constraints: ConstraintSpec = eqx.field(static=True)
+    case_weight: Array | None = None
+
+    def __check_init__(self):
+        if self.settings.contact != "smooth":
+            raise ValueError("gradients need solver.contact = 'smooth'")
+
+
+def batch_trajectories(aircraft, cases: CaseBatch, settings: SolverSettings):
+    """`simulate` for every case (vmapped; pure): a failed case does not raise, its
+    `loads.status` says so."""
+    return jax.vmap(lambda td, dk: simulate(aircraft, td, dk, settings, throw=False))(
+        cases.touchdown, cases.deck
+    )
+
+
+def evaluate_terms(problem: Problem, design: Design) -> dict:
+    """Objective (smooth and exact), constraint values and summaries of `design` (pure)."""
+    aircraft = problem.space.apply(problem.aircraft, design)
+    if problem.constraints.needs_trajectory:
+        settings = problem.settings.replace(n_output=problem.constraints.rebound_samples)
+        traj = batch_trajectories(aircraft, problem.cases, settings)
+        loads = traj.loads
+    else:
+        traj = None
+        loads = batch_loads(aircraft, problem.cases, problem.settings)
+    ref = problem.reference_lb
+    w = problem.case_weight
+    cons = _constraints.constraint_values(
+        loads,
+        problem.stroke_ft,
+        problem.constraints,
+        aircraft.weight_lb,
+        problem.sink_ref_ft_s,
+        traj,
+        w,
+    )
+    peak, stroke, status = loads.peak_force_lb, loads.peak_stroke_ft, loads.status
+    if w is not None:  # an unused slot of a padded batch: no load, no stroke, no failure
+        used = w > 0
+        peak = jnp.where(used[:, None], peak, 0.0)
+        stroke = jnp.where(used[:, None], stroke, 0.0)
+        status = jnp.where(used, status, 0)
+    return dict(
+        objective=_objective.objective(loads, ref, problem.objective, w),
+        exact_objective=_objective.exact_objective(loads, ref, problem.objective, w),
+        constraints=cons,
+        violation=_constraints.worst_violation(cons),
+        worst_peak_force_lb=jnp.max(peak, axis=0),
+        max_stroke_ft=jnp.max(stroke, axis=0),
+        status=status,  # (N,) per case; the driver refuses any failure
+        **problem.space.group_values(design),  # each design parameter per group
+    )
+
+
+def _lagrangian(design, problem, multipliers, mu):
+    terms = evaluate_terms(problem, design)
+    value = terms["objective"] + _constraints.penalty(terms["constraints"], multipliers, mu)
+    return value, terms
+
+
+def kkt_residual(space: DesignSpace, design: Design, grad: Design):
+    """|| s - clip(s - dL/ds, 0, 1) ||_inf over the free parameters, s = sigmoid(u) each
+    parameter's position in its log range (dL/ds = dL/du / (s (1 - s)))."""
+    out = jnp.asarray(0.0)
+    for u, g, free in zip(design.u, grad.u, space.free):
+        s = jax.nn.sigmoid(u)
+        # at a bound s(1 - s) rounds to 0: the clip then gives 0 pushing out, |s - 0 or 1| in
+        pg = s - jnp.clip(s - g / jnp.maximum(s * (1.0 - s), 1e-300), 0.0, 1.0)
+        out = jnp.maximum(out, jnp.max(jnp.where(free, jnp.abs(pg), 0.0)))
+    return out
+
+
+def feasibility(constraints: dict, multipliers: dict, mu):
+    """max_j | max(g_j, -lam_j / mu) |: violation and complementarity (see the module)."""
+    out = jnp.asarray(0.0)
+    for k, g in constraints.items():
+        out = jnp.maximum(out, jnp.max(jnp.abs(jnp.maximum(g, -multipliers[k] / mu))))
+    return out
+
+
+@eqx.filter_jit
+@eqx.debug.assert_max_traces(max_traces=None)  # counts traces: eqx.debug.get_num_traces(evaluate)
+def evaluate(problem: Problem, design: Design, multipliers: dict, penalty):
+    """L_A, its gradient in u, the constraint values and the report of `design` (pure; the one
+    compiled function of the loop). Returns (value, grad, constraints, report)."""
+    (value, terms), grad = jax.value_and_grad(_lagrangian, has_aux=True)(
+        design, problem, multipliers, penalty
+    )
+    cons = terms["constraints"]
+    report = {k: v for k, v in terms.items() if k != "constraints"}
+    report["lagrangian"] = value
+    report["grad_norm"] = optax.tree.norm(grad)
+    report["kkt_residual"] = kkt_residual(problem.space, design, grad)
+    report["feasibility"] = feasibility(cons, multipliers, penalty)
+    report["worst_violation"] = jnp.maximum(
+        0.0, jnp.max(jnp.stack([jnp.max(g) for g in cons.values()]))
+    )
+    report["multiplier_max"] = jnp.max(jnp.stack([jnp.max(m) for m in multipliers.values()]))
+    report["penalty"] = penalty
+    report["u"] = {split_parameter(p)[0]: u for p, u in zip(design.names, design.u)}
+    return value, grad, cons, report
