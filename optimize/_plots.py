@@ -14,6 +14,7 @@ def convergence_figure(
     kkt_tol=None,
     multiplier_steps=None,
     title: str = "",
+    round_cases=None,
 ):
     """Per step: the objective (smooth and exact); on log axes the KKT residual, feasibility
     and worst violation against their tolerances, and the step size (the line search's or the
@@ -21,7 +22,10 @@ def convergence_figure(
     meets every constraint, multipliers at 0, the start's and an L-BFGS multiplier update's
     step size) are left out: gaps in the lines. The multiplier updates (`multiplier_steps`,
     default the rows' `multiplier_update`; see `_history.multiplier_update_steps`) are marked by
-    an x on the penalty's line."""
+    an x on the penalty's line. With the outer loop's rounds (a `round` in the rows), each
+    round's first step carries a dash-dotted vertical line on every panel, odd rounds a light
+    band, and the top panel a label "round k, n cases" (`round_cases[k]`, the round's training
+    cases; "round k" without them)."""
     plt = _plt()
     steps = np.arange(len(history))
     col = lambda k: np.asarray([r[k] for r in history], float)
@@ -60,6 +64,7 @@ def convergence_figure(
     ax[2].set_yscale("log")
     ax[2].set_ylabel("step size, μ, λ (0 not drawn)")
     ax[2].set_xlabel("step")
+    _mark_rounds(ax, round_starts(history), len(history), round_cases)
     for a in ax:
         a.axvline(best_step, color="0.5", ls="--", lw=0.8, label=f"selected (step {best_step})")
         a.grid(alpha=0.3)
@@ -68,6 +73,35 @@ def convergence_figure(
         fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     return fig
+
+
+def round_starts(history: list[dict]) -> list[tuple[int, int]]:
+    """(round, its first step) for each outer round in the rows' `round`, in order; [] for a
+    history without rounds."""
+    if not history or "round" not in history[0]:
+        return []
+    rounds = [int(r["round"]) for r in history]
+    return [(k, i) for i, k in enumerate(rounds) if i == 0 or k != rounds[i - 1]]
+
+
+def _mark_rounds(ax, starts, n_steps: int, round_cases) -> None:
+    """The round marks of `convergence_figure`: a line at each round's first step (gid
+    "round k"), a band over each odd round, the labels on the top panel."""
+    from matplotlib.transforms import blended_transform_factory
+
+    ends = [s for _, s in starts[1:]] + [n_steps - 1]
+    for a in ax:
+        for j, ((k, s), e) in enumerate(zip(starts, ends)):
+            label = f"outer round starts ({len(starts)} rounds)" if j == 0 and a is ax[0] else None
+            line = a.axvline(s, color="0.25", ls="-.", lw=0.9, label=label or f"_round {k}")
+            line.set_gid(f"round {k}")
+            if k % 2:
+                a.axvspan(s, e, color="0.5", alpha=0.08, lw=0)
+    top = blended_transform_factory(ax[0].transData, ax[0].transAxes)
+    for k, s in starts:
+        n = None if round_cases is None or k >= len(round_cases) else round_cases[k]
+        words = f"round {k}" if n is None else f"round {k}, {n} cases"
+        ax[0].text(s, 0.98, f" {words}", transform=top, fontsize=7, va="top", gid=f"round {k}")
 
 
 def distribution_figure(

@@ -621,6 +621,7 @@ def _figures(out: Path, problem, extras, result, designs, data, metrics) -> None
                 result.best_step,
                 result.feasible,
             ),
+            [r["training_cases"] for r in extras.get("rounds", [])],
         ),
         out / "convergence.png",
     )

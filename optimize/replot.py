@@ -1,6 +1,7 @@
 """Draw an `optimize` run's convergence.png again from its folder, without running anything:
-from history.csv, metrics.json (`optimization`) and resolved.json (the loop's optimizer and
-`multiplier_every`, for a history.csv written before its `multiplier_update` column).
+from history.csv, metrics.json (`optimization`; `outer`, each round's training cases) and
+resolved.json (the loop's optimizer and `multiplier_every`, for a history.csv written before its
+`multiplier_update` column).
 
     python -m optimize.replot DIR [DIR ...]
 
@@ -36,7 +37,8 @@ def convergence_from_run(run_dir):
 
     run_dir = Path(run_dir)
     history = history_rows(run_dir / "history.csv")
-    o = json.loads((run_dir / "metrics.json").read_text())["optimization"]
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    o = metrics["optimization"]
     resolved = json.loads((run_dir / "resolved.json").read_text())
     config = resolved.get("config", resolved)  # a `landing-jax run` folder nests it
     name = config.get("name") or run_dir.name
@@ -55,6 +57,7 @@ def convergence_from_run(run_dir):
             o["selected_step"],
             o["feasible_on_train"],
         ),
+        [r["training_cases"] for r in metrics.get("outer", {}).get("per_round", [])],
     )
 
 

@@ -259,11 +259,24 @@ def test_command_line(built, uninterrupted, tmp_path):
         (line,) = [ln for ln in fig.axes[2].get_lines() if ln.get_label().startswith("multip")]
         assert np.asarray(line.get_xdata()).tolist() == expected, d
         assert "lbfgs, 6 steps, stopped on max_iter" in fig._suptitle.get_text()
+        assert _round_marks(fig) == ([[], [], []], [], [])  # no outer loop: no round marks
         matplotlib.pyplot.close(fig)
     # the resolved config lists the default bounds used
     r = json.loads((out / "resolved.json").read_text())["design"]
     assert (r["stiffness_min_lb_ft"], r["stiffness_max_lb_ft"]) == (1e4, 1e7)
     assert (r["damping_min_lb_s_ft"], r["damping_max_lb_s_ft"]) == (10.0, 1e6)
+
+
+def _round_marks(fig):
+    """The convergence figure's outer-round marks: per panel the x of the round lines, the top
+    panel's round labels (x, text), and its legend's round entries."""
+    mark = lambda artist: (artist.get_gid() or "").startswith("round ")
+    lines = [
+        [float(np.asarray(ln.get_xdata())[0]) for ln in a.get_lines() if mark(ln)] for a in fig.axes
+    ]
+    labels = [(t.get_position()[0], t.get_text().strip()) for t in fig.axes[0].texts if mark(t)]
+    legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    return lines, labels, [s for s in legend if "round" in s]
 
 
 def _marked_updates(result, problem, loop, path):
@@ -460,10 +473,14 @@ def test_failed_training_case_is_refused(built, uninterrupted):
 OUTER = "\n[optimize.outer]\nrounds = 1\nadd_per_round = 2\npool_count = 6\npool_seed = 9\n"
 
 
-def test_outer_loop_command_line_and_resume(tmp_path):
+def test_outer_loop_command_line_and_resume(tmp_path, monkeypatch):
     """The outer loop through the command line on the tiny problem (4 training cases, 2 padded
-    slots, a pool of 6): metrics.json's rounds and held-out verdict agree with the files, and a
-    run interrupted in round 1 and resumed (`--resume`) is bitwise the uninterrupted one."""
+    slots, a pool of 6): metrics.json's rounds and held-out verdict agree with the files, the
+    convergence figure (the run's and replot's) marks each round where history.csv starts it,
+    and a run interrupted in round 1 and resumed (`--resume`) is bitwise the uninterrupted one."""
+    from optimize import _plots
+    from optimize.replot import convergence_from_run
+
     # 2 steps a round: the start and the outer multiplier update at the same point (the first
     # line search gives up, see the module), so round 0 selects the paper's gear, over 0.45 ft
     tiny = CONFIG.replace("max_iter = 6", "max_iter = 2").replace(
@@ -471,7 +488,12 @@ def test_outer_loop_command_line_and_resume(tmp_path):
     )
     raw = tomllib.loads(tiny + OUTER)
     before = eqx.debug.get_num_traces(_loop.evaluate)
+    drawn, draw = [], _plots.convergence_figure
+    monkeypatch.setattr(
+        _plots, "convergence_figure", lambda *a, **k: drawn.append(draw(*a, **k)) or drawn[-1]
+    )
     m = _cli.run_optimize(raw, "tiny.toml", tmp_path / "a", progress=False)
+    monkeypatch.undo()
     assert eqx.debug.get_num_traces(_loop.evaluate) - before <= 1  # one shape for every round
     assert missing_units(m) == []
     o = m["outer"]
@@ -486,6 +508,21 @@ def test_outer_loop_command_line_and_resume(tmp_path):
     col = rows[0].split(",").index("evaluations")
     evals = [int(float(r.split(",")[col])) for r in rows[1:]]
     assert evals == sorted(evals) and evals[2] > evals[1]  # counted on over the rounds
+    # the round marks: a line on every panel at each round's first step in history.csv, its
+    # label with the round's training cases (metrics.json), one legend entry
+    col = rows[0].split(",").index("round")
+    rnd = [int(float(r.split(",")[col])) for r in rows[1:]]
+    starts = [i for i in range(len(rnd)) if i == 0 or rnd[i] != rnd[i - 1]]
+    assert rnd == [0, 0, 1, 1] and starts == [0, 2]
+    assert [r["training_cases"] for r in o["per_round"]] == [4, 6]
+    (ran,) = drawn
+    for fig in (ran, convergence_from_run(tmp_path / "a")):
+        assert _round_marks(fig) == (
+            [starts] * 3,
+            [(0, "round 0, 4 cases"), (2, "round 1, 6 cases")],
+            ["outer round starts (2 rounds)"],
+        )
+        matplotlib.pyplot.close(fig)
     assert m["optimization"]["steps"] == 4 and m["optimization"]["selected_step"] >= 2
     h, oh = m["heldout"], m["optimized"]["heldout"]
     assert h["feasible"] == oh["meets_stroke"] and h["cases_over_stroke"] == oh["cases_over_stroke"]
