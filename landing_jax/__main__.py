@@ -1,8 +1,6 @@
 """`python -m landing_jax ...`: the `landing-jax` command line."""
 
-import sys
-
-from .io.cli import main
+from .io.cli import entry
 
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

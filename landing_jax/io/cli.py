@@ -95,7 +95,10 @@ def _version() -> str:
     return f"landing-jax {__version__} (jax {jax.__version__}, python {platform.python_version()})"
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(full: bool = True) -> argparse.ArgumentParser:
+    """The `landing-jax` parser; `full=False` registers `simulate` only (the other commands'
+    modules are not imported: `optimize`'s alone take ~0.2 s), for an argument list that names
+    `simulate` or `--version` first (`main` decides), whose parse it does not change."""
     from .console import add_quiet, help_texts
 
     p = argparse.ArgumentParser(
@@ -125,9 +128,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_quiet(s)
     s.set_defaults(func=_cmd_simulate)
-    for register in _command_registrars():
+    for register in _command_registrars() if full else ():
         register(sub)
     return p
+
+
+LIGHT_FIRST_ARGS = ("simulate", "--version")
+"""A first argument that `build_parser(full=False)` parses as the full parser does."""
 
 
 def _command_registrars():
@@ -142,21 +149,22 @@ def _command_registrars():
 
 
 def main(argv=None) -> int:
-    import matplotlib
-
+    """Run the command line on `argv` (default `sys.argv[1:]`); return its exit code."""
     from . import runs as _runs
 
-    matplotlib.use("Agg")  # the command line draws into files only
     with _runs.exit_on_interrupt():
-        return _main(argv)
+        return _main(sys.argv[1:] if argv is None else list(argv))
 
 
-def _main(argv) -> int:
+def _main(argv: list[str]) -> int:
+    import matplotlib
+
     from .._status import FailedCasesError
     from .runs import INTERRUPTED_EXIT, OutPathError, describe_error, solver_failure
     from .schema import ConfigError
 
-    args = build_parser().parse_args(argv)
+    args = build_parser(full=argv[:1] != [] and argv[0] in LIGHT_FIRST_ARGS).parse_args(argv)
+    matplotlib.use("Agg")  # the command line draws into files only
     _configure_jax()
     try:
         return args.func(args)
@@ -182,5 +190,46 @@ def _main(argv) -> int:
         return 1
 
 
+def entry() -> None:
+    """The `landing-jax` executable and `python -m landing_jax`: `main()`, then the process
+    ends without tearing the interpreter down (`exit_now`)."""
+    try:
+        code = main()
+    except SystemExit as e:  # argparse: --help, --version, a usage error
+        if e.code is not None and not isinstance(e.code, int):
+            raise
+        code = e.code or 0
+    exit_now(code)
+
+
+def exit_now(code: int) -> None:
+    """End the process with `code` once its output is out: flush stdout and stderr, run the
+    `atexit` handlers (logging, JAX's backend clean-up), then `os._exit`. What it skips is
+    only the interpreter's teardown: freeing every module and object one by one, ~0.6 s after
+    a `simulate` (the JAX programs, traces and caches it holds), with nothing left to write:
+    every file is written, closed and renamed before `main` returns. Where that cannot be
+    known (a flush fails, e.g. a closed pipe; a non-daemon thread still runs) it exits as
+    usual (`sys.exit`)."""
+    import atexit
+    import os
+    import threading
+
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):
+        sys.exit(code)
+    main_thread = threading.main_thread()
+    if any(t is not main_thread and not t.daemon for t in threading.enumerate()):
+        sys.exit(code)
+    atexit._run_exitfuncs()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):
+        pass
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -30,13 +30,23 @@ ENERGY_DEFINITIONS = {
 """What metrics.json's energy, efficiency and n_z fields mean (written into it as `definitions`)."""
 
 
+def still_deck(deck) -> bool:
+    """Whether `deck` (a `Deck`) has no motion: every heave, pitch and roll amplitude is 0, so
+    its displacement and velocity are 0 everywhere (a `[deck] model = "still"` config). Read on
+    the host: evaluating such a deck op by op would cost ~30 small programs (0.3 s) for zeros."""
+    names = ("heave_amplitude_ft", "pitch_amplitude_rad", "roll_amplitude_rad")
+    if not all(hasattr(deck, n) for n in names):
+        return False
+    return all(not np.any(np.asarray(getattr(deck, n))) for n in names)
+
+
 def deck_displacement_ft(deck, aircraft, time_s) -> np.ndarray:
     """(n, G): the deck's displacement d_i(t) under each gear's position (x_i, y_i), ft, positive
     DOWN (docs/conventions.md); zero for a still deck or None."""
     import jax
 
     t = np.asarray(time_s)
-    if deck is None:
+    if deck is None or still_deck(deck):
         return np.zeros((t.size, len(aircraft.gear_names)))
     d = jax.vmap(lambda tt: deck.surface_ft(tt, aircraft.gear_x_ft, aircraft.gear_y_ft)[0])(t)
     return np.asarray(d)
@@ -157,7 +167,7 @@ def history_columns(traj, two_mass=False, deck_ft=None) -> dict[str, np.ndarray]
 
 def deck_velocity_at_spot_ft_s(deck) -> float:
     """The deck's vertical velocity (ft/s, down +) at the touchdown spot at t = 0."""
-    if deck is None:
+    if deck is None or still_deck(deck):
         return 0.0
     return float(deck.surface_ft(0.0, np.zeros(1), np.zeros(1))[1][0])
 
