@@ -74,3 +74,37 @@ def test_still_deck_is_zeros_without_evaluating_it():
     heave = 2.0 * np.sin(2 * np.pi * t / 8.0)
     assert np.max(np.abs(d - heave[:, None])) < 1e-12
     assert outputs.deck_velocity_at_spot_ft_s(moving) == approx(2.0 * 2 * np.pi / 8.0, rel=1e-14)
+
+
+def test_save_figure_draws_once_and_writes_what_savefig_writes(tmp_path, monkeypatch):
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.figure
+    import matplotlib.pyplot as plt
+
+    from landing_jax.io import files
+
+    def figure():
+        fig, ax = plt.subplots(1, 2, figsize=(5, 3))
+        ax[0].plot([0, 1, 2], [0, 1, 4], label="x²")
+        ax[0].legend(loc="best")
+        ax[1].set_title("a title")
+        ax[1].set_ylabel("a label (1000 lbf)")
+        fig.tight_layout()
+        return fig
+
+    buf = io.BytesIO()
+    plain = figure()
+    plain.savefig(buf, format="png", dpi=110, metadata={"Software": None})
+    plt.close(plain)
+    draws = []
+    draw = matplotlib.figure.Figure.draw
+    monkeypatch.setattr(
+        matplotlib.figure.Figure, "draw", lambda self, r: (draws.append(1), draw(self, r))[1]
+    )
+    path = files.save_figure(figure(), tmp_path / "f.png")
+    assert len(draws) == 1  # savefig alone draws twice (a layout pass, then the rendering)
+    assert path.read_bytes() == buf.getvalue()

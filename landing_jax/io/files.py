@@ -91,7 +91,16 @@ def _cell(v):
 
 
 def save_figure(fig, path) -> Path:
-    """Save a matplotlib figure atomically as PNG (no timestamps in the metadata)."""
+    """Save a matplotlib figure atomically as PNG (no timestamps in the metadata).
+
+    A figure whose layout is done (`fig.tight_layout()` leaves a placeholder layout engine) is
+    saved without one: with any engine `savefig` first lays every text out in a draw that
+    renders nothing, then again in the draw that renders (a new renderer, so nothing is reused:
+    0.3 s of landing.png's 0.8 s). The PNG is the same, byte for byte."""
+    from matplotlib.layout_engine import PlaceHolderLayoutEngine
+
+    if isinstance(fig.get_layout_engine(), PlaceHolderLayoutEngine):
+        fig.set_layout_engine(None)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
     import matplotlib.pyplot as plt
