@@ -36,6 +36,22 @@ def test_light_parser_has_only_simulate_and_the_full_one_every_command():
     assert choices(build_parser()) == {"simulate", "sweep", "sensitivity", "optimize", "run"}
 
 
+@pytest.mark.parametrize("command", ["simulate", "sweep", "sensitivity", "optimize", "run"])
+def test_main_parses_every_command(command, capsys, monkeypatch):
+    """`main` builds the light parser for `simulate` only; every other command still parses
+    (its --help names it), and a simulate parses with the other commands left unimported."""
+    from landing_jax.io import cli
+
+    built = []
+    build = cli.build_parser
+    monkeypatch.setattr(cli, "build_parser", lambda full=True: (built.append(full), build(full))[1])
+    with pytest.raises(SystemExit) as e:
+        cli.main([command, "--help"])
+    assert e.value.code == 0
+    assert capsys.readouterr().out.startswith(f"usage: landing-jax {command} ")
+    assert built == [command != "simulate"]
+
+
 EXIT_SCRIPT = """
 import atexit, sys, threading, time
 from landing_jax.io.cli import exit_now
