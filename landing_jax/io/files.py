@@ -96,7 +96,7 @@ def save_figure(fig, path) -> Path:
     A figure whose layout is done (`fig.tight_layout()` leaves a placeholder layout engine) is
     saved without one: with any engine `savefig` first lays every text out in a draw that
     renders nothing, then again in the draw that renders (a new renderer, so nothing is reused:
-    0.3 s of landing.png's 0.8 s). The PNG is the same, byte for byte."""
+    0.1-0.3 s of landing.png's ~1 s). The PNG is the same, byte for byte."""
     from matplotlib.layout_engine import PlaceHolderLayoutEngine
 
     if isinstance(fig.get_layout_engine(), PlaceHolderLayoutEngine):
