@@ -25,11 +25,30 @@ keys `<base>_min_<unit>`, `<base>_max_<unit>` (bounds; in [design] for every gro
 group). Linear gear: `stiffness_*_lb_ft`, `damping_*_lb_s_ft`; oleo gear: `air_precharge_*_psi`
 (absolute, above 14.696), `air_volume_*_in3`, `orifice_diameter_*_in`. A key of the other gear
 model is an error.
+
+The metering pin (oleo gear): `[design] pin_stations = K` (an integer >= 2) adds its diameter
+at K stations, equally spaced from s = 0 to the full stroke, as a fraction of the orifice's
+(`pin_diameter_ratio`, `optimize._design`): bounds `pin_diameter_min_ratio`,
+`pin_diameter_max_ratio` (a number in (0, 1) for every station, or a list of K), `pin_diameter =
+"free" | "fixed"` and the start `pin_diameter_ratio` (a number or K numbers) per group. Pin keys
+without `pin_stations` are an error naming the key.
 """
 
 from __future__ import annotations
 
-from landing_jax.io.schema import ConfigError, Key, choice, number, positive, seed, validate, where
+import numpy as np
+
+from landing_jax.io.schema import (
+    ConfigError,
+    Key,
+    choice,
+    is_finite_number,
+    number,
+    positive,
+    seed,
+    validate,
+    where,
+)
 
 from ._compare import COMPARE_SCHEMA
 from ._constraints import ConstraintSpec
@@ -37,6 +56,8 @@ from ._design import (
     DEFAULT_BOUNDS,
     FLOORS,
     GEAR_MODELS,
+    OPTIONAL_PARAMETERS,
+    PIN,
     UNIT_LABELS,
     default_groups,
     design_space,
@@ -133,10 +154,27 @@ def _label(field):
     return f" ({UNIT_LABELS.get(split_parameter(field)[1], split_parameter(field)[1])})"
 
 
+def _is_ratio(v) -> bool:
+    return is_finite_number(v) and 0 < v < 1
+
+
+def _ratio_or_list(what: str) -> Key:
+    """A pin key: one ratio in (0, 1) for every station, or a list of them, one per station."""
+    return Key(
+        object,
+        None,
+        lambda v: _is_ratio(v) or (isinstance(v, list) and len(v) >= 2 and all(map(_is_ratio, v))),
+        f"a number in (0, 1) or a list of them, one per pin station ({what})",
+    )
+
+
 def _top_schema(fields) -> dict[str, Key]:
     out = {}
     for f in fields:
         lo, hi = bound_keys(f)
+        if f == PIN:
+            out[lo] = out[hi] = _ratio_or_list("d_pin/d_o")
+            continue
         out[lo] = positive(None, _label(f))
         out[hi] = positive(None, _label(f))
     return out
@@ -147,6 +185,9 @@ def _group_schema(fields) -> dict[str, Key]:
     out.update(_top_schema(fields))
     for f in fields:
         unit = _label(f)[2:-1]
+        if f == PIN:
+            out[f] = _ratio_or_list("d_pin/d_o, start; default the gear's pin, else u = 0")
+            continue
         out[f] = (
             number(None, lambda v: v >= 0, f"a number >= 0 ({unit}, start)")
             if f in _START_MAY_BE_ZERO
@@ -156,7 +197,10 @@ def _group_schema(fields) -> dict[str, Key]:
 
 
 def _model_fields() -> dict[str, tuple[str, ...]]:
-    return {m: tuple(cls.DESIGN_PARAMETERS) for m, cls in GEAR_MODELS.items()}
+    return {
+        m: (*cls.DESIGN_PARAMETERS, *OPTIONAL_PARAMETERS.get(m, ()))
+        for m, cls in GEAR_MODELS.items()
+    }
 
 
 _ALL_FIELDS = tuple(dict.fromkeys(f for fs in _model_fields().values() for f in fs))
@@ -164,6 +208,13 @@ _ALL_FIELDS = tuple(dict.fromkeys(f for fs in _model_fields().values() for f in 
 DESIGN_SCHEMA: dict[str, Key] = {
     "groups": Key(dict, None, None, "a table of group name = [gear names]"),
     "group": Key(dict, {}, None, "a table of [design.group.NAME] tables"),
+    "pin_stations": Key(
+        int,
+        0,
+        lambda v: v == 0 or v >= 2,
+        "0 or an integer >= 2 (oleo gear: metering-pin stations, equally spaced from s = 0 to "
+        "the full stroke, whose d_pin/d_o are design variables; 0: no pin design)",
+    ),
     **_top_schema(_ALL_FIELDS),
 }
 """`[design]`: groups (tying) and default bounds of every gear model's parameters (a model's
@@ -346,10 +397,19 @@ def design_from_config(raw: dict, source: str, aircraft):
     group_schema = dict(GROUP_SCHEMA, **_group_schema(extra))
     table = raw.get("design", {})
     d = validate(table, top_schema, source, "design")
+    n_pin = d["pin_stations"]
+    if n_pin and PIN not in OPTIONAL_PARAMETERS.get(model, ()):
+        raise ConfigError(
+            f"{where(source, 'design', 'pin_stations')} = {n_pin}: a metering pin is a design "
+            f'of oleo gear; this aircraft\'s gear is {model} (model = "{model}")'
+        )
+    if n_pin:
+        fields = (*fields, PIN)
     for key in table:
         err = _foreign_key(key, fields, source, "design", model)
         if err is not None:
             raise err
+        _pin_key_needs_stations(key, fields, source, "design", model)
     defaults = {}
     for f in fields:
         lo_key, hi_key = bound_keys(f)
@@ -399,6 +459,7 @@ def design_from_config(raw: dict, source: str, aircraft):
             err = _foreign_key(key, fields, source, section, model)
             if err is not None:
                 raise err
+            _pin_key_needs_stations(key, fields, source, section, model)
     own = set(_group_schema(fields))
     bounds = {f: {} for f in fields}
     free, start = {}, {}
@@ -413,7 +474,18 @@ def design_from_config(raw: dict, source: str, aircraft):
             lo_key, hi_key = bound_keys(f)
             lo = t[lo_key] if t[lo_key] is not None else defaults[lo_key]
             hi = t[hi_key] if t[hi_key] is not None else defaults[hi_key]
-            if not lo < hi:
+            if f == PIN:
+                for key, v in ((lo_key, lo), (hi_key, hi), (f, t[f])):
+                    if isinstance(v, list) and len(v) != n_pin:
+                        sec = section if t[key] is not None else "design"
+                        raise ConfigError(
+                            f"{where(source, sec, key)} = {v}: {len(v)} values; "
+                            f"pin_stations = {n_pin} needs one per station"
+                        )
+                lo_ok = lambda a, b: bool(np.all(np.asarray(a, float) < np.asarray(b, float)))
+            else:
+                lo_ok = lambda a, b: a < b
+            if not lo_ok(lo, hi):
                 raise ConfigError(
                     f"{where(source, section, lo_key)}: min {lo} must be below max {hi} ({hi_key})"
                 )
@@ -421,14 +493,28 @@ def design_from_config(raw: dict, source: str, aircraft):
             if floor is not None and not lo > floor[0]:
                 sec = section if t[lo_key] is not None else "design"
                 raise ConfigError(f"{where(source, sec, lo_key)} = {lo}: must be {floor[1]}")
-            bounds[f][g] = (lo, hi)
+            bounds[f][g] = np.stack(np.broadcast_arrays(lo, hi), -1) if f == PIN else (lo, hi)
             free[g][f] = t[base] == "free"
             start[g][f] = t[f]
             used[f"{base}_bounds_{unit}"] = [lo, hi]
         resolved_groups[g] = dict(t, members=list(groups[g]), **used)
     try:
-        space = design_space(aircraft, dict(groups), bounds, free, start)
+        space = design_space(aircraft, dict(groups), bounds, free, start, n_pin or None)
     except ValueError as e:
         raise ConfigError(f"{where(source, 'design')}: {e}") from None
+    if n_pin:
+        defaults["pin_stations"] = n_pin
+        defaults["pin_stations_stroke_fraction"] = list(space.pin_stations)
     resolved = dict(defaults, groups={g: list(m) for g, m in groups.items()}, group=resolved_groups)
     return space, resolved
+
+
+def _pin_key_needs_stations(key, fields, source, section, model):
+    """A metering-pin key of this gear model given without `[design] pin_stations`: an error."""
+    if PIN in fields or PIN not in OPTIONAL_PARAMETERS.get(model, ()):
+        return
+    if key in (*bound_keys(PIN), split_parameter(PIN)[0], PIN):
+        raise ConfigError(
+            f"{where(source, section, key)}: a key of the metering-pin design; set "
+            "[design] pin_stations (the number of pin stations) to size the pin"
+        )

@@ -30,7 +30,7 @@ from landing_jax.io.units import with_units
 
 from . import _config as _cfg
 from ._compare import compare_from_config
-from ._design import UNIT_LABELS, gear_model, split_parameter
+from ._design import PIN, UNIT_LABELS, gear_model, split_parameter
 from ._evaluate import efficiencies, linear_drop_optimum, summarize
 from ._loop import Problem, batch_trajectories, multiplier_update_steps
 from ._objective import static_load_lb
@@ -472,14 +472,8 @@ def _summarise(metrics: dict, problem, extras, result, designs) -> None:
     metrics["design"] = {
         "gear_model": model,
         "parameters": list(space.parameters),
-        "optimized": {
-            n: {p: float(getattr(optimized.gear, p)[i]) for p in space.parameters}
-            for i, n in enumerate(names)
-        },
-        "baseline": {
-            n: {p: float(getattr(baseline.gear, p)[i]) for p in space.parameters}
-            for i, n in enumerate(names)
-        },
+        "optimized": {n: _gear_values(space, optimized, i) for i, n in enumerate(names)},
+        "baseline": {n: _gear_values(space, baseline, i) for i, n in enumerate(names)},
     }
     loop = extras["loop"]
     h = om["heldout"]
@@ -528,6 +522,19 @@ def _summarise(metrics: dict, problem, extras, result, designs) -> None:
     }
 
 
+def _gear_values(space, aircraft, i: int) -> dict:
+    """Gear i's design parameters (floats); with the metering pin, the gear's pin table
+    (`pin_stroke_ft`, `pin_diameter_in`: lists, None where the gear has no pin) in place of
+    the ratio."""
+    gear = aircraft.gear
+    out = {p: float(getattr(gear, p)[i]) for p in space.parameters if p != PIN}
+    if PIN in space.parameters:
+        for f in ("pin_stroke_ft", "pin_diameter_in"):
+            v = getattr(gear, f)
+            out[f] = None if v is None else np.asarray(v)[i].tolist()
+    return out
+
+
 def _design_json(problem, result, optimized) -> dict:
     """design.json: units, the gear model, each group's values and bounds, and per gear the
     optimized and baseline parameters, stroke and reference load (and, for linear gear, the
@@ -544,10 +551,8 @@ def _design_json(problem, result, optimized) -> dict:
         static = None
     gears = {}
     for i, n in enumerate(names):
-        entry = {p: float(getattr(optimized.gear, p)[i]) for p in space.parameters}
-        entry.update(
-            {f"baseline_{p}": float(getattr(baseline.gear, p)[i]) for p in space.parameters}
-        )
+        entry = _gear_values(space, optimized, i)
+        entry.update({f"baseline_{k}": v for k, v in _gear_values(space, baseline, i).items()})
         entry["stroke_ft"] = float(problem.stroke_ft[i])
         entry["reference_load_lb"] = float(problem.reference_lb[i])
         if model == "linear" and static is not None:
@@ -580,6 +585,10 @@ def _history_columns(result, problem) -> dict[str, np.ndarray]:
             param = k in space.parameters  # per group: "<group>_<field>"
             labels = space.group_names if param else names
             for j, lab in enumerate(labels):
+                if isinstance(v0[j], list):  # the pin: "<group>_<field>_<station>"
+                    for s in range(len(v0[j])):
+                        cols[f"{lab}_{k}_{s}"] = [r[k][j][s] for r in result.history]
+                    continue
                 cols[f"{lab}_{k}" if param else f"{k}_{lab}"] = [r[k][j] for r in result.history]
         else:
             cols[k] = [r[k] for r in result.history]
