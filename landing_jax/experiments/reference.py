@@ -49,6 +49,7 @@ UNITS = (
 
 _TYPES = {"number": "number", int: "integer", str: "string", bool: "boolean", list: "list"}
 _TYPES[dict] = "table"
+_TYPES[object] = "number or list"  # optimize's metering-pin keys
 
 
 def unit(key: str) -> str:
@@ -335,8 +336,10 @@ def _case_parameter(config, name: str) -> Key:
 def _design_model(key: str) -> str:
     from optimize import _design
 
+    if key == "pin_stations":
+        return "oleo gear"
     for model, cls in _design.GEAR_MODELS.items():
-        for field in cls.DESIGN_PARAMETERS:
+        for field in (*cls.DESIGN_PARAMETERS, *_design.OPTIONAL_PARAMETERS.get(model, ())):
             base, unit_ = _design.split_parameter(field)
             if key in (base, field, f"{base}_min_{unit_}", f"{base}_max_{unit_}"):
                 return f"{model} gear"
