@@ -31,12 +31,13 @@ def damped(aircraft, mains=3000.0, nose=1500.0):
     return eqx.tree_at(lambda a: a.gear.damping_lb_s_ft, aircraft, c)
 
 
-def moving_deck():
+def moving_deck(**amplitudes):
     """A lively sinusoidal deck: heave, pitch and roll, touchdown 150 ft aft of the centre
-    (the one `python -m landing_jax.experiments.gradient_accuracy` measures on)."""
+    (the one `python -m landing_jax.experiments.gradient_accuracy` measures on); keywords
+    change its amplitudes and touchdown point (`gradient_accuracy.moving_deck`)."""
     from landing_jax.experiments.gradient_accuracy import moving_deck as deck
 
-    return deck()
+    return deck(**amplitudes)
 
 
 def rel(a, b):

@@ -158,19 +158,7 @@ def test_rigid_smooth_batch_matches_exact_with_every_gear_down(kolar):
 
     ac = rk.tall(damped(kolar), 5.0)
     td = lj.Touchdown.from_degrees(24.6, 3.0, 2.0)
-    mild = lj.Deck.sinusoidal(
-        heave_amplitude_ft=0.5,
-        heave_period_s=8.0,
-        heave_phase_rad=0.4,
-        pitch_amplitude_rad=np.deg2rad(0.5),
-        pitch_period_s=6.0,
-        pitch_phase_rad=-0.7,
-        roll_amplitude_rad=np.deg2rad(1.0),
-        roll_period_s=9.0,
-        roll_phase_rad=1.0,
-        touchdown_aft_ft=50.0,
-        touchdown_starboard_ft=5.0,
-    )
+    mild = moving_deck(heave_ft=0.5, pitch_deg=0.5, roll_deg=1.0, aft_ft=50.0)
     decks = (lj.Deck.still(), mild)
     batch = lj.batch_loads(ac, lj.CaseBatch.stack([(td, d) for d in decks]), rk.SMOOTH_RIGID)
     for j, (deck, rtol) in enumerate(zip(decks, (6e-5, 6e-4))):

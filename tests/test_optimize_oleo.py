@@ -103,17 +103,13 @@ def test_oleo_design_space_bounds_fixed_and_apply(oleo):
         lin.apply(oleo, lin.init())
 
 
-def test_loop_gradient_on_oleo_gear_matches_finite_differences(oleo):
-    """One sgd step of the loop moves u by -lr dJ/du (no constraint active: the penalty and
-    its gradient are 0), so the step's gradient of the worst peak load over gears (smooth over
-    gears, T = 0.1, so that the nose counts too), through space.apply into the OleoGear
-    fields, is read off the history and compared with central differences of the same
-    objective, evaluated by the same compiled step.
+SGD_LEARNING_RATE = 1e-3
 
-    The exact (Hermite) peak in time: its finite differences are clean at h = 3e-3 (truncation
-    ~1e-4, h^2-scaling checked). The smooth peak's (`peak = "smooth"`) gradient agrees to ~1e-3
-    of |grad| too, but its finite differences carry ~2e-3 jumps (its choice of steps)."""
-    space = opt.design_space(oleo)
+
+def sgd_step_problem(oleo, space):
+    """The one-case (9 ft/s, still deck) problem and two-step sgd loop whose step's gradient
+    the loop-gradient tests read off (the worst peak smooth over gears, T = 0.1, exact Hermite
+    peaks in time; no constraint active): shared by test_optimize_pin.py, one program."""
     cases = lj.CaseBatch.stack([(lj.Touchdown.from_degrees(9.0, pitch_deg=3.0), lj.Deck.still())])
     settings = lj.SolverSettings(duration_s=0.2, max_steps=2048, rtol=1e-8, atol=1e-10)
     problem = opt.Problem(
@@ -127,8 +123,25 @@ def test_loop_gradient_on_oleo_gear_matches_finite_differences(oleo):
         objective=opt.ObjectiveSpec("max", temperature=0.1, peak="exact"),
         constraints=opt.ConstraintSpec(),
     )
-    lr = 1e-3
-    loop = opt.LoopSpec(optimizer="sgd", learning_rate=lr, max_iter=2, checkpoint_every=0)
+    loop = opt.LoopSpec(
+        optimizer="sgd", learning_rate=SGD_LEARNING_RATE, max_iter=2, checkpoint_every=0
+    )
+    return problem, loop
+
+
+def test_loop_gradient_on_oleo_gear_matches_finite_differences(oleo):
+    """One sgd step of the loop moves u by -lr dJ/du (no constraint active: the penalty and
+    its gradient are 0), so the step's gradient of the worst peak load over gears (smooth over
+    gears, T = 0.1, so that the nose counts too), through space.apply into the OleoGear
+    fields, is read off the history and compared with central differences of the same
+    objective, evaluated by the same compiled step.
+
+    The exact (Hermite) peak in time: its finite differences are clean at h = 3e-3 (truncation
+    ~1e-4, h^2-scaling checked). The smooth peak's (`peak = "smooth"`) gradient agrees to ~1e-3
+    of |grad| too, but its finite differences carry ~2e-3 jumps (its choice of steps)."""
+    space = opt.design_space(oleo)
+    problem, loop = sgd_step_problem(oleo, space)
+    lr = SGD_LEARNING_RATE
     res = opt.run(problem, loop, progress=False)
     h0, h1 = res.history
     assert h0["violation_stroke"] < -0.1  # max strut stroke 0.64 of 0.8 ft: no penalty

@@ -11,6 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 from helpers import approx
+from test_optimize_oleo import SGD_LEARNING_RATE, sgd_step_problem
 
 import landing_jax as lj
 import optimize as opt
@@ -172,21 +173,8 @@ def test_loop_gradient_in_the_pin_matches_finite_differences(oleo):
     space = opt.design_space(
         oleo, pin_stations=4, start={"main": {PIN: MAIN_START}, "nose": {PIN: 0.4}}
     )
-    cases = lj.CaseBatch.stack([(lj.Touchdown.from_degrees(9.0, pitch_deg=3.0), lj.Deck.still())])
-    settings = lj.SolverSettings(duration_s=0.2, max_steps=2048, rtol=1e-8, atol=1e-10)
-    problem = opt.Problem(
-        oleo,
-        space,
-        cases,
-        reference_lb=jnp.asarray(opt.static_load_lb(oleo)),
-        stroke_ft=oleo.gear.stroke_ft,
-        sink_ref_ft_s=jnp.asarray(9.0),
-        settings=settings,
-        objective=opt.ObjectiveSpec("max", temperature=0.1, peak="exact"),
-        constraints=opt.ConstraintSpec(),
-    )
-    lr = 1e-3
-    loop = opt.LoopSpec(optimizer="sgd", learning_rate=lr, max_iter=2, checkpoint_every=0)
+    problem, loop = sgd_step_problem(oleo, space)
+    lr = SGD_LEARNING_RATE
     state = opt.init_state(problem, loop)
     new, rep = opt.step(problem, loop, state)
     assert float(rep["violation"]["stroke"]) < -0.1  # stroke 0.64 of 0.8 ft: no penalty

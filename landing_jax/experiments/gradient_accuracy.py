@@ -24,24 +24,26 @@ import argparse
 import json
 
 
-def moving_deck():
-    """The suite's lively sinusoidal deck (tests/helpers.moving_deck): 3 ft heave, 1.5 deg pitch
-    and 3 deg roll, the touchdown point 150 ft aft of the motion centre and 5 ft to starboard."""
+def moving_deck(heave_ft=3.0, pitch_deg=1.5, roll_deg=3.0, aft_ft=150.0):
+    """The suite's lively sinusoidal deck (tests/helpers.moving_deck): by default 3 ft heave,
+    1.5 deg pitch and 3 deg roll, the touchdown point 150 ft aft of the motion centre and 5 ft
+    to starboard; periods 8, 6 and 9 s and phases 0.4, -0.7 and 1.0 rad whatever the
+    amplitudes (test_claims' mild deck is `moving_deck(0.5, 0.5, 1.0, 50.0)`)."""
     import numpy as np
 
     import landing_jax as lj
 
     return lj.Deck.sinusoidal(
-        heave_amplitude_ft=3.0,
+        heave_amplitude_ft=heave_ft,
         heave_period_s=8.0,
         heave_phase_rad=0.4,
-        pitch_amplitude_rad=np.deg2rad(1.5),
+        pitch_amplitude_rad=np.deg2rad(pitch_deg),
         pitch_period_s=6.0,
         pitch_phase_rad=-0.7,
-        roll_amplitude_rad=np.deg2rad(3.0),
+        roll_amplitude_rad=np.deg2rad(roll_deg),
         roll_period_s=9.0,
         roll_phase_rad=1.0,
-        touchdown_aft_ft=150.0,
+        touchdown_aft_ft=aft_ft,
         touchdown_starboard_ft=5.0,
     )
 

@@ -163,7 +163,7 @@ def _main(argv: list[str]) -> int:
     from .runs import INTERRUPTED_EXIT, OutPathError, describe_error, solver_failure
     from .schema import ConfigError
 
-    args = build_parser(full=argv[:1] == [] or argv[0] not in LIGHT_FIRST_ARGS).parse_args(argv)
+    args = build_parser(full=not argv or argv[0] not in LIGHT_FIRST_ARGS).parse_args(argv)
     matplotlib.use("Agg")  # the command line draws into files only
     _configure_jax()
     try:

@@ -35,8 +35,6 @@ def still_deck(deck) -> bool:
     its displacement and velocity are 0 everywhere (a `[deck] model = "still"` config). Read on
     the host: evaluating such a deck op by op would cost ~30 small programs (0.3 s) for zeros."""
     names = ("heave_amplitude_ft", "pitch_amplitude_rad", "roll_amplitude_rad")
-    if not all(hasattr(deck, n) for n in names):
-        return False
     return all(not np.any(np.asarray(getattr(deck, n))) for n in names)
 
 
