@@ -10,10 +10,15 @@ Two-mass gear (`_oleo.AbstractTwoMassGear`, the oleo strut of `_oleo.py`): the s
 each gear's unsprung-mass coordinate u_i (ft, down) and its rate, y = (q, q_dot, u, u_dot),
 length 6 + 2G. delta_i above is then the *geometric* stroke (that of a rigid tyre on a strut at
 top-out); the tyre deflection is delta_t,i = u_i - d_i(t) and the strut stroke
-s_i = delta_i - delta_t,i + s_0,i (s_0: the free-flight top-out extension). The strut force F_s
-acts on the airframe in place of F, the gated tyre force F_t on the deck, and
+s_i = delta_i - delta_t,i (0 at top-out). The strut force F_s acts on the airframe in place of
+F, the gated tyre force F_t on the deck, and
 
     m_s z_ddot = ... + g (m_s - lift_ratio m),    m_u u_ddot_i = m_u g + F_s,i - F_t,i
+
+F_s includes the top-out stop's pull lambda_i <= 0 (`_top_out.py`), the force that holds a
+strut rigid at top-out until break-out: every acceleration is affine in lambda, so
+`Landing.top_out_pull_lb` gets s_ddot(lambda) = s_ddot(0) + A lambda by one linearisation of
+the vector field and solves for lambda with the contact law's projection.
 
 with m_s = m - sum m_u (the wing lifts the whole weight, the struts carry the wheels). Gear
 positions and inertias are the airframe's (sprung body's); the lift is trimmed: it carries a
@@ -36,8 +41,10 @@ Deck motion and everything downstream are shared.
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 
+from . import _top_out
 from ._aircraft import Aircraft
 from ._contact import AbstractContact, ExactContact, SmoothContact, contact_indicator
 from ._deck import Deck, DeckFit
@@ -52,7 +59,7 @@ PRE_ROLL_MAX_S = 1e-2
 
 class Landing(eqx.Module):
     """Everything a touchdown's vector field f(t, y) needs: aircraft, deck, the stroke datum D0,
-    the two-mass gear's top-out stroke s_0 (None otherwise), the constant generalised force,
+    the constant generalised force,
     and the variants chosen by [`Landing.build`][]: the `kinematics` (`LinearKinematics`
     or `RigidKinematics`) and the `contact` law (`SmoothContact`, or
     `ExactContact` with its active set: [`Landing.with_active`][] gives the landing with
@@ -63,7 +70,6 @@ class Landing(eqx.Module):
     kinematics: AbstractKinematics
     contact: AbstractContact
     stroke_datum_ft: object  # D0 (ft), scalar
-    top_out_stroke_ft: object  # s_0 (ft), (G,), two-mass gear only, else None
     body_force: object  # Q_0: constant generalised force of weight, lift and trim, (3,)
 
     @classmethod
@@ -93,13 +99,14 @@ class Landing(eqx.Module):
             kinematics,
             contact,
             datum,
-            gear.free_flight_stroke_ft(aircraft),
             gear.body_force_lb(aircraft, jacobian),
         )
 
-    def with_active(self, active) -> Landing:
-        """This landing with exact contact on the gears of the (G,) bool set `active`."""
-        return eqx.tree_at(lambda landing: landing.contact, self, ExactContact(active))
+    def with_active(self, active, locked=None) -> Landing:
+        """This landing with exact contact on the gears of the (G,) bool set `active`, the
+        two-mass struts of the (G,) bool set `locked` rigid at top-out (none if None)."""
+        contact = ExactContact(active, locked)
+        return eqx.tree_at(lambda landing: landing.contact, self, contact)
 
     @property
     def n_positions(self) -> int:
@@ -109,7 +116,7 @@ class Landing(eqx.Module):
 
     def initial_state(self, touchdown: Touchdown):
         """y0: the touchdown's (q, q_dot); a two-mass gear adds u, u_dot with each tyre at the
-        geometric stroke (the lowest touching at -gap) and the struts at top-out s_0."""
+        geometric stroke (the lowest touching at -gap) and the struts at top-out, s = 0."""
         return self.aircraft.gear.initial_state(self, touchdown.initial_state())
 
     def positions_and_rates(self, y):
@@ -157,19 +164,62 @@ class Landing(eqx.Module):
 
     def strut_forces_lb(self, t, y):
         """Force each strut puts on the airframe (lbf): the deck reaction for a single-mass
-        gear, the (ungated) strut force for a two-mass one."""
-        st = self.gear_state(t, y)
+        gear, the (ungated) strut force with the top-out stop's pull for a two-mass one."""
+        st = self._with_pull(t, y, self.gear_state(t, y))
         return self.aircraft.gear.airframe_forces_lb(st, self.contact.deck_force_lb(st))
 
-    def _accelerations(self, t, y):
-        """(q_ddot, u_ddot); u_ddot is empty for a single-mass gear."""
+    def _accelerations_at(self, y, st, deck):
+        """(q_ddot, u_ddot) for the gear state `st` and deck reactions `deck`."""
         gear = self.aircraft.gear
-        st = self.gear_state(t, y)
-        deck = self.contact.deck_force_lb(st)
         on_body = gear.airframe_forces_lb(st, deck)
         body = gear.sprung_body(self.aircraft)
         q_dd = self.kinematics.acceleration(body, self.body_force, y, on_body, st.jacobian)
         return q_dd, gear.unsprung_accelerations(st, deck)
+
+    def top_out_pull_lb(self, t, y, st=None):
+        """lambda (G,): the top-out stops' pulls on the two-mass struts (`_top_out.py`), <= 0
+        except on a locked strut past break-out; zeros for a single-mass gear.
+
+        A_ij = d s_ddot_i / d lambda_j and s_ddot(0) come from one `jax.linearize` of the
+        strokes' second time derivative: in closed form where the kinematics has one (linear:
+        the deck cancels), else a jvp of the stroke rate along the vector field (rigid), so
+        any kinematics and deck enter exactly."""
+        gear = self.aircraft.gear
+        st = self.gear_state(t, y) if st is None else st
+        if not gear.two_mass:
+            return jnp.zeros_like(st.stroke_ft)
+        deck = self.contact.deck_force_lb(st)
+        g = self.n_positions - 3
+
+        def stroke_acceleration(pull):
+            """s_ddot = d^2 (delta + d) / dt^2 - u_ddot (s = delta - (u - d))."""
+            pulled = st._replace(strut_force_lb=st.strut_force_lb + pull)
+            q_dd, u_dd = self._accelerations_at(y, pulled, deck)
+            closed = self.kinematics.deck_relative_stroke_acceleration(self.aircraft, q_dd)
+            if closed is not None:
+                return closed - u_dd
+            y_dot = jnp.concatenate([y[3:6], q_dd, y[6 + g :], u_dd])
+            rate = lambda tt, yy: self.gear_state(tt, yy).stroke_rate_ft_s
+            return jax.jvp(rate, (t, y), (jnp.ones_like(t), y_dot))[1]
+
+        free, linear = jax.linearize(stroke_acceleration, jnp.zeros_like(st.stroke_ft))
+        mobility = jax.vmap(linear, out_axes=1)(jnp.eye(g, dtype=free.dtype))
+        target = _top_out.stop_target_ft_s2(st.stroke_ft, st.stroke_rate_ft_s, gear.top_out_stop_hz)
+        gate = _top_out.top_out_gate(st.stroke_ft, gear.stop_width_ft)
+        scale = st.scale_lb_ft
+        project = lambda i, x: self.contact.top_out_pull(i, x, gate[i], scale[i])
+        return _top_out.solve_pulls(mobility, target - free, project)
+
+    def _with_pull(self, t, y, st):
+        """`st` with the top-out pull in its strut force (two-mass gear)."""
+        if not self.aircraft.gear.two_mass:
+            return st
+        return st._replace(strut_force_lb=st.strut_force_lb + self.top_out_pull_lb(t, y, st))
+
+    def _accelerations(self, t, y):
+        """(q_ddot, u_ddot); u_ddot is empty for a single-mass gear."""
+        st = self._with_pull(t, y, self.gear_state(t, y))
+        return self._accelerations_at(y, st, self.contact.deck_force_lb(st))
 
     def free_flight_acceleration(self, y):
         """Accelerations of all positions, (q_ddot, u_ddot), at state y with every contact

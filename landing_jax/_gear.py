@@ -50,7 +50,7 @@ class AbstractGear(eqx.Module):
 
     The force law: `strut_force_lb`, `stiffness_scale_lb_ft`, `strut_potential_ft_lb`.
     The mass model, implemented by `AbstractSingleMassGear` and `AbstractTwoMassGear`:
-    `n_unsprung`, `free_flight_stroke_ft`, `body_force_lb`, `sprung_body`, `initial_state`,
+    `n_unsprung`, `body_force_lb`, `sprung_body`, `initial_state`,
     `gear_state`, `airframe_forces_lb`, `unsprung_accelerations`, `energy_ft_lb`.
 
     `two_mass`: whether the gear has unsprung masses (`_oleo.py`), for configs and outputs.
@@ -83,10 +83,6 @@ class AbstractGear(eqx.Module):
     @abc.abstractmethod
     def n_unsprung(self) -> int:
         """Unsprung coordinates the gear adds to q: 0, or one per gear."""
-
-    @abc.abstractmethod
-    def free_flight_stroke_ft(self, aircraft):
-        """The strut's free-flight stroke s_0 (ft, (G,)), or None for a single-mass gear."""
 
     @abc.abstractmethod
     def body_force_lb(self, aircraft, stroke_jacobian) -> Float[Array, " 3"]:
@@ -128,9 +124,6 @@ class AbstractSingleMassGear(AbstractGear):
 
     def n_unsprung(self):
         return 0
-
-    def free_flight_stroke_ft(self, aircraft):
-        return None
 
     def body_force_lb(self, aircraft, stroke_jacobian):
         """(m g (1 - lift_ratio), 0, 0): the paper's model."""

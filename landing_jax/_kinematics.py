@@ -185,6 +185,12 @@ class AbstractKinematics(eqx.Module):
     def kinetic_energy(self, body: Aircraft, q, q_dot):
         """T(q, q_dot) of the airframe (ft lbf)."""
 
+    def deck_relative_stroke_acceleration(self, aircraft: Aircraft, q_ddot):
+        """d^2 (delta_i + d_i) / dt^2 (G,) where it is a function of q_ddot alone (the top-out
+        solve of `_dynamics.Landing.top_out_pull_lb` then needs no derivative of the strokes),
+        else None: the caller differentiates the stroke rate along the vector field."""
+        return None
+
 
 class LinearKinematics(AbstractKinematics):
     """The paper's small-angle kinematics: g_i = (1, -x_i, y_i), M = diag(m, I_yy, I_xx);
@@ -219,6 +225,12 @@ class LinearKinematics(AbstractKinematics):
         return jnp.stack(
             [heave / body.mass_slug, pitch / body.iyy_slug_ft2, roll / body.ixx_slug_ft2]
         )
+
+    def deck_relative_stroke_acceleration(self, aircraft, q_ddot):
+        """delta_i + d_i = w_i - D0, so its second derivative is w_ddot_i = z_ddot - x_i
+        theta_ddot + y_i phi_ddot: the deck's motion cancels (elementwise, as `strokes`)."""
+        x, y = aircraft.gear_x_ft, aircraft.gear_y_ft
+        return q_ddot[0] - x * q_ddot[1] + y * q_ddot[2]
 
     def kinetic_energy(self, body, q, q_dot):
         """T = 1/2 (m z_dot^2 + I_yy theta_dot^2 + I_xx phi_dot^2)."""

@@ -4,15 +4,20 @@ Each gear has an unsprung mass m_u (wheel, axle, piston; weight `unsprung_weight
 own vertical coordinate, between the strut above and the tyre below. With s the strut stroke
 (ft, compression positive, 0 at top-out) and s_dot its rate:
 
-    strut force   F_s = F_air(s) + F_oil(s, s_dot) + F_seal(s_dot) + F_stops(s)
+    strut force   F_s = F_air(s) + F_oil(s, s_dot) + F_seal(s_dot) + F_stop(s) + lambda
     air spring    F_air = p0 A (V0 / (V0 - A s))^n - p_atm A                  (polytropic)
     orifice       F_oil = rho A^3 / (2 (C_d A_o)^2) s_dot |s_dot|
                   A_o = A_c(s) in compression (s_dot > 0), A_r in rebound (s_dot < 0);
                   A_c(s) = pi/4 (d_o^2 - d_pin(s)^2) with an optional metering pin table
     seal          F_seal = F_f tanh(s_dot / v_f)       (Coulomb friction, smoothed over v_f)
-    stops         F_stops = k_stop (r(s - S - w) - r(-s - w)),  r = C^2 smooth ramp of
-                  half-width w: each stop starts to act at its end of the stroke (s = 0 top-out,
-                  s = S bottoming) and is fully linear 2w beyond it
+    bottoming     F_stop = k_stop r(s - S - w),  r = C^2 smooth ramp of half-width w: the
+                  metal-to-metal stop starts to act at the end of the stroke, s = S, and is
+                  fully linear 2w beyond it; k_stop is the strut's axial stiffness there
+                  (default 2e6 lbf/ft; docs/oleo.md, "Bottoming")
+    top-out       lambda <= 0, the pull of the top-out stop (`_top_out.py`): the strut is
+                  rigid at s = 0 until the force across it exceeds the air pre-load (NACA
+                  1154's break-out), and a critically damped stop of `top_out_stop_hz` catches
+                  it when it comes back on the rebound
 
 with p0 the pre-charge (absolute, psia), V0 the air volume at full extension, A the piston
 area (the same area is taken as pneumatic and hydraulic: a single-chamber strut), n the
@@ -25,8 +30,9 @@ airframe (up) and on the unsprung mass (down):
     m_u u_ddot = m_u g + F_s - F_t
 
 Top-out: in free flight the pre-charge force p0 A - p_atm A holds the strut against its
-top-out stop, stretched to the equilibrium s_0 < 0 where F_s(s_0) = -lift_ratio m_u g (the
-stop also carries the unsprung weight the wing lifts); the landing starts there.
+top-out stop at s = 0, the stop's pull lambda = -(p0 A - p_atm A) - lift_ratio m_u g also
+carrying the unsprung weight the wing lifts; the landing starts there, and the strut moves once
+lambda reaches 0 (break-out).
 
 The two-mass layout (state, trim, unsprung accelerations, energy) is `AbstractTwoMassGear`'s,
 shared by any strut on a tyre; [`OleoGear`][] is its oleo-pneumatic law.
@@ -35,7 +41,6 @@ Units: config keys carry psi and inches, as gear data sheets do; everything is c
 ft, lbf, slug, s inside (docs/conventions.md). The per-gear arrays have shape (G,).
 """
 
-import abc
 from typing import ClassVar
 
 import equinox as eqx
@@ -44,6 +49,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from ._aircraft import GRAVITY_FT_S2
+from ._contact import smooth_ramp, smooth_ramp_integral
 from ._gear import AbstractGear, GearState
 from ._tyre import AbstractTyre, LinearTyre
 
@@ -56,20 +62,6 @@ _IN = 1.0 / 12.0  # ft per in
 OIL_DENSITY_SLUG_FT3 = 1.65
 """Hydraulic oil (MIL-PRF-5606, ~850 kg/m^3), slug/ft^3."""
 _MIN_VOLUME_FRACTION = 0.02  # air volume floor (V >= 2% V0): the bottoming stop acts first
-
-
-def smooth_ramp(x, width):
-    """C^2 ramp: 0 for x <= -w, x for x >= w; the integral of the quintic smoothstep."""
-    s = jnp.clip((x + width) / (2.0 * width), 0.0, 1.0)
-    inner = 2.0 * width * s**4 * (s * (s - 3.0) + 2.5)
-    return jnp.where(x >= width, x, inner)
-
-
-def smooth_ramp_integral(x, width):
-    """integral_{-inf}^x r(t) dt, closed form (the stops' elastic energy / k_stop)."""
-    s = jnp.clip((x + width) / (2.0 * width), 0.0, 1.0)
-    inner = 4.0 * width**2 * s**5 * (s * (s / 7.0 - 0.5) + 0.5)
-    return jnp.where(x >= width, 4.0 * width**2 / 7.0 + 0.5 * (x * x - width * width), inner)
 
 
 def air_spring_potential_ft_lb(stroke_ft, p0_psi, volume_in3, area_in2, exponent):
@@ -91,20 +83,19 @@ class AbstractTwoMassGear(AbstractGear):
 
     State y = (q, q_dot, u, u_dot): u_i (ft, down) is gear i's unsprung mass. With delta_i
     the geometric stroke (`landing.geometric_strokes`) and d_i the deck, the tyre deflection is
-    delta_t,i = u_i - d_i and the strut stroke s_i = delta_i - delta_t,i + s_0,i, s_0 the
-    free-flight top-out stroke under the lifted unsprung weight (`top_out_stroke_ft`).
+    delta_t,i = u_i - d_i and the strut stroke s_i = delta_i - delta_t,i, 0 at top-out, where
+    the strut rests in free flight (`_top_out.py`).
 
     **Fields** a subclass provides: `unsprung_weight_lb` (G,) (lbf), `tyre` (an
-    [`AbstractTyre`][]).
+    [`AbstractTyre`][]), `stop_width_ft` (w: the top-out stop acts over s < 2w) and
+    `top_out_stop_hz` (the top-out stop's natural frequency on the rebound).
     """
 
     two_mass: ClassVar[bool] = True
     unsprung_weight_lb: eqx.AbstractVar[Float[Array, " G"]]
     tyre: eqx.AbstractVar[AbstractTyre]
-
-    @abc.abstractmethod
-    def top_out_stroke_ft(self, tension_lb):
-        """s_0 with F_s(s_0, 0) = -tension (ft): the strut's free-flight extension."""
+    stop_width_ft: eqx.AbstractVar[float]
+    top_out_stop_hz: eqx.AbstractVar[float]
 
     @property
     def unsprung_mass_slug(self):
@@ -122,10 +113,6 @@ class AbstractTwoMassGear(AbstractGear):
 
     def n_unsprung(self):
         return jnp.shape(self.unsprung_weight_lb)[-1]
-
-    def free_flight_stroke_ft(self, aircraft):
-        """s_0: the struts carry the unsprung weight the wing lifts, lift_ratio W_u."""
-        return self.top_out_stroke_ft(aircraft.lift_ratio * self.unsprung_weight_lb)
 
     def body_force_lb(self, aircraft, stroke_jacobian):
         """(g (m_s - lift_ratio m), trim): the wing lifts the whole weight, the struts carry
@@ -147,7 +134,7 @@ class AbstractTwoMassGear(AbstractGear):
 
     def initial_state(self, landing, y0):
         """Each tyre at the geometric stroke (the lowest touching at -gap), the struts at
-        top-out s_0."""
+        top-out, s = 0."""
         delta, delta_dot, _ = landing.geometric_strokes(0.0, y0)
         d, d_dot = landing.deck_surface_ft(0.0)
         return jnp.concatenate([y0, delta + d, delta_dot + d_dot])
@@ -157,7 +144,7 @@ class AbstractTwoMassGear(AbstractGear):
         d, d_dot = landing.deck_surface_ft(t)
         g = self.n_unsprung()
         tyre, tyre_rate = y[6 : 6 + g] - d, y[6 + g :] - d_dot
-        stroke = delta - tyre + landing.top_out_stroke_ft
+        stroke = delta - tyre
         rate = delta_dot - tyre_rate
         strut = self.strut_force_lb(stroke, rate)
         return GearState(
@@ -180,7 +167,8 @@ class AbstractTwoMassGear(AbstractGear):
         return GRAVITY_FT_S2 + (state.strut_force_lb - deck_lb) / self.unsprung_mass_slug
 
     def energy_ft_lb(self, y, state, pushing):
-        """1/2 m_u u_dot^2 + tyre energy (pushing) + strut air spring and stops - W_u u."""
+        """1/2 m_u u_dot^2 + tyre energy (pushing) + strut air spring and bottoming stop
+        - W_u u (the top-out stop stores none: it is rigid, then damped)."""
         g = self.n_unsprung()
         u, u_dot = y[6 : 6 + g], y[6 + g :]
         kinetic = jnp.sum(0.5 * self.unsprung_mass_slug * u_dot**2)
@@ -208,7 +196,10 @@ class OleoGear(AbstractTwoMassGear):
     - `tyre`: an [`AbstractTyre`][].
     - `pin_stroke_ft`, `pin_diameter_in`: metering pin table (G, K), diameter against stroke,
       linearly interpolated; `None`: no pin.
-    - `stop_stiffness_lb_ft`: k_stop of the top-out and bottoming stops; `stop_width_ft`: w.
+    - `stop_stiffness_lb_ft`: k_stop of the bottoming stop (lbf/ft); `stop_width_ft`: w, the
+      half-width of the bottoming stop's onset and the reach of the top-out stop (ft).
+    - `top_out_stop_hz`: natural frequency of the critically damped top-out stop that meets
+      a strut coming back on the rebound (Hz; at rest on it the strut is rigid, whatever it is).
     - `friction_velocity_ft_s`: v_f of the smoothed friction.
     """
 
@@ -235,6 +226,7 @@ class OleoGear(AbstractTwoMassGear):
     stop_stiffness_lb_ft: Float[Array, " G"] | float = 2.0e6
     stop_width_ft: float = eqx.field(static=True, default=1e-3)
     friction_velocity_ft_s: float = eqx.field(static=True, default=0.05)
+    top_out_stop_hz: float = eqx.field(static=True, default=50.0)
     air_spring: str = eqx.field(static=True, default="polytropic")
 
     def __check_init__(self):
@@ -286,18 +278,17 @@ class OleoGear(AbstractTwoMassGear):
         return num / (cd * a_c) ** 2, num / (cd * a_r) ** 2
 
     def stop_force_lb(self, stroke_ft):
-        """k_stop (r(s - S - w) - r(-s - w)): bottoming pushes, top-out pulls (lbf)."""
+        """k_stop r(s - S - w): the bottoming stop (lbf)."""
         w = self.stop_width_ft
-        return self.stop_stiffness_lb_ft * (
-            smooth_ramp(stroke_ft - self.stroke_ft - w, w) - smooth_ramp(-stroke_ft - w, w)
-        )
+        return self.stop_stiffness_lb_ft * smooth_ramp(stroke_ft - self.stroke_ft - w, w)
 
     def static_force_lb(self, stroke_ft):
-        """Rate-independent part F_air + F_stops (lbf)."""
+        """Rate-independent part F_air + F_stop (lbf), without the top-out stop's pull."""
         return self.air_force_lb(stroke_ft) + self.stop_force_lb(stroke_ft)
 
     def strut_force_lb(self, stroke_ft, stroke_rate_ft_s):
-        """F_s(s, s_dot) (lbf), positive pushing the airframe up and the wheel down."""
+        """F_s(s, s_dot) (lbf) without the top-out stop's pull, positive pushing the airframe
+        up and the wheel down."""
         k_c, k_r = self.orifice_coefficients_lb_s2_ft2(stroke_ft)
         v = stroke_rate_ft_s
         oil = jnp.where(v > 0, k_c, k_r) * v * jnp.abs(v)
@@ -305,7 +296,7 @@ class OleoGear(AbstractTwoMassGear):
         return self.static_force_lb(stroke_ft) + oil + seal
 
     def strut_potential_ft_lb(self, stroke_ft):
-        """Elastic energy of air spring and stops from s = 0 (ft lbf), closed form."""
+        """Elastic energy of air spring and bottoming stop from s = 0 (ft lbf), closed form."""
         w = self.stop_width_ft
         if self.air_spring == "linear":
             pre = (self.air_precharge_psi - ATMOSPHERE_PSI) * _PSI * self.piston_area_in2 * _IN2
@@ -318,22 +309,8 @@ class OleoGear(AbstractTwoMassGear):
                 self.piston_area_in2,
                 self.polytropic_exponent,
             )
-        ramps = lambda s: (
-            smooth_ramp_integral(s - self.stroke_ft - w, w) + smooth_ramp_integral(-s - w, w)
-        )
-        return air + self.stop_stiffness_lb_ft * (
-            ramps(stroke_ft) - ramps(jnp.zeros_like(stroke_ft))
-        )
-
-    def top_out_stroke_ft(self, tension_lb):
-        """s_0 with F_air(s_0) + F_stops(s_0) = -tension (the free-flight extension), by 30
-        Newton steps from the linear-stop estimate (differentiable, unrolled; F is monotone)."""
-        preload = self.air_force_lb(jnp.zeros_like(self.stroke_ft))
-        s = -(preload + tension_lb) / self.stop_stiffness_lb_ft - 2 * self.stop_width_ft
-        for _ in range(30):
-            f, slope = jax.jvp(self.static_force_lb, (s,), (jnp.ones_like(s),))
-            s = s - (f + tension_lb) / slope
-        return s
+        ramp = lambda s: smooth_ramp_integral(s - self.stroke_ft - w, w)
+        return air + self.stop_stiffness_lb_ft * (ramp(stroke_ft) - ramp(jnp.zeros_like(stroke_ft)))
 
 
 KOLAR2003_OLEO = {

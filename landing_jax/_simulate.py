@@ -29,7 +29,7 @@ from jaxtyping import Array, Float
 
 from . import _peaks, _status
 from ._aircraft import Aircraft
-from ._contact import ExactContact, SmoothContact
+from ._contact import ExactContact, SmoothContact, contact_indicator
 from ._deck import FIT_TOLERANCE, Deck
 from ._dynamics import PRE_ROLL_MAX_S, Landing
 from ._settings import SolverSettings
@@ -89,8 +89,10 @@ class Trajectory(eqx.Module):
     differ from `force_lb` and `stroke_ft` only for a two-mass (oleo) gear.
     `load_factor` (n,) = sum F / W. `contact_change_s` (S,): event times of exact mode (+inf
     unused; empty in smooth mode), with the state just after each in `contact_change_state`
-    (S, 6, or 6 + 2G for a two-mass gear) and the pushing set after it in
-    `contact_change_active`.
+    (S, 6, or 6 + 2G for a two-mass gear), the pushing set after it in
+    `contact_change_active` and, for a two-mass gear, the struts still rigid at top-out after
+    it in `contact_change_locked` (S, G; an event that changes this set and not the other is
+    a break-out, `_top_out.py`).
     """
 
     time_s: Float[Array, " n"]
@@ -106,6 +108,7 @@ class Trajectory(eqx.Module):
     contact_change_s: Float[Array, " S"]
     contact_change_state: Float[Array, "S Y"]
     contact_change_active: Array
+    contact_change_locked: Array
     loads: Loads
     gear_names: tuple[str, ...] = eqx.field(static=True)
 
@@ -163,6 +166,17 @@ def _pushing_set(landing: Landing, t, y):
     return c + _LOOKAHEAD_S * c_dot > 0
 
 
+def _locked_set(landing: Landing, t, y):
+    """Which two-mass struts stay rigid at top-out from (t, y) on: those whose top-out pull is
+    still a pull (lambda_i < 0) with `landing`'s locked set; none for a single-mass gear.
+
+    At a break-out event the margin has crossed zero, lambda_i >= k_i 1e-10 ft > 0: that strut
+    is free from there; a strut that later comes back to top-out meets the damped stop."""
+    if not landing.aircraft.gear.two_mass:
+        return jnp.zeros(landing.aircraft.n_gears, bool)
+    return landing.top_out_pull_lb(t, y) < 0
+
+
 def _pre_roll_s(landing, y0, eps):
     """Length tau (s) of the smooth solve's free-flight pre-roll.
 
@@ -203,13 +217,20 @@ def _exact_solve(landing, touchdown, settings, grid):
     y0 = landing.initial_state(touchdown)
     t0 = jnp.asarray(0.0)
     active0 = _pushing_set(landing, t0, y0)
+    locked0 = _locked_set(landing.with_active(active0, jnp.ones_like(active0)), t0, y0)
 
     def signed_margin(t, y, args, **kwargs):
-        """min_i s_i c_i, s_i = +1 for pushing gears, -1 for the others: it falls through zero
-        when any gear starts or stops pushing (one scalar, so any root finder applies); `args`
-        is the phase's landing."""
-        c = args.contact_indicators(t, y)
-        return jnp.min(jnp.where(args.contact.active, c, -c)) + _EVENT_HYSTERESIS_FT
+        """min_i s_i c_i, s_i = +1 for pushing gears, -1 for the others, and -lambda_i / k_i
+        of the struts locked at top-out: it falls through zero when any gear starts or stops
+        pushing or a strut breaks out (one scalar, so any root finder applies); `args` is the
+        phase's landing."""
+        st = args.gear_state(t, y)
+        c = contact_indicator(st.contact_ft, st.contact_force_lb, st.scale_lb_ft)
+        margin = jnp.min(jnp.where(args.contact.active, c, -c))
+        if args.aircraft.gear.two_mass:
+            pull = args.top_out_pull_lb(t, y, st) / st.scale_lb_ft
+            margin = jnp.minimum(margin, jnp.min(jnp.where(args.contact.locked, -pull, jnp.inf)))
+        return margin + _EVENT_HYSTERESIS_FT
 
     event = diffrax.Event(
         signed_margin,
@@ -224,8 +245,8 @@ def _exact_solve(landing, touchdown, settings, grid):
     )
 
     def phase(carry, _):
-        t_start, y_start, active = carry
-        phase_landing = landing.with_active(active)
+        t_start, y_start, active, locked = carry
+        phase_landing = landing.with_active(active, locked)
         subs = [
             diffrax.SubSaveAt(t0=True, steps=True, fn=_channels),
             diffrax.SubSaveAt(t1=True),
@@ -255,14 +276,17 @@ def _exact_solve(landing, touchdown, settings, grid):
         missed = jnp.any(jnp.where(active, c_end < -_MISSED_CONTACT_FT, c_end > _MISSED_CONTACT_FT))
         status = _status.record(_status.from_diffrax(sol.result), missed, Status.missed_contact)
         new_active = _pushing_set(phase_landing, t_end, y_end)
+        new_locked = locked & _locked_set(phase_landing, t_end, y_end)
         out = dict(
             rows_t=sol.ts[0],
             rows=sol.ys[0],
             t_start=t_start,
             active=active,
+            locked=locked,
             t_end=t_end,
             y_end=y_end,
             new_active=new_active,
+            new_locked=new_locked,
             steps=sol.stats["num_steps"],
             status=status,
         )
@@ -270,17 +294,17 @@ def _exact_solve(landing, touchdown, settings, grid):
             # this phase's part of the grid: [t_start, t_end] of a phase that took a step
             out["grid_ok"] = (grid >= t_start) & (grid <= t_end) & (t_end > t_start)
             out["grid_y"] = jax.vmap(sol.evaluate)(jnp.clip(grid, t_start, t_end))
-        return (t_end, y_end, new_active), out
+        return (t_end, y_end, new_active, new_locked), out
 
-    (t_final, _, _), ph = jax.lax.scan(
-        phase, (t0, y0, active0), None, length=settings.max_contact_changes + 1
+    (t_final, _, _, _), ph = jax.lax.scan(
+        phase, (t0, y0, active0, locked0), None, length=settings.max_contact_changes + 1
     )
     status = _status.record(
         _status.first_failure(ph["status"]), t_final < duration, Status.too_many_contact_changes
     )
     rows_t = ph["rows_t"].reshape(-1)
     rows = jax.tree.map(lambda a: a.reshape((-1,) + a.shape[2:]), ph["rows"])
-    grid_y = grid_active = None
+    grid_y = grid_active = grid_locked = None
     if grid is not None:
         ok = ph["grid_ok"]
         n_phase = ok.shape[0]
@@ -291,13 +315,16 @@ def _exact_solve(landing, touchdown, settings, grid):
         reached = jnp.any(ok, axis=0)
         grid_y = jnp.where(reached[:, None], grid_y, jnp.inf)
         grid_active = ph["active"][which]
+        grid_locked = ph["locked"][which]
     # the first phase's start is t = 0, not an event; events end phases that did not reach T
     happened = ph["t_end"] < duration
     events = dict(
         t=jnp.where(happened, ph["t_end"], jnp.inf),
         y=ph["y_end"],
         active=ph["new_active"],
+        locked=ph["new_locked"],
         grid_active=grid_active,
+        grid_locked=grid_locked,
     )
     reduced = _reduce_rows(landing, rows_t, rows, settings)
     return reduced, grid_y, events, jnp.sum(ph["steps"]), status
@@ -481,9 +508,10 @@ def _trajectory(aircraft, touchdown, deck, settings) -> Trajectory:
             t=jnp.full((0,), jnp.inf),
             y=jnp.zeros((0, grid_y.shape[-1])),
             active=jnp.zeros((0, n_gears), bool),
+            locked=jnp.zeros((0, n_gears), bool),
         )
     else:
-        active = events["grid_active"]
+        active, locked = events["grid_active"], events["grid_locked"]
 
     def at(t, y, lnd):
         st = lnd.gear_state(t, y)
@@ -495,8 +523,8 @@ def _trajectory(aircraft, touchdown, deck, settings) -> Trajectory:
         stroke, rate, force, strut, tyre = jax.vmap(lambda t, y: at(t, y, landing))(grid, grid_y)
     else:
         stroke, rate, force, strut, tyre = jax.vmap(
-            lambda t, y, a: at(t, y, landing.with_active(a))
-        )(grid, grid_y, active)
+            lambda t, y, a, lk: at(t, y, landing.with_active(a, lk))
+        )(grid, grid_y, active, locked)
     traj = Trajectory(
         time_s=grid,
         q=grid_y[:, :3],
@@ -511,6 +539,7 @@ def _trajectory(aircraft, touchdown, deck, settings) -> Trajectory:
         contact_change_s=events["t"],
         contact_change_state=events["y"],
         contact_change_active=events["active"],
+        contact_change_locked=events["locked"],
         loads=loads,
         gear_names=aircraft.gear_names,
     )

@@ -125,5 +125,7 @@ def summarize(names, peaks: dict, reference_lb, stroke_ft, constraint_tol: float
         "stroke_violation": by(smax / s - 1.0),
         "meets_stroke": bool(np.all(smax / s - 1.0 <= constraint_tol)),
         "cases_over_stroke": int(np.sum(np.any(ps / s - 1.0 > constraint_tol, axis=1))),
+        # on the stop: the stroke used up (infeasible under any stroke margin)
+        "cases_bottomed": int(np.sum(np.any(ps >= s, axis=1))),
         "max_load_factor": float(peaks["peak_load_factor"].max()),
     }

@@ -63,6 +63,7 @@ METRICS_UNITS = {
     "worst_normalised_load": "1 (peak force / the gear's reference load)",
     "stroke_violation": "1 (max stroke / stroke_ft - 1)",
     "cases_over_stroke": "cases",
+    "cases_bottomed": "cases",
     "max_load_factor": "g: n_z = ΣF / W (deck reaction over weight), dimensionless",
     "efficiency_available_stroke": "1 (E / (F_peak × stroke_ft))",
     "efficiency_median": "1 (median over cases of E / (F_peak × stroke_peak))",

@@ -118,17 +118,18 @@ def test_runner_end_to_end_and_byte_identical(tiny_run, tmp_path):
 # output points, the tiny run 801: measured 6e-5 apart in efficiency, and the grid peak of the
 # ground force 0.2 lbf below the 4001-point one (16,489.5 here), hence its 1 lbf.
 DOCS_10_FT_S = (
-    ("strut_efficiency", 0.830, 5e-4),
-    ("gear_efficiency", 0.795, 5e-4),
-    ("peak_strut_force_lb", 15_986.0, 0.5),
-    ("peak_ground_force_lb", 16_490.0, 1.0),
-    ("load_factor", 2.73, 5e-3),
-    ("max_stroke_ft", 0.668, 5e-4),
-    ("stroke_used_fraction", 0.84, 5e-3),
-    ("max_tyre_deflection_ft", 0.082, 5e-4),
-    ("peak_stroke_fraction", 0.23, 5e-3),
-    ("damping_share_at_peak", 0.73, 5e-3),
-    ("air_force_at_peak_lb", 4_271.0, 0.5),
+    ("strut_efficiency", 0.827, 5e-4),
+    ("gear_efficiency", 0.792, 5e-4),
+    ("peak_strut_force_lb", 16_173.0, 0.5),
+    ("peak_ground_force_lb", 16_686.0, 1.0),
+    ("load_factor", 2.76, 5e-3),
+    ("max_stroke_ft", 0.666, 5e-4),
+    ("stroke_used_fraction", 0.83, 5e-3),
+    ("max_tyre_deflection_ft", 0.083, 5e-4),
+    # the peak's grid sample: 0.2062 on the page's 4001 points, 0.2046 on this run's 801
+    ("peak_stroke_fraction", 0.21, 7e-3),
+    ("damping_share_at_peak", 0.74, 5e-3),
+    ("air_force_at_peak_lb", 4_191.0, 10.0),  # at that sample: 4,191 (4001 points), 4,185 (801)
     ("time_of_lift_off_s", 0.24, 5e-3),
     ("time_of_top_out_s", 0.44, 5e-3),
     ("rebound_speed_at_top_out_ft_s", 3.7, 5e-2),
@@ -153,7 +154,7 @@ def test_the_docs_10_ft_s_row_as_printed(tiny_run):
 
 def test_efficiency_of_the_tuned_gear_is_in_the_textbook_band(tiny_run):
     """Currey (1988) ch. 5 / Conway (1958): oleo-pneumatic efficiency 0.75-0.90; the tuned
-    strut at FAR 25.473's 10 ft/s (measured 0.8296; 4001 points 0.8296 too, 6e-5 apart)."""
+    strut at FAR 25.473's 10 ft/s (measured 0.8267 on 4001 points)."""
     m = tiny_run[2]["design"]
     lo, hi = dt.TEXTBOOK_EFFICIENCY_BAND
     assert (lo, hi) == (0.75, 0.90)
@@ -178,9 +179,7 @@ def test_energy_balance_at_max_stroke(tiny_run):
     assert e["kinetic_at_contact"] == approx(0.5 * 6050.0 / GRAVITY_FT_S2 * 100.0, rel=1e-14)
     assert abs(e["residual_relative"]) < ENERGY_RTOL
     # lift = weight: the net force of weight less lift is the unsprung weight, over the stroke
-    assert e["work_of_weight_less_lift"] == approx(
-        -150.0 * (m["max_stroke_ft"] - m["top_out_stroke_ft"]), rel=1e-9
-    )
+    assert e["work_of_weight_less_lift"] == approx(-150.0 * m["max_stroke_ft"], rel=1e-9)
     assert e["strut_dissipated"] > 0 and e["kinetic_at_max_stroke"] < 1e-3 * e["kinetic_at_contact"]
 
 

@@ -69,7 +69,7 @@ def test_open_orifice_strut_conserves_the_closed_form_air_spring_energy(exponent
     tyre = np.asarray(traj.tyre_deflection_ft)[:, 0]
     z_dot = np.asarray(traj.q_dot)[:, 0]
     z = np.asarray(traj.q)[:, 0]
-    u = z - s + float(landing.top_out_stroke_ft[0]) - float(landing.stroke_datum_ft)
+    u = z - s - float(landing.stroke_datum_ft)
     u_dot = np.gradient(u, np.asarray(traj.time_s))  # only for the (small) unsprung KE
     kinetic = 0.5 * m_s * z_dot**2 + 0.5 * m_u * u_dot**2
     # lift = weight on the airframe: net -m_u g on the body (down positive), +m_u g on the wheel
@@ -93,7 +93,7 @@ def test_energy_method_matches_conservation_on_the_paper_aircraft():
     # undamped, the gear bounces: 16 contact changes in 0.2 s (the default cap of 8 ended the
     # solve at 0.088 s, a truncation that went unreported until the cap's check was live)
     settings = SETTINGS.replace(
-        duration_s=0.2, n_output=101, contact="exact", max_contact_changes=16
+        duration_s=0.2, n_output=101, contact="exact", max_contact_changes=24
     )
     traj = lj.simulate(ac, TOUCHDOWN, None, settings)
     landing = Landing.build(ac, TOUCHDOWN, lj.Deck.still())
@@ -191,20 +191,28 @@ def test_batch_of_oleo_landings_matches_single_solves():
 
 
 def test_top_out_equilibrium_and_free_flight():
-    """In free flight the strut sits at top-out with F_s(s0) = -lift_ratio m_u g, and stays
-    there until its tyre touches (gap 0.2 ft: ~15 ms of free fall at 12 ft/s)."""
+    """In free flight the strut rests rigid at top-out (s = 0, `_top_out.py`): the stop's pull
+    holds back the air pre-load (p0 - p_atm) A and carries the wheel the wing lifts, so the
+    strut force on the airframe is -lift_ratio W_u, and nothing moves until the tyre touches
+    (gap 0.2 ft: ~15 ms of free fall at 12 ft/s)."""
     ac = lj.kolar2003_oleo()
     gear = ac.gear
-    tension = np.asarray(gear.unsprung_weight_lb)
-    s0 = gear.top_out_stroke_ft(f64(tension))
-    np.testing.assert_allclose(gear.static_force_lb(s0), -tension, atol=1e-6)
-    assert np.all(np.asarray(s0) < 0) and np.all(np.asarray(s0) > -0.01)
     td = lj.Touchdown.from_degrees(12.0, pitch_deg=3.0, roll_deg=1.0, gap_ft=0.2)
+    landing = Landing.build(ac, td, lj.Deck.still())
+    y0 = landing.initial_state(td)
+    preload = (
+        (np.asarray(gear.air_precharge_psi) - ATMOSPHERE_PSI)
+        * 144
+        * (np.asarray(gear.piston_area_in2) / 144)
+    )
+    lifted = np.asarray(gear.unsprung_weight_lb)  # lift_ratio = 1
+    np.testing.assert_allclose(landing.top_out_pull_lb(0.0, y0), -preload - lifted, rtol=1e-12)
     traj = lj.simulate(ac, td, None, SETTINGS.replace(n_output=301))
     before = np.asarray(traj.time_s) < float(np.min(traj.loads.first_contact_s)) - 1e-3
     assert before.sum() > 5
+    np.testing.assert_allclose(np.asarray(traj.stroke_ft)[before], 0.0, atol=1e-12)
     np.testing.assert_allclose(
-        np.asarray(traj.stroke_ft)[before], np.broadcast_to(s0, (before.sum(), 3)), atol=1e-7
+        np.asarray(traj.strut_force_lb)[before], np.broadcast_to(-lifted, (before.sum(), 3))
     )
     np.testing.assert_allclose(np.asarray(traj.force_lb)[before], 0.0, atol=1e-9)
     # reported: full stroke (bottoming) and the return to top-out, per gear
@@ -235,6 +243,11 @@ def test_a_drop_beyond_the_air_springs_capacity_bottoms():
         m = landing_metrics(traj, settings, [0.8], two_mass=True)
         assert m["bottomed"] == {"main": bottoms}, sink
         assert (float(np.max(np.asarray(traj.stroke_ft))) > 0.8) == bottoms, sink
+        # the stroke used up is the strut's (0.8 ft); the rest went into the bottoming stop
+        peak = float(traj.loads.peak_stroke_ft[0])
+        assert m["max_stroke_ft"]["main"] == min(peak, 0.8), sink
+        assert m["bottoming_stop_overrun_ft"]["main"] == max(peak - 0.8, 0.0), sink
+        assert (m["bottoming_stop_overrun_ft"]["main"] > 0) == bottoms, sink
         drops.append(traj.loads)
     # a sweep's summary counts the case on the stop: cases_at_full_stroke (the two drops as a
     # two-case batch, the 14 ft/s one first)

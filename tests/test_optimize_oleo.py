@@ -312,8 +312,8 @@ preset = "kolar2003"
 
 # measured on this config (optimized design; train and held-out design cases)
 OLEO_EFFICIENCY = {
-    "train": {"left_main": 0.87369, "nose": 0.70421},
-    "heldout": {"left_main": 0.87450, "nose": 0.70976},
+    "train": {"left_main": 0.86289, "nose": 0.70001},
+    "heldout": {"left_main": 0.85851, "nose": 0.70553},
 }
 
 

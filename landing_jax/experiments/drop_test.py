@@ -8,17 +8,20 @@ and at each of `[drop_test] sink_rates_ft_s`, with wing lift `[aircraft] lift_ra
 weight (FAR 25.473 / 25.723: lift = weight, 1.0). From the compression stroke, first contact
 (t = 0) to the instant of maximum strut stroke, each drop gives
 
-- the strut's shock-absorber efficiency  eta_s = integral F_s ds / (F_s,max (s_max - s_0)),
-  F_s the strut force on the airframe, s the strut stroke from its free-flight extension s_0
-  (s_0 < 0: the top-out stop stretched by the wheel's weight, a few thousandths of a ft);
+- the strut's shock-absorber efficiency  eta_s = integral F_s ds / (F_s,max s_max), F_s the
+  strut force on the airframe, s the strut stroke from top-out (the strut is rigid there until
+  the force across it exceeds the air pre-load, NACA 1154's break-out: `landing_jax._top_out`);
 - the gear's efficiency (strut + tyre in series)  eta_g = integral F_g dz / (F_g,max z_max),
   F_g the ground reaction (the tyre force), z the vertical travel of the dropped mass's CG,
   from contact to its maximum;
 - peaks (over the whole run; the efficiencies' denominators are the compression's maxima,
   the same unless the strut bottoms and its stop rings just after the max-stroke instant):
   strut and ground force (their times and strokes), stroke, tyre deflection, CG travel,
-  load factor (peak ground force / weight); bottoming (s >= S at any time) and top-out on the
-  rebound (s back to <= 0 after the maximum stroke), with the rebound speed there, and the
+  load factor (peak ground force / weight); bottoming (s >= S at any time: the stroke used
+  up, reported as `stroke_used_fraction` = 1, with the bottoming stop's overrun and its
+  metal-to-metal load from the stop model, k_stop times the overrun: docs/oleo.md,
+  "Bottoming") and top-out on the rebound (s back to <= 0 after the maximum stroke), with the
+  rebound speed there, and the
   lift-off (the ground force back to 0: with lift = weight the air spring throws the gear off
   the platform on the rebound);
 - the energy balance at the maximum-stroke instant t_m: the work the strut and the tyre absorb,
@@ -58,7 +61,7 @@ METRICS_UNITS = {
     "gear_efficiency": "1 (see efficiency_definitions)",
     "textbook_efficiency_band": "1 (strut efficiency)",
     "peak_stroke_fraction": "1 (of the stroke from top-out to max stroke)",
-    "stroke_used_fraction": "1 (max stroke / stroke_ft)",
+    "stroke_used_fraction": "1 (max stroke / stroke_ft; 1: bottomed, the stroke used up)",
     "damping_share_at_peak": "1 (share of the peak strut force not from the air spring)",
     "load_factor": "g: peak ground force / dropped weight",
     "n_steps": "solver steps",
@@ -244,7 +247,7 @@ def _drop_signals(sim, traj) -> dict[str, np.ndarray]:
         "z": np.asarray(traj.q[:, 0], float),
         "z_dot": np.asarray(traj.q_dot[:, 0], float),
     }
-    x["u_dot"] = x["z_dot"] - x["s_dot"]  # the wheel's velocity: s = z - u + s_0 (gear under CG)
+    x["u_dot"] = x["z_dot"] - x["s_dot"]  # the wheel's velocity: s = z - u (gear under CG)
     x["air"] = np.asarray(sim.aircraft.gear.air_force_lb(x["s"][:, None]), float)[:, 0]
     return x
 
@@ -284,7 +287,7 @@ def _drop_energy(sim, x: dict, at: dict, v: float) -> dict[str, float]:
     s, f_s, f_g, tyre, z = x["s"], x["f_s"], x["f_g"], x["tyre"], x["z"]
     i_m = at["max_stroke"]
     c = slice(0, i_m + 1)  # compression: first contact (t = 0) to max stroke
-    s0, s_max = s[0], s[i_m]
+    s_max = s[i_m]
     weight = float(ac.weight_lb)
     w_u = float(gear.unsprung_weight_lb[0])
     m, m_u = weight / GRAVITY_FT_S2, w_u / GRAVITY_FT_S2
@@ -297,9 +300,7 @@ def _drop_energy(sim, x: dict, at: dict, v: float) -> dict[str, float]:
     u = tyre  # the wheel's coordinate on a still deck (u(0) = 0)
     w_grav = (weight - w_u - lift * weight) * (z[i_m] - z[0]) + w_u * (u[i_m] - u[0])
     residual = (w_strut + w_tyre + ke_m - ke0 - w_grav) / ke0
-    stored = _f(gear.strut_potential_ft_lb(np.full(1, s_max))) - _f(
-        gear.strut_potential_ft_lb(np.full(1, s0))
-    )
+    stored = _f(gear.strut_potential_ft_lb(np.full(1, s_max)))  # from top-out, s = 0
     return {
         "kinetic_at_contact": ke0,
         "work_of_weight_less_lift": float(w_grav),
@@ -323,13 +324,14 @@ def _drop_metrics(sim, x: dict, at: dict, w_strut: float, v: float) -> dict:
     stroke_avail = float(gear.stroke_ft[0])
     weight = float(sim.aircraft.weight_lb)
     c = slice(0, i_m + 1)  # compression: first contact (t = 0) to max stroke
-    s0, s_max = s[0], s[i_m]
+    s_max = s[i_m]
     f_pk = f_s[k_pk]
-    eta_s = w_strut / (np.max(f_s[c]) * (s_max - s0))
+    eta_s = w_strut / (np.max(f_s[c]) * s_max)
     cg = slice(0, j_m + 1)
     eta_g = _trapezoid(f_g[cg], z[cg]) / (np.max(f_g[cg]) * (z[j_m] - z[0]))
     seal = float(gear.seal_friction_lb[0]) * math.tanh(s_dot[k_pk] / gear.friction_velocity_ft_s)
     lo, hi = TEXTBOOK_EFFICIENCY_BAND
+    bottomed = np.any(s >= stroke_avail)
     return {
         "sink_rate_ft_s": v,
         "strut_efficiency": eta_s,
@@ -338,21 +340,22 @@ def _drop_metrics(sim, x: dict, at: dict, w_strut: float, v: float) -> dict:
         "peak_strut_force_lb": float(f_pk),
         "time_of_peak_strut_force_s": float(t[k_pk]),
         "stroke_at_peak_strut_force_ft": float(s[k_pk]),
-        "peak_stroke_fraction": float((s[k_pk] - s0) / (s_max - s0)),
+        "peak_stroke_fraction": float(s[k_pk] / s_max),
         "air_force_at_peak_lb": float(air[k_pk]),
         "seal_force_at_peak_lb": seal,
         "damping_share_at_peak": float((f_pk - air[k_pk]) / f_pk),
         "peak_ground_force_lb": float(f_g[g_pk]),
         "time_of_peak_ground_force_s": float(t[g_pk]),
         "load_factor": float(f_g[g_pk] / weight),
-        "max_stroke_ft": float(s_max),
-        "stroke_used_fraction": float(s_max / stroke_avail),
+        "max_stroke_ft": float(min(s_max, stroke_avail)),
+        "stroke_used_fraction": float(min(s_max, stroke_avail) / stroke_avail),
         "time_of_max_stroke_s": float(t[i_m]),
         "max_tyre_deflection_ft": float(np.max(tyre[c])),
         "max_cg_travel_ft": float(z[j_m] - z[0]),
         "time_of_max_cg_travel_s": float(t[j_m]),
-        "top_out_stroke_ft": float(s0),
-        "bottomed": bool(np.any(s >= stroke_avail)),
+        "bottomed": bool(bottomed),
+        "bottoming_stop_overrun_ft": float(max(np.max(s) - stroke_avail, 0.0)),
+        "metal_to_metal_load_lb": float(_f(gear.stop_force_lb(np.full(1, np.max(s))))),
         "topped_out_on_rebound": top is not None,
         "time_of_top_out_s": None if top is None else float(t[top]),
         "rebound_speed_at_top_out_ft_s": None if top is None else float(-z_dot[top]),
@@ -518,7 +521,7 @@ def run(raw: dict, source: str, out_dir: Path, progress: bool = True) -> dict:
         "textbook_efficiency_band": [lo, hi],
         "textbook_efficiency_source": EFFICIENCY_SOURCE,
         "efficiency_definitions": {
-            "strut_efficiency": "integral F_strut ds / (F_strut,max (s_max - s_0)) over the "
+            "strut_efficiency": "integral F_strut ds / (F_strut,max s_max) over the "
             "compression (contact to max stroke)",
             "gear_efficiency": "integral F_ground dz / (F_ground,max z_max), z the CG's travel "
             "from contact to its maximum (strut and tyre in series)",

@@ -110,7 +110,7 @@ OLEO_GEAR_SCHEMA = {  # model = "oleo" (landing_jax/_oleo.py); the preset kolar2
     "tyre_force_lb": _num_list("lbf, from 0, increasing"),
     "pin_stroke_ft": _num_list("ft, increasing"),
     "pin_diameter_in": _num_list("in, metering pin diameter at each stroke"),
-    "stop_stiffness_lb_ft": positive(unit=" (lbf/ft, top-out and bottoming stops)"),
+    "stop_stiffness_lb_ft": positive(unit=" (lbf/ft, the bottoming stop: docs/oleo.md)"),
     "air_spring": choice(None, ("polytropic", "linear")),
 }
 OLEO_DEFAULTS = dict(

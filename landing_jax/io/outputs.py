@@ -71,21 +71,26 @@ def landing_metrics(traj, settings, stroke_ft=None, two_mass=False) -> dict:
     and times. With `stroke_ft` (G,; None entries allowed): whether each gear reached its full
     stroke (`bottomed`: false for a gear that never touches, null only where no `stroke_ft`
     is given) and, for a two-mass (oleo) gear, whether having compressed it came back to
-    top-out (`topped_out`, the strut at s <= 0 on the output grid)."""
+    top-out (`topped_out`, the strut at s <= 0 on the output grid), how far a bottomed strut
+    went into its stop (`bottoming_stop_overrun_ft`) and `max_stroke_ft` at most the strut's
+    stroke."""
     L = traj.loads
     names = traj.gear_names
     touched = np.asarray(L.touched)
     changes = []
-    for t, y, act in zip(
+    for t, y, act, locked in zip(
         np.asarray(traj.contact_change_s),
         np.asarray(traj.contact_change_state),
         np.asarray(traj.contact_change_active),
+        np.asarray(traj.contact_change_locked),
     ):
         if np.isfinite(t):
+            rigid = {"rigid_at_top_out_after": [n for n, a in zip(names, locked) if a]}
             changes.append(
                 {
                     "t_s": float(t),
                     "in_contact_after": [n for n, a in zip(names, act) if a],
+                    **(rigid if two_mass else {}),
                     "state": dict(
                         zip(
                             (
@@ -108,7 +113,16 @@ def landing_metrics(traj, settings, stroke_ft=None, two_mass=False) -> dict:
             n: None if stroke_ft[i] is None else bool(touched[i] and peak[i] >= stroke_ft[i])
             for i, n in enumerate(names)
         }
+    max_stroke = _by_gear(names, L.peak_stroke_ft, touched)
     if stroke_ft is not None and two_mass:
+        # a strut's stroke ends at S: beyond it the bottoming stop is what gives (docs/oleo.md)
+        over = {n: None if stroke_ft[i] is None else max(float(peak[i]) - stroke_ft[i], 0.0)
+                for i, n in enumerate(names)}  # fmt: skip
+        extra["bottoming_stop_overrun_ft"] = over
+        max_stroke = {
+            n: v if v is None or over[n] is None else min(v, stroke_ft[i])
+            for i, (n, v) in enumerate(max_stroke.items())
+        }
         # back at (or beyond) top-out after having compressed by more than 0.01 ft
         compressed = np.cumsum(s > 0.01, axis=0) > 0
         extra["topped_out"] = {
@@ -118,7 +132,7 @@ def landing_metrics(traj, settings, stroke_ft=None, two_mass=False) -> dict:
         **extra,
         "contact": settings.contact,
         "peak_force_lb": _by_gear(names, L.peak_force_lb),
-        "max_stroke_ft": _by_gear(names, L.peak_stroke_ft, touched),
+        "max_stroke_ft": max_stroke,
         "first_contact_s": _by_gear(names, L.first_contact_s, touched),
         "time_of_peak_force_s": _by_gear(names, L.time_of_peak_force_s, touched),
         "smooth_peak_force_lb": _by_gear(names, L.smooth_peak_force_lb),
