@@ -32,9 +32,10 @@ with the projection P_i by contact law:
 
 gate(s) = 1 - S_w(s - w) (`_contact.smoothstep`) is 1 at top-out (s <= 0) and 0 beyond 2w
 (w: the strut's `stop_width_ft`): the stop only acts at its end of the stroke. The sweeps
-converge geometrically, at the ratio of the airframe's mobility at a gear to the unsprung
-mass's (the paper's aircraft: ~2e-2 per sweep), so `SWEEPS` of them solve the locked set to
-rounding.
+converge geometrically, set by the ratio of the airframe's mobility at a gear to the unsprung
+mass's (the paper's aircraft on the kolar2003_oleo gear: off-diagonal row sums 3e-2 of the
+diagonal, a Gauss-Seidel contraction of 1e-3 per sweep), so `SWEEPS` of them solve the locked
+set to rounding.
 """
 
 import jax.numpy as jnp

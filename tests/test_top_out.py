@@ -105,3 +105,36 @@ def test_smooth_mode_breaks_out_within_the_switch_error(sink_ft_s):
     loads = lj.landing_loads(drop_rig(), lj.Touchdown(sink_rate_ft_s=sink_ft_s), None, SETTINGS)
     np.testing.assert_allclose(float(loads.peak_force_lb[0]), tyre, rtol=1e-4)
     np.testing.assert_allclose(float(loads.peak_stroke_ft[0]), stroke, rtol=3e-5)
+
+
+def test_pull_solve_is_the_complementarity_solution():
+    """`_top_out.solve_pulls` against the complementarity problem solved by enumerating the
+    pulling sets, for mobilities like the struts' (negative definite, off-diagonal row sums
+    3e-2 of the diagonal on the paper's aircraft, here up to ~0.3): lambda <= 0; a pulling
+    strut meets its target, (A lambda)_i = r_i; a free one would not go past it,
+    (A lambda - r)_i >= 0 (r = target - s_ddot(0)). With every strut locked (no projection)
+    it is the plain linear solve."""
+    import itertools
+
+    from landing_jax import _top_out
+
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        b = rng.normal(size=(3, 3))
+        a = -(np.diag(rng.uniform(2.0, 5.0, 3)) + 0.3 * (b @ b.T) / 3)  # A < 0, strongly diagonal
+        r = rng.normal(scale=3.0, size=3)  # residual: target - s_ddot(0)
+        locked = _top_out.solve_pulls(jnp.asarray(a), jnp.asarray(r), lambda i, x: x)
+        np.testing.assert_allclose(np.asarray(locked), np.linalg.solve(a, r), rtol=1e-9)
+        # exact LCP: lambda_S = A_SS^-1 r_S on the pulling set S, 0 elsewhere, lambda_S <= 0
+        # and the others' s_ddot - target = (A lambda - r)_i >= 0 (they would not extend)
+        want = None
+        for mask in itertools.product([False, True], repeat=3):
+            s = np.asarray(mask)
+            lam = np.zeros(3)
+            if s.any():
+                lam[s] = np.linalg.solve(a[np.ix_(s, s)], r[s])
+            gap = a @ lam - r
+            if np.all(lam[s] <= 1e-12) and np.all(gap[~s] >= -1e-12):
+                want = lam
+        got = _top_out.solve_pulls(jnp.asarray(a), jnp.asarray(r), lambda i, x: jnp.minimum(x, 0.0))
+        np.testing.assert_allclose(np.asarray(got), want, atol=1e-9 * np.abs(r).max())
