@@ -50,7 +50,8 @@ class SolverSettings:
     - `max_steps`: step cap per integration (per contact phase in exact mode). Exact mode's
       rows kept for peak finding scale with it, and so does the reverse-mode step store of
       smooth mode; a smooth forward pass carries its loads and does not.
-    - `max_contact_changes`: exact mode's cap on events (touchdowns and separations).
+    - `max_contact_changes`: exact mode's cap on events (touchdowns, separations and, for
+      oleo struts, break-outs from top-out).
     - `n_output`: points of the regular output grid of `simulate` (>= 2).
     - `smooth_peak_temperature`: relative temperature of the differentiable peak.
     - `kinematics`: `"linear"` (the paper's small-angle kinematics, the default) or `"rigid"`
