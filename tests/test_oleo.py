@@ -87,11 +87,13 @@ def test_energy_method_matches_conservation_on_the_paper_aircraft():
     """docs/oleo.md: `Landing.energy_ft_lb` (the library's own closed forms) is conserved with no
     oil force, friction or tyre damping, on the three-gear aircraft and a still deck, in exact
     mode at rtol 1e-9: at every contact change and along the whole trajectory (its 101 output
-    points, the state rebuilt from the histories). Measured 6.1e-10 at the contact changes and
-    6.4e-10 along the trajectory, of the landing's energy; tolerance ~10x."""
+    points, the state rebuilt from the histories). Measured 3.5e-10 at the contact changes and
+    3.5e-10 along the trajectory, of the landing's energy; tolerance ~20x. The top-out stop does
+    no work: the struts are rigid there until break-out."""
     ac = _undamped_paper_oleo()
-    # undamped, the gear bounces: 16 contact changes in 0.2 s (the default cap of 8 ended the
-    # solve at 0.088 s, a truncation that went unreported until the cap's check was live)
+    # undamped, the gear bounces: 23 events in 0.2 s, 20 contact changes and 3 break-outs (the
+    # default cap of 8 ended the solve early, a truncation that went unreported until the cap's
+    # check was live)
     settings = SETTINGS.replace(
         duration_s=0.2, n_output=101, contact="exact", max_contact_changes=24
     )
@@ -159,8 +161,8 @@ def test_linearised_air_spring_on_a_stiff_tyre_reproduces_the_linear_gear():
     # 3.8e-3); the tyre's series compliance alone is 9%, so this tells the two apart
     np.testing.assert_allclose(peak_a, peak_b, rtol=5e-3)
     np.testing.assert_allclose(a.q, b.q, atol=5e-3 * float(np.max(np.abs(b.q))))
-    # later gears touch up to 2e-5 s late: their wheels hang on the (2e6 lbf/ft) top-out stops
-    # and lag the accelerating airframe by a / omega^2 ~ 1e-4 ft
+    # the airframe's motion differs by O(m_u / m) (measured 3.4e-3 of its amplitude), which moves
+    # the nose's touchdown by 2.5e-5 s (the mains' by 9e-7 s); the struts are rigid until then
     np.testing.assert_allclose(a.loads.first_contact_s, b.loads.first_contact_s, atol=5e-5)
     np.testing.assert_allclose(
         a.loads.peak_stroke_ft, b.loads.peak_stroke_ft * k_t / (k + k_t), rtol=5e-3
@@ -262,9 +264,9 @@ def test_undamped_struts_top_out_and_the_cap_on_contact_changes_is_loud():
     """With no oil force, friction or tyre damping the struts give back all they stored: the
     mains, having compressed, extend to top-out (s <= 0) within 0.3 s, and `topped_out` says so;
     the nose, touching last, is still on its way back (the damped paper gear tops out nowhere,
-    test_top_out_equilibrium_and_free_flight). The same gear bounces 16 times in 0.2 s in exact
-    mode, beyond the default cap of 8: a single-case call raises, naming
-    `max_contact_changes` (docs/accuracy.md, "Failures are loud")."""
+    test_top_out_equilibrium_and_free_flight). The same gear has 23 events in 0.2 s in exact
+    mode (20 contact changes, 3 break-outs), beyond the default cap of 8: a single-case call
+    raises, naming `max_contact_changes` (docs/accuracy.md, "Failures are loud")."""
     from landing_jax.io.outputs import landing_metrics
 
     ac = _undamped_paper_oleo()

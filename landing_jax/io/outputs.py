@@ -116,13 +116,12 @@ def landing_metrics(traj, settings, stroke_ft=None, two_mass=False) -> dict:
     max_stroke = _by_gear(names, L.peak_stroke_ft, touched)
     if stroke_ft is not None and two_mass:
         # a strut's stroke ends at S: beyond it the bottoming stop is what gives (docs/oleo.md)
-        over = {n: None if stroke_ft[i] is None else max(float(peak[i]) - stroke_ft[i], 0.0)
-                for i, n in enumerate(names)}  # fmt: skip
+        over = {}
+        for i, n in enumerate(names):
+            over[n] = None if stroke_ft[i] is None else max(float(peak[i]) - stroke_ft[i], 0.0)
+            if over[n] is not None and max_stroke[n] is not None:
+                max_stroke[n] = min(max_stroke[n], stroke_ft[i])
         extra["bottoming_stop_overrun_ft"] = over
-        max_stroke = {
-            n: v if v is None or over[n] is None else min(v, stroke_ft[i])
-            for i, (n, v) in enumerate(max_stroke.items())
-        }
         # back at (or beyond) top-out after having compressed by more than 0.01 ft
         compressed = np.cumsum(s > 0.01, axis=0) > 0
         extra["topped_out"] = {
