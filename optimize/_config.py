@@ -99,7 +99,10 @@ OPTIMIZE_SCHEMA: dict[str, Key] = {
     "checkpoint_every": Key(int, 10, lambda v: v >= 0, "an integer >= 0 (0: never)"),
     # L-BFGS only
     "memory_size": _pos_int(10, "a positive integer (L-BFGS: (s, y) pairs kept)"),
-    "max_step": positive(1.0, " (L-BFGS: the largest move of any u in the first trial)"),
+    "max_step": positive(
+        0.1,
+        " (L-BFGS: the largest move of any s, a position in its log range, in the first trial)",
+    ),
     "max_linesearch": _pos_int(10, "a positive integer (L-BFGS: evaluations per line search)"),
     # first-order only
     "learning_rate": positive(0.05, " (first-order optimizers; a step in u)"),

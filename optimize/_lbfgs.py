@@ -1,20 +1,32 @@
-"""The L-BFGS step of the loop, on the host (2-6 variables).
+"""The L-BFGS step of the loop, on the host (a few to a few tens of variables).
 
 `optimizer = "lbfgs"` (inner/outer augmented Lagrangian, N&W algorithm 17.4): the inner
-iterations minimise L_A at fixed (lam, mu) by L-BFGS (N&W algorithm 7.4, `memory_size` pairs)
-with the weak Wolfe line search of Lewis & Overton (2013), which copes with the kinks of a worst
-case over many cases (first trial step 1, shortened so that no u moves by more than `max_step`;
-at most `max_linesearch` evaluations, then once more from steepest descent; a trial where a case
-fails to solve is rejected like one that does not decrease L_A). When `kkt_residual` falls below
-the inner tolerance max(kkt_tol, min(feasibility, 0.1)) (or no decrease is found) the outer
-iteration updates lam <- max(0, lam + mu g), and mu <- min(mu * penalty_growth, penalty_max) if
-`feasibility` did not fall below a quarter of its value at the previous update (then the L-BFGS
-memory restarts: the Hessian changed); the point is evaluated again under the new multipliers.
+iterations minimise L_A at fixed (lam, mu) by a projected L-BFGS on the box of the design's
+bounds. It works in s = sigmoid(u), each parameter's position in its log range, kept in
+[S_MIN, 1 - S_MIN], with the gradient dL_A/ds = dL_A/du / (s (1 - s)). Working in u itself
+would let a step carry a parameter to u = -17, where ds/du = 4e-8: its gradient vanishes and it
+cannot come back (measured on the pinned oleo sizing: the nose orifice stuck at its lower bound
+with a projected gradient of 1). In s a parameter at a bound is *active* when its gradient
+pushes it outward; the active components are held (gradient and direction set to 0), the
+direction is L-BFGS's two-loop recursion (N&W algorithm 7.4, `memory_size` pairs of s and
+gradient changes) on the others, and the trial points are projected onto the box (Bertsekas
+1982's projected Newton; Kim, Sra & Dhillon 2010's reduced quasi-Newton direction). The line
+search is the weak Wolfe search of Lewis & Overton (2013), which copes with the kinks of a worst
+case over many cases, along the projected path x(t) = clip(x + t d): sufficient decrease
+L_A(x(t)) <= L_A(x) + ARMIJO g . (x(t) - x), curvature g(x(t)) . (x(t) - x) >= WOLFE g . (x(t) - x)
+(first trial step 1, shortened so that no s moves by more than `max_step`; at most
+`max_linesearch` evaluations, then once more from steepest descent; a trial where a case fails
+to solve is rejected like one that does not decrease L_A). When `kkt_residual` falls below the
+inner tolerance max(kkt_tol, min(feasibility, 0.1)) (or no decrease is found) the outer iteration
+updates lam <- max(0, lam + mu g), and mu <- min(mu * penalty_growth, penalty_max) if
+`feasibility` did not fall below a quarter of its value at the previous update and the inner
+iterations converged (then the L-BFGS memory restarts: the Hessian changed); the point is
+evaluated again under the new multipliers.
 One step = one accepted point (a line-search step or a multiplier update). A point where no
 decrease is found and the multipliers no longer change ends the run (`no_decrease`).
 
 `ev`, below, is the driver's evaluator: `ev(state, design=None)` evaluates `design` (default the
-state's) under the state's multipliers and penalty and returns (L_A, its gradient as a flat
+state's) under the state's multipliers and penalty and returns (L_A, its gradient in u as a flat
 vector, the gradient as a `Design`, the constraint values, the report).
 """
 
@@ -29,9 +41,32 @@ from ._spec import LoopSpec
 from ._state import Memory, OptState, empty_memory, flat, unflat, update_multipliers
 
 ARMIJO = 1e-4
-"""Sufficient decrease of the L-BFGS line search: L_A(u + t d) <= L_A(u) + ARMIJO t grad . d."""
+"""Sufficient decrease of the L-BFGS line search (see the module)."""
 WOLFE = 0.9
-"""Weak Wolfe curvature condition of the line search: grad(u + t d) . d >= WOLFE grad(u) . d."""
+"""Weak Wolfe curvature condition of the line search (see the module)."""
+S_MIN = 1e-6
+"""Each s stays in [S_MIN, 1 - S_MIN], as `DesignSpace.init` clips its start."""
+
+
+def to_s(u: np.ndarray) -> np.ndarray:
+    """s = sigmoid(u), elementwise (numpy, both signs without overflow)."""
+    e = np.exp(-np.abs(u))
+    return np.where(u >= 0, 1.0 / (1.0 + e), e / (1.0 + e))
+
+
+def to_u(s: np.ndarray) -> np.ndarray:
+    """u = logit(s)."""
+    return np.log(s) - np.log1p(-s)
+
+
+def grad_s(grad_u: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """dL/ds = dL/du / (s (1 - s)) (a fixed parameter's dL/du is 0: so is its dL/ds)."""
+    return grad_u / (s * (1.0 - s))
+
+
+def held(s: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """The active components: at a bound of the box with the gradient pushing outward."""
+    return ((s <= S_MIN * (1 + 1e-6)) & (g > 0)) | ((s >= 1 - S_MIN * (1 + 1e-6)) & (g < 0))
 
 
 def lbfgs_direction(grad: np.ndarray, s: np.ndarray, y: np.ndarray, count: int) -> np.ndarray:
@@ -71,23 +106,28 @@ def inner_tol(loop: LoopSpec, feas: float) -> float:
     return max(loop.kkt_tol, min(feas, 0.1))
 
 
-def _weak_wolfe(ev, state, x, value, g, d, slope, t, max_evals):
+def _weak_wolfe(ev, state, x, value, g, d, t, max_evals):
     """The weak Wolfe line search of Lewis & Overton (2013, "Nonsmooth optimization via
-    quasi-Newton methods", sec. 4.2), made for kinks like the worst case's: bisect while the
-    sufficient decrease fails (or a case fails to solve), double while the slope along d is
-    still below WOLFE x the initial one. Returns (evaluations, (t, design, evaluation) or None);
-    out of evaluations it takes the last point with sufficient decrease, if any."""
+    quasi-Newton methods", sec. 4.2) along the projected path x(t) = clip(x + t d) in s, made
+    for kinks like the worst case's: bisect while the sufficient decrease fails (or a case fails
+    to solve), double while the slope along the path is still below WOLFE x the initial one.
+    Returns (evaluations, (t, x(t), design, evaluation, its gradient in s) or None); out of
+    evaluations it takes the last point with sufficient decrease, if any."""
     lo, hi, best = 0.0, np.inf, None
     for j in range(max_evals):
-        trial = unflat(state.design, x + t * d)
+        xt = np.clip(x + t * d, S_MIN, 1.0 - S_MIN)
+        step = xt - x
+        slope = float(g @ step)
+        trial = unflat(state.design, to_u(xt))
         out = ev(state, trial)
         ok = not np.any(np.asarray(out[4]["status"]) != 0) and np.isfinite(out[0])
-        if not (ok and out[0] <= value + ARMIJO * t * slope):
+        gt = grad_s(out[1], xt)
+        if not (ok and slope < 0 and out[0] <= value + ARMIJO * slope):
             hi = t
-        elif float(out[1] @ d) < WOLFE * slope:
-            lo, best = t, (t, trial, out)
+        elif float(gt @ step) < WOLFE * slope:
+            lo, best = t, (t, xt, trial, out, gt)
         else:
-            return j + 1, (t, trial, out)
+            return j + 1, (t, xt, trial, out, gt)
         t = 0.5 * (lo + hi) if np.isfinite(hi) else 2.0 * lo
     return max_evals, best
 
@@ -96,37 +136,44 @@ def lbfgs_advance(loop: LoopSpec, ev, state: OptState, cur):
     """One L-BFGS step: an inner line-search step, or (inner converged, or no decrease found)
     the outer multiplier update at the same point. Returns (state, evaluation), or (state, None)
     when no decrease was found and the outer iteration has nothing to change."""
-    value, g, grad, cons, report = cur
+    value, g_u, grad, cons, report = cur
     n_eval = int(state.evaluations)
     if float(report["kkt_residual"]) > inner_tol(loop, float(report["feasibility"])):
         mem = state.opt_state
-        x = flat(state.design)
+        x = to_s(flat(state.design))
+        g = grad_s(g_u, x)
+        free = np.where(held(x, g), 0.0, g)
         for restart in (False, True):  # no decrease along the L-BFGS direction: steepest descent
             if restart and int(mem.count) == 0:
                 break
             if restart:
                 mem = empty_memory(mem)
-            d = lbfgs_direction(g, np.asarray(mem.s), np.asarray(mem.y), int(mem.count))
-            slope = float(g @ d)
-            if not slope < 0:  # not a descent direction: restart from steepest descent
+            d = lbfgs_direction(free, np.asarray(mem.s), np.asarray(mem.y), int(mem.count))
+            d = np.where(free == 0.0, 0.0, d)
+            if not float(free @ d) < 0:  # not a descent direction: restart from steepest descent
                 mem = empty_memory(mem)
-                d, slope = -g, -float(g @ g)
+                d = -free
             t = min(1.0, loop.max_step / max(float(np.max(np.abs(d))), 1e-300))
-            found = _weak_wolfe(ev, state, x, value, g, d, slope, t, loop.max_linesearch)
+            found = _weak_wolfe(ev, state, x, value, g, d, t, loop.max_linesearch)
             n_eval += found[0]
             if found[1] is not None:
-                t, trial, out = found[1]
+                t, xt, trial, out, gt = found[1]
                 new = dataclasses.replace(
                     state,
                     design=trial,
-                    opt_state=_push(mem, t * d, out[1] - g),
+                    opt_state=_push(mem, xt - x, gt - g),
                     step=state.step + 1,
                     step_size=jnp.asarray(t),
                     evaluations=jnp.asarray(n_eval, jnp.int32),
                 )
                 return new, out
     # the outer iteration: new multipliers (and maybe penalty) at the same point
-    new = update_multipliers(loop, state, cons, report["feasibility"])
+    # mu grows only after inner iterations that converged: an update forced by a line search
+    # that found no decrease (a kink, or the solver's noise) says nothing of whether mu is
+    # large enough, and growing it there makes L_A ill-conditioned (measured on the SS5
+    # sizing: mu 10 -> 1e6 in 22 steps, each search shorter than the last)
+    inner_done = float(report["kkt_residual"]) <= inner_tol(loop, float(report["feasibility"]))
+    new = update_multipliers(loop, state, cons, report["feasibility"], may_grow=inner_done)
     same = float(new.penalty) == float(state.penalty) and all(
         np.array_equal(np.asarray(new.multipliers[k]), np.asarray(state.multipliers[k]))
         for k in state.multipliers

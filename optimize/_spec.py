@@ -18,8 +18,9 @@ class LoopSpec:
     projected-gradient residual accepted as stationary), `constraint_tol` (the relative
     violation, and complementarity, accepted as feasible), `max_iter` (steps), `penalty` mu_0,
     `penalty_growth`, `penalty_max`; L-BFGS: `memory_size`, `max_step` (the largest move of any
-    u in one trial step), `max_linesearch` (halvings); first-order: `learning_rate` (in u),
-    `schedule` (one of `SCHEDULES`; decays to `final_lr_factor` x the rate over `max_iter`),
+    s, a parameter's position in its log range from 0 to 1, in the first trial step),
+    `max_linesearch` (halvings); first-order: `learning_rate` (in u), `schedule` (one of
+    `SCHEDULES`; decays to `final_lr_factor` x the rate over `max_iter`),
     `warmup_steps`, `multiplier_every`, `schedule_steps` (the decay horizon of the schedule;
     default `max_iter`, so that a run stopped early with a smaller `max_iter` keeps the
     schedule of the full run); `patience` (None: off) and `tol` (an opt-in stop when the best
@@ -34,7 +35,7 @@ class LoopSpec:
     penalty_growth: float = 10.0
     penalty_max: float = 1e6
     memory_size: int = 10
-    max_step: float = 1.0
+    max_step: float = 0.1
     max_linesearch: int = 10
     learning_rate: float = 0.05
     schedule: str = "constant"

@@ -18,8 +18,9 @@ from ._spec import LoopSpec
 
 
 class Memory(eqx.Module):
-    """The L-BFGS memory: the last `count` step and gradient-change pairs (s, y) of u, oldest
-    first, in the rows `memory_size - count ..` of `s` and `y` (flat u, the design's order)."""
+    """The L-BFGS memory: the last `count` step and gradient-change pairs, of s = sigmoid(u) and
+    of dL_A/ds (`_lbfgs.py`), oldest first, in the rows `memory_size - count ..` of `s` and `y`
+    (flat, the design's order)."""
 
     s: Array
     y: Array
@@ -47,11 +48,13 @@ FEASIBILITY_DECREASE = 0.25
 the previous update."""
 
 
-def update_multipliers(loop: LoopSpec, state: OptState, cons: dict, feas) -> OptState:
+def update_multipliers(
+    loop: LoopSpec, state: OptState, cons: dict, feas, may_grow: bool = True
+) -> OptState:
     """lam <- max(0, lam + mu g); mu grows unless `feas` fell below FEASIBILITY_DECREASE x its
-    value at the previous update (host arithmetic: deterministic)."""
+    value at the previous update, or `may_grow` is False (host arithmetic: deterministic)."""
     mult = _constraints.update_multipliers(cons, state.multipliers, state.penalty)
-    grow = not float(feas) <= FEASIBILITY_DECREASE * float(state.feasibility)
+    grow = may_grow and not float(feas) <= FEASIBILITY_DECREASE * float(state.feasibility)
     mu = min(float(state.penalty) * loop.penalty_growth, loop.penalty_max) if grow else None
     new = dataclasses.replace(
         state,

@@ -97,6 +97,7 @@ def main(argv=None) -> int:
     p.add_argument("--stroke", type=float, default=0.25, help="closed_form: ft")
     p.add_argument("--duration", type=float, default=0.3, help="closed_form: s")
     p.add_argument("--max-iter", type=int, default=200)
+    p.add_argument("--max-step", type=float, default=None, help="L-BFGS: max_step (default its)")
     args = p.parse_args(argv)
     if args.problem == "closed_form":
         problem, truth = _closed_form(args)
@@ -104,6 +105,8 @@ def main(argv=None) -> int:
     else:
         (problem, loop), truth = _ss5(args), None
     loop = dataclasses.replace(loop, max_iter=args.max_iter, checkpoint_every=0)
+    if args.max_step is not None:
+        loop = dataclasses.replace(loop, max_step=args.max_step)
     t0 = time.perf_counter()
     res = run(problem, loop, progress=False)
     wall = time.perf_counter() - t0

@@ -123,12 +123,12 @@ def _drop_problem(ac, cases, start):
 
 
 # docs/sizing.md, "Choosing the optimizer" (the L-BFGS closed-form rows, the same loop as
-# `python -m optimize.measure closed_form --optimizer lbfgs --start F`), measured 2026-12-20 on
-# commit 668ac24: start factor -> (steps, evaluations, selected peak / optimum - 1,
-# zeta / zeta* - 1, stroke / S - 1)
+# `python -m optimize.measure closed_form --optimizer lbfgs --start F`), measured 2026-12-21 with
+# the projected L-BFGS in s (optimize/_lbfgs.py): start factor -> (steps, evaluations, selected
+# peak / optimum - 1, zeta / zeta* - 1, stroke / S - 1)
 MEASURED = {
-    10.0: (29, 35, -1.738e-4, 3.09e-6, 1.728e-4),
-    0.1: (32, 38, -1.747e-4, 3.08e-6, 1.737e-4),
+    10.0: (34, 36, -1.745e-4, 3.09e-6, 1.734e-4),
+    0.1: (32, 35, -1.742e-4, 3.09e-6, 1.731e-4),
 }
 
 

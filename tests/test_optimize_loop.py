@@ -62,6 +62,7 @@ atol = 1e-8
 max_iter = 6
 checkpoint_every = 2
 max_linesearch = 3
+max_step = 0.5                # half the log range: the first three line searches give up
 heldout_seed = 8
 eval_samples = 101
 reference = "allowable"
@@ -120,14 +121,18 @@ def test_history_is_consistent(built, uninterrupted):
     assert problem.space.gear_group == (0, 0, 1)
 
 
-def test_resume_reproduces_uninterrupted_run(built, uninterrupted, tmp_path):
+def test_resume_reproduces_uninterrupted_run(built, tmp_path):
     _, problem, loop = built
-    ref, _ = uninterrupted
+    # two steps more than the config's: the checkpoint after step 5 holds the multipliers of
+    # three outer updates and L-BFGS pairs (the loop is not an argument of `evaluate`: the same
+    # compiled function)
+    loop = dataclasses.replace(loop, max_iter=8)
+    ref = opt.run(problem, loop, progress=False)
     ckpt = tmp_path / "ckpt.npz"
     before = eqx.debug.get_num_traces(_loop.evaluate)
 
     def interrupt(i, row):
-        if i == 5:
+        if i == 7:
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
@@ -135,13 +140,14 @@ def test_resume_reproduces_uninterrupted_run(built, uninterrupted, tmp_path):
             problem, loop, checkpoint_path=ckpt, progress=False, callback=interrupt, fingerprint="a"
         )
     state2, hist2 = _loop.load_checkpoint(ckpt, _loop.init_state(problem, loop), "a")
-    assert len(hist2) == 4 and int(state2.step) == 3  # the last checkpoint before the interrupt
-    # the checkpoint carries what the next steps depend on: the multipliers of the outer update
-    # at step 1 (the first line search gave up), the penalty, and the L-BFGS memory since
-    assert [r["step_size"] for r in hist2[:2]] == [0.0, 0.0] and hist2[2]["step_size"] > 0
+    assert len(hist2) == 6 and int(state2.step) == 5  # the last checkpoint before the interrupt
+    # the checkpoint carries what the next steps depend on: the multipliers of the outer updates
+    # at steps 1-3 (each line search gave up), the penalty, and the L-BFGS pairs since
+    assert [r["multiplier_update"] for r in hist2] == [0, 1, 1, 1, 0, 0]
+    assert [r["step_size"] for r in hist2[:4]] == [0.0] * 4 and hist2[4]["step_size"] > 0
     assert float(np.max(np.asarray(state2.multipliers["stroke"]))) > 0
     assert int(state2.opt_state.count) == 2
-    assert float(state2.feasibility) == hist2[0]["feasibility"]  # of the update at step 1
+    assert float(state2.feasibility) == hist2[3]["feasibility"]  # of the update at step 3
     res = opt.run(problem, loop, checkpoint_path=ckpt, resume=True, progress=False, fingerprint="a")
     assert res.n_steps == ref.n_steps
     assert res.history == ref.history  # bitwise: floats compared exactly
@@ -387,9 +393,10 @@ def test_a_child_config_switches_the_optimizer(tmp_path):
     choice, or in a file that extends it, or with no choice made, is an error naming the key."""
     from landing_jax.io.config import read_config
 
-    (tmp_path / "lbfgs.toml").write_text(CONFIG)  # optimizer by default; max_linesearch = 3
+    (tmp_path / "lbfgs.toml").write_text(CONFIG)  # optimizer by default; max_linesearch, max_step
     adam = 'optimizer = "adam"\nlearning_rate = 0.2\nschedule = "cosine"'
-    (tmp_path / "adam.toml").write_text(CONFIG.replace("max_linesearch = 3", adam))
+    first_order = CONFIG.replace("max_step = 0.5", "").replace("max_linesearch = 3", adam)
+    (tmp_path / "adam.toml").write_text(first_order)
 
     def build(name, parent, optimize):
         (tmp_path / name).write_text(f'extends = "{parent}"\n[optimize]\n{optimize}\n')
@@ -409,8 +416,9 @@ def test_a_child_config_switches_the_optimizer(tmp_path):
     _, loop, extras = build("to_adam.toml", "lbfgs.toml", 'optimizer = "adam"')
     assert (loop.optimizer, loop.max_linesearch) == ("adam", 10)
     assert extras["resolved"]["notes"] == [
-        "[optimize] max_linesearch = 3 from lbfgs.toml (extends) dropped: a setting of L-BFGS, "
+        f"[optimize] {key} from lbfgs.toml (extends) dropped: a setting of L-BFGS, "
         'and this config chose optimizer = "adam"'
+        for key in ("max_step = 0.5", "max_linesearch = 3")
     ]
     _, loop, extras = build("same.toml", "adam.toml", "max_iter = 3")
     assert (loop.optimizer, loop.learning_rate, loop.max_iter) == ("adam", 0.2, 3)

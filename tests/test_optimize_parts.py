@@ -244,6 +244,53 @@ def test_lbfgs_direction_is_the_newton_step_on_a_quadratic():
     np.testing.assert_array_equal(lbfgs_direction(g, s, y, 0), -g)
 
 
+def test_lbfgs_reaches_a_bound_and_leaves_one():
+    """The projected L-BFGS works in s = sigmoid(u), so a parameter can sit on a bound and leave
+    it: on f = sum (s - c)^2 / 2 with c = (-0.5, 0.3, 1.7), the box's minimiser is s = (S_MIN,
+    0.3, 1 - S_MIN). The second parameter starts on its lower bound with the gradient pushing it
+    in. The run reaches the projected gradient 2e-6 (the residual of `_problem.kkt_residual`
+    clips to [0, 1]: a parameter held at S_MIN = 1e-6 counts S_MIN) in a few steps, with the
+    first and last parameters exactly on their bounds. In u, the same residual needs
+    u -> -13 (s < 2e-6), where ds/du = 2e-6: steps in u stall on the way."""
+    from optimize._design import Design
+    from optimize._lbfgs import S_MIN, lbfgs_advance, to_s
+    from optimize._state import Memory, OptState, flat
+
+    c = np.array([-0.5, 0.3, 1.7])
+
+    def ev(state, design=None):
+        d = state.design if design is None else design
+        s = to_s(flat(d))
+        g_s = s - c
+        kkt = float(np.max(np.abs(s - np.clip(s - g_s, 0.0, 1.0))))
+        report = {"kkt_residual": kkt, "feasibility": 0.0, "status": np.zeros(1, int)}
+        g_u = g_s * s * (1 - s)
+        return 0.5 * float(np.sum(g_s**2)), g_u, None, {}, report
+
+    s0 = np.array([0.6, S_MIN, 0.5])
+    state = OptState(
+        design=Design({"x": jnp.asarray(np.log(s0) - np.log1p(-s0))}),
+        opt_state=Memory(jnp.zeros((10, 3)), jnp.zeros((10, 3)), jnp.asarray(0, jnp.int32)),
+        multipliers={},
+        penalty=jnp.asarray(10.0),
+        step=jnp.asarray(0, jnp.int32),
+        feasibility=jnp.asarray(np.inf),
+        step_size=jnp.asarray(0.0),
+        evaluations=jnp.asarray(0, jnp.int32),
+    )
+    loop = opt.LoopSpec(kkt_tol=2e-6)
+    cur = ev(state)
+    for _ in range(15):
+        if cur[4]["kkt_residual"] <= loop.kkt_tol:
+            break
+        state, cur = lbfgs_advance(loop, ev, state, cur)
+    s = to_s(flat(state.design))
+    assert cur[4]["kkt_residual"] <= loop.kkt_tol, (int(state.step), s)
+    assert int(state.step) <= 10
+    assert s[0] == approx(S_MIN, rel=1e-9) and s[2] == approx(1 - S_MIN, rel=1e-12)
+    assert s[1] == approx(0.3, abs=2e-6)
+
+
 def test_kkt_residual_projects_onto_the_bounds(kolar):
     """|| s - clip(s - dL/ds, 0, 1) ||_inf, s = sigmoid(u): interior, the full |dL/ds|; at a
     bound, zero for a gradient pushing out and the room left for one pushing in; a fixed
