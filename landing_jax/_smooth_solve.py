@@ -88,12 +88,15 @@ TERM = diffrax.ODETerm(_vector_field)
 
 class _Sample(NamedTuple):
     """What the loads read at one step end: `v` = (F_1..F_G, s_1..s_G, n) and its time
-    derivative `dv` (2G + 1,); the contact deflection `c` and its rate `dc` (G,)."""
+    derivative `dv` (2G + 1,); the contact deflection `c` and its rate `dc` (G,); each gear's
+    damping rate `rate` (1/s, `AbstractGear.damping_rate_per_s`; None for gear with no mass of
+    its own, whose programs then hold no stability cap)."""
 
     v: jax.Array
     dv: jax.Array
     c: jax.Array
     dc: jax.Array
+    rate: jax.Array
 
 
 def _sample(landing, t, y, y_dot) -> _Sample:
@@ -104,7 +107,9 @@ def _sample(landing, t, y, y_dot) -> _Sample:
     dv = jnp.concatenate(
         [force_rate, st.stroke_rate_ft_s, jnp.sum(force_rate, keepdims=True) / weight]
     )
-    return _Sample(v, dv, st.contact_ft, st.contact_rate_ft_s)
+    gear = landing.aircraft.gear
+    rate = gear.damping_rate_per_s(st) if gear.two_mass else None
+    return _Sample(v, dv, st.contact_ft, st.contact_rate_ft_s, rate)
 
 
 class _Top(NamedTuple):
@@ -172,6 +177,25 @@ def _band_entry_cap(sample: _Sample, width):
     closing = (sample.c < -width) & (sample.dc > 0)
     cap = jnp.where(closing, -sample.c / jnp.where(closing, sample.dc, 1.0), jnp.inf)
     return jax.lax.stop_gradient(jnp.min(cap))
+
+
+STABLE_STEP = 2.5
+"""h |lambda| at most this on each gear's damping rate: Tsit5 is stable on the negative real
+axis up to h |lambda| = 3.51 (|R| = 1), and at 2.5 its amplification is |R| = 0.18."""
+
+
+def _stability_cap(sample: _Sample):
+    """Longest next step (s) that keeps the fastest damped mode inside Tsit5's stability
+    region: STABLE_STEP / max_i rate_i (gear with unsprung masses; the others have none).
+
+    The error control alone does not: on a mode whose amplitude is below the tolerance it
+    accepts steps with h |lambda| > 3.5, where the mode grows until a step is rejected. The
+    forward solution stays within tolerance that way, but its derivative does not -- the
+    tangent of that mode grows by |R| per step with nothing to reject it -- and reverse-mode
+    gradients came out 1e2-1e5 too large (an oleo nose orifice of 0.15 in, docs/sizing.md)."""
+    rate = jnp.max(sample.rate)
+    cap = jnp.where(rate > 0, STABLE_STEP / jnp.where(rate > 0, rate, 1.0), jnp.inf)
+    return jax.lax.stop_gradient(cap)
 
 
 def _top_update(top: _Top, vmax, h, va, vb, da, db, use) -> _Top:
@@ -242,7 +266,11 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
         t_next = _clip(t_prev, t_next, jnp.where(t_prev < 0, 0.0, duration), keep)
         sel = lambda a, b: jax.tree.map(lambda x, z: jnp.where(keep, x, z), a, b)
         sample1 = _sample(landing, s.t_next, y1, f1)
-        t_next = jnp.minimum(t_next, t_prev + _band_entry_cap(sel(sample1, s.sample), width))
+        at = sel(sample1, s.sample)
+        cap = _band_entry_cap(at, width)
+        if at.rate is not None:  # static: gear with unsprung masses
+            cap = jnp.minimum(cap, _stability_cap(at))
+        t_next = jnp.minimum(t_next, t_prev + cap)
 
         # the step [s.t, s.t_next] between s.sample and sample1, if kept and after touchdown
         use = keep & (s.t >= 0)

@@ -375,3 +375,72 @@ def test_oleo_sensitivities_match_finite_differences():
     fd = (peak(250.0 + h) - peak(250.0 - h)) / (2 * h)
     np.testing.assert_allclose(np.asarray(sens.d_force_d_param)[0, :, j], fd, rtol=2e-3, atol=1e-3)
     assert abs(fd[1]) > 1.0  # the right main's load depends on its own pre-charge
+
+
+# The sized design at step 24 of an L-BFGS sizing from the kolar2003_oleo preset (docs/sizing.md,
+# "Oleo sizing with a metering pin"): main pre-charge on its 400 psia bound, air volumes and the
+# nose orifice on their lower bounds (0.15 in on a 6 in^2 piston: an oil damping rate of ~1e4
+# 1/s on the 60 lb nose wheel), a 4-station pin on every strut
+STIFF_DESIGN = dict(
+    air_precharge_psi=[399.999168224248, 399.999168224248, 165.46926969600145],
+    air_volume_in3=[160.00027635559036, 160.00027635559036, 65.00013261448913],
+    orifice_diameter_in=[0.7498770151701242, 0.7498770151701242, 0.15000028456826767],
+    pin_diameter_in=[[0.34242487694706686, 0.06943202422931807, 0.1579712332289038,
+                      0.2114657854939706]] * 2
+    + [[0.040489014490341216, 0.03661907589836989, 0.033161010212998644, 0.03345265841524795]],
+)  # fmt: skip
+
+
+def test_gradient_through_a_stiff_oil_damper():
+    """Reverse mode through the smooth solve where the oil damper is stiff: the nose stroke's
+    derivative in the main pre-charge on SS5 case 8 of that sizing's 32 training cases. The
+    error control alone accepted steps with h |lambda| > 3.5 on the nose wheel's damped mode
+    (outside Tsit5's stability interval; the mode's amplitude was below the tolerance), and the
+    gradient came out -51.18 per unit ln p0 against -0.0038177. The solver now caps every step
+    at h |lambda| <= 2.5 (`_smooth_solve._stability_cap`). Reference: the same derivative at
+    rtol 1e-9, where reverse mode gives -0.00381766 with and without the cap and central
+    differences (h = 1e-4) agree (`_REF`)."""
+    from landing_jax.io.cases_config import case_study_from_config
+
+    raw = {
+        "kind": "batch",
+        "seed": 5,
+        "aircraft": {"preset": "kolar2003_oleo"},
+        "deck": {"model": "spectral", "sea_state": 5},
+        "cases": {"count": 32, "sea_state": 5, "generator": "latin_hypercube"},
+        "solver": {"duration_s": 0.6, "max_steps": 2048, "rtol": 1e-6, "atol": 1e-8},
+    }
+    study = case_study_from_config(raw, "stiff.toml")
+    cases = jax.tree.map(lambda a: a[8:9], study.cases)
+    ac = study.simulation.aircraft
+    ac = eqx.tree_at(
+        lambda a: (
+            a.gear.air_precharge_psi,
+            a.gear.air_volume_in3,
+            a.gear.orifice_diameter_in,
+            a.gear.pin_stroke_ft,
+            a.gear.pin_diameter_in,
+        ),
+        ac,
+        (
+            f64(STIFF_DESIGN["air_precharge_psi"]),
+            f64(STIFF_DESIGN["air_volume_in3"]),
+            f64(STIFF_DESIGN["orifice_diameter_in"]),
+            jnp.tile(f64([0.0, 0.8 / 3, 1.6 / 3, 0.8]), (3, 1)),
+            f64(STIFF_DESIGN["pin_diameter_in"]),
+        ),
+        is_leaf=lambda x: x is None,
+    )
+
+    def nose_stroke(scale):
+        p0 = ac.gear.air_precharge_psi * jnp.stack([scale, scale, 1.0])
+        loads = lj.batch_loads(eqx.tree_at(lambda a: a.gear.air_precharge_psi, ac, p0), cases,
+                               study.simulation.settings)  # fmt: skip
+        return loads.peak_stroke_ft[0, 2]
+
+    value, grad = jax.jit(jax.value_and_grad(nose_stroke))(1.0)
+    assert float(value) == pytest.approx(0.186310, abs=1e-6)
+    assert float(grad) == pytest.approx(_REF, rel=2e-3)
+
+
+_REF = -0.00381766
