@@ -104,6 +104,9 @@ OPTIMIZE_SCHEMA: dict[str, Key] = {
         " (L-BFGS: the largest move of any s, a position in its log range, in the first trial)",
     ),
     "max_linesearch": _pos_int(10, "a positive integer (L-BFGS: evaluations per line search)"),
+    "max_inner": _pos_int(
+        20, "a positive integer (L-BFGS: inner steps between multiplier updates)"
+    ),
     # first-order only
     "learning_rate": positive(0.05, " (first-order optimizers; a step in u)"),
     "schedule": choice("constant", SCHEDULES),
@@ -131,7 +134,7 @@ OUTER_SCHEMA: dict[str, Key] = {
 """`[optimize.outer]`: the outer loop that adds the pool cases the design handles worst
 (`_outer.py`)."""
 
-LBFGS_KEYS = ("memory_size", "max_step", "max_linesearch")
+LBFGS_KEYS = ("memory_size", "max_step", "max_linesearch", "max_inner")
 FIRST_ORDER_KEYS = (
     "learning_rate",
     "schedule",
@@ -351,6 +354,7 @@ def specs_from_options(o: dict, source: str):
             memory_size=o["memory_size"],
             max_step=o["max_step"],
             max_linesearch=o["max_linesearch"],
+            max_inner=o["max_inner"],
             learning_rate=o["learning_rate"],
             schedule=o["schedule"],
             final_lr_factor=o["final_lr_factor"],

@@ -22,8 +22,11 @@ updates lam <- max(0, lam + mu g), and mu <- min(mu * penalty_growth, penalty_ma
 `feasibility` did not fall below a quarter of its value at the previous update and the inner
 iterations converged (then the L-BFGS memory restarts: the Hessian changed); the point is
 evaluated again under the new multipliers.
-One step = one accepted point (a line-search step or a multiplier update). A point where no
-decrease is found and the multipliers no longer change ends the run (`no_decrease`).
+At most `max_inner` inner steps run between outer updates: then the multipliers are updated
+anyway (μ unchanged), since on a worst case over many cases the residual need not reach the
+inner tolerance. One step = one accepted point (a line-search step or a multiplier update). A
+point where no decrease is found and the multipliers no longer change ends the run
+(`no_decrease`).
 
 `ev`, below, is the driver's evaluator: `ev(state, design=None)` evaluates `design` (default the
 state's) under the state's multipliers and penalty and returns (L_A, its gradient in u as a flat
@@ -132,13 +135,40 @@ def _weak_wolfe(ev, state, x, value, g, d, t, max_evals):
     return max_evals, best
 
 
-def lbfgs_advance(loop: LoopSpec, ev, state: OptState, cur):
-    """One L-BFGS step: an inner line-search step, or (inner converged, or no decrease found)
-    the outer multiplier update at the same point. Returns (state, evaluation), or (state, None)
+def _same(new: OptState, state: OptState) -> bool:
+    return float(new.penalty) == float(state.penalty) and all(
+        np.array_equal(np.asarray(new.multipliers[k]), np.asarray(state.multipliers[k]))
+        for k in state.multipliers
+    )
+
+
+def _outer_step(new: OptState, ev, n_eval: int):
+    new = dataclasses.replace(
+        new,
+        step=new.step + 1,
+        step_size=jnp.asarray(0.0),
+        evaluations=jnp.asarray(n_eval + 1, jnp.int32),
+    )
+    return new, ev(new)
+
+
+def lbfgs_advance(loop: LoopSpec, ev, state: OptState, cur, inner_steps: int = 0):
+    """One L-BFGS step: an inner line-search step, or (inner converged, no decrease found, or
+    `inner_steps` -- the steps since the last outer update -- reached `loop.max_inner`) the
+    outer multiplier update at the same point. Returns (state, evaluation), or (state, None)
     when no decrease was found and the outer iteration has nothing to change."""
     value, g_u, grad, cons, report = cur
     n_eval = int(state.evaluations)
-    if float(report["kkt_residual"]) > inner_tol(loop, float(report["feasibility"])):
+    inner_done = float(report["kkt_residual"]) <= inner_tol(loop, float(report["feasibility"]))
+    if not inner_done and inner_steps >= loop.max_inner:
+        # the inner iterations' cap: on a worst case over many cases the residual need not
+        # fall below the inner tolerance (kinks), and without an update the multipliers stay
+        # where they are, and the violation with them; mu is left as it is (the inner
+        # problem was not solved). With nothing to update, the inner iterations go on.
+        new = update_multipliers(loop, state, cons, report["feasibility"], may_grow=False)
+        if not _same(new, state):
+            return _outer_step(new, ev, n_eval)
+    if not inner_done:
         mem = state.opt_state
         x = to_s(flat(state.design))
         g = grad_s(g_u, x)
@@ -172,20 +202,9 @@ def lbfgs_advance(loop: LoopSpec, ev, state: OptState, cur):
     # that found no decrease (a kink, or the solver's noise) says nothing of whether mu is
     # large enough, and growing it there makes L_A ill-conditioned (measured on the SS5
     # sizing: mu 10 -> 1e6 in 22 steps, each search shorter than the last)
-    inner_done = float(report["kkt_residual"]) <= inner_tol(loop, float(report["feasibility"]))
     new = update_multipliers(loop, state, cons, report["feasibility"], may_grow=inner_done)
-    same = float(new.penalty) == float(state.penalty) and all(
-        np.array_equal(np.asarray(new.multipliers[k]), np.asarray(state.multipliers[k]))
-        for k in state.multipliers
-    )
-    if same and float(report["kkt_residual"]) > loop.kkt_tol:
+    if _same(new, state) and float(report["kkt_residual"]) > loop.kkt_tol:
         # no decrease found and nothing for the outer iteration to change: the run is stuck
         # (a kink or the solver's noise at this point); the driver stops ("no_decrease")
         return dataclasses.replace(state, evaluations=jnp.asarray(n_eval, jnp.int32)), None
-    new = dataclasses.replace(
-        new,
-        step=state.step + 1,
-        step_size=jnp.asarray(0.0),
-        evaluations=jnp.asarray(n_eval + 1, jnp.int32),
-    )
-    return new, ev(new)
+    return _outer_step(new, ev, n_eval)

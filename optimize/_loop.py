@@ -222,7 +222,11 @@ def run(
                 reason = "max_iter"
             else:
                 if loop.optimizer == "lbfgs":
-                    state, cur = lbfgs_advance(loop, ev, state, cur)
+                    since = next(
+                        (j for j, r in enumerate(reversed(history)) if r["multiplier_update"]),
+                        len(history) - 1,
+                    )  # inner steps since the last multiplier update (or the start)
+                    state, cur = lbfgs_advance(loop, ev, state, cur, since)
                     if cur is None:
                         reason = "no_decrease"
                         break

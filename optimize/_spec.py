@@ -19,7 +19,8 @@ class LoopSpec:
     violation, and complementarity, accepted as feasible), `max_iter` (steps), `penalty` mu_0,
     `penalty_growth`, `penalty_max`; L-BFGS: `memory_size`, `max_step` (the largest move of any
     s, a parameter's position in its log range from 0 to 1, in the first trial step),
-    `max_linesearch` (halvings); first-order: `learning_rate` (in u), `schedule` (one of
+    `max_linesearch` (halvings), `max_inner` (inner steps between multiplier updates at most);
+    first-order: `learning_rate` (in u), `schedule` (one of
     `SCHEDULES`; decays to `final_lr_factor` x the rate over `max_iter`),
     `warmup_steps`, `multiplier_every`, `schedule_steps` (the decay horizon of the schedule;
     default `max_iter`, so that a run stopped early with a smaller `max_iter` keeps the
@@ -37,6 +38,7 @@ class LoopSpec:
     memory_size: int = 10
     max_step: float = 0.1
     max_linesearch: int = 10
+    max_inner: int = 20
     learning_rate: float = 0.05
     schedule: str = "constant"
     final_lr_factor: float = 0.01
@@ -71,6 +73,8 @@ class LoopSpec:
             bad("memory_size", self.memory_size, "an integer >= 1")
         if not self.max_step > 0:
             bad("max_step", self.max_step, "> 0")
+        if self.max_inner < 1:
+            bad("max_inner", self.max_inner, "an integer >= 1")
         if self.max_linesearch < 1:
             bad("max_linesearch", self.max_linesearch, "an integer >= 1")
         if self.multiplier_every < 1:

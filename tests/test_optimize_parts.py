@@ -291,6 +291,40 @@ def test_lbfgs_reaches_a_bound_and_leaves_one():
     assert s[1] == approx(0.3, abs=2e-6)
 
 
+def test_lbfgs_updates_the_multipliers_after_max_inner_steps():
+    """On a problem whose inner residual never reaches the inner tolerance (a kink, here a
+    residual reported as 0.5), the multipliers are updated anyway once `max_inner` inner steps
+    have run since the last update: lam <- max(0, lam + mu g), mu unchanged, at the same point
+    (step size 0). Before the cap, a line-search step (the multipliers as they were)."""
+    from optimize._design import Design
+    from optimize._lbfgs import lbfgs_advance
+    from optimize._state import Memory, OptState, flat
+
+    def ev(state, design=None):
+        d = state.design if design is None else design
+        x = flat(d)
+        report = {"kkt_residual": 0.5, "feasibility": 0.1, "status": np.zeros(1, int)}
+        return float(x @ x), 2 * x, None, {"stroke": jnp.asarray([0.1])}, report
+
+    state = OptState(
+        design=Design({"x": jnp.asarray([0.5, -0.5])}),
+        opt_state=Memory(jnp.zeros((10, 2)), jnp.zeros((10, 2)), jnp.asarray(0, jnp.int32)),
+        multipliers={"stroke": jnp.zeros(1)},
+        penalty=jnp.asarray(10.0),
+        step=jnp.asarray(0, jnp.int32),
+        feasibility=jnp.asarray(np.inf),
+        step_size=jnp.asarray(0.0),
+        evaluations=jnp.asarray(0, jnp.int32),
+    )
+    loop = opt.LoopSpec(max_inner=3)
+    before, _ = lbfgs_advance(loop, ev, state, ev(state), inner_steps=2)
+    assert float(before.step_size) > 0 and float(before.multipliers["stroke"][0]) == 0.0
+    after, _ = lbfgs_advance(loop, ev, state, ev(state), inner_steps=3)
+    assert float(after.step_size) == 0.0 and float(after.penalty) == 10.0
+    assert float(after.multipliers["stroke"][0]) == approx(1.0, rel=1e-12)  # 0 + 10 x 0.1
+    np.testing.assert_array_equal(flat(after.design), flat(state.design))
+
+
 def test_kkt_residual_projects_onto_the_bounds(kolar):
     """|| s - clip(s - dL/ds, 0, 1) ||_inf, s = sigmoid(u): interior, the full |dL/ds|; at a
     bound, zero for a gradient pushing out and the room left for one pushing in; a fixed
