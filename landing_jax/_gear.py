@@ -115,12 +115,6 @@ class AbstractGear(eqx.Module):
         element's only where `pushing`), and the unsprung masses' kinetic energy and work of
         their weight."""
 
-    def damping_rate_per_s(self, state: GearState) -> Float[Array, " G"]:
-        """The fastest decay rate (1/s) of each gear's own motion at `state`, which bounds the
-        explicit solver's stable step (`_smooth_solve`): 0 here, for a gear with no mass of
-        its own (its damper acts on the airframe: c / m ~ 10 1/s)."""
-        return jnp.zeros_like(state.stroke_ft)
-
 
 class AbstractSingleMassGear(AbstractGear):
     """A strut between airframe and deck, with no mass of its own (the paper's gear): the

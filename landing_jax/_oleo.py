@@ -160,7 +160,8 @@ class AbstractTwoMassGear(AbstractGear):
 
     def damping_rate_per_s(self, state):
         """|dF_s / d s_dot| / m_u (1/s): the rate at which the strut's damping brings the wheel
-        to the airframe's speed, the fastest mode of a two-mass gear. An oil damper's slope is
+        to the airframe's speed, the fastest mode of a two-mass gear, which bounds the explicit
+        solver's stable step (`_smooth_solve._stability_cap`). An oil damper's slope is
         2 K |s_dot| (K = rho A^3 / (2 (C_d A_o)^2)), so a small orifice makes it large: a 0.15 in
         orifice on a 6 in^2 piston at 3 ft/s gives ~2e4 1/s on a 60 lb wheel."""
         ones = jnp.ones_like(state.stroke_rate_ft_s)

@@ -89,14 +89,15 @@ TERM = diffrax.ODETerm(_vector_field)
 class _Sample(NamedTuple):
     """What the loads read at one step end: `v` = (F_1..F_G, s_1..s_G, n) and its time
     derivative `dv` (2G + 1,); the contact deflection `c` and its rate `dc` (G,); each gear's
-    damping rate `rate` (1/s, `AbstractGear.damping_rate_per_s`; None for gear with no mass of
-    its own, whose programs then hold no stability cap)."""
+    damping rate `rate` (1/s, `AbstractTwoMassGear.damping_rate_per_s`; None for gear with no
+    mass of its own, whose damper acts on the airframe, c / m ~ 10 1/s: their programs hold no
+    stability cap)."""
 
     v: jax.Array
     dv: jax.Array
     c: jax.Array
     dc: jax.Array
-    rate: jax.Array
+    rate: jax.Array | None
 
 
 def _sample(landing, t, y, y_dot) -> _Sample:
