@@ -10,7 +10,9 @@ k and c times `--start`; reported against the closed-form optimum (`linear_drop_
 `ss5`: experiments/gear_sizing_ss5.toml cut down to 16 training cases, without its stroke margin
 and outer loop; with `--optimizer lbfgs` its first-order settings are dropped (the loop's
 defaults), with a first-order optimizer the config's own loop is kept. Either runs `--max-iter`
-steps at most, without checkpoints.
+steps at most, without checkpoints; `--max-step` sets L-BFGS's first trial move in s (the
+default 0.1 was picked from 0.1 / 0.25 / 0.5 / 1.0 on the closed form: 34 / 32 / 34 / 41 steps
+from 10x too stiff, 36 / 81 / 45 / 58 evaluations).
 """
 
 from __future__ import annotations
