@@ -136,8 +136,14 @@ class Design(eqx.Module):
         return dict(zip(self.names, self.u))
 
 
-def _logit(x):
-    return np.log(x) - np.log1p(-x)
+S_MIN = 1e-6
+"""Each free parameter's position s in its log range stays in [S_MIN, 1 - S_MIN]: `init` clips
+the start there, and the L-BFGS loop (`_lbfgs.py`) projects onto that box."""
+
+
+def logit(s):
+    """u = logit(s) = log s - log(1 - s) (numpy): the inverse of the map's sigmoid."""
+    return np.log(s) - np.log1p(-s)
 
 
 class DesignSpace(eqx.Module):
@@ -253,7 +259,7 @@ class DesignSpace(eqx.Module):
             lo, hi = np.log(b[..., 0]), np.log(b[..., 1])
             start = np.clip(np.asarray(start, float), b[..., 0], b[..., 1])  # fixed: u unused
             s = (np.log(start) - lo) / (hi - lo)
-            out[name] = jnp.asarray(_logit(np.clip(s, 1e-6, 1 - 1e-6)))
+            out[name] = jnp.asarray(logit(np.clip(s, S_MIN, 1 - S_MIN)))
         return Design(out)
 
     def _check(self, design: Design):

@@ -40,6 +40,7 @@ import dataclasses
 import jax.numpy as jnp
 import numpy as np
 
+from ._design import S_MIN, logit
 from ._spec import LoopSpec
 from ._state import Memory, OptState, empty_memory, flat, unflat, update_multipliers
 
@@ -47,19 +48,12 @@ ARMIJO = 1e-4
 """Sufficient decrease of the L-BFGS line search (see the module)."""
 WOLFE = 0.9
 """Weak Wolfe curvature condition of the line search (see the module)."""
-S_MIN = 1e-6
-"""Each s stays in [S_MIN, 1 - S_MIN], as `DesignSpace.init` clips its start."""
 
 
 def to_s(u: np.ndarray) -> np.ndarray:
     """s = sigmoid(u), elementwise (numpy, both signs without overflow)."""
     e = np.exp(-np.abs(u))
     return np.where(u >= 0, 1.0 / (1.0 + e), e / (1.0 + e))
-
-
-def to_u(s: np.ndarray) -> np.ndarray:
-    """u = logit(s)."""
-    return np.log(s) - np.log1p(-s)
 
 
 def grad_s(grad_u: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -121,7 +115,7 @@ def _weak_wolfe(ev, state, x, value, g, d, t, max_evals):
         xt = np.clip(x + t * d, S_MIN, 1.0 - S_MIN)
         step = xt - x
         slope = float(g @ step)
-        trial = unflat(state.design, to_u(xt))
+        trial = unflat(state.design, logit(xt))
         out = ev(state, trial)
         ok = not np.any(np.asarray(out[4]["status"]) != 0) and np.isfinite(out[0])
         gt = grad_s(out[1], xt)
@@ -172,14 +166,15 @@ def lbfgs_advance(loop: LoopSpec, ev, state: OptState, cur, inner_steps: int = 0
         mem = state.opt_state
         x = to_s(flat(state.design))
         g = grad_s(g_u, x)
-        free = np.where(held(x, g), 0.0, g)
+        hold = held(x, g)
+        free = np.where(hold, 0.0, g)
         for restart in (False, True):  # no decrease along the L-BFGS direction: steepest descent
             if restart and int(mem.count) == 0:
                 break
             if restart:
                 mem = empty_memory(mem)
             d = lbfgs_direction(free, np.asarray(mem.s), np.asarray(mem.y), int(mem.count))
-            d = np.where(free == 0.0, 0.0, d)
+            d = np.where(hold, 0.0, d)
             if not float(free @ d) < 0:  # not a descent direction: restart from steepest descent
                 mem = empty_memory(mem)
                 d = -free

@@ -252,8 +252,8 @@ def test_lbfgs_reaches_a_bound_and_leaves_one():
     clips to [0, 1]: a parameter held at S_MIN = 1e-6 counts S_MIN) in a few steps, with the
     first and last parameters exactly on their bounds. In u, the same residual needs
     u -> -13 (s < 2e-6), where ds/du = 2e-6: steps in u stall on the way."""
-    from optimize._design import Design
-    from optimize._lbfgs import S_MIN, lbfgs_advance, to_s
+    from optimize._design import S_MIN, Design
+    from optimize._lbfgs import lbfgs_advance, to_s
     from optimize._state import Memory, OptState, flat
 
     c = np.array([-0.5, 0.3, 1.7])
