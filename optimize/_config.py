@@ -122,6 +122,7 @@ OPTIMIZE_SCHEMA: dict[str, Key] = {
     "eval_contact": choice("smooth", ("smooth", "exact")),
     "eval_samples": Key(int, 2001, lambda v: v >= 11, "an integer >= 11 (output points)"),
     "outer": Key(dict, {}, None, "a table [optimize.outer] (the outer loop)"),
+    "drop_test": Key(dict, {}, None, "a table [optimize.drop_test] (the drop-test constraint)"),
 }
 """`[optimize]`: objective, constraints, loop and held-out evaluation."""
 
@@ -133,6 +134,27 @@ OUTER_SCHEMA: dict[str, Key] = {
 }
 """`[optimize.outer]`: the outer loop that adds the pool cases the design handles worst
 (`_outer.py`)."""
+
+DROP_TEST_SCHEMA: dict[str, Key] = {
+    "gear": Key(str, None, None, "the name of the aircraft's (oleo) gear dropped on the rig"),
+    "min_strut_efficiency": number(
+        None, lambda v: 0 < v < 1, "a number in (0, 1) (the rig's strut efficiency, at least)"
+    ),
+    "sink_rate_ft_s": positive(None, " (ft/s; default the training cases' largest)"),
+    "weight_lb": positive(None, " (lbf, sprung + unsprung; default the gear's static share)"),
+    "lift_ratio": number(1.0, lambda v: 0 <= v <= 1, "a number in [0, 1] (lift / weight)"),
+    "stroke_margin": number(
+        None, lambda v: 0 <= v < 1, "a fraction in [0, 1) (default [optimize] stroke_margin)"
+    ),
+    "duration_s": positive(0.2, " (s; the compression must end before it)"),
+    "n_output": Key(int, 1601, lambda v: v >= 11, "an integer >= 11 (output points)"),
+    "rtol": positive(1e-7),
+    "atol": positive(1e-9),
+    "max_steps": _pos_int(4096),
+}
+"""`[optimize.drop_test]`: the drop test of one gear's strut as a constraint (`_drop.py`). The
+defaults are drop_test_oleo.toml's solver (rtol 1e-7, atol 1e-9) and grid (1.25e-4 s), over
+the compression only, so that the constraint is the efficiency its drop test reports."""
 
 LBFGS_KEYS = ("memory_size", "max_step", "max_linesearch", "max_inner")
 FIRST_ORDER_KEYS = (
@@ -254,6 +276,7 @@ def optimize_options(raw: dict, source: str, sim=None) -> dict:
         )
         o["dropped"] = dropped
     o["outer"] = _outer_options(o["outer"], raw, source)
+    o["drop_test"] = _drop_test_options(o["drop_test"], o, source)
     if sim is None:
         return o
     from landing_jax.io.cases_config import case_floats
@@ -312,6 +335,68 @@ def _outer_options(table, raw: dict, source: str) -> dict:
             f"add_per_round = {slots} cases the rounds may add"
         )
     return t
+
+
+def _drop_test_options(table, o: dict, source: str) -> dict:
+    """The validated `[optimize.drop_test]` table ({} when not given); `gear` and
+    `min_strut_efficiency` are required, `stroke_margin` defaults to [optimize]'s. The gear
+    is checked where the aircraft is known (`drop_test_from_options`)."""
+    if not table:
+        return {}
+    sec = "optimize.drop_test"
+    t = validate(table, DROP_TEST_SCHEMA, source, sec)
+    for key in ("gear", "min_strut_efficiency"):
+        if t[key] is None:
+            raise ConfigError(f"{where(source, sec, key)}: missing; the drop test needs it")
+    if t["stroke_margin"] is None:
+        t["stroke_margin"] = o["stroke_margin"]
+    return t
+
+
+def drop_test_from_options(t: dict, source: str, aircraft, space, sink_ref_ft_s: float):
+    """The `DropTest` of a validated `[optimize.drop_test]` table, or None when not given."""
+    if not t:
+        return None
+    import jax.numpy as jnp
+
+    from landing_jax import SolverSettings, Touchdown
+
+    from ._drop import DropTest, DropTestSpec, rig_aircraft, rig_space
+    from ._objective import static_load_lb
+
+    sec = "optimize.drop_test"
+    names = aircraft.gear_names
+    if t["gear"] not in names:
+        raise ConfigError(
+            f"{where(source, sec, 'gear')} = {t['gear']!r}: no such gear; gears are "
+            f"{', '.join(names)}"
+        )
+    if not type(aircraft.gear).two_mass:
+        raise ConfigError(
+            f"{where(source, sec, 'gear')} = {t['gear']!r}: the drop test needs oleo gear "
+            "(its strut efficiency is the strut's force over its stroke)"
+        )
+    i = aircraft.gear_index(t["gear"])
+    if t["weight_lb"] is None:
+        t["weight_lb"] = float(static_load_lb(aircraft)[i])
+    if t["sink_rate_ft_s"] is None:
+        t["sink_rate_ft_s"] = float(sink_ref_ft_s)
+    settings = SolverSettings(
+        duration_s=t["duration_s"],
+        contact="smooth",
+        rtol=t["rtol"],
+        atol=t["atol"],
+        max_steps=t["max_steps"],
+        n_output=t["n_output"],
+        checkpoints=t["max_steps"],  # every step kept: reverse mode recomputes none
+    )
+    return DropTest(
+        aircraft=rig_aircraft(aircraft, t["gear"], t["weight_lb"], t["lift_ratio"]),
+        space=rig_space(space, aircraft, t["gear"]),
+        touchdown=Touchdown(jnp.asarray(t["sink_rate_ft_s"], float)),
+        settings=settings,
+        spec=DropTestSpec(t["gear"], t["min_strut_efficiency"], t["stroke_margin"]),
+    )
 
 
 def _other_optimizers_keys(raw: dict, table: dict, optimizer: str, source: str) -> dict:

@@ -41,6 +41,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._design import S_MIN, logit
+from ._problem import solved
 from ._spec import LoopSpec
 from ._state import Memory, OptState, empty_memory, flat, unflat, update_multipliers
 
@@ -117,7 +118,7 @@ def _weak_wolfe(ev, state, x, value, g, d, t, max_evals):
         slope = float(g @ step)
         trial = unflat(state.design, logit(xt))
         out = ev(state, trial)
-        ok = not np.any(np.asarray(out[4]["status"]) != 0) and np.isfinite(out[0])
+        ok = solved(out[4]) and np.isfinite(out[0])
         gt = grad_s(out[1], xt)
         if not (ok and slope < 0 and out[0] <= value + ARMIJO * slope):
             hi = t

@@ -44,14 +44,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from landing_jax import require_ok
-
 from ._checkpoint import load_checkpoint, save_checkpoint
 from ._design import Design, split_parameter
 from ._first_order import first_order_advance, make_optimizer
 from ._history import history_row, max_violation
 from ._lbfgs import lbfgs_advance
-from ._problem import Problem, evaluate, evaluate_terms
+from ._problem import Problem, evaluate, evaluate_terms, require_solved
 from ._spec import LoopSpec
 from ._state import Memory, OptState, flat
 
@@ -191,7 +189,7 @@ def run(
     )
 
     def keep(state, cur, multiplier_update=False):
-        require_ok(cur[4]["status"], f"optimize: the training cases at step {len(history)}")
+        require_solved(cur[4], f"at step {len(history)}")
         row = history_row(cur[4], state, multiplier_update)
         history.append(row)
         i = len(history)

@@ -23,14 +23,16 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 import optax
 from jaxtyping import Array
 
-from landing_jax import Aircraft, CaseBatch, SolverSettings, batch_loads, simulate
+from landing_jax import Aircraft, CaseBatch, SolverSettings, batch_loads, require_ok, simulate
 
 from . import _constraints, _objective
 from ._constraints import ConstraintSpec
 from ._design import Design, DesignSpace, split_parameter
+from ._drop import DropTest, drop_terms
 from ._objective import ObjectiveSpec
 
 
@@ -39,7 +41,9 @@ class Problem(eqx.Module):
     design space, the training cases, each gear's reference load R_i (lbf) and available stroke
     S_i (ft), and the static solver, objective and constraint settings. `case_weight` (N,),
     None by default: 1 for a training case in use, 0 for an unused slot of the outer loop's
-    padded batch (`_outer.py`), which takes no part in the objective, constraints or report."""
+    padded batch (`_outer.py`), which takes no part in the objective, constraints or report.
+    `drop_test` (None by default): the drop-test constraint of `[optimize.drop_test]`
+    (`_drop.py`), the sized strut dropped on the rig beside the landings."""
 
     aircraft: Aircraft
     space: DesignSpace
@@ -51,6 +55,7 @@ class Problem(eqx.Module):
     objective: ObjectiveSpec = eqx.field(static=True)
     constraints: ConstraintSpec = eqx.field(static=True)
     case_weight: Array | None = None
+    drop_test: DropTest | None = None
 
     def __check_init__(self):
         if self.settings.contact != "smooth":
@@ -92,6 +97,10 @@ def evaluate_terms(problem: Problem, design: Design) -> dict:
         peak = jnp.where(used[:, None], peak, 0.0)
         stroke = jnp.where(used[:, None], stroke, 0.0)
         status = jnp.where(used, status, 0)
+    drop = {}
+    if problem.drop_test is not None:
+        drop = drop_terms(problem.drop_test, design)
+        cons = {**cons, **drop.pop("constraints")}
     return dict(
         objective=_objective.objective(loads, ref, problem.objective, w),
         exact_objective=_objective.exact_objective(loads, ref, problem.objective, w),
@@ -101,7 +110,23 @@ def evaluate_terms(problem: Problem, design: Design) -> dict:
         max_stroke_ft=jnp.max(stroke, axis=0),
         status=status,  # (N,) per case; the driver refuses any failure
         **problem.space.group_values(design),  # each design parameter per group
+        **drop,  # the drop test's efficiency, maximum stroke and status
     )
+
+
+def solved(report) -> bool:
+    """Whether every training case (and the drop test, if any) of an evaluation's report
+    solved (host check)."""
+    ok = not np.any(np.asarray(report["status"]) != 0)
+    return ok and int(report.get("drop_status", 0)) == 0
+
+
+def require_solved(report, where: str) -> None:
+    """`require_ok` on the report's training cases, then on its drop test (if any); `where`
+    ends the message ("at step 3")."""
+    require_ok(report["status"], f"optimize: the training cases {where}")
+    if "drop_status" in report:
+        require_ok(jnp.reshape(report["drop_status"], (1,)), f"optimize: the drop test {where}")
 
 
 def _lagrangian(design, problem, multipliers, mu):

@@ -31,6 +31,7 @@ from landing_jax.io.units import with_units
 from . import _config as _cfg
 from ._compare import compare_from_config
 from ._design import PIN, UNIT_LABELS, gear_model, split_parameter
+from ._drop import drop_report
 from ._evaluate import efficiencies, linear_drop_optimum, summarize
 from ._history import multiplier_update_steps
 from ._objective import static_load_lb
@@ -82,6 +83,10 @@ METRICS_UNITS = {
     "evaluations": "evaluations of the training batch (objective and gradient)",
     "stroke_margin": "1 (fraction of each gear's stroke kept in reserve by the constraint)",
     "stroke_utilisation": "1 (max stroke / available stroke, the unmargined limit)",
+    "strut_efficiency": "1 (the drop test's: strut work / (peak strut force x max stroke))",
+    "min_strut_efficiency": "1 (the drop-test constraint's bound)",
+    "stroke_used_fraction": "1 (max stroke / stroke_ft)",
+    "lift_ratio": "1 (lift / weight)",
     "pool_worst_stroke_utilisation": "1 (max over pool cases and gears of stroke / available "
     "stroke)",
     "pool_cases_over_stroke": "cases",
@@ -230,6 +235,7 @@ def build_problem(raw: dict, source: str):
         settings=sim.settings,
         objective=obj,
         constraints=cons,
+        drop_test=_cfg.drop_test_from_options(o["drop_test"], source, aircraft, space, sink_ref),
     )
     dropped = o.pop("dropped", {})
     resolved = dict(sim.resolved, optimize=o, design=design_resolved, cases=raw.get("cases", {}))
@@ -477,6 +483,9 @@ def _summarise(metrics: dict, problem, extras, result, designs) -> None:
         "optimized": {n: _gear_values(space, optimized, i) for i, n in enumerate(names)},
         "baseline": {n: _gear_values(space, baseline, i) for i, n in enumerate(names)},
     }
+    if problem.drop_test is not None:  # the sized strut on the rig (_drop.py)
+        rigs = {k: v for k, v in designs.items() if k in ("baseline", "optimized")}
+        metrics["drop_test"] = drop_report(problem.drop_test, rigs)
     loop = extras["loop"]
     h = om["heldout"]
     metrics["heldout"] = {

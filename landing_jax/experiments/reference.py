@@ -275,6 +275,25 @@ def sections() -> list[Section]:
             defaults={"pool_seed": "required with rounds >= 1", "pool_count": "4 x [cases] count"},
         ),
         Section(
+            "optimize.drop_test",
+            opt.DROP_TEST_SCHEMA,
+            "kind optimize: the drop test of one oleo gear's strut as a constraint "
+            "(optimize/_drop.py). The gear `gear`, its design that of its group, is dropped "
+            "under `weight_lb` with lift `lift_ratio` x weight onto a still platform at "
+            "`sink_rate_ft_s`; its strut efficiency eta_s = W_s / (F_s,max s_max), to the "
+            "sample of maximum stroke on the drop's output grid (the drop test's own "
+            "definition), must be at least `min_strut_efficiency` (g = 1 - eta_s / eta_min "
+            "<= 0), and its maximum stroke at most (1 - `stroke_margin`) x the strut's stroke. "
+            "metrics.json's `drop_test` gives both for the baseline and the sized design",
+            defaults={
+                "gear": "required",
+                "min_strut_efficiency": "required",
+                "sink_rate_ft_s": "the training cases' largest",
+                "weight_lb": "the gear's static share of the aircraft's weight",
+                "stroke_margin": "[optimize] stroke_margin",
+            },
+        ),
+        Section(
             "design",
             optimize["design"],
             "kind optimize: the design space (bounds for "
