@@ -117,8 +117,12 @@ def rig_space(space: DesignSpace, aircraft: Aircraft, gear: str) -> DesignSpace:
     )
 
 
-def strut_efficiency(traj) -> tuple[Array, Array]:
-    """(eta_s, s_max) of a one-gear drop's `Trajectory` (the module's trapezoids; pure)."""
+def strut_efficiency(traj) -> tuple[Array, Array, Array]:
+    """(eta_s, s_max, truncated) of a one-gear drop's `Trajectory` (the module's trapezoids;
+    pure). `truncated` (bool): the stroke is largest at the last sample, so the run ended
+    before the compression did and eta_s is not the drop's; the host refuses it
+    (`check_drop`: a flag, not `eqx.error_if`, whose host callback would keep the program out
+    of JAX's persistent compilation cache)."""
     s = traj.stroke_ft[:, 0]
     f = traj.strut_force_lb[:, 0]
     i_m = jax.lax.stop_gradient(jnp.argmax(s))
@@ -126,13 +130,7 @@ def strut_efficiency(traj) -> tuple[Array, Array]:
     work = jnp.sum(jnp.where(k[:-1] < i_m, 0.5 * (f[1:] + f[:-1]) * jnp.diff(s), 0.0))
     f_max = jnp.max(jnp.where(k <= i_m, f, -jnp.inf))
     s_max = s[i_m]
-    eta = eqx.error_if(
-        work / (f_max * s_max),
-        i_m >= s.shape[0] - 1,
-        "drop test: the strut still compresses at the end of its run; raise "
-        "[optimize.drop_test] duration_s",
-    )
-    return eta, s_max
+    return work / (f_max * s_max), s_max, i_m >= s.shape[0] - 1
 
 
 def drop_terms(drop: DropTest, design) -> dict:
@@ -144,7 +142,7 @@ def drop_terms(drop: DropTest, design) -> dict:
 def rig_terms(drop: DropTest, rig: Aircraft) -> dict:
     """`drop_terms` of a rig aircraft as it is (`drop.aircraft`: the baseline strut)."""
     traj = simulate(rig, drop.touchdown, None, drop.settings, throw=False)
-    eta, s_max = strut_efficiency(traj)
+    eta, s_max, truncated = strut_efficiency(traj)
     stroke = rig.gear.stroke_ft[0]
     limit = stroke * (1.0 - drop.spec.stroke_margin)
     return dict(
@@ -155,7 +153,24 @@ def rig_terms(drop: DropTest, rig: Aircraft) -> dict:
         drop_strut_efficiency=eta,
         drop_max_stroke_ft=s_max,
         drop_status=traj.loads.status,
+        drop_truncated=truncated,
     )
+
+
+TRUNCATED = (
+    "the strut still compresses at the end of the drop's run ([optimize.drop_test] duration_s "
+    "= {:g} s): its efficiency is not the drop's; raise duration_s"
+)
+
+
+def check_drop(terms: dict, duration_s: float, where: str) -> None:
+    """Raise (`FailedCasesError`) if the drop of an evaluation's terms (or report) failed to
+    solve or ended before its compression did (host)."""
+    from landing_jax import FailedCasesError, require_ok
+
+    require_ok(jnp.reshape(terms["drop_status"], (1,)), f"optimize: the drop test {where}")
+    if bool(terms["drop_truncated"]):
+        raise FailedCasesError(f"optimize: the drop test {where}: " + TRUNCATED.format(duration_s))
 
 
 _rig_terms_jit = eqx.filter_jit(rig_terms)
@@ -165,8 +180,6 @@ def drop_report(drop: DropTest, designs: dict) -> dict:
     """metrics.json's `drop_test`: the rig, the bound and, per design (name -> the sized
     aircraft, whose gear `drop.spec.gear` is dropped), the strut efficiency, maximum stroke
     and its fraction of the stroke (host floats; a failed drop raises)."""
-    from landing_jax import require_ok
-
     spec = drop.spec
     out = {
         "gear": spec.gear,
@@ -181,7 +194,7 @@ def drop_report(drop: DropTest, designs: dict) -> dict:
             aircraft, spec.gear, float(drop.aircraft.weight_lb), float(drop.aircraft.lift_ratio)
         )
         r = _rig_terms_jit(drop, rig)
-        require_ok(jnp.reshape(r["drop_status"], (1,)), f"optimize: the drop test of {name}")
+        check_drop(r, drop.settings.duration_s, f"of the {name} design")
         stroke = float(rig.gear.stroke_ft[0])
         eta = float(r["drop_strut_efficiency"])
         out[name] = {

@@ -189,7 +189,7 @@ def run(
     )
 
     def keep(state, cur, multiplier_update=False):
-        require_solved(cur[4], f"at step {len(history)}")
+        require_solved(cur[4], f"at step {len(history)}", problem)
         row = history_row(cur[4], state, multiplier_update)
         history.append(row)
         i = len(history)

@@ -32,7 +32,7 @@ from landing_jax import Aircraft, CaseBatch, SolverSettings, batch_loads, requir
 from . import _constraints, _objective
 from ._constraints import ConstraintSpec
 from ._design import Design, DesignSpace, split_parameter
-from ._drop import DropTest, drop_terms
+from ._drop import DropTest, check_drop, drop_terms
 from ._objective import ObjectiveSpec
 
 
@@ -115,18 +115,20 @@ def evaluate_terms(problem: Problem, design: Design) -> dict:
 
 
 def solved(report) -> bool:
-    """Whether every training case (and the drop test, if any) of an evaluation's report
-    solved (host check)."""
+    """Whether every training case (and the drop test, if any: solved and past its
+    compression) of an evaluation's report solved (host check)."""
     ok = not np.any(np.asarray(report["status"]) != 0)
-    return ok and int(report.get("drop_status", 0)) == 0
-
-
-def require_solved(report, where: str) -> None:
-    """`require_ok` on the report's training cases, then on its drop test (if any); `where`
-    ends the message ("at step 3")."""
-    require_ok(report["status"], f"optimize: the training cases {where}")
     if "drop_status" in report:
-        require_ok(jnp.reshape(report["drop_status"], (1,)), f"optimize: the drop test {where}")
+        ok = ok and int(report["drop_status"]) == 0 and not bool(report["drop_truncated"])
+    return ok
+
+
+def require_solved(report, where: str, problem: Problem) -> None:
+    """`require_ok` on the report's training cases, then `check_drop` on `problem`'s drop
+    test (if any); `where` ends the message ("at step 3")."""
+    require_ok(report["status"], f"optimize: the training cases {where}")
+    if problem.drop_test is not None:
+        check_drop(report, problem.drop_test.settings.duration_s, where)
 
 
 def _lagrangian(design, problem, multipliers, mu):

@@ -43,15 +43,18 @@ def test_strut_efficiency_closed_forms():
     t = np.linspace(0.0, 1.0, 201)  # the maximum at the middle sample
     s = 0.8 * np.sin(np.pi * t)
     k = 5.0e4
-    eta, s_max = _drop.strut_efficiency(history(s, k * s))
-    assert float(s_max) == 0.8
+    eta, s_max, truncated = _drop.strut_efficiency(history(s, k * s))
+    assert float(s_max) == 0.8 and not bool(truncated)
     assert abs(float(eta) - 0.5) < 1e-12
     spike = np.where(t > 0.7, 1e7, k * s)  # after the maximum: neither in W nor in F_max
     assert abs(float(_drop.strut_efficiency(history(s, spike))[0]) - 0.5) < 1e-12
     flat = np.full_like(s, 3.0e4)
     assert abs(float(_drop.strut_efficiency(history(s, flat))[0]) - 1.0) < 1e-12
-    with pytest.raises(Exception, match=r"raise \[optimize.drop_test\] duration_s"):
-        _drop.strut_efficiency(history(t, k * t))  # still compressing at the end of the run
+    # still compressing at the end of the run: flagged, and refused on the host
+    terms = {"drop_status": 0, "drop_truncated": _drop.strut_efficiency(history(t, k * t))[2]}
+    with pytest.raises(lj.FailedCasesError, match=r"duration_s = 0.2 s\): .*raise duration_s"):
+        _drop.check_drop(terms, 0.2, "at step 3")
+    _drop.check_drop(dict(terms, drop_truncated=False), 0.2, "at step 3")  # passes
 
 
 @pytest.fixture(scope="module")
@@ -74,7 +77,8 @@ def eta_by_simulate(drop, design):
     for every design of the module: the same shapes) and `strut_efficiency` on its output."""
     sized = drop.space.apply(drop.aircraft, design)
     traj = lj.simulate(sized, drop.touchdown, None, SETTINGS)
-    eta, s_max = _drop.strut_efficiency(traj)
+    eta, s_max, truncated = _drop.strut_efficiency(traj)
+    assert not bool(truncated)
     return float(eta), float(s_max), traj
 
 
@@ -109,7 +113,7 @@ def test_the_constraint_is_the_drop_tests_efficiency(rig, value_and_grad):
     g = terms["constraints"]
     assert float(g["drop_efficiency"][0]) == pytest.approx(1.0 - eta / 0.85, abs=1e-9)
     assert float(g["drop_stroke"][0]) == pytest.approx(s_max / 0.784 - 1.0, abs=1e-9)
-    assert int(terms["drop_status"]) == 0
+    assert int(terms["drop_status"]) == 0 and not bool(terms["drop_truncated"])
 
 
 def test_efficiency_gradient_matches_finite_differences(rig, value_and_grad):

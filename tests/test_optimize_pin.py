@@ -200,10 +200,24 @@ def test_loop_gradient_in_the_pin_matches_finite_differences(oleo):
     assert big[:4].sum() >= 2  # the main gear's stations the stroke crosses
 
 
+DROP_TEST = """
+[optimize.drop_test]
+gear = "left_main"
+min_strut_efficiency = 0.8
+sink_rate_ft_s = 10.0
+duration_s = 0.2
+n_output = 401
+"""
+"""A drop-test constraint for the tiny run (test_optimize_drop.py tests the constraint itself)."""
+
+
 def test_pin_optimize_run_outputs(tmp_path):
-    """run_optimize on test_optimize_oleo.py's tiny config with `pin_stations = 3`: design.json
-    and metrics.json give each gear's pin table (stations S k / 2, diameters r_k d_o), the
-    baseline's none; history.csv one column per group and station."""
+    """run_optimize on test_optimize_oleo.py's tiny config with `pin_stations = 3` and a drop
+    test: design.json and metrics.json give each gear's pin table (stations S k / 2, diameters
+    r_k d_o), the baseline's none; history.csv one column per group and station, and the drop
+    test's efficiency and constraints; metrics.json's drop test of the selected design is the
+    history's at the selected step."""
+    import csv
     import json
     import tomllib
 
@@ -212,7 +226,9 @@ def test_pin_optimize_run_outputs(tmp_path):
     from optimize import cli as _cli
 
     text = CONFIG.split("[compare]")[0].replace("[design]\n", "[design]\npin_stations = 3\n")
-    m = _cli.run_optimize(tomllib.loads(text), "pin_tiny.toml", tmp_path, progress=False)
+    m = _cli.run_optimize(
+        tomllib.loads(text + DROP_TEST), "pin_tiny.toml", tmp_path, progress=False
+    )
     d = json.loads((tmp_path / "design.json").read_text())
     assert d["units"]["pin_diameter"] == "d_pin/d_o"
     main = d["groups"]["main"]
@@ -235,3 +251,14 @@ def test_pin_optimize_run_outputs(tmp_path):
         for k in range(3):
             assert f"{g}_pin_diameter_ratio_{k}" in header
     assert not any(c.startswith("u_") for c in header)
+    with open(tmp_path / "history.csv") as f:
+        row = list(csv.DictReader(f))[m["optimization"]["selected_step"]]
+    drop = m["drop_test"]
+    assert drop["gear"] == "left_main" and drop["sink_rate_ft_s"] == 10.0
+    assert drop["dropped_weight_lb"] == approx(float(opt.static_load_lb(lj.kolar2003_oleo())[0]))
+    eta = drop["optimized"]["strut_efficiency"]
+    assert 0.5 < eta < 1.0 and drop["baseline"]["strut_efficiency"] != eta
+    assert eta == approx(float(row["drop_strut_efficiency"]), rel=1e-9)
+    assert float(row["violation_drop_efficiency"]) == approx(1.0 - eta / 0.8, abs=1e-9)
+    stroke = drop["optimized"]["max_stroke_ft"]
+    assert float(row["violation_drop_stroke"]) == approx(stroke / 0.8 - 1.0, abs=1e-9)
