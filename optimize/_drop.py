@@ -119,10 +119,10 @@ def rig_space(space: DesignSpace, aircraft: Aircraft, gear: str) -> DesignSpace:
 
 def strut_efficiency(traj) -> tuple[Array, Array, Array]:
     """(eta_s, s_max, truncated) of a one-gear drop's `Trajectory` (the module's trapezoids;
-    pure). `truncated` (bool): the stroke is largest at the last sample, so the run ended
-    before the compression did and eta_s is not the drop's; the host refuses it
-    (`check_drop`: a flag, not `eqx.error_if`, whose host callback would keep the program out
-    of JAX's persistent compilation cache)."""
+    pure; eta_s = 0 for a strut that never leaves top-out, s_max = 0). `truncated` (bool): the
+    stroke is largest at the last sample, so the run ended before the compression did and
+    eta_s is not the drop's; the host refuses it (`check_drop`: a flag, not `eqx.error_if`,
+    whose host callback would keep the program out of JAX's persistent compilation cache)."""
     s = traj.stroke_ft[:, 0]
     f = traj.strut_force_lb[:, 0]
     i_m = jax.lax.stop_gradient(jnp.argmax(s))
@@ -130,7 +130,9 @@ def strut_efficiency(traj) -> tuple[Array, Array, Array]:
     work = jnp.sum(jnp.where(k[:-1] < i_m, 0.5 * (f[1:] + f[:-1]) * jnp.diff(s), 0.0))
     f_max = jnp.max(jnp.where(k <= i_m, f, -jnp.inf))
     s_max = s[i_m]
-    return work / (f_max * s_max), s_max, i_m >= s.shape[0] - 1
+    used = s_max > 0  # a strut that never leaves top-out: eta 0, not 0 / 0 (no NaN, no NaN grad)
+    eta = jnp.where(used, work / jnp.where(used, f_max * s_max, 1.0), 0.0)
+    return eta, s_max, i_m >= s.shape[0] - 1
 
 
 def drop_terms(drop: DropTest, design) -> dict:

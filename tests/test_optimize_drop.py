@@ -48,6 +48,9 @@ def test_strut_efficiency_closed_forms():
     assert abs(float(eta) - 0.5) < 1e-12
     spike = np.where(t > 0.7, 1e7, k * s)  # after the maximum: neither in W nor in F_max
     assert abs(float(_drop.strut_efficiency(history(s, spike))[0]) - 0.5) < 1e-12
+    rigid = _drop.strut_efficiency(history(0.0 * s, 1e3 * s))  # never leaves top-out
+    assert float(rigid[0]) == 0.0 and float(rigid[1]) == 0.0
+    assert float(jax.grad(lambda x: _drop.strut_efficiency(history(0.0 * s, x * s))[0])(1.0)) == 0
     flat = np.full_like(s, 3.0e4)
     assert abs(float(_drop.strut_efficiency(history(s, flat))[0]) - 1.0) < 1e-12
     # still compressing at the end of the run: flagged, and refused on the host
