@@ -36,7 +36,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array
 
-from landing_jax import Aircraft, SolverSettings, Touchdown, simulate
+from landing_jax import Aircraft, FailedCasesError, SolverSettings, Touchdown, require_ok, simulate
 
 from ._design import DesignSpace
 
@@ -168,8 +168,6 @@ TRUNCATED = (
 def check_drop(terms: dict, duration_s: float, where: str) -> None:
     """Raise (`FailedCasesError`) if the drop of an evaluation's terms (or report) failed to
     solve or ended before its compression did (host)."""
-    from landing_jax import FailedCasesError, require_ok
-
     require_ok(jnp.reshape(terms["drop_status"], (1,)), f"optimize: the drop test {where}")
     if bool(terms["drop_truncated"]):
         raise FailedCasesError(f"optimize: the drop test {where}: " + TRUNCATED.format(duration_s))
