@@ -99,32 +99,88 @@ _GL_WEIGHTS = (
 )
 
 
-SMOOTH_PEAK_STEPS = 12
-"""The Boltzmann integral runs over the steps with the largest interpolant maxima (per column)."""
-SMOOTH_PEAK_SUBINTERVALS = 8
-"""Each of those steps is split in this many pieces, each with 5-point Gauss-Legendre."""
+SMOOTH_PEAK_SUBINTERVALS = 3
+"""Each step is split in this many pieces, each with 5-point Gauss-Legendre."""
+FLOOR = 0.6
+"""v / v_ref below this weighs nothing in the smooth peak: (0.6)^p <= 1e-222 for p >= 1000,
+and the powers stay clear of subnormal numbers (slow on CPUs)."""
+
+
+def power_exponent(temperature: float) -> int:
+    """p = round(1 / tau) >= 1 (static): the smooth peak's weight (v / v*)^p is an integer
+    power, p multiplications by repeated squaring, not a log and an exp per node."""
+    return max(1, round(1.0 / temperature))
+
+
+def power_sums(h, va, vb, da, db, use, ref, exponent: int):
+    """The smooth peak's integrals over steps, relative to a reference level v_ref = `ref`:
+
+        S0 = sum_steps integral (v / v_ref)^p dt,   S1 = sum_steps integral v (v / v_ref)^p dt
+
+    of each step's Hermite cubic (3 x 5 Gauss-Legendre nodes per step), with p = `exponent`
+    and v_ref >= v on the steps (v / v_ref is clipped at 1; values below `FLOOR` v_ref weigh
+    nothing). **Arguments:** `h` (step lengths), `va`, `vb`, `da`, `db` (values and time
+    derivatives at the steps' ends), `use` (the steps that count), `ref` (> 0): arrays that
+    broadcast together, e.g. (steps, C), or (C,) for one step. **Returns:** `(S0, S1)`, each of
+    the broadcast shape, per step: the caller sums over steps.
+    """
+    hk = jnp.where(use, h, 0.0)
+    inv = 1.0 / ref
+    s0 = jnp.zeros_like(va)
+    s1 = jnp.zeros_like(va)
+    m = SMOOTH_PEAK_SUBINTERVALS
+    for j in range(m):
+        for s, wq in zip(_GL_NODES, _GL_WEIGHTS):
+            val = _hermite((j + s) / m, hk, va, vb, da, db)
+            r = jnp.minimum(val * inv, 1.0)
+            w = jnp.where(use & (r > FLOOR), jnp.where(r > FLOOR, r, 1.0) ** exponent, 0.0)
+            w = w * hk * (wq / m)
+            s0 = s0 + w
+            s1 = s1 + w * val
+    return s0, s1
+
+
+def reference_level(level):
+    """v_ref of `power_sums` from a running or final peak: max(level, tiny), no gradient (the
+    ratio S1 / S0 does not depend on it)."""
+    return jax.lax.stop_gradient(jnp.maximum(level, 1e-300))
+
+
+def smooth_from_sums(s0, s1, exact, temperature):
+    """P_T = (1 + 1 / (2 p)) S1 / S0 (p = `power_exponent(temperature)`); the exact peak itself
+    where nothing carried weight (a gear that never touched). The factor is the T/2 of
+    `smooth_peak` taken on the weighted mean instead of the exact peak v*: the same to O(T^2),
+    and differentiable as it is (an offset T/2 = v* / (2 p) would need v*'s gradient, which
+    jumps where the argmax does, or would be wrong by dv*/(2 p) without it)."""
+    safe = (s0 > 0) & (exact > 0)
+    out = s1 / jnp.where(safe, s0, 1.0) * (1.0 + 0.5 / power_exponent(temperature))
+    return jnp.where(safe, out, exact)
 
 
 def smooth_peak(t, v, dv, valid, temperature):
-    """Differentiable peak: the Boltzmann-weighted mean of v(t) plus T/2,
+    """Differentiable peak: the power-weighted mean of v(t) over the whole solution, x (1 + tau/2),
 
-        P_T = integral v w dt / integral w dt + T / 2,   w = exp((v - v*) / T),  T = temperature v*
+        P_T = (1 + 1 / (2 p)) integral v w dt / integral w dt,   w = (v / v*)^p
 
-    (v* the exact peak, held constant under differentiation). Its gradient is the weighted mean
-    of dv/dp over the neighbourhood of the peak, so it varies smoothly even where the argmax
-    jumps between two local maxima. Gap to the exact peak: O(T^2) at an interior (quadratic)
-    peak, -T/2 at a peak on an ideal force jump (a damper touching down), and down to -T
-    measured where the peak sits on the smooth contact switch's steep rise
-    (`test_history_is_consistent`); `temperature` is relative.
+    (p = round(1 / tau), tau = `temperature`, relative: 1000 for the default 1e-3; v* the exact
+    peak; v < 0.6 v* weighs nothing, (0.6)^p < 1e-222; T = v* / p). Near the peak
+    w = exp(p log(v / v*)) ~ exp((v - v*) / T): a Boltzmann weight of temperature T. Its
+    gradient is the weighted mean of dv/dp over the neighbourhood of the peak, so it varies
+    smoothly even where the argmax jumps between two local maxima. Gap to the exact peak:
+    O(T^2) at an interior (quadratic) peak (mean v* (1 - tau / 2 + 5 tau^2 / 8): +3 T^2 / 8), -T/2 at a corner or on an
+    ideal force jump (a damper touching down), and down to -T measured where the peak sits on
+    the smooth contact switch's steep rise (`test_history_is_consistent`).
 
-    The integrals are of each step's Hermite cubic (the continuous solution, not a sum over
-    samples). The weight window is narrow -- its width sqrt(2 T / |v''|) is ~1 ms for a gear
-    load peak, shorter than a step at loose tolerances -- so it is resolved by 8 x 5 nodes per
-    step, on the `SMOOTH_PEAK_STEPS` steps whose maxima are highest (weights elsewhere are
-    below exp(-30) in any landing we have seen). With 5 nodes per step and steps of ~5 ms
-    (rtol 1e-6) the gap was measured at -7.5e-4 relative; with this, -4e-7.
+    The integrals run over every step (`power_sums`: each step's Hermite cubic, the continuous
+    solution, at 3 x 5 Gauss nodes), and the weight is a power of v so that the batch paths can
+    sum them step by step against the running peak and rescale exactly when it rises
+    (`_smooth_solve`): (v / v*)^p = (v / m)^p (m / v*)^p, an integer power (p's repeated
+    squaring, ~14 multiplications; a log and an exp per node cost 4-8x the solve). A
+    flat-topped force -- an efficient oleo strut's, flat to 0.1 % over tens of milliseconds --
+    spreads the weight over many steps; summing only the few steps with the highest maxima (this function before
+    2026-12-21: the top 12) made P_T depend on the step sizes (by 1.3e-4 relative between
+    rtol 1e-6 and 1e-11 on an SS5 oleo landing) and its gradient on which steps were kept.
     """
-    vmax, _, ok_steps = interval_maxima(t, v, dv, valid)
     exact, _ = peak(t, v, dv, valid)
     shape = v.shape[1:]
     n = v.shape[0]
@@ -132,41 +188,14 @@ def smooth_peak(t, v, dv, valid, temperature):
     tt = jnp.where(valid, t, 0.0)
     vv = jnp.where(valid[:, None], v2, 0.0)
     dd = jnp.where(valid[:, None], dv2, 0.0)
-    h = (tt[1:] - tt[:-1])[:, None] * jnp.ones_like(vv[:1])
-    ranked = jnp.where(ok_steps[:, None], jax.lax.stop_gradient(vmax.reshape(n - 1, -1)), -jnp.inf)
-    k = min(SMOOTH_PEAK_STEPS, n - 1)
-    _, idx = jax.lax.top_k(ranked.T, k)  # (columns, k)
-    idx = idx.T  # (k, columns)
-    pick = lambda x: jnp.take_along_axis(x, idx, axis=0)
-    use = pick(jnp.broadcast_to(ok_steps[:, None], ranked.shape))
-    steps = (pick(h), pick(vv[:-1]), pick(vv[1:]), pick(dd[:-1]), pick(dd[1:]))
-    out = boltzmann_peak(steps, use, exact.reshape(-1), temperature)
+    h = (tt[1:] - tt[:-1])[:, None]
+    use = (valid[1:] & valid[:-1])[:, None] & (h > 0)
+    star = exact.reshape(-1)
+    s0, s1 = power_sums(
+        h, vv[:-1], vv[1:], dd[:-1], dd[1:], use, reference_level(star), power_exponent(temperature)
+    )
+    out = smooth_from_sums(jnp.sum(s0, axis=0), jnp.sum(s1, axis=0), star, temperature)
     return out.reshape(shape)
-
-
-def boltzmann_peak(steps, use, exact, temperature):
-    """The smooth peak P_T of `smooth_peak` from the steps that carry its weight.
-
-    **Arguments:** `steps` = (h, va, vb, da, db), each (K, C): the length of each of K steps
-    and the values and time derivatives at its ends, per column; `use` (K, C) bool, the steps
-    that are real; `exact` (C,) the exact peak v*; `temperature` relative. **Returns:** (C,).
-    """
-    h, va, vb, da, db = steps
-    scale = jax.lax.stop_gradient(jnp.maximum(jnp.abs(exact), 1e-30)) * temperature
-    star = jax.lax.stop_gradient(exact)
-    hk = jnp.where(use, h, 0.0)
-    num = jnp.zeros_like(star)
-    den = jnp.zeros_like(star)
-    m = SMOOTH_PEAK_SUBINTERVALS
-    for j in range(m):
-        for s, wq in zip(_GL_NODES, _GL_WEIGHTS):
-            val = _hermite((j + s) / m, hk, va, vb, da, db)
-            w = jnp.where(use, jnp.exp(jnp.minimum((val - star) / scale, 0.0)), 0.0) * hk * (wq / m)
-            num = num + jnp.sum(w * val, axis=0)
-            den = den + jnp.sum(w, axis=0)
-    safe = den > 0
-    out = jnp.where(safe, num / jnp.where(safe, den, 1.0), star) + 0.5 * scale
-    return jnp.where(safe, out, exact)
 
 
 def first_upcrossing(t, v, dv, valid, n_bisect: int = 60):

@@ -27,7 +27,7 @@ FIELD_RULES: dict[str, tuple[Callable[[Any], bool], str]] = {
     "max_steps": (lambda v: int(v) >= 16, "an integer >= 16"),
     "max_contact_changes": (lambda v: int(v) >= 1, "an integer >= 1"),
     "n_output": (lambda v: int(v) >= 2, "an integer >= 2"),
-    "smooth_peak_temperature": (lambda v: v > 0, "a positive number"),
+    "smooth_peak_temperature": (lambda v: 0 < v <= 0.5, "a number in (0, 0.5]"),
     "kinematics": (lambda v: v in KINEMATICS, _words(KINEMATICS)),
     "checkpoints": (lambda v: int(v) >= 1, "an integer >= 1, or None"),
 }
@@ -53,7 +53,8 @@ class SolverSettings:
     - `max_contact_changes`: exact mode's cap on events (touchdowns, separations and, for
       oleo struts, break-outs from top-out).
     - `n_output`: points of the regular output grid of `simulate` (>= 2).
-    - `smooth_peak_temperature`: relative temperature of the differentiable peak.
+    - `smooth_peak_temperature`: relative temperature tau of the differentiable peak, whose
+      weight is (F / F*)^p with p = round(1 / tau) (`_peaks.smooth_peak`).
     - `kinematics`: `"linear"` (the paper's small-angle kinematics, the default) or `"rigid"`
       (exact rotations, gear heights, strut axes and gyroscopic terms; `_kinematics.py`).
     - `checkpoints`: how many states reverse mode keeps of the step loop. `None` (default):

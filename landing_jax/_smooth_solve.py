@@ -11,12 +11,14 @@ step by step in the loop's state instead of saved per step and reduced afterward
   with their time derivatives (F' by a JVP along the FSAL vector field), give each step's cubic
   Hermite interpolant: its maximum on the step (closed form, `_peaks.interval_maxima`) updates
   the running peak and its time;
-- the `SMOOTH_PEAK_STEPS` steps with the highest maxima per gear are kept (a streaming top-K)
-  for the Boltzmann-weighted smooth peak (`_peaks.boltzmann_peak`);
+- the smooth peak's two integrals (`_peaks.power_sums`: the power-weighted integral of each
+  gear's force over the step, and of its force times the weight) are added to sums kept
+  relative to the running peak m, and rescaled by (m_old / m_new)^p when it rises: exact, so
+  the smooth peak is the integral over the whole solution (`_peaks.smooth_peak`);
 - the first step on which a gear's contact deflection crosses zero upwards is kept, and its
   crossing located on the Hermite cubic after the loop (`_peaks.crossing_in_step`).
 
-Memory per case is O(K G), not O(max_steps G): the batch paths (batch_loads, sweeps,
+Memory per case is O(G), not O(max_steps G): the batch paths (batch_loads, sweeps,
 sensitivities, optimisation) carry no row buffer. Reverse mode goes through
 `equinox.internal.while_loop(kind="checkpointed")` (as diffrax's RecursiveCheckpointAdjoint),
 keeping every step's state (`settings.checkpoints`: None) or as many as `checkpoints` says.
@@ -113,15 +115,13 @@ def _sample(landing, t, y, y_dot) -> _Sample:
     return _Sample(v, dv, st.contact_ft, st.contact_rate_ft_s, rate)
 
 
-class _Top(NamedTuple):
-    """The K steps with the highest interpolant maxima, per gear: each (K, G)."""
+class _Power(NamedTuple):
+    """The smooth peak's sums per gear (G,) (`_peaks.power_sums`), relative to the running
+    peak m = `ref`: `s0` = integral (F / m)^p dt, `s1` = integral F (F / m)^p dt."""
 
-    vmax: jax.Array
-    h: jax.Array
-    va: jax.Array
-    vb: jax.Array
-    da: jax.Array
-    db: jax.Array
+    ref: jax.Array
+    s0: jax.Array
+    s1: jax.Array
 
 
 class _First(NamedTuple):
@@ -148,7 +148,7 @@ class _State(NamedTuple):
     sample: _Sample
     peak: jax.Array  # (2G + 1,) running max of v
     peak_t: jax.Array
-    top: _Top
+    power: _Power
     first: _First
     history: object  # (t0s, t1s, y0s, ks) of accepted steps, or None
 
@@ -199,16 +199,6 @@ def _stability_cap(sample: _Sample):
     return jax.lax.stop_gradient(cap)
 
 
-def _top_update(top: _Top, vmax, h, va, vb, da, db, use) -> _Top:
-    """Insert this step (per gear, where `use`) in place of the lowest kept one if higher."""
-    low = jnp.argmin(top.vmax, axis=0)  # (G,)
-    cols = jnp.arange(low.shape[0])
-    better = use & (vmax > top.vmax[low, cols])
-    put = lambda buf, x: buf.at[low, cols].set(jnp.where(better, x, buf[low, cols]))
-    hh = jnp.broadcast_to(h, vmax.shape)
-    return _Top(put(top.vmax, vmax), put(top.h, hh), *map(put, top[2:], (va, vb, da, db)))
-
-
 def smooth_solve(landing, t0, y0, settings, grid=None):
     """Integrate `landing` (smooth contact) from (t0 <= 0, y0) to `settings.duration_s`.
 
@@ -231,8 +221,7 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
     f0 = landing.vector_field(t0, y0)
     sample0 = _sample(landing, t0, y0, f0)
     zeros = jnp.zeros(n_gears, y0.dtype)
-    k = _peaks.SMOOTH_PEAK_STEPS
-    kzeros = jnp.zeros((k, n_gears), y0.dtype)
+    exponent = _peaks.power_exponent(settings.smooth_peak_temperature)
     history = None
     if grid is not None:
         n = settings.max_steps
@@ -252,7 +241,7 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
         sample=sample0,
         peak=jnp.full_like(sample0.v, -jnp.inf),  # each step's maximum includes its ends
         peak_t=jnp.zeros_like(sample0.v),
-        top=_Top(jnp.full((k, n_gears), -jnp.inf, y0.dtype), *([kzeros] * 5)),
+        power=_Power(_peaks.reference_level(zeros), zeros, zeros),
         first=_First(jnp.zeros(n_gears, bool), (t0 >= 0) & (sample0.c > 0), *([zeros] * 6)),
         history=history,
     )
@@ -288,16 +277,14 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
         peak = jnp.where(higher, vmax, s.peak)
         peak_t = jnp.where(higher, tmax, s.peak_t)
         g = n_gears
-        top = _top_update(
-            s.top,
-            jax.lax.stop_gradient(vmax[:g]),
-            h,
-            s.sample.v[:g],
-            sample1.v[:g],
-            s.sample.dv[:g],
-            sample1.dv[:g],
-            use & ok[0],
+        ref = _peaks.reference_level(peak[:g])  # the running peak, this step included
+        ratio = jnp.minimum(s.power.ref / ref, 1.0)
+        rescale = jnp.where(ratio > _peaks.FLOOR, ratio, 0.0) ** exponent
+        d0, d1 = _peaks.power_sums(
+            h, s.sample.v[:g], sample1.v[:g], s.sample.dv[:g], sample1.dv[:g], use & ok[0], ref,
+            exponent,
         )
+        power = _Power(ref, s.power.s0 * rescale + d0, s.power.s1 * rescale + d1)
         f = s.first
         crosses = use & ~f.found & ~f.at_start & (s.sample.c <= 0) & (sample1.c > 0)
         pick = lambda new, old: jnp.where(crosses, new, old)
@@ -332,7 +319,7 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
             sample=sel(sample1, s.sample),
             peak=peak,
             peak_t=peak_t,
-            top=top,
+            power=power,
             first=first,
             history=history,
         )
@@ -353,11 +340,8 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
     status = _status.record(_status.code(Status.ok), final.t < duration, Status.max_steps)
     g = n_gears
     exact = final.peak[:g]
-    top = final.top
-    use = jnp.isfinite(top.vmax)
-    smooth = _peaks.boltzmann_peak(
-        (top.h, top.va, top.vb, top.da, top.db), use, exact, settings.smooth_peak_temperature
-    )
+    power = final.power
+    smooth = _peaks.smooth_from_sums(power.s0, power.s1, exact, settings.smooth_peak_temperature)
     f = final.first
     hs = jnp.where(f.h > 0, f.h, 1.0)
     s = _peaks.crossing_in_step(hs, f.va, f.vb, f.da, f.db)

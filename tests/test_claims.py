@@ -35,14 +35,18 @@ FIELDS = (
 # call the vector field through one nested compiled function and no deck became the still deck
 # passed at run time (the same arithmetic, compiled and rounded differently): every field moved
 # by at most 4.8e-9 relative (the nose's stroke; its peak 3.1e-10); against exact mode the
-# peaks are off by 1.7e-8, 1.5e-7 and 1.9e-6, as before.
+# peaks are off by 1.7e-8, 1.5e-7 and 1.9e-6, as before. The smooth peaks of both were produced
+# again (2026-12-21) when the smooth peak became the (F/F*)^1000-weighted mean over every step
+# (was: exp((F - F*)/T) over the 12 highest steps; docs/accuracy.md): they moved by at most
+# 1e-6 relative, the O(tau^2) change of the weight (+3 tau^2/8 against -tau^2/8 at a
+# quadratic peak); every other field is unchanged.
 EXACT_GOLDEN = {
     "peak_force_lb": [219827.67720434457, 159238.35045481325, 44614.01804960494],
     "peak_stroke_ft": [0.732758924014482, 0.5307945015160441, 0.14871339349868315],
     "time_of_peak_force_s": [0.04688583656698765, 0.03993782471432727, 0.0581085447752426],
     "first_contact_s": [0.008889859673570569, 0.0, 0.03935073710103863],
     "peak_load_factor": 29.597670521061552,
-    "smooth_peak_force_lb": [219827.86045737678, 159238.6652380828, 44614.01428879498],
+    "smooth_peak_force_lb": [219827.74786830466, 159238.50488497168, 44614.03657753603],
 }
 EXACT_GOLDEN_EVENTS_S = [
     0.008889859677396746,
@@ -57,7 +61,7 @@ SMOOTH_GOLDEN = {  # regenerated for the stages' nested compiled call (see below
     "time_of_peak_force_s": [0.030921228294903378, 0.03037395086309231, 0.059492521597792],
     "first_contact_s": [0.008412603436830111, 1.830788234472182e-09, 0.045603518299193804],
     "peak_load_factor": 22.650916784668066,
-    "smooth_peak_force_lb": [172630.5133775529, 137701.98298275974, 30203.020417060256],
+    "smooth_peak_force_lb": [172630.59968034172, 137702.05175898861, 30203.03549772786],
 }
 GOLDEN_RTOL = 1e-10
 
@@ -264,33 +268,70 @@ def test_peak_of_the_continuous_solution_not_of_step_points():
 
 def test_smooth_peak_quadrature_resolves_its_window(monkeypatch):
     """docs/accuracy.md, "Peaks are peaks of the continuous solution": the smooth peak's weight
-    window (~1 ms here) on 5 ms steps. With 5 Gauss nodes per step its gap to the exact
-    (Hermite) peak swings with where the peak falls in its step: measured -1.3e-4 ... +2.4e-4;
-    with 8 x 5 nodes it is within -5.8e-7 ... 0, against the continuous integral's -T^2/8 =
-    -1.25e-7 (T = 1e-3; scipy quad of the weighted sine, an independent truth). 10x margins."""
+    window (~1 ms here) on 5 ms and 2 ms steps. With 5 Gauss nodes per step its gap to the
+    exact (Hermite) peak swings with where the peak falls in its step: measured off the
+    continuous integral's by up to 2.4e-4; with 3 x 5 nodes by 4.3e-7 (8 x 5: 4.5e-7, the
+    Hermite interpolant's own error), against the continuous integral's +3 tau^2 / 8 =
+    3.75e-7 (tau = 1e-3; weight sin^1000, scipy quad of the weighted sine, an independent
+    truth; the closed form from log sin(pi/2 + u) = -u^2/2 - u^4/12). 10x margins."""
     from scipy.integrate import quad
 
     from landing_jax import _peaks
 
     temperature = 1e-3
-    weight = lambda x: np.exp((np.sin(x) - 1) / temperature)
-    num = quad(lambda x: np.sin(x) * weight(x), 0, np.pi, points=[np.pi / 2], epsabs=1e-14)[0]
-    den = quad(weight, 0, np.pi, points=[np.pi / 2], epsabs=1e-14)[0]
-    continuous = num / den + temperature / 2 - 1
-    assert continuous == approx(-(temperature**2) / 8, rel=1e-2)
+    p = _peaks.power_exponent(temperature)
+    assert p == 1000
+    weight = lambda x: np.sin(x) ** p
+    kw = dict(points=[np.pi / 2], epsabs=1e-300, epsrel=1e-13, limit=200)
+    num = quad(lambda x: np.sin(x) * weight(x), 0, np.pi, **kw)[0]
+    den = quad(weight, 0, np.pi, **kw)[0]
+    continuous = num / den * (1 + temperature / 2) - 1
+    assert continuous == approx(3 * temperature**2 / 8, rel=1e-2)
     gaps = {}
     for subintervals in (1, _peaks.SMOOTH_PEAK_SUBINTERVALS):
         monkeypatch.setattr(_peaks, "SMOOTH_PEAK_SUBINTERVALS", subintervals)
         gaps[subintervals] = []
-        for offset in OFFSETS:
-            t, v, dv, valid = _sine_steps(5e-3, offset)
-            exact, _ = _peaks.peak(t, v, dv, valid)
-            smooth = _peaks.smooth_peak(t, v, dv, valid, temperature)
-            gaps[subintervals].append(float(smooth[0]) / float(exact[0]) - 1)
-    five, forty = np.asarray(gaps[1]), np.asarray(gaps[8])
-    assert 1e-4 < np.max(np.abs(five)) < 2.5e-3, five  # 5 nodes do not resolve it
-    assert np.all(np.abs(forty) < 6e-6), forty
-    assert np.all(np.abs(forty - continuous) < 6e-6), forty
+        for h in (5e-3, 2e-3):
+            for offset in OFFSETS:
+                t, v, dv, valid = _sine_steps(h, offset)
+                exact, _ = _peaks.peak(t, v, dv, valid)
+                smooth = _peaks.smooth_peak(t, v, dv, valid, temperature)
+                gaps[subintervals].append(float(smooth[0]) / float(exact[0]) - 1)
+    five = np.asarray(gaps[1])
+    fifteen = np.asarray(gaps[_peaks.SMOOTH_PEAK_SUBINTERVALS])
+    assert 1e-4 < np.max(np.abs(five - continuous)) < 2.5e-3, five  # 5 nodes do not resolve it
+    assert np.all(np.abs(fifteen - continuous) < 5e-6), fifteen
+
+
+def test_smooth_peak_of_a_plateau_does_not_depend_on_the_steps():
+    """docs/accuracy.md, "The smooth peak of a flat-topped force": a force flat to 0.01 % over
+    50 ms, sampled on steps of 0.5 ms and of 0.05 ms, has the same smooth peak to 1e-9
+    relative, and it is the continuous integral's (scipy quad, an independent truth), within
+    -T ... +T/2 of the exact peak. The
+    former smooth peak summed the 12 steps with the highest maxima, 6 ms or 0.6 ms of the
+    plateau: its value moved by ~1e-4 with the steps."""
+    from scipy.integrate import quad
+
+    from landing_jax import _peaks
+
+    temperature = 1e-3
+    f = lambda t: 1.0 - 1e-4 * np.cos(2 * np.pi * t / 0.01) - 0.02 * (t - 0.05) ** 2 / 0.05**2
+    df = lambda t: 1e-4 * 2 * np.pi / 0.01 * np.sin(2 * np.pi * t / 0.01) - 0.04 * (t - 0.05) / 0.05**2
+    kw = dict(epsabs=1e-300, epsrel=1e-12, limit=500)
+    out = {}
+    for h in (5e-4, 5e-5):
+        t = np.arange(0.0, 0.1 + h / 2, h)
+        valid = np.ones(len(t), bool)
+        smooth = _peaks.smooth_peak(t, f(t)[:, None], df(t)[:, None], valid, temperature)
+        exact, _ = _peaks.peak(t, f(t)[:, None], df(t)[:, None], valid)
+        out[h] = (float(smooth[0]), float(exact[0]))
+    v_star = out[5e-5][1]
+    num = quad(lambda t: f(t) * (f(t) / v_star) ** 1000, 0, 0.1, **kw)[0]
+    den = quad(lambda t: (f(t) / v_star) ** 1000, 0, 0.1, **kw)[0]
+    continuous = num / den * (1 + temperature / 2)
+    assert out[5e-4][0] == approx(out[5e-5][0], rel=1e-9)
+    assert out[5e-5][0] == approx(continuous, rel=1e-9)
+    assert -temperature * v_star <= out[5e-5][0] - v_star <= temperature * v_star / 2
 
 
 # docs/rigid-kinematics.md's table (python -m landing_jax.experiments.rigid_vs_linear, 1 s):
