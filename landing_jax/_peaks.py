@@ -167,9 +167,10 @@ def smooth_peak(t, v, dv, valid, temperature):
     w = exp(p log(v / v*)) ~ exp((v - v*) / T): a Boltzmann weight of temperature T. Its
     gradient is the weighted mean of dv/dp over the neighbourhood of the peak, so it varies
     smoothly even where the argmax jumps between two local maxima. Gap to the exact peak:
-    O(T^2) at an interior (quadratic) peak (mean v* (1 - tau / 2 + 5 tau^2 / 8): +3 T^2 / 8), -T/2 at a corner or on an
-    ideal force jump (a damper touching down), and down to -T measured where the peak sits on
-    the smooth contact switch's steep rise (`test_history_is_consistent`).
+    O(T^2) at an interior (quadratic) peak (mean v* (1 - tau / 2 + 5 tau^2 / 8): +3 T^2 / 8),
+    -T/2 at a corner or on an ideal force jump (a damper touching down), and down to -T
+    measured where the peak sits on the smooth contact switch's steep rise
+    (`test_history_is_consistent`).
 
     The integrals run over every step (`power_sums`: each step's Hermite cubic, the continuous
     solution, at 3 x 5 Gauss nodes), and the weight is a power of v so that the batch paths can
@@ -177,9 +178,10 @@ def smooth_peak(t, v, dv, valid, temperature):
     (`_smooth_solve`): (v / v*)^p = (v / m)^p (m / v*)^p, an integer power (p's repeated
     squaring, ~14 multiplications; a log and an exp per node cost 4-8x the solve). A
     flat-topped force -- an efficient oleo strut's, flat to 0.1 % over tens of milliseconds --
-    spreads the weight over many steps; summing only the few steps with the highest maxima (this function before
-    2026-12-21: the top 12) made P_T depend on the step sizes (by 1.3e-4 relative between
-    rtol 1e-6 and 1e-11 on an SS5 oleo landing) and its gradient on which steps were kept.
+    spreads the weight over many steps; summing only the few steps with the highest maxima
+    (this function before 2026-12-21: the top 12) made P_T depend on the step sizes (by
+    1.3e-4 relative between rtol 1e-6 and 1e-11 on an SS5 oleo landing) and its gradient on
+    which steps were kept.
     """
     exact, _ = peak(t, v, dv, valid)
     shape = v.shape[1:]

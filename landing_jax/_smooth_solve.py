@@ -281,7 +281,13 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
         ratio = jnp.minimum(s.power.ref / ref, 1.0)
         rescale = jnp.where(ratio > _peaks.FLOOR, ratio, 0.0) ** exponent
         d0, d1 = _peaks.power_sums(
-            h, s.sample.v[:g], sample1.v[:g], s.sample.dv[:g], sample1.dv[:g], use & ok[0], ref,
+            h,
+            s.sample.v[:g],
+            sample1.v[:g],
+            s.sample.dv[:g],
+            sample1.dv[:g],
+            use & ok[0],
+            ref,
             exponent,
         )
         power = _Power(ref, s.power.s0 * rescale + d0, s.power.s1 * rescale + d1)

@@ -316,7 +316,9 @@ def test_smooth_peak_of_a_plateau_does_not_depend_on_the_steps():
 
     temperature = 1e-3
     f = lambda t: 1.0 - 1e-4 * np.cos(2 * np.pi * t / 0.01) - 0.02 * (t - 0.05) ** 2 / 0.05**2
-    df = lambda t: 1e-4 * 2 * np.pi / 0.01 * np.sin(2 * np.pi * t / 0.01) - 0.04 * (t - 0.05) / 0.05**2
+    df = lambda t: (
+        1e-4 * 2 * np.pi / 0.01 * np.sin(2 * np.pi * t / 0.01) - 0.04 * (t - 0.05) / 0.05**2
+    )
     kw = dict(epsabs=1e-300, epsrel=1e-12, limit=500)
     out = {}
     for h in (5e-4, 5e-5):
