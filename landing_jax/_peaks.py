@@ -176,7 +176,7 @@ def smooth_peak(t, v, dv, valid, temperature):
     solution, at 3 x 5 Gauss nodes), and the weight is a power of v so that the batch paths can
     sum them step by step against the running peak and rescale exactly when it rises
     (`_smooth_solve`): (v / v*)^p = (v / m)^p (m / v*)^p, an integer power (p's repeated
-    squaring, ~14 multiplications; a log and an exp per node cost 4-8x the solve). A
+    squaring, ~14 multiplications; a log and an exp per node made batches 3.7-7.7x slower). A
     flat-topped force -- an efficient oleo strut's, flat to 0.1 % over tens of milliseconds --
     spreads the weight over many steps; summing only the few steps with the highest maxima
     (this function before 2026-12-21: the top 12) made P_T depend on the step sizes (by

@@ -47,8 +47,8 @@ class Loads(eqx.Module):
     - `peak_force_lb`: max_t F_i(t) of the deck's reaction, the true maximum of the continuous
       solution (a two-mass gear's tyre force, which includes the wheel's inertia).
     - `time_of_peak_force_s`.
-    - `smooth_peak_force_lb`: differentiable peak, the mean of F over the landing weighted by
-      (F / F*)^p, p = 1 / `smooth_peak_temperature`, plus T/2: within -T .. +O(T^2) of the
+    - `smooth_peak_force_lb`: differentiable peak, (1 + 1/(2p)) x the mean of F weighted by
+      (F / F*)^p, p = round(1 / `smooth_peak_temperature`): within -T .. +O(T^2) of the
       exact one F* (T = F* / p; see `_peaks.smooth_peak`).
     - `peak_stroke_ft`: max_t of the strut's stroke.
     - `first_contact_s`: first time the deck-contact deflection (the strut's, or a two-mass
