@@ -67,9 +67,33 @@ def held(s: np.ndarray, g: np.ndarray) -> np.ndarray:
     return ((s <= S_MIN * (1 + 1e-6)) & (g > 0)) | ((s >= 1 - S_MIN * (1 + 1e-6)) & (g < 0))
 
 
+DIAGONAL_RANGE = 1e4
+"""How far the diagonal H0 of `initial_scaling` may stray from gamma, either way."""
+
+
+def initial_scaling(s: np.ndarray, y: np.ndarray, count: int) -> np.ndarray:
+    """The diagonal H0 of the two-loop recursion: per variable i, the secant estimate of its
+    inverse curvature over the pairs in memory, D_i = sum_k s_ki^2 / sum_k s_ki y_ki (where
+    that sum is positive, else gamma = s.y / y.y of the newest pair), kept within
+    [gamma / DIAGONAL_RANGE, gamma DIAGONAL_RANGE]; 1 without pairs. A scalar H0 = gamma I
+    (Nocedal & Wright 2006, eq. 7.20) takes the curvature of the stiffest direction seen for
+    every variable; on the pinned oleo sizing with its drop test (curvature ~3e3 along the
+    main strut's variables, ~1 along the nose's) that held the nose's steps to ~1e-4 and the
+    augmented Lagrangian fell by ~1e-6 a step (`docs/sizing.md`, "Why the KKT residual stayed
+    up"). A diagonal H0 is Gilbert & Lemarechal's (1989) remedy for badly scaled variables."""
+    n = s.shape[1]
+    if not count:
+        return np.ones(n)
+    gamma = float(s[-1] @ y[-1]) / float(y[-1] @ y[-1])
+    pairs_s, pairs_y = s[s.shape[0] - count :], y[y.shape[0] - count :]
+    num, den = (pairs_s * pairs_s).sum(0), (pairs_s * pairs_y).sum(0)
+    d = np.where(den > 0, num / np.where(den > 0, den, 1.0), gamma)
+    return np.clip(d, gamma / DIAGONAL_RANGE, gamma * DIAGONAL_RANGE)
+
+
 def lbfgs_direction(grad: np.ndarray, s: np.ndarray, y: np.ndarray, count: int) -> np.ndarray:
-    """-H grad by the two-loop recursion (Nocedal & Wright 2006, algorithm 7.4), H0 = gamma I
-    with gamma = s.y / y.y of the newest pair (1 without pairs)."""
+    """-H grad by the two-loop recursion (Nocedal & Wright 2006, algorithm 7.4) from the
+    diagonal H0 of `initial_scaling`."""
     m = s.shape[0]
     rows = range(m - count, m)
     q = grad.copy()
@@ -78,8 +102,7 @@ def lbfgs_direction(grad: np.ndarray, s: np.ndarray, y: np.ndarray, count: int) 
         rho = 1.0 / float(y[i] @ s[i])
         alpha[i] = rho * float(s[i] @ q)
         q = q - alpha[i] * y[i]
-    gamma = float(s[-1] @ y[-1]) / float(y[-1] @ y[-1]) if count else 1.0
-    r = gamma * q
+    r = initial_scaling(s, y, count) * q
     for i in rows:
         rho = 1.0 / float(y[i] @ s[i])
         beta = rho * float(y[i] @ r)
