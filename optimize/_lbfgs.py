@@ -9,8 +9,9 @@ cannot come back (measured on the pinned oleo sizing: the nose orifice stuck at 
 with a projected gradient of 1). In s a parameter at a bound is *active* when its gradient
 pushes it outward; the active components are held (gradient and direction set to 0), the
 direction is L-BFGS's two-loop recursion (N&W algorithm 7.4, `memory_size` pairs of s and
-gradient changes) on the others, and the trial points are projected onto the box (Bertsekas
-1982's projected Newton; Kim, Sra & Dhillon 2010's reduced quasi-Newton direction). The line
+gradient changes, from the diagonal H0 of `initial_scaling`) on the others, and the trial
+points are projected onto the box (Bertsekas 1982's projected Newton; Kim, Sra & Dhillon
+2010's reduced quasi-Newton direction). The line
 search is the weak Wolfe search of Lewis & Overton (2013), which copes with the kinks of a worst
 case over many cases, along the projected path x(t) = clip(x + t d): sufficient decrease
 L_A(x(t)) <= L_A(x) + ARMIJO g . (x(t) - x), curvature g(x(t)) . (x(t) - x) >= WOLFE g . (x(t) - x)

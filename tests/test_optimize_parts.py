@@ -244,6 +244,31 @@ def test_lbfgs_direction_is_the_newton_step_on_a_quadratic():
     np.testing.assert_array_equal(lbfgs_direction(g, s, y, 0), -g)
 
 
+def test_lbfgs_initial_scaling_is_each_variables_inverse_curvature():
+    """On a separable quadratic, A = diag(a), every pair has y = A s, so the diagonal H0 is
+    1 / a exactly, whatever the steps: a scalar gamma I would give every variable the newest
+    pair's s.y / y.y instead. A variable with no positive curvature in memory takes gamma, and
+    none strays beyond DIAGONAL_RANGE of it."""
+    from optimize._lbfgs import DIAGONAL_RANGE, initial_scaling
+
+    a = np.array([300.0, 1.0, 0.05])  # a spread below DIAGONAL_RANGE: no clipping
+    rng = np.random.default_rng(1)
+    s = np.zeros((5, 3))
+    s[2:] = rng.normal(size=(3, 3)) * [1e-3, 0.1, 0.5]
+    np.testing.assert_allclose(initial_scaling(s, s * a, 3), 1.0 / a, rtol=1e-12)
+    np.testing.assert_array_equal(initial_scaling(s, s * a, 0), np.ones(3))
+
+    def gamma(y):
+        return float(s[-1] @ y[-1]) / float(y[-1] @ y[-1])
+
+    y_bad = s * a * [1.0, 1.0, -1.0]  # no positive curvature along the third variable
+    assert initial_scaling(s, y_bad, 3)[2] == gamma(y_bad)
+    y_wide = s * [1e9, 1.0, 1.0]
+    wide = initial_scaling(s, y_wide, 3)
+    assert wide.min() >= gamma(y_wide) / DIAGONAL_RANGE * (1 - 1e-12)
+    assert wide.max() <= gamma(y_wide) * DIAGONAL_RANGE * (1 + 1e-12)
+
+
 def test_lbfgs_reaches_a_bound_and_leaves_one():
     """The projected L-BFGS works in s = sigmoid(u), so a parameter can sit on a bound and leave
     it: on f = sum (s - c)^2 / 2 with c = (-0.5, 0.3, 1.7), the box's minimiser is s = (S_MIN,
