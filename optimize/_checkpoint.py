@@ -34,6 +34,12 @@ def load_checkpoint(path, like: OptState, fingerprint: str) -> tuple[OptState, l
                 f"{path}: checkpoint is of another problem or config; delete it or drop --resume"
             )
         leaves, treedef = jax.tree.flatten(like)
+        stored = sum(k.startswith("leaf_") for k in z.files)
+        if stored != len(leaves):
+            raise ValueError(
+                f"{path}: checkpoint has {stored} state leaves, this version's state "
+                f"{len(leaves)}: it was written by another version; delete it or drop --resume"
+            )
         new = []
         for i, ref in enumerate(leaves):
             a = z[f"leaf_{i:03d}"]

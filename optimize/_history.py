@@ -24,8 +24,8 @@ def _flatten_report(report: dict) -> dict:
 
 def history_row(report: dict, state: OptState, multiplier_update: bool = False) -> dict:
     """The row of an accepted point: its report (flat, host floats; the per-case status and
-    the drop test's left out), the state's step size and evaluation count, and whether its
-    multipliers were just updated."""
+    the drop test's left out), the state's step size, evaluation count and unsolved trials
+    (cumulative), and whether its multipliers were just updated."""
     rep = dict(report)
     rep.pop("status", None)
     rep.pop("drop_status", None)
@@ -33,6 +33,7 @@ def history_row(report: dict, state: OptState, multiplier_update: bool = False) 
     row = _flatten_report(rep)
     row["step_size"] = float(state.step_size)
     row["evaluations"] = int(state.evaluations)
+    row["unsolved_trials"] = int(state.unsolved_trials)
     row["multiplier_update"] = int(multiplier_update)
     return row
 

@@ -17,7 +17,9 @@ case over many cases, along the projected path x(t) = clip(x + t d): sufficient 
 L_A(x(t)) <= L_A(x) + ARMIJO g . (x(t) - x), curvature g(x(t)) . (x(t) - x) >= WOLFE g . (x(t) - x)
 (first trial step 1, shortened so that no s moves by more than `max_step`; at most
 `max_linesearch` evaluations, then once more from steepest descent; a trial where a case fails
-to solve is rejected like one that does not decrease L_A). When `kkt_residual` falls below the
+to solve is rejected like one that does not decrease L_A, and counted in the state's
+`unsolved_trials`, of which the driver warns: a cap such as `max_steps` met on the way stalls
+the search without being the design's doing). When `kkt_residual` falls below the
 inner tolerance max(kkt_tol, min(feasibility, 0.1)) (or no decrease is found) the outer iteration
 updates lam <- max(0, lam + mu g), and mu <- min(mu * penalty_growth, penalty_max) if
 `feasibility` did not fall below a quarter of its value at the previous update and the inner
@@ -133,9 +135,9 @@ def _weak_wolfe(ev, state, x, value, g, d, t, max_evals):
     quasi-Newton methods", sec. 4.2) along the projected path x(t) = clip(x + t d) in s, made
     for kinks like the worst case's: bisect while the sufficient decrease fails (or a case fails
     to solve), double while the slope along the path is still below WOLFE x the initial one.
-    Returns (evaluations, (t, x(t), design, evaluation, its gradient in s) or None); out of
-    evaluations it takes the last point with sufficient decrease, if any."""
-    lo, hi, best = 0.0, np.inf, None
+    Returns (evaluations, (t, x(t), design, evaluation, its gradient in s) or None, unsolved
+    trials); out of evaluations it takes the last point with sufficient decrease, if any."""
+    lo, hi, best, unsolved = 0.0, np.inf, None, 0
     for j in range(max_evals):
         xt = np.clip(x + t * d, S_MIN, 1.0 - S_MIN)
         step = xt - x
@@ -143,15 +145,16 @@ def _weak_wolfe(ev, state, x, value, g, d, t, max_evals):
         trial = unflat(state.design, logit(xt))
         out = ev(state, trial)
         ok = solved(out[4]) and np.isfinite(out[0])
+        unsolved += not solved(out[4])
         gt = grad_s(out[1], xt)
         if not (ok and slope < 0 and out[0] <= value + ARMIJO * slope):
             hi = t
         elif float(gt @ step) < WOLFE * slope:
             lo, best = t, (t, xt, trial, out, gt)
         else:
-            return j + 1, (t, xt, trial, out, gt)
+            return j + 1, (t, xt, trial, out, gt), unsolved
         t = 0.5 * (lo + hi) if np.isfinite(hi) else 2.0 * lo
-    return max_evals, best
+    return max_evals, best, unsolved
 
 
 def _same(new: OptState, state: OptState) -> bool:
@@ -178,6 +181,7 @@ def lbfgs_advance(loop: LoopSpec, ev, state: OptState, cur, inner_steps: int = 0
     when no decrease was found and the outer iteration has nothing to change."""
     value, g_u, grad, cons, report = cur
     n_eval = int(state.evaluations)
+    n_unsolved = int(state.unsolved_trials)
     inner_done = float(report["kkt_residual"]) <= inner_tol(loop, float(report["feasibility"]))
     if not inner_done and inner_steps >= loop.max_inner:
         # the inner iterations' cap: on a worst case over many cases the residual need not
@@ -206,6 +210,7 @@ def lbfgs_advance(loop: LoopSpec, ev, state: OptState, cur, inner_steps: int = 0
             t = min(1.0, loop.max_step / max(float(np.max(np.abs(d))), 1e-300))
             found = _weak_wolfe(ev, state, x, value, g, d, t, loop.max_linesearch)
             n_eval += found[0]
+            n_unsolved += found[2]
             if found[1] is not None:
                 t, xt, trial, out, gt = found[1]
                 new = dataclasses.replace(
@@ -215,6 +220,7 @@ def lbfgs_advance(loop: LoopSpec, ev, state: OptState, cur, inner_steps: int = 0
                     step=state.step + 1,
                     step_size=jnp.asarray(t),
                     evaluations=jnp.asarray(n_eval, jnp.int32),
+                    unsolved_trials=jnp.asarray(n_unsolved, jnp.int32),
                 )
                 return new, out
     # the outer iteration: new multipliers (and maybe penalty) at the same point
@@ -223,8 +229,9 @@ def lbfgs_advance(loop: LoopSpec, ev, state: OptState, cur, inner_steps: int = 0
     # large enough, and growing it there makes L_A ill-conditioned (measured on the SS5
     # sizing: mu 10 -> 1e6 in 22 steps, each search shorter than the last)
     new = update_multipliers(loop, state, cons, report["feasibility"], may_grow=inner_done)
+    new = dataclasses.replace(new, unsolved_trials=jnp.asarray(n_unsolved, jnp.int32))
     if _same(new, state) and float(report["kkt_residual"]) > loop.kkt_tol:
         # no decrease found and nothing for the outer iteration to change: the run is stuck
         # (a kink or the solver's noise at this point); the driver stops ("no_decrease")
-        return dataclasses.replace(state, evaluations=jnp.asarray(n_eval, jnp.int32)), None
+        return dataclasses.replace(new, evaluations=jnp.asarray(n_eval, jnp.int32)), None
     return _outer_step(new, ev, n_eval)

@@ -38,18 +38,21 @@ before it is kept or checkpointed.
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from landing_jax._status import summary
+
 from ._checkpoint import load_checkpoint, save_checkpoint
 from ._design import Design, split_parameter
 from ._first_order import first_order_advance, make_optimizer
 from ._history import history_row, max_violation
 from ._lbfgs import lbfgs_advance
-from ._problem import Problem, evaluate, evaluate_terms, require_solved
+from ._problem import Problem, evaluate, evaluate_terms, require_solved, solved
 from ._spec import LoopSpec
 from ._state import Memory, OptState, flat
 
@@ -142,15 +145,27 @@ def init_state(problem: Problem, loop: LoopSpec, design: Design | None = None) -
 class _Evaluator:
     """`evaluate` at a state's multipliers and penalty, with host copies: (L_A, the flat
     gradient, the gradient, the constraint values, the report). The caller counts the
-    evaluation in the state's `evaluations`."""
+    evaluation in the state's `evaluations`. `failure` says how the last evaluation that did
+    not solve failed ('' before any)."""
 
     def __init__(self, problem: Problem):
         self.problem = problem
+        self.failure = ""
 
     def __call__(self, state: OptState, design: Design | None = None):
         d = state.design if design is None else design
         value, grad, cons, report = evaluate(self.problem, d, state.multipliers, state.penalty)
+        if not solved(report):
+            self.failure = summary(report["status"]) or "the drop test failed to solve"
         return float(value), flat(grad), grad, cons, report
+
+
+UNSOLVED = (
+    "optimize: {n} line-search trial(s) up to step {step} rejected because they did not solve "
+    "(the last: {failure}); they count as no decrease, so a cap met on the way (max_steps: "
+    "raise [solver] max_steps and checkpoints) stalls the search. history.csv's "
+    "unsolved_trials counts them."
+)
 
 
 def run(
@@ -191,6 +206,9 @@ def run(
     def keep(state, cur, multiplier_update=False):
         require_solved(cur[4], f"at step {len(history)}", problem)
         row = history_row(cur[4], state, multiplier_update)
+        if row["unsolved_trials"] > (history[-1].get("unsolved_trials", 0) if history else 0):
+            n = row["unsolved_trials"]
+            warnings.warn(UNSOLVED.format(n=n, step=len(history), failure=ev.failure), stacklevel=2)
         history.append(row)
         i = len(history)
         bar.update(1)

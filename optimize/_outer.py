@@ -111,15 +111,22 @@ def round_checkpoint(path: Path | None, r: int) -> Path | None:
 
 def _combined(results: list[Result]) -> Result:
     """One Result of the rounds: the last round's design and state, every round's history
-    (each row with its `round`; `evaluations` counted on from the rounds before), steps counted
-    over all rounds."""
-    history, offset, evals = [], 0, 0
+    (each row with its `round`; `evaluations` and `unsolved_trials` counted on from the rounds
+    before), steps counted over all rounds."""
+    history, offset, evals, unsolved = [], 0, 0, 0
     for r, res in enumerate(results):
         history += [
-            dict(row, round=r, evaluations=row["evaluations"] + evals) for row in res.history
+            dict(
+                row,
+                round=r,
+                evaluations=row["evaluations"] + evals,
+                unsolved_trials=row.get("unsolved_trials", 0) + unsolved,
+            )
+            for row in res.history
         ]
         offset += res.n_steps
         evals += res.history[-1]["evaluations"]
+        unsolved += res.history[-1].get("unsolved_trials", 0)
     last = results[-1]
     return dataclasses.replace(
         last,

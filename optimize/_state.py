@@ -31,7 +31,8 @@ class OptState(eqx.Module):
     """Everything the loop carries: the design u, the optimizer's state (optax's, or the L-BFGS
     `Memory`), multipliers (per constraint, shapes of the constraint arrays), the penalty mu,
     the step count, `feasibility` at the last multiplier update (inf before the first), the last
-    step size and the count of evaluations."""
+    step size, the count of evaluations and, of those, `unsolved_trials`: L-BFGS line-search
+    trials rejected because a training case (or the drop test) failed to solve."""
 
     design: Design
     opt_state: optax.OptState | Memory
@@ -41,6 +42,7 @@ class OptState(eqx.Module):
     feasibility: Array
     step_size: Array
     evaluations: Array
+    unsolved_trials: Array = eqx.field(default_factory=lambda: jnp.asarray(0, jnp.int32))
 
 
 FEASIBILITY_DECREASE = 0.25

@@ -10,6 +10,7 @@ update (step 1), then L-BFGS steps that fill the memory.
 import dataclasses
 import json
 import tomllib
+import warnings
 
 import equinox as eqx
 import jax
@@ -84,8 +85,24 @@ def built():
 def uninterrupted(built):
     _, problem, loop = built
     before = eqx.debug.get_num_traces(_loop.evaluate)
-    res = opt.run(problem, loop, progress=False)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = opt.run(problem, loop, progress=False)
+    res.caught = [str(w.message) for w in caught]  # for test_unsolved_trials_are_counted
     return res, eqx.debug.get_num_traces(_loop.evaluate) - before
+
+
+def test_unsolved_trials_are_counted(uninterrupted):
+    """max_step = 0.5 sends the first line searches to designs where cases hit max_steps
+    (256): each such trial is rejected, counted in history's cumulative `unsolved_trials`, and
+    the run warns once per increase, naming the failure."""
+    res, _ = uninterrupted
+    counts = [r["unsolved_trials"] for r in res.history]
+    assert counts[0] == 0 and counts == sorted(counts) and counts[-1] > 0
+    assert counts[-1] < res.history[-1]["evaluations"]
+    increases = sum(b > a for a, b in zip(counts, counts[1:]))
+    warned = [m for m in res.caught if "rejected because they did not solve" in m]
+    assert len(warned) == increases and all("max_steps" in m for m in warned)
 
 
 def test_step_compiles_once(uninterrupted):
