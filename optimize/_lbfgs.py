@@ -14,8 +14,13 @@ points are projected onto the box (Bertsekas 1982's projected Newton; Kim, Sra &
 2010's reduced quasi-Newton direction). The line
 search is the weak Wolfe search of Lewis & Overton (2013), which copes with the kinks of a worst
 case over many cases, along the projected path x(t) = clip(x + t d): sufficient decrease
-L_A(x(t)) <= L_A(x) + ARMIJO g . (x(t) - x), curvature g(x(t)) . (x(t) - x) >= WOLFE g . (x(t) - x)
-(first trial step 1, shortened so that no s moves by more than `max_step`; at most
+L_A(x(t)) <= L_A(x) + ARMIJO g . (x(t) - x) + 2 eps_f, curvature g(x(t)) . (x(t) - x) >= WOLFE
+g . (x(t) - x), with eps_f the noise of an evaluated L_A (`function_noise`: the adaptive
+solve's rtol x max(1, |L_A|); Berahas, Byrd & Nocedal 2019). Without eps_f the search stalls
+where the decrease a step can give is below the noise: measured on the pinned oleo sizing with
+its drop test, the residual stayed at 1e-3 to 1e-2 for 100 steps; with it, the run stops on
+`kkt` (`docs/sizing.md`, "Why the KKT residual stayed up"). (First trial step 1, shortened so
+that no s moves by more than `max_step`; backtracking by `_shrink`; at most
 `max_linesearch` evaluations, then once more from steepest descent; a trial where a case fails
 to solve is rejected like one that does not decrease L_A, and counted in the state's
 `unsolved_trials`, of which the driver warns: a cap such as `max_steps` met on the way stalls
@@ -33,7 +38,9 @@ point where no decrease is found and the multipliers no longer change ends the r
 
 `ev`, below, is the driver's evaluator: `ev(state, design=None)` evaluates `design` (default the
 state's) under the state's multipliers and penalty and returns (L_A, its gradient in u as a flat
-vector, the gradient as a `Design`, the constraint values, the report).
+vector, the gradient as a `Design`, the constraint values, the report); its `problem`, where it
+has one, gives the solver's rtol that sets the line search's noise allowance
+(`function_noise`).
 """
 
 from __future__ import annotations
@@ -130,11 +137,42 @@ def inner_tol(loop: LoopSpec, feas: float) -> float:
     return max(loop.kkt_tol, min(feas, 0.1))
 
 
-def _weak_wolfe(ev, state, x, value, g, d, t, max_evals):
+def function_noise(rtol: float, value: float) -> float:
+    """epsilon_f, the noise of an evaluated L_A: rtol x max(1, |L_A|), rtol the training solver's
+    relative tolerance. An adaptive solve's result jumps by about its tolerance as the design
+    moves its step sequence; measured on the pinned oleo sizing with its drop test at rtol 1e-7
+    (|L_A| = 0.70): a standard deviation of 1.2e-8, at most 2.8e-8, about a straight line over
+    steps of 1e-5 in s, against rtol |L_A| = 7e-8."""
+    return float(rtol) * max(1.0, abs(float(value)))
+
+
+SHRINK = (0.1, 0.5)
+"""The backtracking's bounds on a failed trial's next step, as fractions of it (`_shrink`)."""
+
+
+def _shrink(t: float, value: float, slope: float, trial_value: float) -> float:
+    """The next trial after t failed the sufficient decrease, with nothing accepted yet: the
+    minimiser of the quadratic through L_A(0), the slope along the path and L_A(t) (Nocedal &
+    Wright 2006, eq. 3.58), kept within SHRINK x t. Bisection alone (1/2 a trial) runs out of
+    trials where L_A is stiff along d: on the pinned oleo sizing with its drop test the best
+    steepest-descent step was ~1e-3 of the first trial, further than `max_linesearch` = 10
+    halvings reach (`docs/sizing.md`, "Why the KKT residual stayed up")."""
+    lo_f, hi_f = SHRINK
+    curvature = trial_value - value - slope  # c t^2 of the model value + slope tau/t + c tau^2
+    if not (np.isfinite(trial_value) and curvature > 0):
+        return 0.5 * t
+    return float(np.clip(-slope * t / (2.0 * curvature), lo_f * t, hi_f * t))
+
+
+def _weak_wolfe(ev, state, x, value, g, d, t, max_evals, noise=0.0):
     """The weak Wolfe line search of Lewis & Overton (2013, "Nonsmooth optimization via
     quasi-Newton methods", sec. 4.2) along the projected path x(t) = clip(x + t d) in s, made
-    for kinks like the worst case's: bisect while the sufficient decrease fails (or a case fails
-    to solve), double while the slope along the path is still below WOLFE x the initial one.
+    for kinks like the worst case's: shorten while the sufficient decrease fails (or a case
+    fails to solve; by `_shrink` before any trial is accepted, by bisection of the bracket
+    after), double while the slope along the path is still below WOLFE x the initial one.
+    The sufficient decrease is relaxed by 2 `noise` (Berahas, Byrd & Nocedal 2019's line
+    search for noisy functions): where the decrease a step can give is below the noise of L_A
+    itself, the accepted step is the one whose gradients meet the curvature condition.
     Returns (evaluations, (t, x(t), design, evaluation, its gradient in s) or None, unsolved
     trials); out of evaluations it takes the last point with sufficient decrease, if any."""
     lo, hi, best, unsolved = 0.0, np.inf, None, 0
@@ -147,8 +185,11 @@ def _weak_wolfe(ev, state, x, value, g, d, t, max_evals):
         ok = solved(out[4]) and np.isfinite(out[0])
         unsolved += not solved(out[4])
         gt = grad_s(out[1], xt)
-        if not (ok and slope < 0 and out[0] <= value + ARMIJO * slope):
+        if not (ok and slope < 0 and out[0] <= value + ARMIJO * slope + 2.0 * noise):
             hi = t
+            if lo == 0.0:  # backtracking: nothing accepted yet
+                t = _shrink(t, value, slope, out[0] if ok else np.nan)
+                continue
         elif float(gt @ step) < WOLFE * slope:
             lo, best = t, (t, xt, trial, out, gt)
         else:
@@ -208,7 +249,11 @@ def lbfgs_advance(loop: LoopSpec, ev, state: OptState, cur, inner_steps: int = 0
                 mem = empty_memory(mem)
                 d = -free
             t = min(1.0, loop.max_step / max(float(np.max(np.abs(d))), 1e-300))
-            found = _weak_wolfe(ev, state, x, value, g, d, t, loop.max_linesearch)
+            problem = getattr(ev, "problem", None)  # a bare function (tests): no noise
+            noise = (
+                0.0 if problem is None else function_noise(problem.settings.tolerances[0], value)
+            )
+            found = _weak_wolfe(ev, state, x, value, g, d, t, loop.max_linesearch, noise)
             n_eval += found[0]
             n_unsolved += found[2]
             if found[1] is not None:

@@ -124,12 +124,12 @@ def _drop_problem(ac, cases, start):
 
 # docs/sizing.md, "Choosing the optimizer" (the L-BFGS closed-form rows, the same loop as
 # `python -m optimize.measure closed_form --optimizer lbfgs --start F`), measured 2026-12-21 with
-# the projected L-BFGS in s and its diagonal H0 (optimize/_lbfgs.py): start factor -> (steps,
-# evaluations, selected
-# peak / optimum - 1, zeta / zeta* - 1, stroke / S - 1)
+# the projected L-BFGS in s, its diagonal H0 and its noise-relaxed line search
+# (optimize/_lbfgs.py): start factor -> (steps, evaluations, selected peak / optimum - 1,
+# zeta / zeta* - 1, stroke / S - 1)
 MEASURED = {
-    10.0: (33, 35, -1.747e-4, 3.15e-6, 1.736e-4),
-    0.1: (30, 33, -1.743e-4, 3.15e-6, 1.732e-4),
+    10.0: (33, 34, -1.747e-4, 3.15e-6, 1.736e-4),
+    0.1: (29, 31, -1.746e-4, 3.15e-6, 1.736e-4),
 }
 
 

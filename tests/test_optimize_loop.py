@@ -2,9 +2,10 @@
 
 A tiny problem (4 sinusoidal-deck cases, 0.3 s, 6 steps of the default L-BFGS) so that the
 evaluation compiles once for the whole module: every run below reuses it, which the recompile
-guard checks. `max_linesearch = 3` makes the first line search give up (its steepest-descent
-trials overshoot), so that the first steps take both branches of the loop: an outer multiplier
-update (step 1), then L-BFGS steps that fill the memory.
+guard checks. `max_inner = 2` forces an outer multiplier update after every two inner steps,
+so that the first steps take both branches of the loop: L-BFGS steps that fill the memory
+(steps 1-2, the first after a trial that hits max_steps), the outer update (step 3), L-BFGS
+steps again.
 """
 
 import dataclasses
@@ -63,7 +64,8 @@ atol = 1e-8
 max_iter = 6
 checkpoint_every = 2
 max_linesearch = 3
-max_step = 0.5                # half the log range: the first three line searches give up
+max_step = 0.5                # half the log range: the first trial hits max_steps
+max_inner = 2                 # an outer update after every two inner steps
 heldout_seed = 8
 eval_samples = 101
 reference = "allowable"
@@ -141,8 +143,8 @@ def test_history_is_consistent(built, uninterrupted):
 def test_resume_reproduces_uninterrupted_run(built, tmp_path):
     _, problem, loop = built
     # two steps more than the config's: the checkpoint after step 5 holds the multipliers of
-    # three outer updates and L-BFGS pairs (the loop is not an argument of `evaluate`: the same
-    # compiled function)
+    # the outer update at step 3 and L-BFGS pairs (the loop is not an argument of `evaluate`:
+    # the same compiled function)
     loop = dataclasses.replace(loop, max_iter=8)
     ref = opt.run(problem, loop, progress=False)
     ckpt = tmp_path / "ckpt.npz"
@@ -158,12 +160,14 @@ def test_resume_reproduces_uninterrupted_run(built, tmp_path):
         )
     state2, hist2 = _loop.load_checkpoint(ckpt, _loop.init_state(problem, loop), "a")
     assert len(hist2) == 6 and int(state2.step) == 5  # the last checkpoint before the interrupt
-    # the checkpoint carries what the next steps depend on: the multipliers of the outer updates
-    # at steps 1-3 (each line search gave up), the penalty, and the L-BFGS pairs since
-    assert [r["multiplier_update"] for r in hist2] == [0, 1, 1, 1, 0, 0]
-    assert [r["step_size"] for r in hist2[:4]] == [0.0] * 4 and hist2[4]["step_size"] > 0
+    # the checkpoint carries what the next steps depend on: the multipliers of the outer update
+    # at step 3 (forced by max_inner), the penalty, and the L-BFGS pairs (mu unchanged: the
+    # memory kept across the update)
+    assert [r["multiplier_update"] for r in hist2] == [0, 0, 0, 1, 0, 0]
+    sizes = [r["step_size"] for r in hist2]
+    assert sizes[0] == sizes[3] == 0.0 and all(sizes[i] > 0 for i in (1, 2, 4, 5))
     assert float(np.max(np.asarray(state2.multipliers["stroke"]))) > 0
-    assert int(state2.opt_state.count) == 2
+    assert int(state2.opt_state.count) == 4
     assert float(state2.feasibility) == hist2[3]["feasibility"]  # of the update at step 3
     res = opt.run(problem, loop, checkpoint_path=ckpt, resume=True, progress=False, fingerprint="a")
     assert res.n_steps == ref.n_steps
@@ -261,14 +265,14 @@ def test_command_line(built, uninterrupted, tmp_path):
     assert m["optimization"]["evaluations"] == res.history[-1]["evaluations"]
     assert not any(c.startswith("u_") for c in header)
     # convergence.png drawn again from the folder alone: the same markers, where history.csv
-    # says (step 1, the outer update after the first line search gave up), and, from a
+    # says (step 3, the outer update forced by max_inner), and, from a
     # history.csv without the column (written before it existed), the same by the rule
     from optimize.replot import convergence_from_run
 
     flags = [int(r.split(",")[header.index("multiplier_update")]) for r in rows[1:]]
     expected = [i for i, f in enumerate(flags) if f]
     assert expected == [i for i, r in enumerate(res.history) if r["multiplier_update"]]
-    assert 1 in expected
+    assert 3 in expected
     old = tmp_path / "old"
     old.mkdir()
     for f in ("metrics.json", "resolved.json"):
@@ -327,7 +331,7 @@ def _marked_updates(result, problem, loop, path):
 
 def test_convergence_figure_marks_the_multiplier_updates(built, uninterrupted, tmp_path):
     """The x markers sit where history.csv says the multipliers were updated, for L-BFGS (the
-    outer iteration, step 1 here) and for Adam (every `multiplier_every` steps, whose steps
+    outer iteration, step 3 here) and for Adam (every `multiplier_every` steps, whose steps
     all have a non-zero rate); the multipliers (multiplier_max) change at those steps only,
     and a history without the column (before it existed) gives the same steps by the rule."""
     _, problem, loop = built
@@ -347,7 +351,7 @@ def test_convergence_figure_marks_the_multiplier_updates(built, uninterrupted, t
         else:  # L-BFGS: the outer iterations are the steps of size 0
             sizes = np.asarray([row["step_size"] for row in r.history])
             assert steps.tolist() == [i for i in range(1, len(sizes)) if sizes[i] == 0]
-            assert 1 in steps.tolist()
+            assert 3 in steps.tolist()
         assert steps.size > 0
         changed = np.flatnonzero(np.diff(mult) != 0) + 1
         assert set(changed.tolist()) <= set(steps.tolist())
@@ -412,7 +416,11 @@ def test_a_child_config_switches_the_optimizer(tmp_path):
 
     (tmp_path / "lbfgs.toml").write_text(CONFIG)  # optimizer by default; max_linesearch, max_step
     adam = 'optimizer = "adam"\nlearning_rate = 0.2\nschedule = "cosine"'
-    first_order = CONFIG.replace("max_step = 0.5", "").replace("max_linesearch = 3", adam)
+    first_order = (
+        CONFIG.replace("max_step = 0.5", "")
+        .replace("max_inner = 2", "")
+        .replace("max_linesearch = 3", adam)
+    )
     (tmp_path / "adam.toml").write_text(first_order)
 
     def build(name, parent, optimize):
@@ -435,7 +443,7 @@ def test_a_child_config_switches_the_optimizer(tmp_path):
     assert extras["resolved"]["notes"] == [
         f"[optimize] {key} from lbfgs.toml (extends) dropped: a setting of L-BFGS, "
         'and this config chose optimizer = "adam"'
-        for key in ("max_step = 0.5", "max_linesearch = 3")
+        for key in ("max_step = 0.5", "max_linesearch = 3", "max_inner = 2")
     ]
     _, loop, extras = build("same.toml", "adam.toml", "max_iter = 3")
     assert (loop.optimizer, loop.learning_rate, loop.max_iter) == ("adam", 0.2, 3)
@@ -506,8 +514,8 @@ def test_outer_loop_command_line_and_resume(tmp_path, monkeypatch):
     from optimize import _plots
     from optimize.replot import convergence_from_run
 
-    # 2 steps a round: the start and the outer multiplier update at the same point (the first
-    # line search gives up, see the module), so round 0 selects the paper's gear, over 0.45 ft
+    # 2 steps a round: the start and one short L-BFGS step (its first trial hits max_steps,
+    # see the module), so round 0 selects a gear next to the paper's, over 0.45 ft
     tiny = CONFIG.replace("max_iter = 6", "max_iter = 2").replace(
         "checkpoint_every = 2", "checkpoint_every = 1"
     )
@@ -524,7 +532,7 @@ def test_outer_loop_command_line_and_resume(tmp_path, monkeypatch):
     o = m["outer"]
     assert (o["rounds"], o["added_per_round"], o["pool_count"]) == (1, 2, 6)
     first = o["per_round"][0]
-    assert first["training_cases"] == 4 and first["steps"] == 2 and first["selected_step"] == 0
+    assert first["training_cases"] == 4 and first["steps"] == 2 and first["selected_step"] == 1
     assert first["pool_cases_over_stroke"] > 0 and first["pool_worst_stroke_utilisation"] > 1
     assert len(first["added_pool_cases"]) == 2 and o["rounds_run"] == 1
     assert o["training_cases"] == 6 and m["optimized"]["train"]["n_cases"] == 6

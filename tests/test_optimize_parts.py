@@ -316,6 +316,49 @@ def test_lbfgs_reaches_a_bound_and_leaves_one():
     assert s[1] == approx(0.3, abs=2e-6)
 
 
+def test_line_search_accepts_a_step_below_the_noise_of_l_a():
+    """On a stiff quadratic f = C (s - c)^2 / 2 (C = 3.4e3, as along the steepest descent of the
+    pinned oleo sizing), 1.5e-6 from its minimum (gradient 5e-3), the best step gains g^2 / 2C =
+    3.7e-9. Every evaluation away from the start reads eps = 1.2e-8 high (the measured noise of
+    L_A). The plain sufficient decrease then finds no step in 10 trials; relaxed by 2 eps it
+    takes the minimiser's neighbourhood, which the exact gradient's curvature test confirms
+    (the backtracking reaches t ~ 1/C from t = 1 in a few trials: bisection would need 12)."""
+    from optimize._design import Design, logit
+    from optimize._lbfgs import _weak_wolfe, grad_s, to_s
+    from optimize._state import Memory, OptState, flat
+
+    curv, c, eps = 3.4e3, 0.5, 1.2e-8
+    s0 = np.array([c + 1.5e-6])
+
+    def ev(state, design=None):
+        d = state.design if design is None else design
+        s = to_s(flat(d))
+        value = 0.5 * curv * float((s[0] - c) ** 2) + (0.0 if design is None else eps)
+        g_u = curv * (s - c) * s * (1 - s)
+        return value, g_u, None, {}, {"status": np.zeros(1, int)}
+
+    state = OptState(
+        design=Design({"x": jnp.asarray(logit(s0))}),
+        opt_state=Memory(jnp.zeros((2, 1)), jnp.zeros((2, 1)), jnp.asarray(0, jnp.int32)),
+        multipliers={},
+        penalty=jnp.asarray(10.0),
+        step=jnp.asarray(0, jnp.int32),
+        feasibility=jnp.asarray(np.inf),
+        step_size=jnp.asarray(0.0),
+        evaluations=jnp.asarray(0, jnp.int32),
+    )
+    value, g_u, *_ = ev(state)
+    x = to_s(flat(state.design))
+    g = grad_s(g_u, x)
+    assert g[0] == approx(5.1e-3, rel=1e-2)
+    n, found, _ = _weak_wolfe(ev, state, x, value, g, -g, 1.0, 10, noise=0.0)
+    assert found is None and n == 10
+    n, found, _ = _weak_wolfe(ev, state, x, value, g, -g, 1.0, 10, noise=eps)
+    assert found is not None and n <= 6
+    t, xt = found[0], found[1]
+    assert t == approx(1.0 / curv, rel=0.5) and abs(xt[0] - c) < 0.5 * abs(s0[0] - c)
+
+
 def test_lbfgs_updates_the_multipliers_after_max_inner_steps():
     """On a problem whose inner residual never reaches the inner tolerance (a kink, here a
     residual reported as 0.5), the multipliers are updated anyway once `max_inner` inner steps
