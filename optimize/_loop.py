@@ -45,7 +45,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from landing_jax._status import summary
+from landing_jax import FailedCasesError, require_ok
 
 from ._checkpoint import load_checkpoint, save_checkpoint
 from ._design import Design, split_parameter
@@ -156,7 +156,11 @@ class _Evaluator:
         d = state.design if design is None else design
         value, grad, cons, report = evaluate(self.problem, d, state.multipliers, state.penalty)
         if not solved(report):
-            self.failure = summary(report["status"]) or "the drop test failed to solve"
+            self.failure = "the drop test failed to solve"
+            try:
+                require_ok(report["status"], "the training cases")
+            except FailedCasesError as e:
+                self.failure = str(e).split("; every case")[0]
         return float(value), flat(grad), grad, cons, report
 
 
