@@ -155,8 +155,9 @@ def _shrink(t: float, value: float, slope: float, trial_value: float) -> float:
     minimiser of the quadratic through L_A(0), the slope along the path and L_A(t) (Nocedal &
     Wright 2006, eq. 3.58), kept within SHRINK x t. Bisection alone (1/2 a trial) runs out of
     trials where L_A is stiff along d: on the pinned oleo sizing with its drop test the best
-    steepest-descent step was ~1e-3 of the first trial, further than `max_linesearch` = 10
-    halvings reach (`docs/sizing.md`, "Why the KKT residual stayed up")."""
+    steepest-descent step was ~3e-4 of the first trial (1 / C, C ~ 3e3), further than the
+    1e-3 that `max_linesearch` = 10 halvings reach (`docs/sizing.md`, "Why the KKT residual
+    stayed up")."""
     lo_f, hi_f = SHRINK
     curvature = trial_value - value - slope  # c t^2 of the model value + slope tau/t + c tau^2
     if not (np.isfinite(trial_value) and curvature > 0):
@@ -278,5 +279,9 @@ def lbfgs_advance(loop: LoopSpec, ev, state: OptState, cur, inner_steps: int = 0
     if _same(new, state) and float(report["kkt_residual"]) > loop.kkt_tol:
         # no decrease found and nothing for the outer iteration to change: the run is stuck
         # (a kink or the solver's noise at this point); the driver stops ("no_decrease")
-        return dataclasses.replace(new, evaluations=jnp.asarray(n_eval, jnp.int32)), None
+        return dataclasses.replace(
+            state,
+            evaluations=jnp.asarray(n_eval, jnp.int32),
+            unsolved_trials=jnp.asarray(n_unsolved, jnp.int32),
+        ), None
     return _outer_step(new, ev, n_eval)
