@@ -160,7 +160,7 @@ class _Evaluator:
             try:
                 require_ok(report["status"], "the training cases")
             except FailedCasesError as e:
-                self.failure = str(e).split("; every case")[0]
+                self.failure = str(e)
         return float(value), flat(grad), grad, cons, report
 
 

@@ -269,6 +269,28 @@ def test_lbfgs_initial_scaling_is_each_variables_inverse_curvature():
     assert wide.max() <= gamma(y_wide) * DIAGONAL_RANGE * (1 + 1e-12)
 
 
+def _host_state(u, memory_size, multipliers=None):
+    """An `OptState` at unconstrained design `u` (one parameter "x"), an empty L-BFGS memory of
+    `memory_size` pairs, penalty 10 and no step taken: the start of the host-side L-BFGS tests
+    below, which evaluate with a function of their own instead of a `Problem`."""
+    from optimize._design import Design
+    from optimize._state import Memory, OptState
+
+    n = int(np.size(u))
+    return OptState(
+        design=Design({"x": jnp.asarray(u)}),
+        opt_state=Memory(
+            jnp.zeros((memory_size, n)), jnp.zeros((memory_size, n)), jnp.asarray(0, jnp.int32)
+        ),
+        multipliers={} if multipliers is None else multipliers,
+        penalty=jnp.asarray(10.0),
+        step=jnp.asarray(0, jnp.int32),
+        feasibility=jnp.asarray(np.inf),
+        step_size=jnp.asarray(0.0),
+        evaluations=jnp.asarray(0, jnp.int32),
+    )
+
+
 def test_lbfgs_reaches_a_bound_and_leaves_one():
     """The projected L-BFGS works in s = sigmoid(u), so a parameter can sit on a bound and leave
     it: on f = sum (s - c)^2 / 2 with c = (-0.5, 0.3, 1.7), the box's minimiser is s = (S_MIN,
@@ -277,9 +299,9 @@ def test_lbfgs_reaches_a_bound_and_leaves_one():
     clips to [0, 1]: a parameter held at S_MIN = 1e-6 counts S_MIN) in a few steps, with the
     first and last parameters exactly on their bounds. In u, the same residual needs
     u -> -13 (s < 2e-6), where ds/du = 2e-6: steps in u stall on the way."""
-    from optimize._design import S_MIN, Design
+    from optimize._design import S_MIN
     from optimize._lbfgs import lbfgs_advance, to_s
-    from optimize._state import Memory, OptState, flat
+    from optimize._state import flat
 
     c = np.array([-0.5, 0.3, 1.7])
 
@@ -293,16 +315,7 @@ def test_lbfgs_reaches_a_bound_and_leaves_one():
         return 0.5 * float(np.sum(g_s**2)), g_u, None, {}, report
 
     s0 = np.array([0.6, S_MIN, 0.5])
-    state = OptState(
-        design=Design({"x": jnp.asarray(np.log(s0) - np.log1p(-s0))}),
-        opt_state=Memory(jnp.zeros((10, 3)), jnp.zeros((10, 3)), jnp.asarray(0, jnp.int32)),
-        multipliers={},
-        penalty=jnp.asarray(10.0),
-        step=jnp.asarray(0, jnp.int32),
-        feasibility=jnp.asarray(np.inf),
-        step_size=jnp.asarray(0.0),
-        evaluations=jnp.asarray(0, jnp.int32),
-    )
+    state = _host_state(np.log(s0) - np.log1p(-s0), 10)
     loop = opt.LoopSpec(kkt_tol=2e-6)
     cur = ev(state)
     for _ in range(15):
@@ -323,9 +336,9 @@ def test_line_search_accepts_a_step_below_the_noise_of_l_a():
     L_A). The plain sufficient decrease then finds no step in 10 trials; relaxed by 2 eps it
     takes the minimiser's neighbourhood, which the exact gradient's curvature test confirms
     (the backtracking reaches t ~ 1/C from t = 1 in a few trials: bisection would need 12)."""
-    from optimize._design import Design, logit
+    from optimize._design import logit
     from optimize._lbfgs import _weak_wolfe, grad_s, to_s
-    from optimize._state import Memory, OptState, flat
+    from optimize._state import flat
 
     curv, c, eps = 3.4e3, 0.5, 1.2e-8
     s0 = np.array([c + 1.5e-6])
@@ -337,16 +350,7 @@ def test_line_search_accepts_a_step_below_the_noise_of_l_a():
         g_u = curv * (s - c) * s * (1 - s)
         return value, g_u, None, {}, {"status": np.zeros(1, int)}
 
-    state = OptState(
-        design=Design({"x": jnp.asarray(logit(s0))}),
-        opt_state=Memory(jnp.zeros((2, 1)), jnp.zeros((2, 1)), jnp.asarray(0, jnp.int32)),
-        multipliers={},
-        penalty=jnp.asarray(10.0),
-        step=jnp.asarray(0, jnp.int32),
-        feasibility=jnp.asarray(np.inf),
-        step_size=jnp.asarray(0.0),
-        evaluations=jnp.asarray(0, jnp.int32),
-    )
+    state = _host_state(logit(s0), 2)
     value, g_u, *_ = ev(state)
     x = to_s(flat(state.design))
     g = grad_s(g_u, x)
@@ -364,9 +368,8 @@ def test_lbfgs_updates_the_multipliers_after_max_inner_steps():
     residual reported as 0.5), the multipliers are updated anyway once `max_inner` inner steps
     have run since the last update: lam <- max(0, lam + mu g), mu unchanged, at the same point
     (step size 0). Before the cap, a line-search step (the multipliers as they were)."""
-    from optimize._design import Design
     from optimize._lbfgs import lbfgs_advance
-    from optimize._state import Memory, OptState, flat
+    from optimize._state import flat
 
     def ev(state, design=None):
         d = state.design if design is None else design
@@ -374,16 +377,7 @@ def test_lbfgs_updates_the_multipliers_after_max_inner_steps():
         report = {"kkt_residual": 0.5, "feasibility": 0.1, "status": np.zeros(1, int)}
         return float(x @ x), 2 * x, None, {"stroke": jnp.asarray([0.1])}, report
 
-    state = OptState(
-        design=Design({"x": jnp.asarray([0.5, -0.5])}),
-        opt_state=Memory(jnp.zeros((10, 2)), jnp.zeros((10, 2)), jnp.asarray(0, jnp.int32)),
-        multipliers={"stroke": jnp.zeros(1)},
-        penalty=jnp.asarray(10.0),
-        step=jnp.asarray(0, jnp.int32),
-        feasibility=jnp.asarray(np.inf),
-        step_size=jnp.asarray(0.0),
-        evaluations=jnp.asarray(0, jnp.int32),
-    )
+    state = _host_state(np.array([0.5, -0.5]), 10, {"stroke": jnp.zeros(1)})
     loop = opt.LoopSpec(max_inner=3)
     before, _ = lbfgs_advance(loop, ev, state, ev(state), inner_steps=2)
     assert float(before.step_size) > 0 and float(before.multipliers["stroke"][0]) == 0.0
