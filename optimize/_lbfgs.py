@@ -38,9 +38,9 @@ point where no decrease is found and the multipliers no longer change ends the r
 
 `ev`, below, is the driver's evaluator: `ev(state, design=None)` evaluates `design` (default the
 state's) under the state's multipliers and penalty and returns (L_A, its gradient in u as a flat
-vector, the gradient as a `Design`, the constraint values, the report); its `problem`, where it
-has one, gives the solver's rtol that sets the line search's noise allowance
-(`function_noise`).
+vector, the gradient as a `Design`, the constraint values, the report). `lbfgs_advance`'s
+`rtol`, the training solver's, sets the line search's noise allowance (`function_noise`; 0:
+none).
 """
 
 from __future__ import annotations
@@ -216,11 +216,14 @@ def _outer_step(new: OptState, ev, n_eval: int):
     return new, ev(new)
 
 
-def lbfgs_advance(loop: LoopSpec, ev, state: OptState, cur, inner_steps: int = 0):
+def lbfgs_advance(
+    loop: LoopSpec, ev, state: OptState, cur, inner_steps: int = 0, rtol: float = 0.0
+):
     """One L-BFGS step: an inner line-search step, or (inner converged, no decrease found, or
     `inner_steps` -- the steps since the last outer update -- reached `loop.max_inner`) the
     outer multiplier update at the same point. Returns (state, evaluation), or (state, None)
-    when no decrease was found and the outer iteration has nothing to change."""
+    when no decrease was found and the outer iteration has nothing to change. `rtol`: the
+    training solver's relative tolerance, for the line search's noise allowance."""
     value, g_u, grad, cons, report = cur
     n_eval = int(state.evaluations)
     n_unsolved = int(state.unsolved_trials)
@@ -250,10 +253,7 @@ def lbfgs_advance(loop: LoopSpec, ev, state: OptState, cur, inner_steps: int = 0
                 mem = empty_memory(mem)
                 d = -free
             t = min(1.0, loop.max_step / max(float(np.max(np.abs(d))), 1e-300))
-            problem = getattr(ev, "problem", None)  # a bare function (tests): no noise
-            noise = (
-                0.0 if problem is None else function_noise(problem.settings.tolerances[0], value)
-            )
+            noise = function_noise(rtol, value)
             found = _weak_wolfe(ev, state, x, value, g, d, t, loop.max_linesearch, noise)
             n_eval += found[0]
             n_unsolved += found[2]

@@ -246,7 +246,8 @@ def run(
                         (j for j, r in enumerate(reversed(history)) if r["multiplier_update"]),
                         len(history) - 1,
                     )  # inner steps since the last multiplier update (or the start)
-                    state, cur = lbfgs_advance(loop, ev, state, cur, since)
+                    rtol = problem.settings.tolerances[0]  # the noise of L_A
+                    state, cur = lbfgs_advance(loop, ev, state, cur, since, rtol)
                     if cur is None:
                         reason = "no_decrease"
                         break
