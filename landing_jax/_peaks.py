@@ -112,6 +112,13 @@ def power_exponent(temperature: float) -> int:
     return max(1, round(1.0 / temperature))
 
 
+def power_weight(ratio, exponent: int):
+    """The smooth peak's weight ratio^p (p = `exponent`, an integer: repeated squaring) where
+    ratio > `FLOOR`, else 0; safe to differentiate (no 0^(p-1) p at the floor)."""
+    above = ratio > FLOOR
+    return jnp.where(above, jnp.where(above, ratio, 1.0) ** exponent, 0.0)
+
+
 def power_sums(h, va, vb, da, db, use, ref, exponent: int):
     """The smooth peak's integrals over steps, relative to a reference level v_ref = `ref`:
 
@@ -132,8 +139,7 @@ def power_sums(h, va, vb, da, db, use, ref, exponent: int):
     for j in range(m):
         for s, wq in zip(_GL_NODES, _GL_WEIGHTS):
             val = _hermite((j + s) / m, hk, va, vb, da, db)
-            r = jnp.minimum(val * inv, 1.0)
-            w = jnp.where(use & (r > FLOOR), jnp.where(r > FLOOR, r, 1.0) ** exponent, 0.0)
+            w = jnp.where(use, power_weight(jnp.minimum(val * inv, 1.0), exponent), 0.0)
             w = w * hk * (wq / m)
             s0 = s0 + w
             s1 = s1 + w * val

@@ -18,6 +18,13 @@ step by step in the loop's state instead of saved per step and reduced afterward
 - the first step on which a gear's contact deflection crosses zero upwards is kept, and its
   crossing located on the Hermite cubic after the loop (`_peaks.crossing_in_step`).
 
+Each step is reduced one iteration late (`_reduce`, and once more after the loop for the
+last): from the two samples the loop's state holds, never from the values the step has just
+computed. XLA's CPU backend fuses a value's arithmetic into every kernel that reads it, and
+did so for the force, computed again in the peak's, each power sum's and the load factor's
+kernels; reading it back from the state made the sinusoidal batch of the speed benchmark
+3.3x faster (1.22 to 0.37 ms per case, 256 cases), with the same steps and loads to 1e-15.
+
 Memory per case is O(G), not O(max_steps G): the batch paths (batch_loads, sweeps,
 sensitivities, optimisation) carry no row buffer. Reverse mode goes through
 `equinox.internal.while_loop(kind="checkpointed")` (as diffrax's RecursiveCheckpointAdjoint),
@@ -89,30 +96,48 @@ TERM = diffrax.ODETerm(_vector_field)
 
 
 class _Sample(NamedTuple):
-    """What the loads read at one step end: `v` = (F_1..F_G, s_1..s_G, n) and its time
-    derivative `dv` (2G + 1,); the contact deflection `c` and its rate `dc` (G,); each gear's
+    """What the loads read at one step end, per gear (G,): the force `force` (lbf), stroke
+    `stroke` (ft) and contact deflection `c` (ft) with their time derivatives; each gear's
     damping rate `rate` (1/s, `AbstractTwoMassGear.damping_rate_per_s`; None for gear with no
     mass of its own, whose damper acts on the airframe, c / m ~ 10 1/s: their programs hold no
-    stability cap)."""
+    stability cap). Kept as separate arrays, not one concatenated vector: XLA's CPU backend
+    computes a concatenation's elements one operand at a time, and fused the whole force
+    chain into it once per element kind (the load factor's sum over gears recomputed every
+    gear's force)."""
 
-    v: jax.Array
-    dv: jax.Array
+    force: jax.Array
+    force_rate: jax.Array
+    stroke: jax.Array
+    stroke_rate: jax.Array
     c: jax.Array
     dc: jax.Array
     rate: jax.Array | None
+
+    def values(self, weight_lb):
+        """v = (F_1..F_G, s_1..s_G, n) and its time derivative (2G + 1,), n = sum F / W."""
+        v = jnp.concatenate(
+            [self.force, self.stroke, jnp.sum(self.force, keepdims=True) / weight_lb]
+        )
+        dv = jnp.concatenate(
+            [self.force_rate, self.stroke_rate, jnp.sum(self.force_rate, keepdims=True) / weight_lb]
+        )
+        return v, dv
 
 
 def _sample(landing, t, y, y_dot) -> _Sample:
     force, force_rate = jax.jvp(landing.gear_forces, (t, y), (jnp.ones_like(t), y_dot))
     st = landing.gear_state(t, y)
-    weight = landing.aircraft.weight_lb
-    v = jnp.concatenate([force, st.stroke_ft, jnp.sum(force, keepdims=True) / weight])
-    dv = jnp.concatenate(
-        [force_rate, st.stroke_rate_ft_s, jnp.sum(force_rate, keepdims=True) / weight]
-    )
     gear = landing.aircraft.gear
     rate = gear.damping_rate_per_s(st) if gear.two_mass else None
-    return _Sample(v, dv, st.contact_ft, st.contact_rate_ft_s, rate)
+    return _Sample(
+        force,
+        force_rate,
+        st.stroke_ft,
+        st.stroke_rate_ft_s,
+        st.contact_ft,
+        st.contact_rate_ft_s,
+        rate,
+    )
 
 
 class _Power(NamedTuple):
@@ -138,6 +163,28 @@ class _First(NamedTuple):
     db: jax.Array
 
 
+class _Pending(NamedTuple):
+    """The last accepted step [t_a, t_a + h], from `sample` to the state's sample, not yet
+    reduced into the loads: `use` (kept, and at t >= 0), `arrived` (the pre-roll's last step,
+    ending at t = 0)."""
+
+    use: jax.Array
+    arrived: jax.Array
+    t_a: jax.Array
+    h: jax.Array
+    sample: _Sample
+
+
+class _Loads(NamedTuple):
+    """The loads reduced so far: `peak` (2G + 1,) the running maximum of v (F, s, n) and
+    `peak_t` its time, the smooth peak's sums, the first contacts."""
+
+    peak: jax.Array
+    peak_t: jax.Array
+    power: _Power
+    first: _First
+
+
 class _State(NamedTuple):
     t: jax.Array
     t_next: jax.Array
@@ -145,12 +192,63 @@ class _State(NamedTuple):
     f: jax.Array  # f(t, y), first same as last
     controller_state: object
     n_steps: jax.Array
-    sample: _Sample
-    peak: jax.Array  # (2G + 1,) running max of v
-    peak_t: jax.Array
-    power: _Power
-    first: _First
+    sample: _Sample  # at (t, y)
+    pending: _Pending
+    loads: _Loads
     history: object  # (t0s, t1s, y0s, ks) of accepted steps, or None
+
+
+def _reduce(loads: _Loads, step: _Pending, end: _Sample, weight_lb, exponent: int) -> _Loads:
+    """`loads` with the step [t_a, t_a + h] from `step.sample` to `end` added, if `step.use`.
+
+    Called one iteration after the step was taken, on samples read from the loop's state:
+    every input is then a buffer the step wrote, so XLA's CPU backend cannot fuse the force's
+    arithmetic into each reduction that reads it (it did: the force chain was computed again
+    in the peak's, each power sum's and the load factor's kernels; 1.2 ms per case on the
+    speed benchmark's sinusoidal decks).
+
+    - the step's cubic Hermite maximum (closed form, `_peaks.interval_maxima`) updates the
+      running peak and its time;
+    - the smooth peak's integrals over the step (`_peaks.power_sums`) are added to sums kept
+      relative to the running peak m, rescaled by (m_old / m_new)^p when it rises;
+    - the first step on which a gear's contact deflection crosses zero upwards is kept.
+    """
+    a, b = step.sample, end
+    g = a.force.shape[0]
+    va, dva = a.values(weight_lb)
+    vb, dvb = b.values(weight_lb)
+    vmax, tmax, ok = _peaks.interval_maxima(
+        jnp.stack([step.t_a, step.t_a + step.h]),
+        jnp.stack([va, vb]),
+        jnp.stack([dva, dvb]),
+        jnp.ones(2, bool),
+    )
+    vmax, tmax = vmax[0], tmax[0]
+    use = step.use
+    higher = use & ok[0] & (vmax > loads.peak)
+    peak = jnp.where(higher, vmax, loads.peak)
+    peak_t = jnp.where(higher, tmax, loads.peak_t)
+    ref = _peaks.reference_level(peak[:g])  # the running peak, this step included
+    ratio = jnp.minimum(loads.power.ref / ref, 1.0)
+    rescale = _peaks.power_weight(ratio, exponent)
+    d0, d1 = _peaks.power_sums(
+        step.h, a.force, b.force, a.force_rate, b.force_rate, use & ok[0], ref, exponent
+    )
+    power = _Power(ref, loads.power.s0 * rescale + d0, loads.power.s1 * rescale + d1)
+    f = loads.first
+    crosses = use & ~f.found & ~f.at_start & (a.c <= 0) & (b.c > 0)
+    pick = lambda new, old: jnp.where(crosses, new, old)
+    first = _First(
+        f.found | crosses,
+        f.at_start | (step.arrived & (b.c > 0)),
+        pick(step.t_a, f.ta),
+        pick(step.h, f.h),
+        pick(a.c, f.va),
+        pick(b.c, f.vb),
+        pick(a.dc, f.da),
+        pick(b.dc, f.db),
+    )
+    return _Loads(peak, peak_t, power, first)
 
 
 def controller(settings):
@@ -222,6 +320,7 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
     sample0 = _sample(landing, t0, y0, f0)
     zeros = jnp.zeros(n_gears, y0.dtype)
     exponent = _peaks.power_exponent(settings.smooth_peak_temperature)
+    weight = landing.aircraft.weight_lb
     history = None
     if grid is not None:
         n = settings.max_steps
@@ -231,6 +330,8 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
             jnp.zeros((n,) + y0.shape, y0.dtype),
             jnp.zeros((n, len(_C) + 1) + y0.shape, y0.dtype),
         )
+    v0, _ = sample0.values(weight)
+    no = jnp.asarray(False)
     state = _State(
         t=t0,
         t_next=t_next,
@@ -239,14 +340,18 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
         controller_state=controller_state,
         n_steps=jnp.asarray(0),
         sample=sample0,
-        peak=jnp.full_like(sample0.v, -jnp.inf),  # each step's maximum includes its ends
-        peak_t=jnp.zeros_like(sample0.v),
-        power=_Power(_peaks.reference_level(zeros), zeros, zeros),
-        first=_First(jnp.zeros(n_gears, bool), (t0 >= 0) & (sample0.c > 0), *([zeros] * 6)),
+        pending=_Pending(no, no, t0, jnp.zeros_like(t0), sample0),
+        loads=_Loads(
+            peak=jnp.full_like(v0, -jnp.inf),  # each step's maximum includes its ends
+            peak_t=jnp.zeros_like(v0),
+            power=_Power(_peaks.reference_level(zeros), zeros, zeros),
+            first=_First(jnp.zeros(n_gears, bool), (t0 >= 0) & (sample0.c > 0), *([zeros] * 6)),
+        ),
         history=history,
     )
 
     def body(s: _State) -> _State:
+        loads = _reduce(s.loads, s.pending, s.sample, weight, exponent)
         y1, y_error, k, f1 = tsit5_step(landing, s.t, s.t_next, s.y, s.f)
         y_error = jnp.where(jnp.isnan(y_error), jnp.inf, y_error)
         keep, t_prev, t_next, _, controller_state, _ = step_control.adapt_step_size(
@@ -255,55 +360,18 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
         t_prev = jnp.minimum(t_prev, duration)
         t_next = _clip(t_prev, t_next, jnp.where(t_prev < 0, 0.0, duration), keep)
         sel = lambda a, b: jax.tree.map(lambda x, z: jnp.where(keep, x, z), a, b)
-        sample1 = _sample(landing, s.t_next, y1, f1)
-        at = sel(sample1, s.sample)
+        at = sel(_sample(landing, s.t_next, y1, f1), s.sample)
         cap = _band_entry_cap(at, width)
         if at.rate is not None:  # static: gear with unsprung masses
             cap = jnp.minimum(cap, _stability_cap(at))
         t_next = jnp.minimum(t_next, t_prev + cap)
-
-        # the step [s.t, s.t_next] between s.sample and sample1, if kept and after touchdown
-        use = keep & (s.t >= 0)
-        h = s.t_next - s.t
-        ts2 = jnp.stack([s.t, s.t_next])
-        vmax, tmax, ok = _peaks.interval_maxima(
-            ts2,
-            jnp.stack([s.sample.v, sample1.v]),
-            jnp.stack([s.sample.dv, sample1.dv]),
-            jnp.ones(2, bool),
-        )
-        vmax, tmax = vmax[0], tmax[0]
-        higher = use & ok[0] & (vmax > s.peak)
-        peak = jnp.where(higher, vmax, s.peak)
-        peak_t = jnp.where(higher, tmax, s.peak_t)
-        g = n_gears
-        ref = _peaks.reference_level(peak[:g])  # the running peak, this step included
-        ratio = jnp.minimum(s.power.ref / ref, 1.0)
-        rescale = jnp.where(ratio > _peaks.FLOOR, ratio, 0.0) ** exponent
-        d0, d1 = _peaks.power_sums(
-            h,
-            s.sample.v[:g],
-            sample1.v[:g],
-            s.sample.dv[:g],
-            sample1.dv[:g],
-            use & ok[0],
-            ref,
-            exponent,
-        )
-        power = _Power(ref, s.power.s0 * rescale + d0, s.power.s1 * rescale + d1)
-        f = s.first
-        crosses = use & ~f.found & ~f.at_start & (s.sample.c <= 0) & (sample1.c > 0)
-        pick = lambda new, old: jnp.where(crosses, new, old)
-        arrived = keep & (s.t < 0) & (s.t_next >= 0)  # the pre-roll's last step ends at 0
-        first = _First(
-            f.found | crosses,
-            f.at_start | (arrived & (sample1.c > 0)),
-            pick(s.t, f.ta),
-            pick(h, f.h),
-            pick(s.sample.c, f.va),
-            pick(sample1.c, f.vb),
-            pick(s.sample.dc, f.da),
-            pick(sample1.dc, f.db),
+        # the step [s.t, s.t_next], reduced at the next iteration (or after the loop)
+        pending = _Pending(
+            use=keep & (s.t >= 0),
+            arrived=keep & (s.t < 0) & (s.t_next >= 0),  # the pre-roll's last step ends at 0
+            t_a=s.t,
+            h=s.t_next - s.t,
+            sample=s.sample,
         )
         history = s.history
         if history is not None:
@@ -322,11 +390,9 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
             f=sel(f1, s.f),
             controller_state=controller_state,
             n_steps=s.n_steps + 1,
-            sample=sel(sample1, s.sample),
-            peak=peak,
-            peak_t=peak_t,
-            power=power,
-            first=first,
+            sample=at,
+            pending=pending,
+            loads=loads,
             history=history,
         )
 
@@ -344,21 +410,22 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
         checkpoints=checkpoints,
     )
     status = _status.record(_status.code(Status.ok), final.t < duration, Status.max_steps)
+    loads = _reduce(final.loads, final.pending, final.sample, weight, exponent)
     g = n_gears
-    exact = final.peak[:g]
-    power = final.power
+    exact = loads.peak[:g]
+    power = loads.power
     smooth = _peaks.smooth_from_sums(power.s0, power.s1, exact, settings.smooth_peak_temperature)
-    f = final.first
+    f = loads.first
     hs = jnp.where(f.h > 0, f.h, 1.0)
     s = _peaks.crossing_in_step(hs, f.va, f.vb, f.da, f.db)
     first_contact = jnp.where(f.at_start, 0.0, jnp.where(f.found, f.ta + s * f.h, jnp.inf))
     reduced = dict(
         peak_force=exact,
-        time_of_peak=final.peak_t[:g],
+        time_of_peak=loads.peak_t[:g],
         smooth_peak=smooth,
-        peak_stroke=final.peak[g : 2 * g],
+        peak_stroke=loads.peak[g : 2 * g],
         first_contact=first_contact,
-        peak_load_factor=final.peak[2 * g],
+        peak_load_factor=loads.peak[2 * g],
     )
     grid_y = None if grid is None else _on_grid(final.history, grid)
     return reduced, grid_y, final.n_steps, status
