@@ -231,7 +231,8 @@ class Landing(eqx.Module):
         """y_dot = f(t, y) = (q_dot, q_ddot, u_dot, u_ddot)."""
         q_dd, u_dd = self._accelerations(t, y)
         g = self.n_positions - 3
-        return jnp.concatenate([y[3:6], q_dd, y[6 + g :], u_dd])
+        _, q_dot, _, u_dot = jnp.split(y, [3, 6, 6 + g])
+        return jnp.concatenate([q_dot, q_dd, u_dot, u_dd])
 
     def energy_ft_lb(self, t, y):
         """Kinetic + elastic + gravity energy (ft lbf), conserved with no damping or friction on

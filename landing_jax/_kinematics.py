@@ -205,9 +205,12 @@ class LinearKinematics(AbstractKinematics):
         d, d_dot = deck.surface_ft(t, aircraft.gear_x_ft, aircraft.gear_y_ft)
         # w_i = z - x_i theta + y_i phi, written elementwise (not as a matmul) so that a batched
         # (vmapped) solve performs bit-for-bit the same arithmetic as a single one
+        # one split of the state, not six slices: a slice's transpose (reverse mode) is a pad
+        # to the state's length, and the six pads' sum was the gradient's costliest kernel
         x, yy = aircraft.gear_x_ft, aircraft.gear_y_ft
-        w = y[0] - x * y[1] + yy * y[2]
-        w_dot = y[3] - x * y[4] + yy * y[5]
+        z, theta, phi, z_dot, theta_dot, phi_dot = jnp.split(y[:6], 6)
+        w = z - x * theta + yy * phi
+        w_dot = z_dot - x * theta_dot + yy * phi_dot
         return w - d - datum_ft, w_dot - d_dot, None
 
     def stroke_jacobian(self, aircraft, deck, datum_ft, y0):

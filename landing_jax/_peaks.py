@@ -10,6 +10,8 @@ gradient of the value at the peak's time).
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 
@@ -112,11 +114,22 @@ def power_exponent(temperature: float) -> int:
     return max(1, round(1.0 / temperature))
 
 
+@functools.partial(jax.custom_jvp, nondiff_argnums=(1,))
 def power_weight(ratio, exponent: int):
-    """The smooth peak's weight ratio^p (p = `exponent`, an integer: repeated squaring) where
-    ratio > `FLOOR`, else 0; safe to differentiate (no 0^(p-1) p at the floor)."""
+    """The smooth peak's weight w = ratio^p (p = `exponent`, an integer: repeated squaring)
+    where ratio > `FLOOR`, else 0. Its derivative is taken from w itself, dw = p w / ratio
+    dratio (ratio > FLOOR > 0), not from a second power p ratio^(p-1): half the
+    multiplications in the tangent and its transpose."""
     above = ratio > FLOOR
     return jnp.where(above, jnp.where(above, ratio, 1.0) ** exponent, 0.0)
+
+
+@power_weight.defjvp
+def _power_weight_jvp(exponent, primals, tangents):
+    (ratio,), (d_ratio,) = primals, tangents
+    w = power_weight(ratio, exponent)
+    safe = jnp.where(ratio > FLOOR, ratio, 1.0)
+    return w, w * (exponent / safe) * d_ratio
 
 
 def power_sums(h, va, vb, da, db, use, ref, exponent: int):
