@@ -22,8 +22,9 @@ Each step is reduced one iteration late (`_reduce`, and once more after the loop
 last): from the two samples the loop's state holds, never from the values the step has just
 computed. XLA's CPU backend fuses a value's arithmetic into every kernel that reads it, and
 did so for the force, computed again in the peak's, each power sum's and the load factor's
-kernels; reading it back from the state made the sinusoidal batch of the speed benchmark
-3.3x faster (1.22 to 0.37 ms per case, 256 cases), with the same steps and loads to 1e-15.
+kernels; reading it back from the state made the speed benchmark's sinusoidal batch 2.3x
+faster (0.745 to 0.318 ms per case, 1,024 cases; docs/benchmark.md), with the same steps and
+loads to 1e-15.
 
 Memory per case is O(G), not O(max_steps G): the batch paths (batch_loads, sweeps,
 sensitivities, optimisation) carry no row buffer. Reverse mode goes through
@@ -204,8 +205,7 @@ def _reduce(loads: _Loads, step: _Pending, end: _Sample, weight_lb, exponent: in
     Called one iteration after the step was taken, on samples read from the loop's state:
     every input is then a buffer the step wrote, so XLA's CPU backend cannot fuse the force's
     arithmetic into each reduction that reads it (it did: the force chain was computed again
-    in the peak's, each power sum's and the load factor's kernels; 1.2 ms per case on the
-    speed benchmark's sinusoidal decks).
+    in the peak's, each power sum's and the load factor's kernels).
 
     - the step's cubic Hermite maximum (closed form, `_peaks.interval_maxima`) updates the
       running peak and its time;
