@@ -204,9 +204,9 @@ class LinearKinematics(AbstractKinematics):
     def strokes(self, aircraft, deck, datum_ft, t, y):
         d, d_dot = deck.surface_ft(t, aircraft.gear_x_ft, aircraft.gear_y_ft)
         # w_i = z - x_i theta + y_i phi, written elementwise (not as a matmul) so that a batched
-        # (vmapped) solve performs bit-for-bit the same arithmetic as a single one
-        # one split of the state, not six slices: a slice's transpose (reverse mode) is a pad
-        # to the state's length, and the six pads' sum was the gradient's costliest kernel
+        # (vmapped) solve performs bit-for-bit the same arithmetic as a single one, from one
+        # split of the state: a slice's transpose (reverse mode) is a pad to the state's
+        # length, and six slices' pads summed were the gradient's costliest kernel
         x, yy = aircraft.gear_x_ft, aircraft.gear_y_ft
         z, theta, phi, z_dot, theta_dot, phi_dot = jnp.split(y[:6], 6)
         w = z - x * theta + yy * phi

@@ -165,14 +165,14 @@ class _First(NamedTuple):
 
 
 class _Pending(NamedTuple):
-    """The last accepted step [t_a, t_a + h], from `sample` to the state's sample, not yet
+    """The last accepted step [t_a, t_b], from `sample` to the state's sample, not yet
     reduced into the loads: `use` (kept, and at t >= 0), `arrived` (the pre-roll's last step,
     ending at t = 0)."""
 
     use: jax.Array
     arrived: jax.Array
     t_a: jax.Array
-    h: jax.Array
+    t_b: jax.Array
     sample: _Sample
 
 
@@ -200,7 +200,7 @@ class _State(NamedTuple):
 
 
 def _reduce(loads: _Loads, step: _Pending, end: _Sample, weight_lb, exponent: int) -> _Loads:
-    """`loads` with the step [t_a, t_a + h] from `step.sample` to `end` added, if `step.use`.
+    """`loads` with the step [t_a, t_b] from `step.sample` to `end` added, if `step.use`.
 
     Called one iteration after the step was taken, on samples read from the loop's state:
     every input is then a buffer the step wrote, so XLA's CPU backend cannot fuse the force's
@@ -215,10 +215,11 @@ def _reduce(loads: _Loads, step: _Pending, end: _Sample, weight_lb, exponent: in
     """
     a, b = step.sample, end
     g = a.force.shape[0]
+    h = step.t_b - step.t_a
     va, dva = a.values(weight_lb)
     vb, dvb = b.values(weight_lb)
     vmax, tmax, ok = _peaks.interval_maxima(
-        jnp.stack([step.t_a, step.t_a + step.h]),
+        jnp.stack([step.t_a, step.t_b]),
         jnp.stack([va, vb]),
         jnp.stack([dva, dvb]),
         jnp.ones(2, bool),
@@ -232,7 +233,7 @@ def _reduce(loads: _Loads, step: _Pending, end: _Sample, weight_lb, exponent: in
     ratio = jnp.minimum(loads.power.ref / ref, 1.0)
     rescale = _peaks.power_weight(ratio, exponent)
     d0, d1 = _peaks.power_sums(
-        step.h, a.force, b.force, a.force_rate, b.force_rate, use & ok[0], ref, exponent
+        h, a.force, b.force, a.force_rate, b.force_rate, use & ok[0], ref, exponent
     )
     power = _Power(ref, loads.power.s0 * rescale + d0, loads.power.s1 * rescale + d1)
     f = loads.first
@@ -242,7 +243,7 @@ def _reduce(loads: _Loads, step: _Pending, end: _Sample, weight_lb, exponent: in
         f.found | crosses,
         f.at_start | (step.arrived & (b.c > 0)),
         pick(step.t_a, f.ta),
-        pick(step.h, f.h),
+        pick(h, f.h),
         pick(a.c, f.va),
         pick(b.c, f.vb),
         pick(a.dc, f.da),
@@ -330,8 +331,8 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
             jnp.zeros((n,) + y0.shape, y0.dtype),
             jnp.zeros((n, len(_C) + 1) + y0.shape, y0.dtype),
         )
-    v0, _ = sample0.values(weight)
     no = jnp.asarray(False)
+    n_values = 2 * n_gears + 1  # v = (F, s, n)
     state = _State(
         t=t0,
         t_next=t_next,
@@ -340,10 +341,10 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
         controller_state=controller_state,
         n_steps=jnp.asarray(0),
         sample=sample0,
-        pending=_Pending(no, no, t0, jnp.zeros_like(t0), sample0),
+        pending=_Pending(no, no, t0, t0, sample0),
         loads=_Loads(
-            peak=jnp.full_like(v0, -jnp.inf),  # each step's maximum includes its ends
-            peak_t=jnp.zeros_like(v0),
+            peak=jnp.full(n_values, -jnp.inf, y0.dtype),  # each step's maximum includes its ends
+            peak_t=jnp.zeros(n_values, y0.dtype),
             power=_Power(_peaks.reference_level(zeros), zeros, zeros),
             first=_First(jnp.zeros(n_gears, bool), (t0 >= 0) & (sample0.c > 0), *([zeros] * 6)),
         ),
@@ -370,7 +371,7 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
             use=keep & (s.t >= 0),
             arrived=keep & (s.t < 0) & (s.t_next >= 0),  # the pre-roll's last step ends at 0
             t_a=s.t,
-            h=s.t_next - s.t,
+            t_b=s.t_next,
             sample=s.sample,
         )
         history = s.history
