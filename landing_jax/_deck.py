@@ -138,22 +138,47 @@ class Deck(eqx.Module):
             samples[:, j, :, None] * jnp.asarray(transform[j], samples.dtype)
             for j in range(FIT_TERMS)
         )
-        fit = DeckFit(
+        # the fit's own check, in closed form: the interpolation remainder's bound per series
+        # (`remainder_bound`) relative to the series' largest sample
+        scale = jnp.max(jnp.abs(samples), axis=(0, 1)) + jnp.finfo(samples.dtype).tiny
+        error = jnp.max(self.remainder_bound(piece_s) / scale)
+        return DeckFit(
             coefficients,
             jnp.asarray(start_s, coefficients.dtype),
             jnp.asarray(piece_s, coefficients.dtype),
             self.touchdown_aft_ft,
             self.touchdown_starboard_ft,
-            jnp.zeros((), coefficients.dtype),
+            jax.lax.stop_gradient(error),
         )
-        # the fit's own check: midway between the nodes, against the sums
-        mid = 0.5 * (local[1:] + local[:-1])
-        check_t = start_s + piece_s * (np.arange(n_pieces)[:, None] + mid[None, :])
-        check = lambda f: jnp.concatenate(jax.vmap(jax.vmap(f.ship_motion))(check_t), axis=-1)
-        exact, fitted = check(self), check(fit)
-        scale = jnp.max(jnp.abs(samples), axis=(0, 1)) + jnp.finfo(samples.dtype).tiny
-        error = jnp.max(jnp.abs(fitted - exact) / scale)
-        return eqx.tree_at(lambda f: f.relative_error, fit, jax.lax.stop_gradient(error))
+
+    def remainder_bound(self, piece_s: float):
+        """Bound on |fit - sum| of a `DeckFit` with pieces of `piece_s` (s), per series (6,):
+        (h, theta_s, phi_s) in ft and rad, then their rates.
+
+        Interpolation at N Chebyshev nodes on [-1, 1] leaves |f - p| <= max |f^(N)| /
+        (2^(N-1) N!). A piece of length l maps onto it with d/dx = (l / 2) d/dt, and a sum of
+        sinusoids has |s^(N)| <= sum_k |A_k| omega_k^N, so
+
+            |s - p| <= 2 sum_k |A_k| (omega_k l / 4)^N / N!,
+
+        and for the rate, fitted from sum_k A_k omega_k cos(...), the same with |A_k| omega_k.
+        N = `FIT_TERMS` = 16: 2e-15 of the amplitude for a 1 s period on 0.5 s pieces, 1.3e-12
+        on 0.75 s pieces. It bounds the truncation only, not the rounding of the sums, which at
+        600 s into the motion is ~1e-13 of the amplitude. Computed from the components'
+        frequencies, it costs O(components) per solve, where evaluating both the sums and the
+        fit between the nodes cost a seventh of a sea-state batch."""
+        n = FIT_TERMS
+        positions, rates = [], []
+        for amplitude, period in (
+            (self.heave_amplitude_ft, self.heave_period_s),
+            (self.pitch_amplitude_rad, self.pitch_period_s),
+            (self.roll_amplitude_rad, self.roll_period_s),
+        ):
+            omega = 2.0 * jnp.pi / period
+            term = 2.0 * jnp.abs(amplitude) * (omega * piece_s / 4.0) ** n / math.factorial(n)
+            positions.append(jnp.sum(term))
+            rates.append(jnp.sum(term * omega))
+        return jnp.stack(positions + rates)
 
     def ship_motion(self, t):
         """((h, theta_s, phi_s), (h_dot, theta_s_dot, phi_s_dot)) at time t (s)."""
@@ -177,13 +202,15 @@ class DeckFit(eqx.Module):
     for the six series, whatever the number of components. The rates are fitted from the sums'
     own derivatives, not by differentiating the fit. Error of a sinusoid of period T on a piece
     of length l: the interpolant's remainder, about 2 (pi l / (2 T))^16 / 16! relative to its
-    amplitude: 1e-15 for T = 1 s (the shortest a config may give) on 0.75 s pieces, 6e-12 for the
-    7 rad/s encounter frequencies a ship at speed in head seas meets; measured below 1e-13 of the
+    amplitude (`Deck.remainder_bound`): 1.3e-12 for T = 1 s (the shortest a config may give) on
+    0.75 s pieces, 2e-15 on the 0.5 s pieces of a 1 s window, 7e-12 for the 7 rad/s encounter
+    frequencies a ship at speed in head seas meets on 0.75 s pieces; measured below 1e-13 of the
     amplitude on sea-state-5 decks (`tests/test_deck_motion.py`). Outside the window the last
     piece's polynomial extends the motion (an adaptive step never evaluates beyond its end).
 
-    `relative_error`: the fit's own check, max |fit - sum| / max |sum| per series at the
-    points midway between the nodes; a solve fails with `Status.deck_unresolved` above
+    `relative_error`: the fit's own check, the interpolation remainder's bound
+    (`Deck.remainder_bound`) relative to each series' largest sample, the largest over the six
+    series; a solve fails with `Status.deck_unresolved` above
     `FIT_TOLERANCE` (a deck far faster than ship motion, which the fit would smooth away).
 
     Same interface as `Deck` for the vector field: `ship_motion(t)`, `surface_ft(t, x, y)`,
@@ -195,7 +222,7 @@ class DeckFit(eqx.Module):
     piece_s: Float[Array, ""]
     touchdown_aft_ft: Float[Array, ""]
     touchdown_starboard_ft: Float[Array, ""]
-    relative_error: Float[Array, ""]  # max |fit - sum| / max |sum| midway between the nodes
+    relative_error: Float[Array, ""]  # bound on max |fit - sum| / max |sum| over the series
 
     def ship_motion(self, t):
         """((h, theta_s, phi_s), (h_dot, theta_s_dot, phi_s_dot)) at time t (s)."""

@@ -41,9 +41,24 @@ def test_deck_fit_matches_the_sums_of_sinusoids():
         assert float(fit.relative_error) < 1e-11
 
 
+def test_fit_check_bounds_the_truncation_error_it_cannot_see():
+    """`Deck.remainder_bound`, the fit's check in closed form (Chebyshev interpolation's
+    remainder), against the fit's measured error on sinusoids fast enough that truncation, not
+    rounding, dominates (periods 0.3-0.5 s on the 0.505 s pieces of a 1.01 s window): it must
+    hold, and be tight enough to mean something. Measured: 1.1-4.2x the error."""
+    t = jnp.linspace(-0.01, 1.0, 3001)
+    for period in (0.3, 0.4, 0.5):
+        deck = lj.Deck.sinusoidal(heave_amplitude_ft=2.0, heave_period_s=period)
+        fit = deck.fit(-0.01, 1.0)
+        (p0, v0), (p1, v1) = (jax.vmap(d.ship_motion)(t) for d in (deck, fit))
+        measured = np.array([np.max(np.abs(p1 - p0)[:, 0]), np.max(np.abs(v1 - v0)[:, 0])])
+        bound = np.asarray(deck.remainder_bound(1.01 / 2))[[0, 3]]
+        assert np.all(measured <= bound) and np.all(bound < 10 * measured), (measured, bound)
+
+
 def test_deck_fit_flags_a_deck_it_cannot_resolve():
     """A 0.2 s heave period (not ship motion) is beyond 16 terms on a 0.75 s piece: the fit's
-    own check says so (1.6e-4 measured against the 1e-9 allowed) and the solve reports
+    own check says so (3.6e-4 against the 1e-9 allowed) and the solve reports
     `deck_unresolved` rather than the loads of a smoothed deck."""
     fast = lj.Deck.sinusoidal(heave_amplitude_ft=2.0, heave_period_s=0.2)
     assert float(fast.fit(-0.01, 1.0).relative_error) > 1e-5
