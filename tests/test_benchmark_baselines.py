@@ -164,3 +164,14 @@ def test_chunked_gradient_equals_one_pass(setup):
     one_value, one_grad = eqx.filter_jit(jax.value_and_grad(bm.robust_objective))(theta, *args)
     assert float(value) == approx(float(one_value), rel=1e-14)
     np.testing.assert_allclose(grad, one_grad, rtol=1e-12)
+
+
+def test_scipy_is_matched_at_the_loosest_tolerance_within_the_librarys_error():
+    """`workloads.matched_tolerance`: the loosest rtol whose peaks are within landing_jax's own
+    error of the exact solution; if none is, the tightest, flagged."""
+    from landing_jax.experiments.workloads import matched_tolerance
+
+    errors = {1e-3: 4e-3, 1e-4: 6e-4, 1e-5: 3e-5, 1e-6: 2e-6}
+    assert matched_tolerance(errors, 5e-5) == (1e-5, True)
+    assert matched_tolerance(errors, 1e-3) == (1e-4, True)
+    assert matched_tolerance(errors, 1e-6) == (1e-6, False)

@@ -47,6 +47,8 @@ from typing import Any
 
 import numpy as np
 
+from .workloads import workload_targets, workloads_stage
+
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_CONFIG = ROOT / "experiments" / "benchmark.toml"
 
@@ -116,6 +118,11 @@ def _schema():
         "duration_scipy_cases": count(8),
         "profile_max_steps": ints([2048, 1024, 384], empty=True),
         "profile_cases": count(1024),
+        "workload_cases": count(1024, zero=True),
+        "workload_duration_s": positive(0.6),
+        "workload_oleo_max_steps": count(2048),
+        "workload_scipy_cases": count(16),
+        "workload_scipy_rtols": floats([1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8]),
         "sink_rate_ft_s": pair([12.0, 24.6]),
         "pitch_deg": pair([0.0, 5.0]),
         "roll_deg": pair([-2.0, 2.0]),
@@ -154,6 +161,9 @@ QUICK = dict(
     duration_scipy_cases=1,
     profile_max_steps=[],
     profile_cases=16,
+    workload_cases=16,
+    workload_scipy_cases=2,
+    workload_scipy_rtols=[1e-6],
     subprocess=False,
     sharded_cases=0,
 )
@@ -367,13 +377,22 @@ def worker(raw: dict, source: str, spec: dict, quick: bool = False) -> dict:
     settings = _settings(
         sim, bench, spec.get("mode", "smooth"), spec.get("duration_s"), spec.get("max_steps")
     )
-    cases = make_cases(bench, n, seed)
+    if spec.get("cache_dir"):  # the persistent compilation cache (`workloads`: cold, warm)
+        from landing_jax.io.cache import enable_compilation_cache
+
+        enable_compilation_cache(spec["cache_dir"])
+    cases = make_cases(dict(bench, generator=spec.get("generator", bench["generator"])), n, seed)
+    aircraft = sim.aircraft
+    if spec.get("gear") == "oleo":  # the two-mass oleo preset (`workloads`)
+        import landing_jax as lj
+
+        aircraft = lj.kolar2003_oleo()
     jax.block_until_ready(cases)
     rss0 = _rss_mb()
     res = dict(spec, duration_s=settings.duration_s, max_steps=settings.max_steps)
     if what not in _MEASUREMENTS:
         raise ValueError(f"unknown measurement {what!r}")
-    first, best, runs, steps = _MEASUREMENTS[what](sim.aircraft, cases, settings, bench, res)
+    first, best, runs, steps = _MEASUREMENTS[what](aircraft, cases, settings, bench, res)
     res.update(
         compile_s=max(first - best, 0.0),
         first_call_s=first,
@@ -545,6 +564,8 @@ def _describe(r):
         head += f"chunk={r['chunk']:<6}"
     if r.get("devices", 1) > 1:
         head += f"devices={r['devices']} "
+    if r.get("workload"):
+        head += f"{r['workload']:<20}"
     if "error" in r:
         return head + f"FAILED: {r['error'][:300]}"
     mem = r.get("peak_rss_mb")
@@ -710,6 +731,7 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
     metrics["scaling"] = _scaling_stage(run, scipy["method"], metrics["rk4"]["steps_for_target"])
     metrics["profile"] = _profile_stage(run)
     metrics["floor"] = _floor_stage(run, metrics)
+    metrics["workloads"] = workloads_stage(run, scipy["method"])
     metrics["targets"] = _targets(metrics, bench)
     metrics["checks"] = checks
     metrics["elapsed_s"] = time.perf_counter() - t_start
@@ -725,14 +747,14 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
 
 
 def _reference_stage(run: _Run, metrics: dict) -> dict:
-    """[1/8] landing_jax exact mode one case at a time (jitted once, looped) at tight
+    """[1/9] landing_jax exact mode one case at a time (jitted once, looped) at tight
     tolerances (the reference), at its default tolerances, and smooth mode. Adds their cost
     and accuracy to `metrics`; returns the peaks (`exact_ref` (tight), `exact_default`,
     `smooth_ref`, (n_ref, G)), `n_ref` and `smooth_err`."""
     from . import baselines as B
 
     sim, bench = run.sim, run.bench
-    run.log(f"[1/8] exact reference, one case at a time ({bench['agreement_cases']} cases)")
+    run.log(f"[1/9] exact reference, one case at a time ({bench['agreement_cases']} cases)")
     n_ref = max(
         bench["agreement_cases"],
         bench["calibration_cases"],
@@ -777,18 +799,17 @@ def _reference_stage(run: _Run, metrics: dict) -> dict:
     )
 
 
-def _one_by_one(run: _Run, settings, n: int) -> tuple[np.ndarray, float]:
-    """(peaks (n, G) of the first n cases by the jitted `landing_loads` in a Python loop,
-    seconds per case after the first, which compiles)."""
+def _one_by_one(run: _Run, settings, n: int, cases=None) -> tuple[np.ndarray, float]:
+    """(peaks (n, G) of the first n cases (of `cases`, default the run's) by the jitted
+    `landing_loads` in a Python loop, seconds per case after the first, which compiles)."""
     import landing_jax as lj
 
+    cases = run.cases if cases is None else cases
     out = []
     t_after_compile = time.perf_counter()
     for i in range(n):
         out.append(
-            np.asarray(
-                lj.landing_loads(run.sim.aircraft, *run.cases.case(i), settings).peak_force_lb
-            )
+            np.asarray(lj.landing_loads(run.sim.aircraft, *cases.case(i), settings).peak_force_lb)
         )
         if i == 0:
             t_after_compile = time.perf_counter()
@@ -796,14 +817,14 @@ def _one_by_one(run: _Run, settings, n: int) -> tuple[np.ndarray, float]:
 
 
 def _scipy_stage(run: _Run, ref: dict) -> tuple[dict, dict]:
-    """[2/8] baseline A, SciPy `solve_ivp` with contact events: each method on a few cases,
+    """[2/9] baseline A, SciPy `solve_ivp` with contact events: each method on a few cases,
     then the fastest on `scipy_cases`. Returns (metrics["scipy"], the checks of its agreement
     with landing_jax exact mode, default and tight tolerances)."""
     from . import baselines as B
 
     bench, N, T, sc_kw = run.bench, run.n, run.duration_s, run.scipy_kw
     exact_ref = ref["exact_ref"]
-    run.log(f"[2/8] baseline A: SciPy solve_ivp (methods {bench['scipy_methods']})")
+    run.log(f"[2/9] baseline A: SciPy solve_ivp (methods {bench['scipy_methods']})")
     methods = _scipy_methods(run, exact_ref)
     best_method = min(methods, key=lambda k: methods[k]["per_case_s"])
     m = min(bench["scipy_cases"], N)
@@ -892,14 +913,14 @@ def _agreement(peaks, reference, tolerance) -> dict:
 
 
 def _rk4_stage(run: _Run, ref: dict) -> dict:
-    """[3/8] baseline B, fixed-step NumPy RK4 of the smooth model: the halving ladder of
+    """[3/9] baseline B, fixed-step NumPy RK4 of the smooth model: the halving ladder of
     steps on the calibration cases, the step that meets the accuracy target (and the one
     matched to twice landing_jax smooth mode's error), each timed on its batches. Returns
     metrics["rk4"]."""
     from . import baselines as B
 
     bench, N, T = run.bench, run.n, run.duration_s
-    run.log("[3/8] baseline B: fixed-step RK4 over the batch, step chosen by measurement")
+    run.log("[3/9] baseline B: fixed-step RK4 over the batch, step chosen by measurement")
     nc = min(bench["calibration_cases"], N)
     calib = run.np_cases.take(np.arange(nc))
     ladder = []
@@ -957,16 +978,16 @@ def _rk4_stage(run: _Run, ref: dict) -> dict:
 
 
 def _forward_stage(run: _Run, ref: dict) -> list:
-    """[4/8] landing_jax forward passes: one case (smooth, exact), vmapped smooth and exact
+    """[4/9] landing_jax forward passes: one case (smooth, exact), vmapped smooth and exact
     batches, chunked exact, and smooth sharded over one device per core; each batch's peaks
     checked against the one-by-one exact reference. Returns metrics["landing_jax"]."""
     from . import baselines as B
 
     bench, N = run.bench, run.n
     run.log(
-        "[4/8] landing_jax forward passes (fresh process each)"
+        "[4/9] landing_jax forward passes (fresh process each)"
         if bench["subprocess"]
-        else "[4/8] landing_jax forward passes (in process)"
+        else "[4/9] landing_jax forward passes (in process)"
     )
     lj_runs = [run.measure(what="single", mode=mode, n=1) for mode in ("smooth", "exact")]
     for n in bench["batch_sizes"]:
@@ -1021,12 +1042,12 @@ def _forward_stage(run: _Run, ref: dict) -> list:
 
 
 def _gradient_stage(run: _Run, scipy: dict) -> dict:
-    """[5/8] the gradient of the robust objective by reverse mode (and, for the memory
+    """[5/9] the gradient of the robust objective by reverse mode (and, for the memory
     target, on `gradient_memory_cases`, chunked where one pass would not fit), against
     SciPy central differences (extrapolated cost; checked on `fd_check_cases`). Returns
     metrics["gradient"]."""
     bench, N = run.bench, run.n
-    run.log("[5/8] gradient of the robust objective (reverse mode) vs SciPy central differences")
+    run.log("[5/9] gradient of the robust objective (reverse mode) vs SciPy central differences")
     grad_runs = [run.measure(what="gradient", n=min(bench["gradient_cases"], N))]
     n_mem = min(bench["gradient_memory_cases"], N)
     if n_mem and n_mem != bench["gradient_cases"]:
@@ -1080,13 +1101,13 @@ def _gradient_stage(run: _Run, scipy: dict) -> dict:
 
 
 def _scaling_stage(run: _Run, best_method: str, k_target) -> dict:
-    """[6/8] scaling: chunked smooth batches against the number of cases, and landing_jax,
+    """[6/9] scaling: chunked smooth batches against the number of cases, and landing_jax,
     RK4 (the target step, scaled with the duration) and SciPy against the simulated
     duration. Returns metrics["scaling"]."""
     from . import baselines as B
 
     bench, N, T = run.bench, run.n, run.duration_s
-    run.log("[6/8] scaling: chunked batches and simulated duration")
+    run.log("[6/9] scaling: chunked batches and simulated duration")
     chunked = [
         run.measure(what="forward", mode="smooth", n=n, chunk=bench["chunk_size"])
         for n in bench["chunked_cases"]
@@ -1144,11 +1165,11 @@ def _scaling_stage(run: _Run, best_method: str, k_target) -> dict:
 
 
 def _profile_stage(run: _Run) -> list:
-    """[7/8] where the batched time goes: the smooth pass against max_steps (which sizes the
+    """[7/9] where the batched time goes: the smooth pass against max_steps (which sizes the
     reverse-mode step store, not the forward pass, since the loop carries its loads), and
     diffrax's own loop on the same landing (`_solve_only`). Returns metrics["profile"]."""
     bench = run.bench
-    run.log("[7/8] profile: batched smooth pass against max_steps, and diffrax's bare loop")
+    run.log("[7/9] profile: batched smooth pass against max_steps, and diffrax's bare loop")
     npf = min(bench["profile_cases"], run.n)
     prof = [
         run.measure(what="forward", mode="smooth", n=npf, max_steps=ms)
@@ -1160,9 +1181,9 @@ def _profile_stage(run: _Run) -> list:
 
 
 def _floor_stage(run: _Run, metrics: dict) -> dict:
-    """[8/8] the arithmetic floor of each implementation measured above (`_floor`): the
+    """[8/9] the arithmetic floor of each implementation measured above (`_floor`): the
     machine's attainable rate and the FLOPs of one right-hand side. Returns metrics["floor"]."""
-    run.log("[8/8] arithmetic floor")
+    run.log("[8/9] arithmetic floor")
     rates = machine_rates(run.bench["quick"])
     flops = rhs_flops(run.sim, run.cases)
     k_target = metrics["rk4"]["steps_for_target"]
@@ -1284,6 +1305,7 @@ def _targets(metrics, bench) -> dict:
     and RK4 (and on both cores), the gradient's cost and memory, flat per-case cost."""
     out = _rate_targets(metrics)
     out.update(_gradient_targets(metrics["gradient"]))
+    out.update(workload_targets(metrics.get("workloads", {})))
     ratio = metrics["scaling"]["per_case_ratio_max_over_min"]
     if ratio is not None:
         out["flat_per_case"] = dict(
@@ -1515,6 +1537,28 @@ def _summary(metrics) -> str:
         lines.append(
             f"{name:<36}{r['mode']:<8}{r['n']:<8}{r['compile_s']:>9.2f}{r['run_s']:>11.3f}"
             f"{r['cases_per_s']:>12.1f}{'' if mem is None else format(mem, '14.0f')}"
+        )
+    for name, r in metrics.get("workloads", {}).get("rows", {}).items():
+        if "error" in r:
+            lines.append(f"landing_jax {name}: FAILED")
+            continue
+        mem = r.get("peak_rss_mb")
+        lines.append(
+            f"{'landing_jax ' + name:<36}{r['what']:<8}{r['n']:<8}{r['compile_s']:>9.2f}"
+            f"{r['run_s']:>11.3f}{r['cases_per_s']:>12.1f}"
+            f"{'' if mem is None else format(mem, '14.0f')}"
+        )
+    matched = metrics.get("workloads", {}).get("scipy_matched")
+    if matched:
+        label = f"A: SciPy {matched['method']} spectral, rtol {matched['rtol']:.0e}"
+        lines.append(
+            f"{label:<36}{'exact':<8}{matched['cases']:<8}{'-':>9}"
+            f"{matched['scipy_ms_per_case'] * matched['cases'] / 1e3:>11.3f}"
+            f"{1e3 / matched['scipy_ms_per_case']:>12.1f}"
+        )
+        lines.append(
+            f"  (matched accuracy: SciPy {matched['scipy_error_vs_exact']:.2e}, landing_jax "
+            f"smooth {matched['library_error_vs_exact']:.2e} against exact mode at rtol 1e-12)"
         )
     lines.append("")
     for k, v in metrics["targets"].items():

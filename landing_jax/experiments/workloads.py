@@ -1,0 +1,160 @@
+"""The benchmark's workload stage: what users run, beside the benchmark's sinusoidal cases.
+
+`benchmark.run_benchmark` calls `workloads_stage` last ([9/9]). Each landing_jax row is a
+`benchmark.worker` measurement in a fresh process, on `workload_cases` cases simulated for
+`workload_duration_s`, the library's own code and default smooth tolerances:
+
+- **spectral**: sea-state `sea_state` spectral decks (`lj.sea_state_cases`, 64 components per
+  ship axis) through `batch_loads`, twice, sharing one empty persistent compilation cache
+  (`landing_jax.io.cache`): the first process compiles (*cold*), the second reads the
+  executable back (*warm*); `compile_s` = first call - best later call in each;
+- **sinusoidal**: the benchmark's own cases (one sinusoid per axis), for the ratio
+  spectral / sinusoidal per case;
+- **oleo**: the same sinusoidal cases on the `kolar2003_oleo` preset (two-mass oleo struts),
+  `max_steps` `workload_oleo_max_steps`;
+- **gradient**: the robust objective's reverse-mode gradient (6 k, c) on the spectral cases,
+  with its forward pass (the ratio gradient / forward).
+
+Then **SciPy at matched accuracy**: the SciPy loop (baseline A, the benchmark's fastest
+method) on the first `workload_scipy_cases` spectral cases at each of `workload_scipy_rtols`
+(atol = rtol / 100). The reference is landing_jax exact mode, one case at a time, at rtol
+1e-12. The matched tolerance is the loosest rtol whose peaks are within landing_jax smooth
+mode's own error of the reference (`matched_tolerance`); both errors are printed.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+import time
+
+import numpy as np
+
+
+def matched_tolerance(errors: dict[float, float], library_error: float):
+    """The loosest rtol of `errors` ({rtol: peak error against the reference}) whose error is
+    at most `library_error`: (rtol, matched). If none is, the tightest rtol and False."""
+    within = [rtol for rtol, err in errors.items() if err <= library_error]
+    if within:
+        return max(within), True
+    return min(errors), False
+
+
+def _spectral_cases(run, n: int):
+    import landing_jax as lj
+
+    return lj.sea_state_cases(n, int(run.raw.get("seed", 0)), sea_state=run.bench["sea_state"])
+
+
+def workloads_stage(run, method: str) -> dict:
+    """[9/9] the rows of the module docstring, SciPy by `method`. Returns
+    metrics["workloads"] ({} when `workload_cases` is 0)."""
+    from . import baselines as B
+    from .benchmark import _one_by_one, _settings
+
+    bench = run.bench
+    n, duration = bench["workload_cases"], bench["workload_duration_s"]
+    if not n:
+        return {}
+    run.log(f"[9/9] workloads: spectral, sinusoidal and oleo batches, gradient ({n} cases)")
+    common = dict(n=n, duration_s=duration)
+    rows: dict = {}
+    cache = tempfile.mkdtemp(prefix="landing_jax_benchmark_cache_") if bench["subprocess"] else None
+    try:
+        spectral = dict(what="forward", generator="sea_state", cache_dir=cache, **common)
+        rows["spectral"] = run.measure(workload="spectral", **spectral)
+        if cache is not None:  # a second process, the same program: read from the cache
+            rows["spectral_warm_cache"] = run.measure(workload="spectral_warm_cache", **spectral)
+    finally:
+        if cache is not None:
+            shutil.rmtree(cache, ignore_errors=True)
+    rows["sinusoidal"] = run.measure(workload="sinusoidal", what="forward", **common)
+    rows["oleo"] = run.measure(
+        workload="oleo",
+        what="forward",
+        gear="oleo",
+        max_steps=bench["workload_oleo_max_steps"],
+        **common,
+    )
+    rows["gradient_spectral"] = run.measure(
+        workload="gradient_spectral", what="gradient", generator="sea_state", **common
+    )
+    out: dict = dict(rows=rows, cases=n, duration_s=duration)
+    ms = lambda r: 1e3 / r["cases_per_s"] if "cases_per_s" in r else None
+    spectral, sinusoidal, oleo = (ms(rows[k]) for k in ("spectral", "sinusoidal", "oleo"))
+    if spectral and sinusoidal:
+        out["spectral_ms_per_case"] = spectral
+        out["spectral_over_sinusoidal"] = spectral / sinusoidal
+    if oleo and sinusoidal:
+        out["oleo_over_linear"] = oleo / sinusoidal
+    g = rows["gradient_spectral"]
+    if "forward_run_s" in g:
+        out["gradient_over_forward"] = g["run_s"] / g["forward_run_s"]
+    if "cache_dir" in rows.get("spectral_warm_cache", {}):
+        out["compile_s"] = dict(
+            cold=rows["spectral"].get("compile_s"),
+            warm=rows["spectral_warm_cache"].get("compile_s"),
+        )
+
+    # SciPy at matched accuracy, on the first m spectral cases
+    m = min(bench["workload_scipy_cases"], n)
+    cases = _spectral_cases(run, m)
+    s_exact = _settings(run.sim, bench, "exact", duration)
+    tight = s_exact.replace(rtol=1e-12, atol=1e-14, max_steps=4 * s_exact.max_steps)
+    reference, _ = _one_by_one(run, tight, m, cases=cases)
+    head = rows["spectral"].pop("peak_force_lb_head", None)
+    rows.get("spectral_warm_cache", {}).pop("peak_force_lb_head", None)
+    rows["sinusoidal"].pop("peak_force_lb_head", None)
+    rows["oleo"].pop("peak_force_lb_head", None)
+    if head is None:
+        return out
+    library_error = B.relative_error(np.asarray(head)[:m], reference)
+    np_cases = B.Cases.from_batch(cases)
+    scipy_runs = {}
+    for rtol in bench["workload_scipy_rtols"]:
+        t = time.perf_counter()
+        a = B.scipy_loop(
+            run.model, np_cases, duration, idx=range(m), method=method, rtol=rtol, atol=rtol / 100
+        )
+        per_case = (time.perf_counter() - t) / m
+        err = B.relative_error(a["peak_force_lb"], reference)
+        scipy_runs[rtol] = dict(rtol=rtol, per_case_s=per_case, error_vs_exact=err)
+        run.log(f"  SciPy {method} rtol {rtol:.0e}: {per_case * 1e3:.1f} ms/case, error {err:.2e}")
+    rtol, matched = matched_tolerance(
+        {r: v["error_vs_exact"] for r, v in scipy_runs.items()}, library_error
+    )
+    pick = scipy_runs[rtol]
+    out["scipy_matched"] = dict(
+        method=method,
+        cases=m,
+        runs=list(scipy_runs.values()),
+        library_error_vs_exact=library_error,
+        rtol=rtol,
+        matched=matched,
+        scipy_error_vs_exact=pick["error_vs_exact"],
+        scipy_ms_per_case=1e3 * pick["per_case_s"],
+        speedup=pick["per_case_s"] * rows["spectral"]["cases_per_s"],
+    )
+    run.log(
+        f"  matched accuracy: landing_jax smooth {library_error:.2e} vs exact; SciPy at rtol "
+        f"{rtol:.0e} {pick['error_vs_exact']:.2e}{'' if matched else ' (none as loose matched)'}"
+        f": landing_jax {out['scipy_matched']['speedup']:.0f}x"
+    )
+    return out
+
+
+def workload_targets(w: dict) -> dict:
+    """The speed issue's targets on these rows, met or missed."""
+    out = {}
+    checks = [
+        ("spectral_ms_per_case", w.get("spectral_ms_per_case"), 0.15, "le"),
+        ("spectral_over_sinusoidal", w.get("spectral_over_sinusoidal"), 1.5, "le"),
+        ("oleo_over_linear", w.get("oleo_over_linear"), 2.0, "le"),
+        ("spectral_gradient_over_forward", w.get("gradient_over_forward"), 3.0, "le"),
+        ("spectral_vs_scipy_matched", w.get("scipy_matched", {}).get("speedup"), 300.0, "ge"),
+    ]
+    for name, value, target, sense in checks:
+        if value is not None:
+            met = value <= target if sense == "le" else value >= target
+            out[f"workload_{name}"] = dict(value=value, target=target, met=bool(met))
+    return out
