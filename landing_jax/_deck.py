@@ -175,7 +175,9 @@ class Deck(eqx.Module):
             (self.roll_amplitude_rad, self.roll_period_s),
         ):
             omega = 2.0 * jnp.pi / period
-            term = 2.0 * jnp.abs(amplitude) * (omega * piece_s / 4.0) ** n / math.factorial(n)
+            term = (
+                2.0 * jnp.abs(amplitude) * (omega * piece_s / 4.0) ** n / float(math.factorial(n))
+            )
             positions.append(jnp.sum(term))
             rates.append(jnp.sum(term * omega))
         return jnp.stack(positions + rates)
