@@ -268,14 +268,29 @@ def _clip(t_prev, t_next, target, keep):
 
 
 def _band_entry_cap(sample: _Sample, width):
-    """Longest next step (s) that takes no gear more than half-way into its contact switch:
-    a gear above the switch (c < -eps) closing at c' > 0 reaches its centre c = 0 after
-    -c / c' (linearly). A step sized by the smooth flight before contact would otherwise
-    jump deep into the switch, whose force rises by the stiffness over a fraction of the
-    step: the step's Hermite cubic of the force is then a poor interpolant, and a late
-    (grazing) touchdown's peak came out 7e-4 low. +inf when no gear closes from above."""
-    closing = (sample.c < -width) & (sample.dc > 0)
-    cap = jnp.where(closing, -sample.c / jnp.where(closing, sample.dc, 1.0), jnp.inf)
+    """Longest next step (s) for a closing gear (c' > 0) and its contact switch [-eps, eps],
+    linearly in c:
+
+    - above the switch (c < -eps): to its lower edge, h <= (-eps - c) / c', or eps / 4
+      into the switch if the edge is nearer than that;
+    - inside it (-eps <= c < eps): at most eps, so the switch is crossed in two steps or more.
+
+    The switch is a quintic smoothstep, C2 at its edges: its third derivative jumps there, and
+    it gates the damper's c v as well as k delta, a rise of tens of thousands of lbf within
+    2 eps / v ~ 0.1 ms. A step that straddles the lower edge, its force zero for most of
+    the step and then rising steeply, is one the error estimate misjudges: when the cap took
+    steps to the switch's centre, the benchmark's case 77 (a nose touchdown 19 ms after the
+    first) came out with its nose peak 3.5e-4 off exact at the default tolerances, against
+    the smooth law's own 1e-6 there; a later grazing touchdown, with no cap, 7e-4. Steps that
+    meet the edge bring it to 6e-7 (`test_smooth_solve.py -k edge`), and, with fewer rejected
+    steps, cut the mean steps of the speed benchmark's sinusoidal and spectral batches from
+    172 and 168 to 137 and 135 (max 288, 266 to 213, 210). +inf when no gear closes."""
+    closing = sample.dc > 0
+    rate = jnp.where(closing, sample.dc, 1.0)
+    above = closing & (sample.c < -width)
+    inside = closing & (sample.c >= -width) & (sample.c < width)
+    to_edge = jnp.maximum(-width - sample.c, 0.25 * width) / rate
+    cap = jnp.where(above, to_edge, jnp.where(inside, width / rate, jnp.inf))
     return jax.lax.stop_gradient(jnp.min(cap))
 
 

@@ -5,6 +5,8 @@ with the same solver and controller that saves every step, reduced by the row-ba
 functions; and the deck's sums of sinusoids.
 """
 
+from pathlib import Path
+
 import diffrax
 import jax
 import jax.numpy as jnp
@@ -158,3 +160,43 @@ def test_carried_loads_equal_the_reduced_rows_of_diffraxs_steps(kolar):
         np.testing.assert_allclose(a[ok], b[ok], rtol=CARRIED_RTOL[key], atol=0, err_msg=key)
     first = np.asarray(reduced["first_contact"])
     assert np.all(np.isfinite(first)) and np.all(first > 0)  # every gear touches after the gap
+
+
+def test_steps_meet_the_switch_at_its_edge():
+    """`_smooth_solve._band_entry_cap`: a closing gear's step ends at its switch's lower edge
+    (or eps / 4 past it) and moves at most eps inside it. The benchmark's case 77
+    (experiments/benchmark.toml, seed 0: the paper's gear damped 3000/3000/1500, a nose
+    touchdown 19 ms after the first, on a sinusoidal deck) at the default tolerances, against
+    exact mode at rtol 1e-12, from the benchmark's own arrays and from the same numbers typed
+    in (rounded differently in the last bit, another step sequence). Its nose peak was 3.5e-4
+    off on the first when steps went to the switch's centre, and on the second when they then
+    moved eps at a time, where the smooth law's own error is 1e-6 (smooth mode at rtol 1e-11).
+    Measured now: 6.3e-7 on both."""
+    from landing_jax.experiments import benchmark as bm
+    from landing_jax.io.config import read_config
+
+    config = Path(__file__).resolve().parents[1] / "experiments" / "benchmark.toml"
+    sim, bench = bm.resolve(read_config(config), str(config))
+    typed = (
+        lj.Touchdown(24.538215965965087, 0.060651522871021504, 0.034163832946187266),
+        lj.Deck.sinusoidal(
+            1.0012804326813507,
+            8.466337636891216,
+            5.5880632943087765,
+            0.02613954130640896,
+            8.457139818825102,
+            2.0734911369163367,
+            0.003846705716592,
+            11.98539791726256,
+            1.6299554383781198,
+            174.16736105053212,
+            2.0036602967791186,
+        ),
+    )
+    settings = lj.SolverSettings(duration_s=0.5, max_steps=384)
+    exact = settings.replace(contact="exact", rtol=1e-12, atol=1e-14, max_steps=1536)
+    for touchdown, deck in (bm.make_cases(bench, 78, seed=0).case(77), typed):
+        got = lj.landing_loads(sim.aircraft, touchdown, deck, settings).peak_force_lb
+        ref = lj.landing_loads(sim.aircraft, touchdown, deck, exact).peak_force_lb
+        err = np.abs(np.asarray(got) / np.asarray(ref) - 1)
+        assert err[2] < 1e-5, err
