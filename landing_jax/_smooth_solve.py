@@ -268,30 +268,34 @@ def _clip(t_prev, t_next, target, keep):
 
 
 def _band_entry_cap(sample: _Sample, width):
-    """Longest next step (s) for a closing gear (c' > 0) and its contact switch [-eps, eps],
-    linearly in c:
+    """Longest next step (s) for a closing gear (c' > 0): one that ends at an edge of its
+    contact switch [-eps, eps], linearly in c, or eps / 4 past it if the edge is nearer:
 
-    - above the switch (c < -eps): to its lower edge, h <= (-eps - c) / c', or eps / 4
-      into the switch if the edge is nearer than that;
-    - inside it (-eps <= c < eps): at most eps, so the switch is crossed in two steps or more.
+    - above the switch (c < -eps): h <= max(-eps - c, eps / 4) / c';
+    - inside it (-eps <= c < eps): h <= max(eps - c, eps / 4) / c'.
 
     The switch is a quintic smoothstep, C2 at its edges: its third derivative jumps there, and
     it gates the damper's c v as well as k delta, a rise of tens of thousands of lbf within
-    2 eps / v ~ 0.1 ms. A step that straddles the lower edge, its force zero for most of
-    the step and then rising steeply, is one the error estimate misjudges: when the cap took
-    steps to the switch's centre, the benchmark's case 77 (a nose touchdown 19 ms after the
-    first) came out with its nose peak 3.5e-4 off exact at the default tolerances, against
-    the smooth law's own 1e-6 there; a later grazing touchdown, with no cap, 7e-4. Steps that
-    meet the edge bring it to 6e-7 (`test_smooth_solve.py -k edge`), and, with fewer rejected
-    steps, cut the mean steps of the speed benchmark's sinusoidal and spectral batches from
-    172 and 168 to 137 and 135 (max 288, 266 to 213, 210). +inf when no gear closes."""
+    2 eps / v ~ 0.1 ms. A step that straddles an edge, its force zero for most of the step
+    and then rising steeply, is one the error estimate misjudges; between the edges the
+    switch is a polynomial, left to the error control. When the cap took steps to the
+    switch's centre, the benchmark's case 77 (a nose touchdown 19 ms after the first) came out
+    with its nose peak 3.5e-4 off exact at the default tolerances, against the smooth law's
+    own 1e-6 there (a later grazing touchdown, with no cap, 7e-4). Steps that meet the edges
+    bring it to 4e-8 (`test_smooth_solve.py -k edge`) and, with fewer rejected steps, cut the
+    mean steps of the speed benchmark's sinusoidal and spectral batches from 172 and 168 to
+    138 and 136 (max 288, 266 to 216, 214). Two variants tried were as accurate against exact
+    but less consistent between a batch and a single solve (`test_vmap_and_errors.py`): at
+    most eps per step inside the switch (a light late nose's smooth peak 8e-5 apart), and
+    that capped at the upper edge too (a slow nose's first contact 1.6e-6 apart; 1.5e-8 now).
+    +inf when no gear closes."""
     closing = sample.dc > 0
     rate = jnp.where(closing, sample.dc, 1.0)
     above = closing & (sample.c < -width)
     inside = closing & (sample.c >= -width) & (sample.c < width)
-    to_edge = jnp.maximum(-width - sample.c, 0.25 * width) / rate
-    cap = jnp.where(above, to_edge, jnp.where(inside, width / rate, jnp.inf))
-    return jax.lax.stop_gradient(jnp.min(cap))
+    edge = jnp.where(above, -width, width)  # the next edge of the switch
+    cap = jnp.maximum(edge - sample.c, 0.25 * width) / rate
+    return jax.lax.stop_gradient(jnp.min(jnp.where(above | inside, cap, jnp.inf)))
 
 
 STABLE_STEP = 2.5

@@ -40,6 +40,10 @@ FIELDS = (
 # (was: exp((F - F*)/T) over the 12 highest steps; docs/accuracy.md): they moved by at most
 # 1e-6 relative, the O(tau^2) change of the weight (+3 tau^2/8 against -tau^2/8 at a
 # quadratic peak); every other field is unchanged.
+# Produced again (2026-12-21) when a closing gear's steps began to end at the contact switch's
+# edges (`_smooth_solve._band_entry_cap`): the peaks moved by at most 6e-7 relative and against
+# exact mode (rtol 1e-12) they are off by 9e-9, 1.1e-7 and 1.7e-6 (were 1.7e-8, 1.5e-7 and
+# 1.9e-6; the smooth law's own error at rtol 1e-11: 1.8e-7, 1.6e-7, 2.8e-6).
 EXACT_GOLDEN = {
     "peak_force_lb": [219827.67720434457, 159238.35045481325, 44614.01804960494],
     "peak_stroke_ft": [0.732758924014482, 0.5307945015160441, 0.14871339349868315],
@@ -55,13 +59,13 @@ EXACT_GOLDEN_EVENTS_S = [
     0.08206577889185923,
     0.08858333032564052,
 ]
-SMOOTH_GOLDEN = {  # regenerated for the stages' nested compiled call (see below)
-    "peak_force_lb": [172630.53939636686, 137701.99257938316, 30203.02385914857],
-    "peak_stroke_ft": [0.5240691893914713, 0.4342698180754546, 0.09457855861105474],
-    "time_of_peak_force_s": [0.030921228294903378, 0.03037395086309231, 0.059492521597792],
-    "first_contact_s": [0.008412603436830111, 1.830788234472182e-09, 0.045603518299193804],
-    "peak_load_factor": 22.650916784668066,
-    "smooth_peak_force_lb": [172630.59968034172, 137702.05175898861, 30203.03549772786],
+SMOOTH_GOLDEN = {  # regenerated for the steps that meet the switch's edges (see above)
+    "peak_force_lb": [172630.5380731935, 137701.98719309992, 30203.01864838166],
+    "peak_stroke_ft": [0.5240692423173469, 0.43426978379300724, 0.09457861329510275],
+    "time_of_peak_force_s": [0.030921619301659268, 0.030373991757638195, 0.05949285647577307],
+    "first_contact_s": [0.008412603436685599, 1.830775718876767e-09, 0.045603518635303514],
+    "peak_load_factor": 22.65091508076161,
+    "smooth_peak_force_lb": [172630.59585894615, 137702.05119276175, 30203.031003519256],
 }
 GOLDEN_RTOL = 1e-10
 

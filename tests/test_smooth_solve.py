@@ -163,15 +163,15 @@ def test_carried_loads_equal_the_reduced_rows_of_diffraxs_steps(kolar):
 
 
 def test_steps_meet_the_switch_at_its_edge():
-    """`_smooth_solve._band_entry_cap`: a closing gear's step ends at its switch's lower edge
-    (or eps / 4 past it) and moves at most eps inside it. The benchmark's case 77
-    (experiments/benchmark.toml, seed 0: the paper's gear damped 3000/3000/1500, a nose
-    touchdown 19 ms after the first, on a sinusoidal deck) at the default tolerances, against
-    exact mode at rtol 1e-12, from the benchmark's own arrays and from the same numbers typed
-    in (rounded differently in the last bit, another step sequence). Its nose peak was 3.5e-4
-    off on the first when steps went to the switch's centre, and on the second when they then
-    moved eps at a time, where the smooth law's own error is 1e-6 (smooth mode at rtol 1e-11).
-    Measured now: 6.3e-7 on both."""
+    """`_smooth_solve._band_entry_cap`: a closing gear's step ends at an edge of its contact
+    switch (or eps / 4 past it). The benchmark's case 77 (experiments/benchmark.toml, seed 0:
+    the paper's gear damped 3000/3000/1500, a nose touchdown 19 ms after the first, on a
+    sinusoidal deck) at the default tolerances, against exact mode at rtol 1e-12, from the
+    benchmark's own arrays and from the same numbers typed in (rounded differently in the
+    last bit, another step sequence). Its nose peak was 3.5e-4 off on the first when steps
+    went to the switch's centre, and on the second when steps then moved eps at a time inside
+    it, where the smooth law's own error is 1e-6 (smooth mode at rtol 1e-11). Measured now:
+    3.8e-8 on both."""
     from landing_jax.experiments import benchmark as bm
     from landing_jax.io.config import read_config
 
