@@ -52,30 +52,25 @@ def test_damper_jump_at_touchdown_is_c_v():
 
 # measured (commit of this test) on the heavily damped gear: the reported smooth peak over the
 # closed-form jump c v, at the default width and at half of it
-DAMPER_JUMP_OVERSHOOT = {1e-3: 4.65e-3, 5e-4: 9.11e-3}
+DAMPER_JUMP_LAW = {1e-3: -1.284e-3, 5e-4: -6.44e-4}
+"""The smooth law's own peak of the damper's jump, relative to c v, by width: smooth mode at
+rtol 1e-11 (measured -1.2838e-3 and -6.442e-4)."""
 
 
-def test_smooth_peak_overshoots_a_damper_jump_by_the_quoted_amount():
+def test_smooth_peak_of_a_damper_jump_is_the_laws_own():
     """docs/accuracy.md, "The smooth contact law": a heavily damped gear's peak is the damper's
-    jump c v at touchdown (exact mode: test_damper_jump_at_touchdown_is_c_v); the smooth law's
-    force S(delta) (k delta + c delta') cannot exceed c v + k eps there (delta' <= v, delta <=
-    eps on the ramp: k eps / (c v) = 6e-4), yet the reported peak is +4.6e-3 of c v above it at
-    eps = 1e-3 ft and +9.1e-3 at 5e-4 ft. The per-step cubic Hermite maximiser overshoots on
-    the step in which the 81-microsecond ramp (2 eps / v) ends: the force's curvature changes
-    within the step faster than a cubic follows. It is not monotone in eps (it depends on
-    where the steps fall), so the docs quote both values and the bound; this test pins them
-    (to 10 % of the measured value) and that the peak stays within 1e-2 of c v. The fix (F
-    evaluated from the Tsit5 dense state at the candidate time, on the step that holds the
-    maximum) is recorded in the docs' limits. Tried and not kept (2026-12-20): ending a
-    closing gear's step just past the ramp (1.1 eps) gave -1.0e-3 here but made the Boltzmann
-    smooth peak of a jump depend on the step sequence (test_vmap_equals_loop's case 23 nose:
-    6.7e-4, against 4.9e-6 without)."""
+    jump c v at touchdown (exact mode: test_damper_jump_at_touchdown_is_c_v). The smooth law's
+    force S(delta) (k delta + c delta') peaks just below it, by -1.3e-3 of c v at eps = 1e-3 ft
+    and -6.4e-4 at 5e-4 ft (smooth mode at rtol 1e-11, `DAMPER_JUMP_LAW`), and at the default
+    tolerances the reported peak is that: -1.30e-3 and -6.48e-4 measured. Until 2026-12-21 it
+    was +4.6e-3 and +9.1e-3 above c v: a step straddled the edge where the switch's 81-us ramp
+    (2 eps / v) ends, and its cubic Hermite maximiser overshot; steps now end at the switch's
+    edges (`_smooth_solve._band_entry_cap`)."""
     ac, td, jump = _heavily_damped_gear()
-    for width, measured in DAMPER_JUMP_OVERSHOOT.items():
+    for width, law in DAMPER_JUMP_LAW.items():
         smooth = lj.landing_loads(ac, td, None, SMOOTH.replace(contact_width_ft=width))
-        overshoot = float(smooth.peak_force_lb[0]) / jump - 1
-        assert overshoot == approx(measured, rel=0.1), width
-        assert 0 < overshoot < 1e-2, width
+        peak = float(smooth.peak_force_lb[0]) / jump - 1
+        assert peak == approx(law, rel=0.05), width
 
 
 def test_smooth_peak_gap(case):
