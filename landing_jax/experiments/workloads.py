@@ -19,7 +19,9 @@ Then **SciPy at matched accuracy**: the SciPy loop (baseline A, the benchmark's 
 method) on the first `workload_scipy_cases` spectral cases at each of `workload_scipy_rtols`
 (atol = rtol / 100). The reference is landing_jax exact mode, one case at a time, at rtol
 1e-12. The matched tolerance is the loosest rtol whose peaks are within landing_jax smooth
-mode's own error of the reference (`matched_tolerance`); both errors are printed.
+mode's own error of the reference (`matched_tolerance`); both errors are printed. A tolerance
+at which the loop fails (e.g. more contact changes than it allows, events chattering) is
+reported and left out.
 """
 
 from __future__ import annotations
@@ -113,13 +115,25 @@ def workloads_stage(run, method: str) -> dict:
     scipy_runs = {}
     for rtol in bench["workload_scipy_rtols"]:
         t = time.perf_counter()
-        a = B.scipy_loop(
-            run.model, np_cases, duration, idx=range(m), method=method, rtol=rtol, atol=rtol / 100
-        )
+        try:
+            a = B.scipy_loop(
+                run.model,
+                np_cases,
+                duration,
+                idx=range(m),
+                method=method,
+                rtol=rtol,
+                atol=rtol / 100,
+            )
+        except RuntimeError as e:  # e.g. events chattering at a loose tolerance
+            run.log(f"  SciPy {method} rtol {rtol:.0e}: failed ({e})")
+            continue
         per_case = (time.perf_counter() - t) / m
         err = B.relative_error(a["peak_force_lb"], reference)
         scipy_runs[rtol] = dict(rtol=rtol, per_case_s=per_case, error_vs_exact=err)
         run.log(f"  SciPy {method} rtol {rtol:.0e}: {per_case * 1e3:.1f} ms/case, error {err:.2e}")
+    if not scipy_runs:
+        return out
     rtol, matched = matched_tolerance(
         {r: v["error_vs_exact"] for r, v in scipy_runs.items()}, library_error
     )
