@@ -267,7 +267,7 @@ def _clip(t_prev, t_next, target, keep):
     return jnp.where(clip, jnp.where(keep, target, t_prev + 0.5 * (target - t_prev)), t_next)
 
 
-def _band_entry_cap(sample: _Sample, width):
+def _switch_edge_cap(sample: _Sample, width):
     """Longest next step (s) for a closing gear (c' > 0): one that ends at an edge of its
     contact switch [-eps, eps], linearly in c, or eps / 4 past it if the edge is nearer:
 
@@ -381,7 +381,7 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
         t_next = _clip(t_prev, t_next, jnp.where(t_prev < 0, 0.0, duration), keep)
         sel = lambda a, b: jax.tree.map(lambda x, z: jnp.where(keep, x, z), a, b)
         at = sel(_sample(landing, s.t_next, y1, f1), s.sample)
-        cap = _band_entry_cap(at, width)
+        cap = _switch_edge_cap(at, width)
         if at.rate is not None:  # static: gear with unsprung masses
             cap = jnp.minimum(cap, _stability_cap(at))
         t_next = jnp.minimum(t_next, t_prev + cap)

@@ -41,7 +41,7 @@ FIELDS = (
 # 1e-6 relative, the O(tau^2) change of the weight (+3 tau^2/8 against -tau^2/8 at a
 # quadratic peak); every other field is unchanged.
 # Produced again (2026-12-21) when a closing gear's steps began to end at the contact switch's
-# edges (`_smooth_solve._band_entry_cap`): the peaks moved by at most 6e-7 relative and against
+# edges (`_smooth_solve._switch_edge_cap`): the peaks moved by at most 6e-7 relative and against
 # exact mode (rtol 1e-12) they are off by 9e-9, 1.1e-7 and 1.7e-6 (were 1.7e-8, 1.5e-7 and
 # 1.9e-6; the smooth law's own error at rtol 1e-11: 1.8e-7, 1.6e-7, 2.8e-6).
 EXACT_GOLDEN = {

@@ -65,7 +65,7 @@ def test_smooth_peak_of_a_damper_jump_is_the_laws_own():
     tolerances the reported peak is that: -1.30e-3 and -6.48e-4 measured. Until 2026-12-21 it
     was +4.6e-3 and +9.1e-3 above c v: a step straddled the edge where the switch's 81-us ramp
     (2 eps / v) ends, and its cubic Hermite maximiser overshot; steps now end at the switch's
-    edges (`_smooth_solve._band_entry_cap`)."""
+    edges (`_smooth_solve._switch_edge_cap`)."""
     ac, td, jump = _heavily_damped_gear()
     for width, law in DAMPER_JUMP_LAW.items():
         smooth = lj.landing_loads(ac, td, None, SMOOTH.replace(contact_width_ft=width))

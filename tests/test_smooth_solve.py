@@ -132,7 +132,7 @@ def test_carried_loads_equal_the_reduced_rows_of_diffraxs_steps(kolar):
         y_next = jnp.where(keep, y1, y)
         f_next = landing.vector_field(t_prev, y_next)
         sample = _smooth_solve._sample(landing, t_prev, y_next, f_next)
-        t_next = jnp.minimum(t_next, t_prev + _smooth_solve._band_entry_cap(sample, width))
+        t_next = jnp.minimum(t_next, t_prev + _smooth_solve._switch_edge_cap(sample, width))
         clip = t_next > duration - 100 * jnp.finfo(float).eps * duration
         t_next = jnp.where(
             clip, jnp.where(keep, duration, t_prev + 0.5 * (duration - t_prev)), t_next
@@ -163,7 +163,7 @@ def test_carried_loads_equal_the_reduced_rows_of_diffraxs_steps(kolar):
 
 
 def test_steps_meet_the_switch_at_its_edge():
-    """`_smooth_solve._band_entry_cap`: a closing gear's step ends at an edge of its contact
+    """`_smooth_solve._switch_edge_cap`: a closing gear's step ends at an edge of its contact
     switch (or eps / 4 past it). The benchmark's case 77 (experiments/benchmark.toml, seed 0:
     the paper's gear damped 3000/3000/1500, a nose touchdown 19 ms after the first, on a
     sinusoidal deck) at the default tolerances, against exact mode at rtol 1e-12, from the

@@ -1528,29 +1528,24 @@ def _summary(metrics) -> str:
             f"{'B: NumPy RK4 K=' + str(x['n_steps']) + ' (' + x['accuracy'] + ')':<36}{'smooth':<8}"
             f"{x['n']:<8}{'-':>9}{x['run_s']:>11.3f}{x['cases_per_s']:>12.1f}"
         )
-    for r in metrics["landing_jax"] + metrics["scaling"]["chunked"]:
+
+    def measured(name, mode, r):
         if "error" in r:
-            lines.append(f"landing_jax {r['what']} {r.get('mode')} n={r.get('n')}: FAILED")
-            continue
-        name = "landing_jax " + r["what"] + (f" chunk {r['chunk']}" if r.get("chunk") else "")
+            return f"{name} {mode} n={r.get('n')}: FAILED"
         mem = r.get("peak_rss_mb")
-        lines.append(
-            f"{name:<36}{r['mode']:<8}{r['n']:<8}{r['compile_s']:>9.2f}{r['run_s']:>11.3f}"
+        return (
+            f"{name:<36}{mode:<8}{r['n']:<8}{r['compile_s']:>9.2f}{r['run_s']:>11.3f}"
             f"{r['cases_per_s']:>12.1f}{'' if mem is None else format(mem, '14.0f')}"
         )
+
+    for r in metrics["landing_jax"] + metrics["scaling"]["chunked"]:
+        name = "landing_jax " + r["what"] + (f" chunk {r['chunk']}" if r.get("chunk") else "")
+        lines.append(measured(name, r.get("mode"), r))
     for name, r in metrics.get("workloads", {}).get("rows", {}).items():
-        if "error" in r:
-            lines.append(f"landing_jax {name}: FAILED")
-            continue
-        mem = r.get("peak_rss_mb")
-        lines.append(
-            f"{'landing_jax ' + name:<36}{r['what']:<8}{r['n']:<8}{r['compile_s']:>9.2f}"
-            f"{r['run_s']:>11.3f}{r['cases_per_s']:>12.1f}"
-            f"{'' if mem is None else format(mem, '14.0f')}"
-        )
+        lines.append(measured("landing_jax " + name, r.get("mode", "smooth"), r))
     matched = metrics.get("workloads", {}).get("scipy_matched")
     if matched:
-        label = f"A: SciPy {matched['method']} spectral, rtol {matched['rtol']:.0e}"
+        label = f"A: SciPy {matched['method']} SS5 rtol {matched['rtol']:.0e}"
         lines.append(
             f"{label:<36}{'exact':<8}{matched['cases']:<8}{'-':>9}"
             f"{matched['scipy_ms_per_case'] * matched['cases'] / 1e3:>11.3f}"

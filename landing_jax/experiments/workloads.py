@@ -63,10 +63,10 @@ def workloads_stage(run, method: str) -> dict:
     rows: dict = {}
     cache = tempfile.mkdtemp(prefix="landing_jax_benchmark_cache_") if bench["subprocess"] else None
     try:
-        spectral = dict(what="forward", generator="sea_state", cache_dir=cache, **common)
-        rows["spectral"] = run.measure(workload="spectral", **spectral)
+        spec = dict(what="forward", generator="sea_state", cache_dir=cache, **common)
+        rows["spectral"] = run.measure(workload="spectral", **spec)
         if cache is not None:  # a second process, the same program: read from the cache
-            rows["spectral_warm_cache"] = run.measure(workload="spectral_warm_cache", **spectral)
+            rows["spectral_warm_cache"] = run.measure(workload="spectral_warm_cache", **spec)
     finally:
         if cache is not None:
             shutil.rmtree(cache, ignore_errors=True)
@@ -81,6 +81,10 @@ def workloads_stage(run, method: str) -> dict:
     rows["gradient_spectral"] = run.measure(
         workload="gradient_spectral", what="gradient", generator="sea_state", **common
     )
+    # the spectral batch's first peaks, for its error against exact below; the rest unused
+    head = rows["spectral"].get("peak_force_lb_head")
+    for r in rows.values():
+        r.pop("peak_force_lb_head", None)
     out: dict = dict(rows=rows, cases=n, duration_s=duration)
     ms = lambda r: 1e3 / r["cases_per_s"] if "cases_per_s" in r else None
     spectral, sinusoidal, oleo = (ms(rows[k]) for k in ("spectral", "sinusoidal", "oleo"))
@@ -92,11 +96,14 @@ def workloads_stage(run, method: str) -> dict:
     g = rows["gradient_spectral"]
     if "forward_run_s" in g:
         out["gradient_over_forward"] = g["run_s"] / g["forward_run_s"]
-    if "cache_dir" in rows.get("spectral_warm_cache", {}):
+    if "spectral_warm_cache" in rows:
         out["compile_s"] = dict(
             cold=rows["spectral"].get("compile_s"),
             warm=rows["spectral_warm_cache"].get("compile_s"),
         )
+
+    if head is None:  # the spectral batch failed: nothing to match SciPy against
+        return out
 
     # SciPy at matched accuracy, on the first m spectral cases
     m = min(bench["workload_scipy_cases"], n)
@@ -104,12 +111,6 @@ def workloads_stage(run, method: str) -> dict:
     s_exact = _settings(run.sim, bench, "exact", duration)
     tight = s_exact.replace(rtol=1e-12, atol=1e-14, max_steps=4 * s_exact.max_steps)
     reference, _ = _one_by_one(run, tight, m, cases=cases)
-    head = rows["spectral"].pop("peak_force_lb_head", None)
-    rows.get("spectral_warm_cache", {}).pop("peak_force_lb_head", None)
-    rows["sinusoidal"].pop("peak_force_lb_head", None)
-    rows["oleo"].pop("peak_force_lb_head", None)
-    if head is None:
-        return out
     library_error = B.relative_error(np.asarray(head)[:m], reference)
     np_cases = B.Cases.from_batch(cases)
     scipy_runs = {}
@@ -149,9 +150,10 @@ def workloads_stage(run, method: str) -> dict:
         scipy_ms_per_case=1e3 * pick["per_case_s"],
         speedup=pick["per_case_s"] * rows["spectral"]["cases_per_s"],
     )
+    note = "" if matched else " (no rtol within it: the tightest)"
     run.log(
         f"  matched accuracy: landing_jax smooth {library_error:.2e} vs exact; SciPy at rtol "
-        f"{rtol:.0e} {pick['error_vs_exact']:.2e}{'' if matched else ' (none as loose matched)'}"
+        f"{rtol:.0e} {pick['error_vs_exact']:.2e}{note}"
         f": landing_jax {out['scipy_matched']['speedup']:.0f}x"
     )
     return out
