@@ -7,11 +7,27 @@ d_o, in), then the mass properties W (lbf), I_xx, I_yy (slug ft^2). For each cas
 
     J_F[i, j] = d F_peak,i / d p_j,     J_S[i, j] = d S_peak,i / d p_j,
 
-by reverse mode through the smooth-contact solver (the exact peak of the continuous solution is
-differentiable by the envelope theorem: its gradient is the gradient of the force at the peak's
-time): `jax.vmap(jax.jacrev(...))` over the cases for a single-mass gear; for a two-mass gear
-one reverse pass per output row, case after case (`lax.map`), which XLA compiles in seconds
-where it stalled on the vmapped form. The normalised (elasticity) form is
+by forward mode through the smooth-contact solver (the exact peak of the continuous solution
+is differentiable by the envelope theorem: its gradient is the gradient of the force at the
+peak's time): `jax.vmap(jax.jacfwd(...))` over the cases, P tangents carried with each solve
+(`SolverSettings(derivatives="forward")`), for every gear law.
+
+Forward, not reverse, mode, measured on 64 sinusoidal-deck cases of `experiments.speed`
+(linear gear, default smooth tolerances, this 2-core CPU; docs/batches.md):
+- **Speed.** The linear gear (P = 9): 2.1 ms per case, against 4.1-4.4 for `vmap(jacrev)`
+  (6 reverse passes, each step recomputed from its checkpoint); compilation 15 s against 23 s.
+- **Two-mass gear, vectorised.** XLA took over 10 minutes to compile `vmap(jacrev)` of the
+  oleo solve (why was not isolated), so it ran one reverse pass per output row, case after
+  case (`lax.map`): 2.3 s per case. `vmap(jacfwd)` compiles in ~55 s and runs 0.14 s per
+  case (P = 12), 16x.
+- **Accuracy** is the same where the solve is quiet (`tests/test_sensitivity.py`: the two
+  modes within 4.6e-7 in elasticity at rtol 1e-10). At the default tolerances the nose's
+  peak derivatives are path-sensitive in both: against central differences at rtol 1e-10,
+  13 of the 64 cases (forward) and 17 (reverse) have a nose elasticity more than 1 % off
+  (the worst 50 % in both; the mains' at most 4 %, the same in both). Sensitivities of a
+  light nose load want a tight rtol.
+
+The normalised (elasticity) form is
 
     E_F[i, j] = d ln F_peak,i / d ln p_j = J_F[i, j] p_j / F_peak,i,
 
@@ -117,28 +133,12 @@ def _peaks(p, aircraft, touchdown, deck, settings):
     return out, (out, loads.status)
 
 
-def _rows_by_vjp(p, aircraft, touchdown, deck, settings):
-    """(jacobian, value) as `jacrev(_peaks, has_aux=True)`, one reverse pass per output row in
-    a `lax.map`: the two-mass gear's solve compiles in ~20 s this way, while XLA took over 10
-    minutes on `vmap(jacrev)`."""
-    value, vjp, aux = jax.vjp(
-        lambda q: _peaks(q, aircraft, touchdown, deck, settings), p, has_aux=True
-    )
-    eye = jnp.eye(value.size, dtype=value.dtype).reshape((value.size,) + value.shape)
-    rows = jax.lax.map(lambda c: vjp(c)[0], eye)  # (outputs, P)
-    return rows.reshape(value.shape + p.shape), aux
-
-
 def _jacobians(aircraft, cases, settings):
     p = design_vector(aircraft)
-    if aircraft.gear.two_mass:  # cases in sequence too: XLA stalls on the vmapped version
-        jac, (val, status) = jax.lax.map(
-            lambda c: _rows_by_vjp(p, aircraft, c[0], c[1], settings), (cases.touchdown, cases.deck)
-        )
-    else:
-        jac, (val, status) = jax.vmap(
-            jax.jacrev(_peaks, has_aux=True), in_axes=(None, None, 0, 0, None)
-        )(p, aircraft, cases.touchdown, cases.deck, settings)  # (n, 2, G, P), (n, 2, G)
+    forward = settings.replace(derivatives="forward")
+    jac, (val, status) = jax.vmap(
+        jax.jacfwd(_peaks, has_aux=True), in_axes=(None, None, 0, 0, None)
+    )(p, aircraft, cases.touchdown, cases.deck, forward)  # (n, 2, G, P), (n, 2, G)
     ok = (status == 0)[:, None, None, None]
     return dict(jac=jnp.where(ok, jac, 0.0), val=val, status=status)
 
@@ -153,7 +153,7 @@ def batch_sensitivities(
     chunk_size: int | None = None,
     progress: bool | str = False,
 ) -> Sensitivities:
-    """d(peak force, peak stroke)/d(design) for every case, by reverse mode through the
+    """d(peak force, peak stroke)/d(design) for every case, by forward mode through the
     smooth-contact solve (module docstring).
 
     **Arguments:** as [`batch_loads`][]; `settings.contact` must be "smooth" (the exact mode's

@@ -8,6 +8,7 @@ from typing import Any
 
 CONTACT_MODES = ("smooth", "exact")
 KINEMATICS = ("linear", "rigid")
+DERIVATIVES = ("reverse", "forward")
 
 DEFAULT_CONTACT_WIDTH_FT = 1e-3
 """Default half-width eps of the smooth contact switch (ft); see README "Accuracy"."""
@@ -30,6 +31,7 @@ FIELD_RULES: dict[str, tuple[Callable[[Any], bool], str]] = {
     "smooth_peak_temperature": (lambda v: 0 < v <= 0.5, "a number in (0, 0.5]"),
     "kinematics": (lambda v: v in KINEMATICS, _words(KINEMATICS)),
     "checkpoints": (lambda v: int(v) >= 1, "an integer >= 1, or None"),
+    "derivatives": (lambda v: v in DERIVATIVES, _words(DERIVATIVES)),
 }
 """Each field's rule, in field order: (test of a value, words for what it expects). A field
 whose default is None (`rtol`, `atol`, `checkpoints`) may also be None. `SolverSettings`
@@ -65,6 +67,15 @@ class SolverSettings:
       near-marginal step decisions the recomputed path drifts, and gradients were measured
       up to 9e-3 off central differences (against 5e-5 with every step kept). Forward
       results do not depend on it.
+    - `derivatives`: which mode of JAX autodiff the step loops support. `"reverse"`
+      (default): `jax.grad`, `jax.vjp`, `jax.jacrev` (the loops are checkpointed, as
+      `checkpoints` says). `"forward"`: `jax.jvp`, `jax.jacfwd` (plain `lax.while_loop`s,
+      diffrax's `ForwardMode` in exact mode): each tangent is carried with the solve, in
+      memory independent of the steps, and its path is the forward pass's own; `jax.grad`
+      then raises JAX's "Reverse-mode differentiation does not work for lax.while_loop".
+      Forward mode costs about 0.7 forward passes per parameter and reverse mode about 5
+      for any number; `batch_sensitivities` always uses forward mode, and the optimiser
+      chooses by the design's size (docs/batches.md). Values do not depend on it.
     """
 
     duration_s: float = 1.0
@@ -78,6 +89,7 @@ class SolverSettings:
     smooth_peak_temperature: float = 1e-3
     kinematics: str = "linear"
     checkpoints: int | None = None
+    derivatives: str = "reverse"
 
     def __post_init__(self):
         for field in dataclasses.fields(self):

@@ -267,7 +267,11 @@ def _exact_solve(landing, touchdown, settings, grid):
             event=event,
             stepsize_controller=controller(settings),
             max_steps=settings.max_steps,
-            adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=settings.checkpoints),
+            adjoint=(
+                diffrax.RecursiveCheckpointAdjoint(checkpoints=settings.checkpoints)
+                if settings.derivatives == "reverse"
+                else diffrax.ForwardMode()
+            ),
             throw=False,
         )
         t_end, y_end = sol.ts[1][0], sol.ys[1][0]

@@ -420,14 +420,17 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
     # recomputed from a checkpoint is compiled apart from the forward pass and rounds
     # differently in the last bit, which the contact's many near-marginal step decisions turn
     # into a slightly different path (gradients then off finite differences by up to ~1e-2).
+    # Forward mode (`settings.derivatives`) carries the tangents with the loop, on the forward
+    # pass's own path: a plain while loop, nothing stored.
     checkpoints = settings.max_steps if settings.checkpoints is None else settings.checkpoints
+    reverse = settings.derivatives == "reverse"
     final = eqxi.while_loop(
         lambda s: s.t < duration,
         body,
         state,
         max_steps=settings.max_steps,
-        kind="checkpointed",
-        checkpoints=checkpoints,
+        kind="checkpointed" if reverse else "lax",
+        checkpoints=checkpoints if reverse else None,
     )
     status = _status.record(_status.code(Status.ok), final.t < duration, Status.max_steps)
     loads = _reduce(final.loads, final.pending, final.sample, weight, exponent)

@@ -20,8 +20,11 @@ multiplier estimate lam~ = max(0, lam + mu g). Each evaluation reports
 
 from __future__ import annotations
 
+import dataclasses
+
 import equinox as eqx
 import jax
+import jax.flatten_util
 import jax.numpy as jnp
 import numpy as np
 import optax
@@ -157,14 +160,62 @@ def feasibility(constraints: dict, multipliers: dict, mu):
     return out
 
 
+FORWARD_MAX_PARAMETERS = 4
+"""Designs of at most this many entries (all groups' u, free or fixed) are differentiated in
+forward mode, the others in reverse. On 256 SS5 training cases (the linear gear, rtol 1e-6,
+this 2-core CPU) the gradient of the robust objective costs, in ms per case: forward 1.33-1.43
+for 4 parameters, 1.74 for 6 (1,024 cases); reverse 1.48-2.03 for 4, 1.47 for 6 (about 5
+forward passes for any number); forward compiles in 16 s, reverse in 20-27 s."""
+
+
+def derivatives_mode(design: Design) -> str:
+    """ "forward" for a design of at most `FORWARD_MAX_PARAMETERS` entries, else "reverse"."""
+    size = sum(int(np.size(u)) for u in design.u)
+    return "forward" if size <= FORWARD_MAX_PARAMETERS else "reverse"
+
+
+def _with_derivatives(problem: Problem, mode: str) -> Problem:
+    """`problem` with every solve's `SolverSettings.derivatives` = mode (the landings' and the
+    drop test's)."""
+    out = dataclasses.replace(problem, settings=problem.settings.replace(derivatives=mode))
+    if out.drop_test is not None:
+        drop = out.drop_test
+        drop = dataclasses.replace(drop, settings=drop.settings.replace(derivatives=mode))
+        out = dataclasses.replace(out, drop_test=drop)
+    return out
+
+
+def value_and_gradient(problem: Problem, design: Design, multipliers: dict, penalty):
+    """((L_A, terms), dL_A/du) of `design`, in the mode `derivatives_mode` picks: reverse
+    (`jax.value_and_grad`) or forward, one tangent per design entry carried with the solve
+    (a vmap of `jax.jvp` over the unit vectors, the value and terms from its primal)."""
+    mode = derivatives_mode(design)
+    problem = _with_derivatives(problem, mode)
+    if mode == "reverse":
+        return jax.value_and_grad(_lagrangian, has_aux=True)(design, problem, multipliers, penalty)
+    flat, unflatten = jax.flatten_util.ravel_pytree(design)
+
+    def along(tangent):
+        return jax.jvp(
+            lambda x: _lagrangian(unflatten(x), problem, multipliers, penalty),
+            (flat,),
+            (tangent,),
+            has_aux=True,
+        )
+
+    value, slopes, terms = jax.vmap(along, out_axes=(None, 0, None))(
+        jnp.eye(flat.size, dtype=flat.dtype)
+    )
+    return (value, terms), unflatten(slopes)
+
+
 @eqx.filter_jit
 @eqx.debug.assert_max_traces(max_traces=None)  # counts traces: eqx.debug.get_num_traces(evaluate)
 def evaluate(problem: Problem, design: Design, multipliers: dict, penalty):
-    """L_A, its gradient in u, the constraint values and the report of `design` (pure; the one
-    compiled function of the loop). Returns (value, grad, constraints, report)."""
-    (value, terms), grad = jax.value_and_grad(_lagrangian, has_aux=True)(
-        design, problem, multipliers, penalty
-    )
+    """L_A, its gradient in u (`value_and_gradient`), the constraint values and the report of
+    `design` (pure; the one compiled function of the loop). Returns (value, grad,
+    constraints, report)."""
+    (value, terms), grad = value_and_gradient(problem, design, multipliers, penalty)
     cons = terms["constraints"]
     report = {k: v for k, v in terms.items() if k != "constraints"}
     report["lagrangian"] = value

@@ -31,6 +31,7 @@ from landing_jax.experiments.runner import KINDS, experiment_kind
 from landing_jax.io import cases_config as _cases
 from landing_jax.io.config import (
     MEMORY_LIMIT_BYTES,
+    PYTHON_ONLY_SETTINGS,
     SOLVER_SCHEMA,
     read_config,
     settings_from_config,
@@ -446,6 +447,7 @@ REFUSED_BY_SETTINGS = {
     "smooth_peak_temperature": 0.0,
     "kinematics": "bent",
     "checkpoints": 0,
+    "derivatives": "sideways",
 }
 """For every SolverSettings field, a value its own rule refuses."""
 
@@ -454,12 +456,17 @@ def test_solver_schema_takes_the_settings_defaults_and_rules():
     """One source of truth: each [solver] key defaults to the SolverSettings field's default,
     and a value the settings refuse, the config refuses too, naming the key."""
     fields = [f.name for f in dataclasses.fields(lj.SolverSettings)]
-    assert sorted(fields) == sorted(SOLVER_SCHEMA) == sorted(REFUSED_BY_SETTINGS)
+    assert sorted(fields) == sorted(REFUSED_BY_SETTINGS)
+    assert sorted(fields) == sorted([*SOLVER_SCHEMA, *PYTHON_ONLY_SETTINGS])
     default = lj.SolverSettings()
     for key, bad in REFUSED_BY_SETTINGS.items():
-        assert SOLVER_SCHEMA[key].default == getattr(default, key)
         with pytest.raises(ValueError, match=rf"solver\.{key} = "):
             lj.SolverSettings(**{key: bad})
+        if key in PYTHON_ONLY_SETTINGS:
+            with pytest.raises(ConfigError, match=rf"\[solver\]: unknown key '{key}'"):
+                settings_from_config({"solver": {key: bad}}, "t.toml")
+            continue
+        assert SOLVER_SCHEMA[key].default == getattr(default, key)
         with pytest.raises(ConfigError, match=rf"t\.toml: \[solver\] {key} = "):
             settings_from_config({"solver": {key: bad}}, "t.toml")
 

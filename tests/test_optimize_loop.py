@@ -574,3 +574,32 @@ def test_outer_loop_command_line_and_resume(tmp_path, monkeypatch):
     assert m2 == m
     for f in ("history.csv", "design.json", "metrics.json"):
         assert (tmp_path / "b" / f).read_bytes() == (tmp_path / "a" / f).read_bytes(), f
+
+
+def test_forward_gradient_is_the_reverse_gradient(built):
+    """The tiny problem's design (stiffness and damping, mains tied: 4 entries) is differentiated
+    in forward mode (`_problem.derivatives_mode`); reverse mode gives the same L_A, to 1e-12,
+    and gradient, to 1e-7 of its largest entry (the two programs round differently). A design
+    of 6 entries goes to reverse mode."""
+    from optimize import _problem
+
+    _, problem, loop = built
+    state = _loop.init_state(problem, loop)
+    assert _problem.derivatives_mode(state.design) == "forward"
+    assert _problem.derivatives_mode(opt.Design({"a": np.zeros(3), "b": np.zeros(3)})) == "reverse"
+    args = (state.multipliers, state.penalty)
+    (v_f, _), g_f = eqx.filter_jit(_problem.value_and_gradient)(problem, state.design, *args)
+    reverse = _problem._with_derivatives(problem, "reverse")
+    grad = jax.value_and_grad(_problem._lagrangian, has_aux=True)
+    (v_r, _), g_r = eqx.filter_jit(grad)(state.design, reverse, *args)
+    g_f, g_r = (np.concatenate([np.asarray(u) for u in g.u]) for g in (g_f, g_r))
+    np.testing.assert_allclose(float(v_f), float(v_r), rtol=1e-12)
+    assert np.max(np.abs(g_f - g_r)) <= 1e-7 * np.max(np.abs(g_r)), (g_f, g_r)
+    # and the forward program runs its loops once, as the value alone does (reverse mode adds
+    # a loop backwards over the stored steps)
+    loops = lambda f, *a: str(eqx.filter_make_jaxpr(f)(*a)[0]).count(" while[")
+    value = lambda d, p, *a: _problem._lagrangian(d, p, *a)[0]
+    assert loops(_problem.value_and_gradient, problem, state.design, *args) == loops(
+        value, state.design, problem, *args
+    )
+    assert loops(grad, state.design, reverse, *args) > loops(value, state.design, reverse, *args)

@@ -1,4 +1,4 @@
-"""Sensitivities: vmap(jacrev) against central finite differences, and a scaling law.
+"""Sensitivities: vmap(jacfwd) (forward mode) against central finite differences, and a scaling law.
 
 Uses test_batch.SETTINGS (rtol 1e-10: the finite differences need a quiet solver) so that the
 single-case `landing_loads` compiled there is reused for the 54 finite-difference solves.
@@ -128,3 +128,25 @@ def test_failed_case_has_a_status_and_null_outputs(sens_setup, tmp_path):
     keys = ("case", "gear", "status")
     assert all(v == "" for r in rows[3:6] for k, v in r.items() if k not in keys)
     assert all(r["d_force.weight_lb"] != "" for r in rows[:3] + rows[6:])
+
+
+def test_forward_and_reverse_modes_agree(sens_setup):
+    """batch_sensitivities' forward mode (`derivatives="forward"`, P = 9 tangents carried with
+    the solve) against `jax.jacrev` with every step checkpointed (`"reverse"`), on case 0 of
+    the quiet solve (rtol 1e-10): the same derivatives, as elasticities, to 5e-6 (the two
+    programs round differently and take slightly different steps; measured 4.6e-7). jax.grad
+    through the forward-mode loop raises."""
+    from landing_jax._sensitivity import _peaks
+
+    aircraft, cases, sens = sens_setup
+    td, dk = cases.case(0)
+    p0 = design_vector(aircraft)
+    rev = np.asarray(jax.jit(jax.jacrev(lambda p: _peaks(p, aircraft, td, dk, SETTINGS)[0]))(p0))
+    fwd = np.stack([np.asarray(sens.d_force_d_param[0]), np.asarray(sens.d_stroke_d_param[0])])
+    value = np.stack([np.asarray(sens.peak_force_lb[0]), np.asarray(sens.peak_stroke_ft[0])])
+    elasticity = lambda jac: jac * np.asarray(p0) / value[..., None]
+    difference = np.max(np.abs(elasticity(fwd) - elasticity(rev)))
+    assert difference <= 5e-6, difference
+    forward = SETTINGS.replace(derivatives="forward")
+    with pytest.raises(ValueError, match="Reverse-mode differentiation does not work"):
+        jax.grad(lambda p: _peaks(p, aircraft, td, dk, forward)[0][0, 0])(p0)

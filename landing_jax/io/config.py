@@ -227,6 +227,10 @@ SOLVER_SCHEMA = {  # the settings' rules; duration, tolerances and temperature n
         "an integer >= 1 (reverse-mode checkpoints; fewer than max_steps saves memory, recomputes)",
     ),
 }
+PYTHON_ONLY_SETTINGS = ("derivatives",)
+"""SolverSettings fields with no [solver] key: the mode of autodiff is the library's choice
+(`batch_sensitivities` takes forward mode, the optimiser picks by the design's size) and no
+result depends on it."""
 
 TOP_LEVEL = {"extends", "kind", "name", "description", "seed", "gear"}
 TOP_LEVEL_SCHEMA = {  # kind and name: checked by the experiment runner
