@@ -148,9 +148,10 @@ def test_benchmark_config_errors_name_the_key():
         bm.resolve(raw, str(CONFIG))
 
 
-def test_chunked_gradient_equals_one_pass(setup):
-    """The bounded-memory gradient (softmax weights from a chunked forward pass, reverse pass
-    chunk by chunk) is the one-pass reverse-mode gradient of the robust objective."""
+def test_forward_mode_gradient_equals_reverse(setup):
+    """The memory row's forward-mode gradient of the robust objective (`jax.jacfwd`, the
+    solve's loop a plain while loop) is the reverse-mode one (`jax.grad`, every step
+    checkpointed), to 1e-9 of its largest entry (the programs round differently)."""
     import equinox as eqx
     import jax
 
@@ -158,12 +159,11 @@ def test_chunked_gradient_equals_one_pass(setup):
     settings = sim.settings.replace(duration_s=DURATION_S, contact="smooth")
     theta = bm.design_of(sim.aircraft)
     args = (sim.aircraft, cases, settings, 0.01, 1e5)
-    value, grad = bm.chunked_robust_gradient(theta, *args, 3)  # 8 cases: chunks of 3, 3, 2 (+1 pad)
-    # the one-pass value and gradient as one compiled program (not a forward program, then a
-    # linearisation and its transpose compiled apart)
-    one_value, one_grad = eqx.filter_jit(jax.value_and_grad(bm.robust_objective))(theta, *args)
-    assert float(value) == approx(float(one_value), rel=1e-14)
-    np.testing.assert_allclose(grad, one_grad, rtol=1e-12)
+    forward = (sim.aircraft, cases, settings.replace(derivatives="forward"), 0.01, 1e5)
+    g_forward = eqx.filter_jit(jax.jacfwd(bm.robust_objective))(theta, *forward)
+    g_reverse = eqx.filter_jit(jax.grad(bm.robust_objective))(theta, *args)
+    scale = np.max(np.abs(np.asarray(g_reverse)))
+    assert np.max(np.abs(np.asarray(g_forward) - np.asarray(g_reverse))) <= 1e-9 * scale
 
 
 def test_scipy_is_matched_at_the_loosest_tolerance_within_the_librarys_error():

@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import functools
 import json
 import math
 import os
@@ -105,7 +104,6 @@ def _schema():
         "rk4_cases": ints([64, 1024, 10_000]),
         "gradient_cases": count(1024),
         "gradient_memory_cases": count(10_000, zero=True),
-        "gradient_memory_limit_mb": positive(12_000.0),
         "gradient_temperature": positive(0.01),
         "reference_force_lb": positive(1e5),
         "fd_check_cases": count(8, zero=True),
@@ -273,51 +271,6 @@ def robust_objective(theta, aircraft, cases, settings, temperature, reference_lb
     return reference_lb * temperature * jax.scipy.special.logsumexp(z)
 
 
-def chunked_robust_gradient(theta, aircraft, cases, settings, temperature, reference_lb, chunk):
-    """(J, dJ/dtheta) of `robust_objective` in memory bounded by `chunk` cases.
-
-    dJ/dtheta = sum_ig w_ig dF_ig/dtheta with w = softmax(F / (F_ref T)) over cases and gears,
-    so a chunked forward pass gives F and w, and the reverse pass runs chunk by chunk on
-    sum_ig w_ig F_ig with w held fixed (the last chunk padded with zero weights)."""
-    import jax
-    import jax.numpy as jnp
-
-    import landing_jax as lj
-    from landing_jax import pad_cases
-
-    loads = lj.batch_loads(with_design(aircraft, theta), cases, settings, chunk_size=chunk)
-    z = loads.smooth_peak_force_lb / (reference_lb * temperature)
-    value = reference_lb * temperature * jax.scipy.special.logsumexp(z)
-    w = jax.nn.softmax(z.ravel()).reshape(z.shape)
-    grad = jnp.zeros_like(theta)
-    for start in range(0, cases.n_cases, chunk):
-        part = cases.slice(start, min(start + chunk, cases.n_cases))
-        wp = (
-            jnp.zeros((chunk, z.shape[1]), z.dtype)
-            .at[: part.n_cases]
-            .set(w[start : start + part.n_cases])
-        )
-        grad = grad + _weighted_peak_grad_fn()(
-            theta, aircraft, pad_cases(part, chunk), wp, settings
-        )
-    return value, grad
-
-
-@functools.cache
-def _weighted_peak_grad_fn():
-    """d/dtheta sum_ig w_ig F_ig (jitted once; jax imported only when the benchmark runs)."""
-    import equinox as eqx
-    import jax
-    import jax.numpy as jnp
-
-    import landing_jax as lj
-
-    def weighted(th, ac, cs, w, st):
-        return jnp.sum(w * lj.batch_loads(with_design(ac, th), cs, st).smooth_peak_force_lb)
-
-    return eqx.filter_jit(jax.grad(weighted))
-
-
 def robust_objective_np(peaks, temperature, reference_lb):
     z = np.asarray(peaks).ravel() / (reference_lb * temperature)
     zmax = z.max()
@@ -444,14 +397,19 @@ def _measure_forward(ac, cases, settings, bench, res):
 
 def _measure_gradient(ac, cases, settings, bench, res):
     """The robust objective's forward pass (unless `forward = false`) and its gradient by
-    reverse mode (chunked with `chunk`); adds the forward timings, the objective, the gradient
-    and the memory before the gradient to `res`. Returns (first, best, runs, None)."""
+    reverse mode, or by forward mode (`derivatives = "forward"`:
+    `jax.jacfwd`, one tangent per parameter, memory independent of the steps); adds the
+    forward timings, the objective, the gradient and the memory before the gradient to `res`.
+    Returns (first, best, runs, None)."""
     import jax
 
     theta = design_of(ac)
+    mode = res.get("derivatives", "reverse")
+    settings = settings.replace(derivatives=mode)
     args = (ac, cases, settings, bench["gradient_temperature"], bench["reference_force_lb"])
     fwd = jax.jit(lambda th: robust_objective(th, *args))
-    grad = jax.jit(jax.grad(lambda th: robust_objective(th, *args)))
+    differentiate = jax.grad if mode == "reverse" else jax.jacfwd
+    grad = jax.jit(differentiate(lambda th: robust_objective(th, *args)))
     if res.get("forward", True):
         f_first, f_best, f_runs, value = _time_calls(lambda: fwd(theta), bench["repeats"])
         res.update(
@@ -461,12 +419,7 @@ def _measure_gradient(ac, cases, settings, bench, res):
             objective_lb=float(value),
         )
     rss_mid = _rss_mb()
-    chunk = res.get("chunk")
-    if chunk:  # bounded memory: chunked forward for the weights, reverse pass per chunk
-        fn = lambda: chunked_robust_gradient(theta, *args, chunk)[1]
-    else:
-        fn = lambda: grad(theta)
-    first, best, runs, g = _time_calls(fn, bench["repeats"])
+    first, best, runs, g = _time_calls(lambda: grad(theta), bench["repeats"])
     res.update(gradient=np.asarray(g).tolist(), rss_before_gradient_mb=rss_mid)
     return first, best, runs, None
 
@@ -1042,26 +995,20 @@ def _forward_stage(run: _Run, ref: dict) -> list:
 
 
 def _gradient_stage(run: _Run, scipy: dict) -> dict:
-    """[5/9] the gradient of the robust objective by reverse mode (and, for the memory
-    target, on `gradient_memory_cases`, chunked where one pass would not fit), against
-    SciPy central differences (extrapolated cost; checked on `fd_check_cases`). Returns
-    metrics["gradient"]."""
+    """[5/9] the gradient of the robust objective by reverse mode, then by forward mode on
+    the same cases, and, for the memory target, on `gradient_memory_cases` by forward mode
+    (memory independent of the steps), against SciPy central differences (extrapolated cost;
+    checked on `fd_check_cases`). Returns metrics["gradient"]."""
     bench, N = run.bench, run.n
-    run.log("[5/9] gradient of the robust objective (reverse mode) vs SciPy central differences")
-    grad_runs = [run.measure(what="gradient", n=min(bench["gradient_cases"], N))]
+    run.log("[5/9] gradient of the robust objective (reverse, forward mode) vs SciPy FD")
+    n_grad = min(bench["gradient_cases"], N)
+    grad_runs = [run.measure(what="gradient", n=n_grad)]
+    grad_runs.append(run.measure(what="gradient", n=n_grad, derivatives="forward"))
     n_mem = min(bench["gradient_memory_cases"], N)
     if n_mem and n_mem != bench["gradient_cases"]:
-        rss = grad_runs[0].get("peak_rss_mb")
-        projected = None if rss is None else rss * n_mem / grad_runs[0]["n"]
-        if projected is not None and projected > bench["gradient_memory_limit_mb"]:
-            run.log(
-                f"  gradient n={n_mem} in one pass: projected {projected:.0f} MB; chunked instead"
-            )
-            grad_runs.append(
-                run.measure(what="gradient", n=n_mem, forward=False, chunk=bench["chunk_size"])
-            )
-        else:
-            grad_runs.append(run.measure(what="gradient", n=n_mem, forward=False))
+        grad_runs.append(
+            run.measure(what="gradient", n=n_mem, forward=False, derivatives="forward")
+        )
     P = 2 * run.sim.aircraft.n_gears
     g0 = grad_runs[0]
     grad = dict(runs=grad_runs, n_parameters=P)
@@ -1073,6 +1020,10 @@ def _gradient_stage(run: _Run, scipy: dict) -> dict:
             scipy_fd_solves=(2 * P + 1) * g0["n"],
             speedup_vs_scipy_fd=fd_s / g0["run_s"],
         )
+        g1 = grad_runs[1]
+        if "error" not in g1:
+            grad["forward_mode_over_forward"] = g1["run_s"] / g1["forward_run_s"]
+            run.log(f"  forward mode: gradient / forward = {grad['forward_mode_over_forward']:.2f}")
         run.log(
             f"  gradient / forward = {grad['gradient_over_forward']:.2f}; SciPy FD "
             f"({2 * P + 1} x {g0['n']} solves, extrapolated) {fd_s:.0f} s -> "
@@ -1365,17 +1316,19 @@ def _rate_targets(metrics) -> dict:
 
 
 def _gradient_targets(g) -> dict:
-    """The gradient at <= 4x the forward pass and >= 500x faster than SciPy finite
-    differences; below 4096 MB on the memory target's batch (the largest gradient run)."""
+    """The gradient at <= 3x the forward pass (the better of reverse and forward mode) and
+    >= 500x faster than SciPy finite differences; below 2048 MB on the memory target's batch
+    (the largest gradient run, forward mode)."""
     out = {}
     if "gradient_over_forward" in g:
+        ratio = min(g["gradient_over_forward"], g.get("forward_mode_over_forward", np.inf))
         out["gradient"] = dict(
             n=g["runs"][0]["n"],
-            gradient_over_forward=g["gradient_over_forward"],
+            gradient_over_forward=ratio,
             speedup_vs_scipy_fd=g["speedup_vs_scipy_fd"],
-            target_ratio=4,
+            target_ratio=3,
             target_speedup=500,
-            met=bool(g["gradient_over_forward"] <= 4 and g["speedup_vs_scipy_fd"] >= 500),
+            met=bool(ratio <= 3 and g["speedup_vs_scipy_fd"] >= 500),
         )
     n_mem = max(r["n"] for r in g["runs"]) if g["runs"] else 0  # the memory target's size
     mem = [
@@ -1388,9 +1341,9 @@ def _gradient_targets(g) -> dict:
         out["gradient_memory"] = dict(
             n=r["n"],
             peak_rss_mb=r["peak_rss_mb"],
-            target_mb=4096,
-            chunk=r.get("chunk"),
-            met=bool(r["peak_rss_mb"] < 4096),
+            target_mb=2048,
+            derivatives=r.get("derivatives", "reverse"),
+            met=bool(r["peak_rss_mb"] < 2048),
         )
     elif g["runs"] and "error" in g["runs"][-1]:
         out["gradient_memory"] = dict(n=g["runs"][-1]["n"], error=g["runs"][-1]["error"], met=False)
@@ -1404,6 +1357,7 @@ def _write_table(path, rows, _io):
         "what",
         "n",
         "chunk",
+        "derivatives",
         "duration_s",
         "compile_s",
         "run_s",
@@ -1415,7 +1369,7 @@ def _write_table(path, rows, _io):
         v = r.get(c)
         return (
             math.nan
-            if v is None and c not in ("impl", "mode", "what")
+            if v is None and c not in ("impl", "mode", "what", "derivatives")
             else ("" if v is None else v)
         )
 
@@ -1540,6 +1494,7 @@ def _summary(metrics) -> str:
 
     for r in metrics["landing_jax"] + metrics["scaling"]["chunked"]:
         name = "landing_jax " + r["what"] + (f" chunk {r['chunk']}" if r.get("chunk") else "")
+        name += " (forward mode)" if r.get("derivatives") == "forward" else ""
         lines.append(measured(name, r.get("mode"), r))
     for name, r in metrics.get("workloads", {}).get("rows", {}).items():
         lines.append(measured("landing_jax " + name, r.get("mode", "smooth"), r))
