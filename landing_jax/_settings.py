@@ -73,9 +73,9 @@ class SolverSettings:
       diffrax's `ForwardMode` in exact mode): each tangent is carried with the solve, in
       memory independent of the steps, and its path is the forward pass's own; `jax.grad`
       then raises JAX's "Reverse-mode differentiation does not work for lax.while_loop".
-      Forward mode costs about 0.7 forward passes per parameter and reverse mode about 5
-      for any number; `batch_sensitivities` always uses forward mode, and the optimiser
-      chooses by the design's size (docs/batches.md). Values do not depend on it.
+      Forward mode costs about 1 + 0.6-0.85 P forward passes for P parameters, reverse mode
+      5-6 for any P (docs/benchmark.md); `batch_sensitivities` always uses forward mode, and
+      the optimiser chooses by the design's size. Values do not depend on it.
     """
 
     duration_s: float = 1.0

@@ -5,8 +5,9 @@
 Times, after compilation, the best of three calls of one jitted `batch_loads` (one vmap over
 all cases, float64, default smooth tolerances, max_steps 512) on: sea-state-5 spectral decks
 (64 components per axis), sinusoidal decks, the same sinusoidal cases on oleo struts, and the
-reverse-mode gradient of the benchmark's robust objective (a smooth max of the smooth peaks
-over cases and gears) with respect to the six k and c on the spectral cases. It prints wall
+gradient of the benchmark's robust objective (a smooth max of the smooth peaks over cases and
+gears) with respect to the six k and c on the spectral cases, in reverse mode (`jax.grad`)
+and in forward mode (`jax.jacfwd`, `SolverSettings(derivatives="forward")`). It prints wall
 and process CPU time per case (CPU time is the steadier figure on a shared machine), the
 solver steps (mean and max over cases: a vmapped loop runs every case to the slowest) and the
 first call's compile-and-run time. Each row runs in this process; compare rows of one run.
@@ -216,12 +217,17 @@ def main(argv=None) -> list[dict]:
     objective = lambda th, c: robust_objective(th, linear, c, settings, 0.01, 1e5)
     value = eqx.filter_jit(objective)
     gradient = eqx.filter_jit(jax.value_and_grad(objective))
+    forward = settings.replace(derivatives="forward")  # the tangents carried with the solve
+    tangents = eqx.filter_jit(
+        jax.jacfwd(lambda th, c: robust_objective(th, linear, c, forward, 0.01, 1e5))
+    )
     calls = {
         "spectral": (loads, linear, spectral, settings),
         "sinusoidal": (loads, linear, sinusoidal, settings),
         "oleo_sinusoidal": (loads, oleo, sinusoidal, oleo_settings),
         "objective_spectral": (value, theta, spectral),
         "gradient_spectral": (gradient, theta, spectral),
+        "gradient_forward_spectral": (tangents, theta, spectral),
     }
     out = []
     print(
