@@ -75,7 +75,7 @@ class SolverSettings:
       then raises JAX's "Reverse-mode differentiation does not work for lax.while_loop".
       Forward mode costs about 1 + 0.6-0.85 P forward passes for P parameters, reverse mode
       5-6 for any P (docs/benchmark.md); `batch_sensitivities` always uses forward mode, and
-      the optimiser chooses by the design's size. Values do not depend on it.
+      the optimiser chooses by the gear and the design's size. Values do not depend on it.
     """
 
     duration_s: float = 1.0

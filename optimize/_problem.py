@@ -161,17 +161,20 @@ def feasibility(constraints: dict, multipliers: dict, mu):
 
 
 FORWARD_MAX_PARAMETERS = 4
-"""Designs of at most this many entries (all groups' u, free or fixed) are differentiated in
-forward mode, the others in reverse. On 256 SS5 training cases (the linear gear, rtol 1e-6,
-this 2-core CPU) the gradient of the robust objective costs, in ms per case: forward 1.33-1.43
-for 4 parameters, 1.74 for 6 (1,024 cases); reverse 1.48-2.03 for 4, 1.47 for 6 (about 5
-forward passes for any number); forward compiles in 16 s, reverse in 20-27 s."""
+"""Designs of a single-mass gear with at most this many entries (all groups' u, free or fixed)
+are differentiated in forward mode, the others in reverse. The robust objective's gradient on
+SS5 spectral cases, this 2-core CPU, in forward passes (docs/benchmark.md): the linear gear,
+4 entries, forward 4.4x, reverse 5-6x; 6 entries, level (4.3-4.7 and 4.8-5.5). The oleo gear
+(two-mass), 6 entries, 64 cases, rtol 1e-6: forward 8.6x, reverse 5.3x (each tangent 1.3
+forward passes), so a two-mass gear's designs stay in reverse mode."""
 
 
-def derivatives_mode(design: Design) -> str:
-    """ "forward" for a design of at most `FORWARD_MAX_PARAMETERS` entries, else "reverse"."""
+def derivatives_mode(problem: Problem, design: Design) -> str:
+    """Forward mode ("forward") for a single-mass gear's design of at most
+    `FORWARD_MAX_PARAMETERS` entries, else "reverse"."""
     size = sum(int(np.size(u)) for u in design.u)
-    return "forward" if size <= FORWARD_MAX_PARAMETERS else "reverse"
+    small = size <= FORWARD_MAX_PARAMETERS
+    return "forward" if small and not problem.aircraft.gear.two_mass else "reverse"
 
 
 def _with_derivatives(problem: Problem, mode: str) -> Problem:
@@ -189,7 +192,7 @@ def value_and_gradient(problem: Problem, design: Design, multipliers: dict, pena
     """((L_A, terms), dL_A/du) of `design`, in the mode `derivatives_mode` picks: reverse
     (`jax.value_and_grad`) or forward, one tangent per design entry carried with the solve
     (a vmap of `jax.jvp` over the unit vectors, the value and terms from its primal)."""
-    mode = derivatives_mode(design)
+    mode = derivatives_mode(problem, design)
     problem = _with_derivatives(problem, mode)
     if mode == "reverse":
         return jax.value_and_grad(_lagrangian, has_aux=True)(design, problem, multipliers, penalty)

@@ -580,13 +580,14 @@ def test_forward_gradient_is_the_reverse_gradient(built):
     """The tiny problem's design (stiffness and damping, mains tied: 4 entries) is differentiated
     in forward mode (`_problem.derivatives_mode`); reverse mode gives the same L_A, to 1e-12,
     and gradient, to 1e-7 of its largest entry (the two programs round differently). A design
-    of 6 entries goes to reverse mode."""
+    of 6 entries goes to reverse mode (and any two-mass gear's: test_optimize_oleo)."""
     from optimize import _problem
 
     _, problem, loop = built
     state = _loop.init_state(problem, loop)
-    assert _problem.derivatives_mode(state.design) == "forward"
-    assert _problem.derivatives_mode(opt.Design({"a": np.zeros(3), "b": np.zeros(3)})) == "reverse"
+    assert _problem.derivatives_mode(problem, state.design) == "forward"
+    six = opt.Design({"a": np.zeros(3), "b": np.zeros(3)})
+    assert _problem.derivatives_mode(problem, six) == "reverse"
     args = (state.multipliers, state.penalty)
     (v_f, _), g_f = eqx.filter_jit(_problem.value_and_gradient)(problem, state.design, *args)
     reverse = _problem._with_derivatives(problem, "reverse")
