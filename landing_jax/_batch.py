@@ -6,8 +6,10 @@ aircraft (the design) is shared by all cases.
 `batch_loads(aircraft, cases, settings)` is pure (jit/grad through it). With `chunk_size` it
 runs fixed-size chunks through one compiled function (the last chunk padded), so memory is
 bounded by the chunk, not the batch: a smooth case carries its loads through the solve (a few
-hundred floats, whatever `max_steps`), and reverse mode keeps each of its steps (~2.3 kB per
-step, `SolverSettings.checkpoints`); an exact case keeps `max_steps` rows per contact phase
+hundred floats, whatever `max_steps`), reverse mode keeps each of its steps
+(`SolverSettings.checkpoints`: a 10,000-case gradient of the linear gear at max_steps 512
+peaked at 3.1 GB, 0.98 GB in forward mode, `SolverSettings.derivatives`); an exact case keeps
+`max_steps` rows per contact phase
 for its peaks. With `mesh` (see
 `_sharding.case_mesh`) every chunk is split over the mesh's devices.
 

@@ -60,8 +60,9 @@ class SolverSettings:
     - `kinematics`: `"linear"` (the paper's small-angle kinematics, the default) or `"rigid"`
       (exact rotations, gear heights, strut axes and gyroscopic terms; `_kinematics.py`).
     - `checkpoints`: how many states reverse mode keeps of the step loop. `None` (default):
-      smooth mode keeps every step's (about 2.3 kB per step and case: exact gradients of the
-      discrete solve, no recomputation); exact mode's diffrax phases keep ~log2 `max_steps`
+      smooth mode keeps every step's (max_steps of them per case: 3.1 GB for a 10,000-case
+      gradient of the linear gear at max_steps 512; exact gradients of the discrete solve);
+      exact mode's diffrax phases keep ~log2 `max_steps`
       (RecursiveCheckpointAdjoint's default). Fewer checkpoints in smooth mode save memory
       but recompute steps, which round differently from the forward pass: on the contact's
       near-marginal step decisions the recomputed path drifts, and gradients were measured

@@ -350,7 +350,7 @@ def test_rigid_kinematics_take_the_oleo_gear():
 
 
 def test_oleo_sensitivities_match_finite_differences():
-    """batch_sensitivities on the oleo gear (one reverse pass per output, lax.map) against
+    """batch_sensitivities on the oleo gear (forward mode, vmap(jacfwd)) against
     central differences of the peak loads in the right main's pre-charge."""
     from landing_jax._batch import CaseBatch
     from landing_jax._sensitivity import batch_sensitivities, parameter_names
