@@ -518,7 +518,7 @@ def _describe(r):
     if r.get("devices", 1) > 1:
         head += f"devices={r['devices']} "
     if r.get("workload"):
-        head += f"{r['workload']:<20}"
+        head += f"{r['workload']:<26}"
     if "error" in r:
         return head + f"FAILED: {r['error'][:300]}"
     mem = r.get("peak_rss_mb")
@@ -1469,17 +1469,17 @@ def _time_vs_duration(ax, metrics) -> None:
 def _summary(metrics) -> str:
     lines = [
         "",
-        "implementation                      mode    cases   compile s     run s     cases/s"
+        "implementation                          mode    cases   compile s     run s     cases/s"
         "   peak RSS MB",
     ]
     sc = metrics["scipy"]
     lines.append(
-        f"{'A: SciPy ' + sc['method'] + ' loop':<36}{'exact':<8}{sc['cases_measured']:<8}"
+        f"{'A: SciPy ' + sc['method'] + ' loop':<40}{'exact':<8}{sc['cases_measured']:<8}"
         f"{'-':>9}{sc['per_case_s'] * sc['cases_measured']:>11.3f}{sc['cases_per_s']:>12.1f}"
     )
     for x in metrics["rk4"]["runs"]:
         lines.append(
-            f"{'B: NumPy RK4 K=' + str(x['n_steps']) + ' (' + x['accuracy'] + ')':<36}{'smooth':<8}"
+            f"{'B: NumPy RK4 K=' + str(x['n_steps']) + ' (' + x['accuracy'] + ')':<40}{'smooth':<8}"
             f"{x['n']:<8}{'-':>9}{x['run_s']:>11.3f}{x['cases_per_s']:>12.1f}"
         )
 
@@ -1488,7 +1488,7 @@ def _summary(metrics) -> str:
             return f"{name} {mode} n={r.get('n')}: FAILED"
         mem = r.get("peak_rss_mb")
         return (
-            f"{name:<36}{mode:<8}{r['n']:<8}{r['compile_s']:>9.2f}{r['run_s']:>11.3f}"
+            f"{name:<40}{mode:<8}{r['n']:<8}{r['compile_s']:>9.2f}{r['run_s']:>11.3f}"
             f"{r['cases_per_s']:>12.1f}{'' if mem is None else format(mem, '14.0f')}"
         )
 
@@ -1502,7 +1502,7 @@ def _summary(metrics) -> str:
     if matched:
         label = f"A: SciPy {matched['method']} SS5 rtol {matched['rtol']:.0e}"
         lines.append(
-            f"{label:<36}{'exact':<8}{matched['cases']:<8}{'-':>9}"
+            f"{label:<40}{'exact':<8}{matched['cases']:<8}{'-':>9}"
             f"{matched['scipy_ms_per_case'] * matched['cases'] / 1e3:>11.3f}"
             f"{1e3 / matched['scipy_ms_per_case']:>12.1f}"
         )

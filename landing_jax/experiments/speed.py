@@ -234,7 +234,7 @@ def main(argv=None) -> list[dict]:
         f"{n} cases, {a.duration} s, float64, {jax.devices()[0].device_kind}, jax {jax.__version__}"
     )
     print(
-        f"{'row':20s} {'first s':>8s} {'wall ms/case':>13s} {'cpu ms/case':>12s} "
+        f"{'row':26s} {'first s':>8s} {'wall ms/case':>13s} {'cpu ms/case':>12s} "
         f"{'steps mean/max':>15s} {'lockstep idle':>13s} {'failed':>6s}"
     )
     for name, call in calls.items():
@@ -250,7 +250,7 @@ def main(argv=None) -> list[dict]:
             failed = str(int(jnp.sum(res.status != 0)))
         row = dict(row=name, first_s=first, wall_ms=1e3 * wall / n, cpu_ms=1e3 * cpu / n)
         print(
-            f"{name:20s} {first:8.1f} {row['wall_ms']:13.3f} {row['cpu_ms']:12.3f} "
+            f"{name:26s} {first:8.1f} {row['wall_ms']:13.3f} {row['cpu_ms']:12.3f} "
             f"{steps:>15s} {idle:>13s} {failed:>6s}"
         )
         out.append(row)

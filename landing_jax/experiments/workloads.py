@@ -12,8 +12,9 @@
   spectral / sinusoidal per case;
 - **oleo**: the same sinusoidal cases on the `kolar2003_oleo` preset (two-mass oleo struts),
   `max_steps` `workload_oleo_max_steps`;
-- **gradient**: the robust objective's reverse-mode gradient (6 k, c) on the spectral cases,
-  with its forward pass (the ratio gradient / forward).
+- **gradient**: the robust objective's gradient (6 k, c) on the spectral cases, in reverse
+  mode and in forward mode (`derivatives = "forward"`), each with its forward pass (the
+  ratio gradient / forward; the target takes the better mode).
 
 Then **SciPy at matched accuracy**: the SciPy loop (baseline A, the benchmark's fastest
 method) on the first `workload_scipy_cases` spectral cases at each of `workload_scipy_rtols`
@@ -78,9 +79,10 @@ def workloads_stage(run, method: str) -> dict:
         max_steps=bench["workload_oleo_max_steps"],
         **common,
     )
-    rows["gradient_spectral"] = run.measure(
-        workload="gradient_spectral", what="gradient", generator="sea_state", **common
-    )
+    for name, mode in (("gradient_spectral", "reverse"), ("gradient_forward_spectral", "forward")):
+        rows[name] = run.measure(
+            workload=name, what="gradient", generator="sea_state", derivatives=mode, **common
+        )
     # the spectral batch's first peaks, for its error against exact below; the rest unused
     head = rows["spectral"].get("peak_force_lb_head")
     for r in rows.values():
@@ -93,9 +95,12 @@ def workloads_stage(run, method: str) -> dict:
         out["spectral_over_sinusoidal"] = spectral / sinusoidal
     if oleo and sinusoidal:
         out["oleo_over_linear"] = oleo / sinusoidal
-    g = rows["gradient_spectral"]
-    if "forward_run_s" in g:
-        out["gradient_over_forward"] = g["run_s"] / g["forward_run_s"]
+    for name, key in (
+        ("gradient_spectral", "gradient_over_forward"),
+        ("gradient_forward_spectral", "forward_mode_gradient_over_forward"),
+    ):
+        if "forward_run_s" in rows[name]:
+            out[key] = rows[name]["run_s"] / rows[name]["forward_run_s"]
     if "spectral_warm_cache" in rows:
         out["compile_s"] = dict(
             cold=rows["spectral"].get("compile_s"),
@@ -159,6 +164,12 @@ def workloads_stage(run, method: str) -> dict:
     return out
 
 
+def _better(w: dict, key: str):
+    """The smaller of the reverse- and forward-mode gradient ratios (None if neither ran)."""
+    values = [v for v in (w.get(key), w.get("forward_mode_" + key)) if v is not None]
+    return min(values) if values else None
+
+
 def workload_targets(w: dict) -> dict:
     """The speed issue's targets on these rows, met or missed."""
     out = {}
@@ -166,7 +177,7 @@ def workload_targets(w: dict) -> dict:
         ("spectral_ms_per_case", w.get("spectral_ms_per_case"), 0.15, "le"),
         ("spectral_over_sinusoidal", w.get("spectral_over_sinusoidal"), 1.5, "le"),
         ("oleo_over_linear", w.get("oleo_over_linear"), 2.0, "le"),
-        ("spectral_gradient_over_forward", w.get("gradient_over_forward"), 3.0, "le"),
+        ("spectral_gradient_over_forward", _better(w, "gradient_over_forward"), 3.0, "le"),
         ("spectral_vs_scipy_matched", w.get("scipy_matched", {}).get("speedup"), 300.0, "ge"),
     ]
     for name, value, target, sense in checks:
