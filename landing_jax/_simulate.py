@@ -281,7 +281,11 @@ def _exact_solve(landing, touchdown, settings, grid):
         missed = jnp.any(jnp.where(active, c_end < -_MISSED_CONTACT_FT, c_end > _MISSED_CONTACT_FT))
         status = _status.record(_status.from_diffrax(sol.result), missed, Status.missed_contact)
         new_active = _pushing_set(phase_landing, t_end, y_end)
-        new_locked = locked & _locked_set(phase_landing, t_end, y_end)
+        # the next phase's locked set under its own pushing set: a tyre that touches pushes at
+        # once (its damping times the closing speed), and a strut whose pull that turns into a
+        # push must start the phase free, since the phase's event only sees a pull fall through
+        # zero (judged under the old set, such a strut stayed rigid for the whole phase)
+        new_locked = locked & _locked_set(landing.with_active(new_active, locked), t_end, y_end)
         out = dict(
             rows_t=sol.ts[0],
             rows=sol.ys[0],

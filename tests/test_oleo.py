@@ -180,6 +180,27 @@ def test_smooth_contact_matches_exact_for_oleo_gear():
     np.testing.assert_allclose(smooth.first_contact_s, exact.first_contact_s, atol=5e-5)
 
 
+def test_exact_contact_frees_a_strut_its_touchdown_breaks_out():
+    """Case 3 of `experiments.speed`'s sinusoidal cases, on a still deck: 20.7 ft/s, pitch
+    4.45 deg, roll -1.77 deg. The right main touches 18.4 ms after the left, and its damped
+    tyre pushes at once, past the strut's pre-load. The phase that starts there used to keep
+    that strut rigid at top-out (its locked set was judged under the old pushing set, and the
+    phase's event only sees a pull fall through zero): 114,476 lbf on the right main by
+    0.05 s, then missed_contact. The strut now starts the phase free, and exact contact
+    agrees with smooth (the programs of the test above)."""
+    ac = lj.kolar2003_oleo()
+    td = lj.Touchdown.from_degrees(
+        20.714393586006203,
+        pitch_deg=float(np.degrees(0.07765121685792763)),
+        roll_deg=float(np.degrees(-0.030890616333857944)),
+    )
+    smooth = lj.landing_loads(ac, td, None, SETTINGS.replace(rtol=1e-8, atol=1e-10))
+    exact = lj.landing_loads(ac, td, None, SETTINGS.replace(contact="exact", rtol=1e-9))
+    assert float(smooth.peak_force_lb[1]) < 7e4  # the right main's peak: ~66,000 lbf
+    np.testing.assert_allclose(exact.peak_force_lb, smooth.peak_force_lb, rtol=1e-4)
+    np.testing.assert_allclose(exact.peak_stroke_ft, smooth.peak_stroke_ft, rtol=1e-4)
+
+
 def test_batch_of_oleo_landings_matches_single_solves():
     ac = lj.kolar2003_oleo()
     sink = f64([8.0, 12.0, 16.0])
