@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from .workloads import workload_targets, workloads_stage
+from .workloads import better_mode, workload_targets, workloads_stage
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_CONFIG = ROOT / "experiments" / "benchmark.toml"
@@ -1022,8 +1022,9 @@ def _gradient_stage(run: _Run, scipy: dict) -> dict:
         )
         g1 = grad_runs[1]
         if "error" not in g1:
-            grad["forward_mode_over_forward"] = g1["run_s"] / g1["forward_run_s"]
-            run.log(f"  forward mode: gradient / forward = {grad['forward_mode_over_forward']:.2f}")
+            ratio = g1["run_s"] / g1["forward_run_s"]
+            grad["forward_mode_gradient_over_forward"] = ratio
+            run.log(f"  forward mode: gradient / forward = {ratio:.2f}")
         run.log(
             f"  gradient / forward = {grad['gradient_over_forward']:.2f}; SciPy FD "
             f"({2 * P + 1} x {g0['n']} solves, extrapolated) {fd_s:.0f} s -> "
@@ -1321,7 +1322,7 @@ def _gradient_targets(g) -> dict:
     (the largest gradient run, forward mode)."""
     out = {}
     if "gradient_over_forward" in g:
-        ratio = min(g["gradient_over_forward"], g.get("forward_mode_over_forward", np.inf))
+        ratio = better_mode(g, "gradient_over_forward")
         out["gradient"] = dict(
             n=g["runs"][0]["n"],
             gradient_over_forward=ratio,
@@ -1494,7 +1495,6 @@ def _summary(metrics) -> str:
 
     for r in metrics["landing_jax"] + metrics["scaling"]["chunked"]:
         name = "landing_jax " + r["what"] + (f" chunk {r['chunk']}" if r.get("chunk") else "")
-        name += " (forward mode)" if r.get("derivatives") == "forward" else ""
         lines.append(measured(name, r.get("mode"), r))
     for name, r in metrics.get("workloads", {}).get("rows", {}).items():
         lines.append(measured("landing_jax " + name, r.get("mode", "smooth"), r))

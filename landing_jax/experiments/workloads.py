@@ -164,8 +164,9 @@ def workloads_stage(run, method: str) -> dict:
     return out
 
 
-def _better(w: dict, key: str):
-    """The smaller of the reverse- and forward-mode gradient ratios (None if neither ran)."""
+def better_mode(w: dict, key: str):
+    """The smaller of `w[key]` (reverse mode) and `w["forward_mode_" + key]` (None if neither
+    ran): the gradient's cost in the better of the two modes."""
     values = [v for v in (w.get(key), w.get("forward_mode_" + key)) if v is not None]
     return min(values) if values else None
 
@@ -177,7 +178,7 @@ def workload_targets(w: dict) -> dict:
         ("spectral_ms_per_case", w.get("spectral_ms_per_case"), 0.15, "le"),
         ("spectral_over_sinusoidal", w.get("spectral_over_sinusoidal"), 1.5, "le"),
         ("oleo_over_linear", w.get("oleo_over_linear"), 2.0, "le"),
-        ("spectral_gradient_over_forward", _better(w, "gradient_over_forward"), 3.0, "le"),
+        ("spectral_gradient_over_forward", better_mode(w, "gradient_over_forward"), 3.0, "le"),
         ("spectral_vs_scipy_matched", w.get("scipy_matched", {}).get("speedup"), 300.0, "ge"),
     ]
     for name, value, target, sense in checks:
