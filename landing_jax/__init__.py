@@ -31,6 +31,7 @@ from ._sensitivity import batch_sensitivities as batch_sensitivities
 from ._settings import SolverSettings as SolverSettings
 from ._sharding import case_mesh as case_mesh
 from ._sharding import initialize_multihost as initialize_multihost
+from ._sharding import split_cases as split_cases
 from ._simulate import Loads as Loads
 from ._simulate import Trajectory as Trajectory
 from ._simulate import landing_loads as landing_loads

@@ -11,7 +11,8 @@ hundred floats, whatever `max_steps`), reverse mode keeps each of its steps
 peaked at 3.1 GB, 0.98 GB in forward mode, `SolverSettings.derivatives`); an exact case keeps
 `max_steps` rows per contact phase
 for its peaks. With `mesh` (see
-`_sharding.case_mesh`) every chunk is split over the mesh's devices.
+`_sharding.case_mesh`) every chunk, or without chunks the whole batch, is split over the
+mesh's devices.
 
 A case that fails (the solver runs out of steps, a NaN parameter, ...) does not raise: its
 `Loads.status` says why and its numbers are NaN-free placeholders (see `Loads`), so the other
@@ -117,8 +118,10 @@ def batch_loads(
     **Arguments:** `aircraft` (shared by all cases), `cases`, `settings` (static),
     `chunk_size` (None: one vmap over all cases, pure: jit/grad through it; else fixed-size
     chunks with bounded memory), `progress` (tqdm bar over chunks), `mesh` (a
-    `jax.sharding.Mesh` from `case_mesh()`: cases split over its devices; the chunk size is
-    rounded up to a multiple of the device count).
+    `jax.sharding.Mesh` from `case_mesh()`: cases split over its devices; with `chunk_size`
+    the chunk size is rounded up to a multiple of the device count; without it the call stays
+    pure, the cases constrained to the mesh (`_sharding.split_cases`, when their count splits
+    evenly) and the vmapped solve partitioned by XLA).
 
     **Returns:** [`Loads`][] with a leading case axis (n,) on every array; `status` (n,) is
     0 (`Status.ok`) for a solved case, else the [`Status`][] of its failure, and a failed case's
@@ -127,6 +130,10 @@ def batch_loads(
     """
     cases = strong_floats(CaseBatch(cases.touchdown, cases.deck))  # all the simulation reads
     aircraft = strong_floats(aircraft)
+    if mesh is not None and chunk_size is None:
+        from ._sharding import split_cases
+
+        return _vmapped(aircraft, split_cases(cases, mesh), settings)
     if mesh is not None:
         from ._sharding import sharded_loads_fn
 

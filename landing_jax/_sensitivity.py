@@ -48,6 +48,7 @@ from jaxtyping import Array, Float
 from ._aircraft import Aircraft
 from ._batch import CaseBatch, map_chunks, strong_floats
 from ._settings import SolverSettings
+from ._sharding import split_cases
 from ._simulate import landing_loads
 
 
@@ -133,7 +134,8 @@ def _peaks(p, aircraft, touchdown, deck, settings):
     return out, (out, loads.status)
 
 
-def _jacobians(aircraft, cases, settings):
+def _jacobians(aircraft, cases, settings, mesh=None):
+    cases = split_cases(cases, mesh)
     p = design_vector(aircraft)
     forward = settings.replace(derivatives="forward")
     jac, (val, status) = jax.vmap(
@@ -152,12 +154,14 @@ def batch_sensitivities(
     settings: SolverSettings = SolverSettings(),
     chunk_size: int | None = None,
     progress: bool | str = False,
+    mesh=None,
 ) -> Sensitivities:
     """d(peak force, peak stroke)/d(design) for every case, by forward mode through the
     smooth-contact solve (module docstring).
 
-    **Arguments:** as [`batch_loads`][]; `settings.contact` must be "smooth" (the exact mode's
-    event times are not differentiated). **Returns:** [`Sensitivities`][].
+    **Arguments:** as [`batch_loads`][] (`mesh`: each chunk's cases split over its devices,
+    `_sharding.split_cases`); `settings.contact` must be "smooth" (the exact mode's event
+    times are not differentiated). **Returns:** [`Sensitivities`][].
     """
     if settings.contact != "smooth":
         raise ValueError("batch_sensitivities needs settings.contact = 'smooth'")
@@ -165,10 +169,10 @@ def batch_sensitivities(
     p = design_vector(aircraft)
     cases = strong_floats(CaseBatch(cases.touchdown, cases.deck))
     if chunk_size is None:
-        out = _jacobians_jit(aircraft, cases, settings)
+        out = _jacobians_jit(aircraft, cases, settings, mesh)
     else:
         out = map_chunks(
-            lambda c: _jacobians_jit(aircraft, c, settings), cases, chunk_size, progress
+            lambda c: _jacobians_jit(aircraft, c, settings, mesh), cases, chunk_size, progress
         )
     jac, val = out["jac"], out["val"]
     return Sensitivities(

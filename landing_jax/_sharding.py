@@ -4,10 +4,16 @@ case axis, and multi-host start-up through `jax.distributed`.
     mesh = case_mesh()                                  # all devices of all hosts, axis "cases"
     loads = batch_loads(aircraft, cases, settings, chunk_size=4096, mesh=mesh)
 
-Each device integrates its own slice of the cases with `jax.vmap` inside `jax.shard_map`, so
-there is no cross-device traffic inside the solver's loop; the design (`aircraft`) is
-replicated. A case's result does not depend on which device solved it or on its neighbours:
-the sharded call equals the one-device call (tested with
+With `chunk_size`, each device integrates its own slice of every chunk with `jax.vmap` inside
+`jax.shard_map`, so there is no cross-device traffic inside the solver's loop; the design
+(`aircraft`) is replicated. Without it (`batch_loads(..., mesh=mesh)`, pure), the cases are
+constrained to the mesh's case axis (`split_cases`) and XLA's SPMD partitioner splits the
+vmapped solve, so `jit`, `grad` and `jvp` go through it (the optimiser's objective does:
+`shard_map` is not used there, since equinox's checkpointed loop fails under it in reverse
+mode, equinox PR #1261). A case's result does not depend on which device solved it or on its
+neighbours; against one device it agrees to the solver's tolerance, not bitwise (each device
+compiles a smaller batch, which rounds differently in the last bit and then takes another step
+sequence: <= 3.6e-8 relative in peak force, `tests/test_batch.py`, run with
 `XLA_FLAGS=--xla_force_host_platform_device_count=2`).
 
 Multi-host: call `initialize_multihost()` first thing in every process (before any other JAX
@@ -69,6 +75,21 @@ def shard_cases(cases, mesh: Mesh):
         return jax.make_array_from_callback(host.shape, sharding, lambda idx: host[idx])
 
     return jax.tree.map(put, cases)
+
+
+def split_cases(cases, mesh: Mesh | None):
+    """`cases` (a pytree with a leading case axis) split over `mesh`'s devices along that
+    axis, inside or outside a traced computation (`jax.lax.with_sharding_constraint`): XLA's
+    SPMD partitioner then runs each device's share of a vmapped solve on that device, a
+    `jit`, `grad` or `jvp` of it included. Unchanged when `mesh` is None or one device, or
+    when the case count does not split evenly over the devices."""
+    if mesh is None or mesh.devices.size < 2:
+        return cases
+    leaves = jax.tree.leaves(cases)
+    if not leaves or leaves[0].shape[0] % mesh.devices.size:
+        return cases
+    sharding = case_sharding(mesh)
+    return jax.tree.map(lambda x: jax.lax.with_sharding_constraint(x, sharding), cases)
 
 
 def gather(tree):

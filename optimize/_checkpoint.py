@@ -1,11 +1,15 @@
 """The loop's checkpoints: the state's leaves (exact dtypes) and the history (JSON; floats
 round-trip exactly) in one .npz, written atomically; a checkpoint of another problem or config
-(its fingerprint) is refused."""
+(its fingerprint) is refused. The checkpoint records the process's device count
+(`landing_jax.io.devices`): resuming on another count warns, since the cases are then split
+otherwise and the rest of the run agrees with an uninterrupted one to the solver's tolerance,
+not bit for bit."""
 
 from __future__ import annotations
 
 import io
 import json
+import warnings
 
 import jax
 import jax.numpy as jnp
@@ -20,7 +24,8 @@ def save_checkpoint(path, state: OptState, history: list[dict], fingerprint: str
     """State leaves (exact dtypes) and history (JSON; floats round-trip exactly), atomically."""
     leaves = jax.tree.leaves(state)
     arrays = {f"leaf_{i:03d}": np.asarray(x) for i, x in enumerate(leaves)}
-    meta = json.dumps({"fingerprint": fingerprint, "history": history})
+    meta = {"fingerprint": fingerprint, "history": history, "devices": jax.device_count()}
+    meta = json.dumps(meta)
     buf = io.BytesIO()
     np.savez(buf, meta=np.asarray(meta), **arrays)
     write_atomic(path, buf.getvalue())
@@ -32,6 +37,15 @@ def load_checkpoint(path, like: OptState, fingerprint: str) -> tuple[OptState, l
         if meta["fingerprint"] != fingerprint:
             raise ValueError(
                 f"{path}: checkpoint is of another problem or config; delete it or drop --resume"
+            )
+        devices = meta.get("devices", 1)
+        if devices != jax.device_count():
+            warnings.warn(
+                f"{path}: the checkpoint was written on {devices} device(s) and resumes on "
+                f"{jax.device_count()}: the run will agree with an uninterrupted one to the "
+                f"solver's tolerance, not bit for bit (LANDING_JAX_CPU_DEVICES={devices} "
+                "resumes it bit for bit)",
+                stacklevel=2,
             )
         leaves, treedef = jax.tree.flatten(like)
         stored = sum(k.startswith("leaf_") for k in z.files)

@@ -44,6 +44,7 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.sharding import NamedSharding, PartitionSpec
 
 from landing_jax import FailedCasesError, require_ok
 
@@ -151,10 +152,18 @@ class _Evaluator:
     def __init__(self, problem: Problem):
         self.problem = problem
         self.failure = ""
+        # with cases split over a mesh, every call's design, multipliers and penalty are put
+        # replicated on it: the state the last call's outputs made is, and a first call with
+        # arrays on one device would be another input sharding, another compilation
+        mesh = problem.mesh
+        self.placement = None if mesh is None else NamedSharding(mesh, PartitionSpec())
 
     def __call__(self, state: OptState, design: Design | None = None):
         d = state.design if design is None else design
-        value, grad, cons, report = evaluate(self.problem, d, state.multipliers, state.penalty)
+        args = (d, state.multipliers, state.penalty)
+        if self.placement is not None:
+            args = jax.device_put(args, self.placement)
+        value, grad, cons, report = evaluate(self.problem, *args)
         if not solved(report):
             self.failure = "the drop test failed to solve"
             try:

@@ -30,7 +30,15 @@ import numpy as np
 import optax
 from jaxtyping import Array
 
-from landing_jax import Aircraft, CaseBatch, SolverSettings, batch_loads, require_ok, simulate
+from landing_jax import (
+    Aircraft,
+    CaseBatch,
+    SolverSettings,
+    batch_loads,
+    require_ok,
+    simulate,
+    split_cases,
+)
 
 from . import _constraints, _objective
 from ._constraints import ConstraintSpec
@@ -46,7 +54,10 @@ class Problem(eqx.Module):
     None by default: 1 for a training case in use, 0 for an unused slot of the outer loop's
     padded batch (`_outer.py`), which takes no part in the objective, constraints or report.
     `drop_test` (None by default): the drop-test constraint of `[optimize.drop_test]`
-    (`_drop.py`), the sized strut dropped on the rig beside the landings."""
+    (`_drop.py`), the sized strut dropped on the rig beside the landings. `mesh` (static,
+    None by default): a `jax.sharding.Mesh` whose devices share the cases
+    (`landing_jax._sharding.split_cases`; the command line passes one when the process has
+    several CPU devices, `landing_jax.io.devices`)."""
 
     aircraft: Aircraft
     space: DesignSpace
@@ -59,15 +70,17 @@ class Problem(eqx.Module):
     constraints: ConstraintSpec = eqx.field(static=True)
     case_weight: Array | None = None
     drop_test: DropTest | None = None
+    mesh: object = eqx.field(static=True, default=None)
 
     def __check_init__(self):
         if self.settings.contact != "smooth":
             raise ValueError("gradients need solver.contact = 'smooth'")
 
 
-def batch_trajectories(aircraft, cases: CaseBatch, settings: SolverSettings):
-    """`simulate` for every case (vmapped; pure): a failed case does not raise, its
-    `loads.status` says so."""
+def batch_trajectories(aircraft, cases: CaseBatch, settings: SolverSettings, mesh=None):
+    """`simulate` for every case (vmapped; pure; the cases split over `mesh`'s devices if
+    given): a failed case does not raise, its `loads.status` says so."""
+    cases = split_cases(CaseBatch(cases.touchdown, cases.deck), mesh)
     return jax.vmap(lambda td, dk: simulate(aircraft, td, dk, settings, throw=False))(
         cases.touchdown, cases.deck
     )
@@ -78,11 +91,11 @@ def evaluate_terms(problem: Problem, design: Design) -> dict:
     aircraft = problem.space.apply(problem.aircraft, design)
     if problem.constraints.needs_trajectory:
         settings = problem.settings.replace(n_output=problem.constraints.rebound_samples)
-        traj = batch_trajectories(aircraft, problem.cases, settings)
+        traj = batch_trajectories(aircraft, problem.cases, settings, problem.mesh)
         loads = traj.loads
     else:
         traj = None
-        loads = batch_loads(aircraft, problem.cases, problem.settings)
+        loads = batch_loads(aircraft, problem.cases, problem.settings, mesh=problem.mesh)
     ref = problem.reference_lb
     w = problem.case_weight
     cons = _constraints.constraint_values(

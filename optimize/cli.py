@@ -25,6 +25,7 @@ import numpy as np
 
 from landing_jax import map_chunks, require_ok
 from landing_jax.io import files as _io
+from landing_jax.io.devices import case_mesh_for
 from landing_jax.io.schema import ConfigError, is_finite_number, where
 from landing_jax.io.units import with_units
 
@@ -237,6 +238,7 @@ def build_problem(raw: dict, source: str):
         objective=obj,
         constraints=cons,
         drop_test=_cfg.drop_test_from_options(o["drop_test"], source, aircraft, space, sink_ref),
+        mesh=case_mesh_for(),  # one device per CPU core from the command line (io.devices)
     )
     dropped = o.pop("dropped", {})
     resolved = dict(sim.resolved, optimize=o, design=design_resolved, cases=raw.get("cases", {}))
@@ -315,7 +317,7 @@ def _pool_judge(problem, extras):
 
     def judge(design):
         ac = problem.space.apply(problem.aircraft, design)
-        tr = map_chunks(lambda c: _trajectories_jit(ac, c, settings), pool, chunk)
+        tr = map_chunks(lambda c: _trajectories_jit(ac, c, settings, problem.mesh), pool, chunk)
         require_ok(tr.loads.status, "optimize: judging a design on the outer loop's pool")
         return np.asarray(tr.loads.peak_stroke_ft)
 
@@ -338,7 +340,7 @@ def _evaluate_all(problem, extras, designs: dict) -> tuple[dict, dict]:
     for d, ac in designs.items():
         metrics[d] = {}
         for b, cs in batches.items():
-            tr = map_chunks(lambda c: _trajectories_jit(ac, c, settings), cs, chunk)
+            tr = map_chunks(lambda c: _trajectories_jit(ac, c, settings, problem.mesh), cs, chunk)
             require_ok(tr.loads.status, f"optimize: evaluating the {d} design on the {b} cases")
             peaks = {
                 "peak_force_lb": np.asarray(tr.loads.peak_force_lb),

@@ -11,6 +11,7 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -239,6 +240,9 @@ def test_killed_optimize_run_resumes_to_the_uninterrupted_design(tmp_path):
     env = dict(
         os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])
     )
+    # one device, as the suite's own process has (the command line would take one per core:
+    # resuming on another count agrees to the solver's tolerance, not bit for bit)
+    env["LANDING_JAX_CPU_DEVICES"] = "1"
     proc = subprocess.Popen(
         [
             sys.executable,
@@ -266,7 +270,9 @@ def test_killed_optimize_run_resumes_to_the_uninterrupted_design(tmp_path):
     with np.load(ckpt) as z:
         steps_done = len(json.loads(str(z["meta"]))["history"])
     assert 0 < steps_done < 40  # killed mid-way
-    out, resumed = run_experiment(cfg, out=killed, resume=True, progress=False)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("error", message=".*device")  # the same device count
+        out, resumed = run_experiment(cfg, out=killed, resume=True, progress=False)
     ref, uninterrupted = run_experiment(cfg, out=tmp_path / "uninterrupted", progress=False)
     for f in ("design.json", "metrics.json", "history.csv"):
         assert (out / f).read_bytes() == (ref / f).read_bytes(), f

@@ -258,14 +258,17 @@ def with_design(aircraft, theta):
     return eqx.tree_at(lambda a: a.gear, aircraft, gear)
 
 
-def robust_objective(theta, aircraft, cases, settings, temperature, reference_lb, peak="smooth"):
+def robust_objective(
+    theta, aircraft, cases, settings, temperature, reference_lb, peak="smooth", mesh=None
+):
     """J = F_ref T logsumexp(F / (F_ref T)) over cases and gears (lbf): a smooth max of the
-    differentiable peaks F = `smooth_peak_force_lb` (or `peak_force_lb` with peak="exact")."""
+    differentiable peaks F = `smooth_peak_force_lb` (or `peak_force_lb` with peak="exact");
+    `mesh`: the cases split over its devices (`batch_loads`)."""
     import jax
 
     import landing_jax as lj
 
-    loads = lj.batch_loads(with_design(aircraft, theta), cases, settings)
+    loads = lj.batch_loads(with_design(aircraft, theta), cases, settings, mesh=mesh)
     f = loads.smooth_peak_force_lb if peak == "smooth" else loads.peak_force_lb
     z = f / (reference_lb * temperature)
     return reference_lb * temperature * jax.scipy.special.logsumexp(z)

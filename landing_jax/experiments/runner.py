@@ -295,6 +295,7 @@ def environment() -> dict:
         },
         "git": {"commit": commit, "dirty": None if status is None else bool(status)},
         "xla_flags": os.environ.get("XLA_FLAGS"),
+        "cpu_devices_env": os.environ.get("LANDING_JAX_CPU_DEVICES"),  # io.devices
     }
 
 

@@ -12,6 +12,10 @@ and process CPU time per case (CPU time is the steadier figure on a shared machi
 solver steps (mean and max over cases: a vmapped loop runs every case to the slowest) and the
 first call's compile-and-run time. Each row runs in this process; compare rows of one run.
 
+`--devices N` runs the table on N CPU devices (`landing_jax.io.devices`, as the command line
+does with one per core), each row's cases split over them (`batch_loads(..., mesh=mesh)`);
+the default, 1, is JAX's single device.
+
 `--profile` then runs each row once more under `jax.profiler.trace` and prints where its time
 goes: XLA's kernels grouped by kind (the kernel's name without its number, e.g.
 `bitcast_concatenate_fusion`), with their time, share and count. `--layout` times one vector
@@ -185,10 +189,15 @@ def main(argv=None) -> list[dict]:
     p.add_argument("--only", nargs="*", default=None)
     p.add_argument("--profile", action="store_true", help="where each row's time goes")
     p.add_argument("--layout", action="store_true", help="only the layout probe")
+    p.add_argument("--devices", type=int, default=1, help="CPU devices, the cases split over them")
     a = p.parse_args(argv)
 
     import jax
 
+    from landing_jax.io.devices import case_mesh_for, configure_cpu_devices
+
+    if configure_cpu_devices(a.devices) is None and jax.device_count() != a.devices:
+        raise SystemExit(f"--devices {a.devices}: JAX started with {jax.device_count()} already")
     jax.config.update("jax_enable_x64", True)
     if a.layout:
         r = layout_probe(a.cases)
@@ -212,14 +221,15 @@ def main(argv=None) -> list[dict]:
     n = a.cases
     spectral, sinusoidal = _cases("spectral", n), _cases("sinusoidal", n)
     oleo_settings = settings.replace(max_steps=2048)  # a two-mass landing takes ~4x the steps
-    loads = eqx.filter_jit(lambda ac, c, s: lj.batch_loads(ac, c, s))
+    mesh = case_mesh_for(n)  # None on one device
+    loads = eqx.filter_jit(lambda ac, c, s: lj.batch_loads(ac, c, s, mesh=mesh))
     theta = design_of(linear)
-    objective = lambda th, c: robust_objective(th, linear, c, settings, 0.01, 1e5)
+    objective = lambda th, c: robust_objective(th, linear, c, settings, 0.01, 1e5, mesh=mesh)
     value = eqx.filter_jit(objective)
     gradient = eqx.filter_jit(jax.value_and_grad(objective))
     forward = settings.replace(derivatives="forward")  # the tangents carried with the solve
     tangents = eqx.filter_jit(
-        jax.jacfwd(lambda th, c: robust_objective(th, linear, c, forward, 0.01, 1e5))
+        jax.jacfwd(lambda th, c: robust_objective(th, linear, c, forward, 0.01, 1e5, mesh=mesh))
     )
     calls = {
         "spectral": (loads, linear, spectral, settings),
@@ -231,7 +241,8 @@ def main(argv=None) -> list[dict]:
     }
     out = []
     print(
-        f"{n} cases, {a.duration} s, float64, {jax.devices()[0].device_kind}, jax {jax.__version__}"
+        f"{n} cases, {a.duration} s, float64, {jax.devices()[0].device_kind} x "
+        f"{jax.device_count()} ({'cases split' if mesh else 'one device'}), jax {jax.__version__}"
     )
     print(
         f"{'row':26s} {'first s':>8s} {'wall ms/case':>13s} {'cpu ms/case':>12s} "

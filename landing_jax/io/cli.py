@@ -18,11 +18,14 @@ from pathlib import Path
 
 
 def _configure_jax():
-    """float64 everywhere, and the persistent compilation cache (see `cache`)."""
+    """One CPU device per core (see `devices`; before any JAX operation), float64
+    everywhere, and the persistent compilation cache (see `cache`)."""
     import jax
 
     from .cache import enable_compilation_cache
+    from .devices import configure_cpu_devices
 
+    configure_cpu_devices()
     jax.config.update("jax_enable_x64", True)
     enable_compilation_cache()
 

@@ -37,6 +37,7 @@ import numpy as np
 from .. import _status
 from . import files as _io
 from .console import Stages
+from .devices import case_mesh_for
 from .schema import Key, validate
 from .units import with_units
 
@@ -242,7 +243,12 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
     chunk = min(study.chunk_size, cases.n_cases)
     t0 = time.perf_counter()
     loads = batch_loads(
-        sim.aircraft, cases, sim.settings, chunk_size=chunk, progress="sweep" if progress else False
+        sim.aircraft,
+        cases,
+        sim.settings,
+        chunk_size=chunk,
+        progress="sweep" if progress else False,
+        mesh=case_mesh_for(),
     )
     jax.block_until_ready(loads.peak_force_lb)
     elapsed = time.perf_counter() - t0
@@ -293,6 +299,7 @@ def run_sweep(raw: dict, source: str, out_dir, progress: bool = True) -> dict:
             sim.settings,
             chunk_size=min(n_sens, 32),
             progress="sweep sensitivities" if progress else False,
+            mesh=case_mesh_for(),
         )
         e_sweep = np.asarray(sens.force_elasticity)
         mean_e = _nanmean(e_sweep)
@@ -449,6 +456,7 @@ def run_sensitivity(raw: dict, source: str, out_dir, progress: bool = True) -> d
         sim.settings,
         chunk_size=min(s["chunk_size"], cases.n_cases),
         progress="sensitivity" if progress else False,
+        mesh=case_mesh_for(),
     )
     elapsed = time.perf_counter() - t0
     stage("writing jacobians.csv, elasticity_mean.csv, metrics.json and the heat map")
