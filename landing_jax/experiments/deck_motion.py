@@ -629,6 +629,7 @@ def _solve(sim, dm, groups, cases, progress):
 
     import landing_jax as lj
     from landing_jax import require_ok
+    from landing_jax.io.devices import case_mesh_for
 
     n = cases.n_cases
     chunk = min(dm["chunk_size"], n)
@@ -647,6 +648,7 @@ def _solve(sim, dm, groups, cases, progress):
         sim.settings,
         chunk_size=chunk,
         progress="deck_motion" if progress else False,
+        mesh=case_mesh_for(),  # one device per core from the command line (io.devices)
     )
     jax.block_until_ready(loads.peak_force_lb)
     elapsed = time.perf_counter() - t0

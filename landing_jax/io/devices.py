@@ -8,14 +8,14 @@ busy. On this project's 2-core CPU: `experiments/gear_sizing_ss5.toml` in 61.4 s
 98.5 s on one device, `gear_sizing_oleo_ss5.toml` in 295.1 s against 372.8 s, the same designs
 to 1e-8 (docs/benchmark.md).
 
-How many: `$LANDING_JAX_CPU_DEVICES`, a positive number or `auto` (the default: the cores
-this process may run on); `1` keeps JAX's single device. Only the CPU backend is affected; on
-a GPU the mesh is its devices. The commands that split cases: `sweep`, `sensitivity`,
-`optimize` (its training batch, the evaluations and the outer loop's pool), and `run` of
-those kinds. Results depend on the count in the last digits that the solver's tolerance
+How many: `$LANDING_JAX_CPU_DEVICES`, a positive number or `auto` (the default: the cores this
+process may run on); `1` keeps JAX's single device. Only the CPU backend is affected; on a GPU
+the mesh is its devices. The commands that split cases: `sweep`, `sensitivity`, `optimize` (its
+training batch, the evaluations and the outer loop's pool), and `run` of those kinds and of
+`deck_motion`. Results depend on the count in the last digits that the solver's tolerance
 allows (each device's share is compiled as a smaller batch, which rounds differently), so
-`landing-jax run` records it (env.json: `jax.device_count`, `cpu_devices_env`); the same
-count gives the same numbers bit for bit. The library itself never changes it: importing
+`landing-jax run` records it (env.json: `jax.device_count`, `cpu_devices_env`); the same count
+gives the same numbers bit for bit. The library itself never changes it: importing
 `landing_jax` changes no JAX setting, and `batch_loads` splits cases only when given a `mesh`.
 """
 
