@@ -384,7 +384,12 @@ def _measure_forward(ac, cases, settings, bench, res):
     import landing_jax as lj
 
     chunk = res.get("chunk")
-    if res.get("devices", 1) > 1:  # both cores: cases sharded over host devices
+    if res.get("devices", 1) > 1 and chunk is None:  # both cores, one jit: split by XLA
+        assert jax.device_count() == res["devices"], jax.devices()
+        mesh = lj.case_mesh()
+        split_jit = eqx.filter_jit(lambda a, c: lj.batch_loads(a, c, settings, mesh=mesh))
+        fn = lambda: split_jit(ac, cases)
+    elif res.get("devices", 1) > 1:  # both cores: each chunk sharded over host devices
         assert jax.device_count() == res["devices"], jax.devices()
         mesh = lj.case_mesh()
         fn = lambda: lj.batch_loads(ac, cases, settings, chunk_size=chunk, mesh=mesh)
@@ -406,13 +411,19 @@ def _measure_gradient(ac, cases, settings, bench, res):
     Returns (first, best, runs, None)."""
     import jax
 
+    import landing_jax as lj
+
     theta = design_of(ac)
     mode = res.get("derivatives", "reverse")
     settings = settings.replace(derivatives=mode)
+    mesh = None
+    if res.get("devices", 1) > 1:  # both cores: the cases split over host devices by XLA
+        assert jax.device_count() == res["devices"], jax.devices()
+        mesh = lj.case_mesh()
     args = (ac, cases, settings, bench["gradient_temperature"], bench["reference_force_lb"])
-    fwd = jax.jit(lambda th: robust_objective(th, *args))
+    fwd = jax.jit(lambda th: robust_objective(th, *args, mesh=mesh))
     differentiate = jax.grad if mode == "reverse" else jax.jacfwd
-    grad = jax.jit(differentiate(lambda th: robust_objective(th, *args)))
+    grad = jax.jit(differentiate(lambda th: robust_objective(th, *args, mesh=mesh)))
     if res.get("forward", True):
         f_first, f_best, f_runs, value = _time_calls(lambda: fwd(theta), bench["repeats"])
         res.update(

@@ -15,6 +15,10 @@
 - **gradient**: the robust objective's gradient (6 k, c) on the spectral cases, in reverse
   mode and in forward mode (`derivatives = "forward"`), each with its forward pass (the
   ratio gradient / forward; the target takes the better mode).
+- **both cores** (where the machine has more than one core): the spectral batch and both
+  gradients again with the cases split over one XLA CPU device per core (`batch_loads(...,
+  mesh=...)`, as the command line runs them, `landing_jax.io.devices`); the targets "on both
+  cores" take the better of one device and the split.
 
 Then **SciPy at matched accuracy**: the SciPy loop (baseline A, the benchmark's fastest
 method) on the first `workload_scipy_cases` spectral cases at each of `workload_scipy_rtols`
@@ -27,6 +31,7 @@ reported and left out.
 
 from __future__ import annotations
 
+import os
 import shutil
 import tempfile
 import time
@@ -83,6 +88,17 @@ def workloads_stage(run, method: str) -> dict:
         rows[name] = run.measure(
             workload=name, what="gradient", generator="sea_state", derivatives=mode, **common
         )
+    cores = os.cpu_count() or 1
+    if cores > 1 and bench["subprocess"] and n % cores == 0:  # a fresh process per device count
+        split = dict(generator="sea_state", devices=cores, **common)
+        rows["spectral_both_cores"] = run.measure(
+            workload="spectral_both_cores", what="forward", **split
+        )
+        for name, mode in (
+            ("gradient_spectral_both_cores", "reverse"),
+            ("gradient_forward_spectral_both_cores", "forward"),
+        ):
+            rows[name] = run.measure(workload=name, what="gradient", derivatives=mode, **split)
     # the spectral batch's first peaks, for its error against exact below; the rest unused
     head = rows["spectral"].get("peak_force_lb_head")
     for r in rows.values():
@@ -95,11 +111,16 @@ def workloads_stage(run, method: str) -> dict:
         out["spectral_over_sinusoidal"] = spectral / sinusoidal
     if oleo and sinusoidal:
         out["oleo_over_linear"] = oleo / sinusoidal
+    both = ms(rows["spectral_both_cores"]) if "spectral_both_cores" in rows else None
+    if both:
+        out["spectral_both_cores_ms_per_case"] = both
     for name, key in (
         ("gradient_spectral", "gradient_over_forward"),
         ("gradient_forward_spectral", "forward_mode_gradient_over_forward"),
+        ("gradient_spectral_both_cores", "both_cores_gradient_over_forward"),
+        ("gradient_forward_spectral_both_cores", "both_cores_forward_mode_gradient_over_forward"),
     ):
-        if "forward_run_s" in rows[name]:
+        if name in rows and "forward_run_s" in rows[name]:
             out[key] = rows[name]["run_s"] / rows[name]["forward_run_s"]
     if "spectral_warm_cache" in rows:
         out["compile_s"] = dict(
@@ -153,7 +174,9 @@ def workloads_stage(run, method: str) -> dict:
         matched=matched,
         scipy_error_vs_exact=pick["error_vs_exact"],
         scipy_ms_per_case=1e3 * pick["per_case_s"],
-        speedup=pick["per_case_s"] * rows["spectral"]["cases_per_s"],
+        # landing_jax's faster spectral row: one device or, where measured, both cores
+        speedup=pick["per_case_s"]
+        * max(r.get("cases_per_s", 0.0) for k, r in rows.items() if k.startswith("spectral")),
     )
     note = "" if matched else " (no rtol within it: the tightest)"
     run.log(
@@ -165,9 +188,17 @@ def workloads_stage(run, method: str) -> dict:
 
 
 def better_mode(w: dict, key: str):
-    """The smaller of `w[key]` (reverse mode) and `w["forward_mode_" + key]` (None if neither
-    ran): the gradient's cost in the better of the two modes."""
-    values = [v for v in (w.get(key), w.get("forward_mode_" + key)) if v is not None]
+    """The smallest of `w[key]` (reverse mode), `w["forward_mode_" + key]` and their
+    `both_cores_` rows (None if none ran): the gradient's cost in the better mode, on one
+    device or split over the cores."""
+    keys = (key, "forward_mode_" + key, "both_cores_" + key, "both_cores_forward_mode_" + key)
+    values = [w[k] for k in keys if w.get(k) is not None]
+    return min(values) if values else None
+
+
+def _both_cores(w: dict, key: str):
+    """The smaller of `w[key]` (one device) and `w["spectral_both_cores_ms_per_case"]`."""
+    values = [v for v in (w.get(key), w.get("spectral_both_cores_ms_per_case")) if v is not None]
     return min(values) if values else None
 
 
@@ -175,7 +206,7 @@ def workload_targets(w: dict) -> dict:
     """The speed issue's targets on these rows, met or missed."""
     out = {}
     checks = [
-        ("spectral_ms_per_case", w.get("spectral_ms_per_case"), 0.15, "le"),
+        ("spectral_ms_per_case", _both_cores(w, "spectral_ms_per_case"), 0.15, "le"),
         ("spectral_over_sinusoidal", w.get("spectral_over_sinusoidal"), 1.5, "le"),
         ("oleo_over_linear", w.get("oleo_over_linear"), 2.0, "le"),
         ("spectral_gradient_over_forward", better_mode(w, "gradient_over_forward"), 3.0, "le"),
