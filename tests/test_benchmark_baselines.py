@@ -175,3 +175,25 @@ def test_scipy_is_matched_at_the_loosest_tolerance_within_the_librarys_error():
     assert matched_tolerance(errors, 5e-5) == (1e-5, True)
     assert matched_tolerance(errors, 1e-3) == (1e-4, True)
     assert matched_tolerance(errors, 1e-6) == (1e-6, False)
+
+
+def test_workload_targets_take_the_better_mode_and_device_count():
+    """`workloads.workload_targets`: the gradient target takes the cheapest of reverse and
+    forward mode, on one device or split over the cores; the spectral target the faster of
+    one device and the split; a row that did not run is no figure."""
+    from landing_jax.experiments.workloads import better_mode, workload_targets
+
+    w = dict(
+        spectral_ms_per_case=0.31,
+        spectral_both_cores_ms_per_case=0.27,
+        gradient_over_forward=5.0,
+        forward_mode_gradient_over_forward=5.4,
+        both_cores_gradient_over_forward=4.5,
+        both_cores_forward_mode_gradient_over_forward=4.7,
+    )
+    t = workload_targets(w)
+    assert t["workload_spectral_ms_per_case"] == dict(value=0.27, target=0.15, met=False)
+    assert t["workload_spectral_gradient_over_forward"]["value"] == 4.5
+    assert better_mode(dict(gradient_over_forward=2.5), "gradient_over_forward") == 2.5
+    assert better_mode({}, "gradient_over_forward") is None
+    assert workload_targets(dict(spectral_ms_per_case=0.12))["workload_spectral_ms_per_case"]["met"]
