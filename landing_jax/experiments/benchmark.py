@@ -1,7 +1,7 @@
 """Benchmark: landing_jax against what a gear engineer would use instead.
 
     python -m landing_jax.experiments.benchmark [--config experiments/benchmark.toml] [--out DIR]
-                                                [--quick]
+                                                [--quick] [--workloads]
     landing-jax run experiments/benchmark.toml            (the experiment runner calls
                                                             `run_benchmark(raw, source, out_dir)`)
 
@@ -650,6 +650,22 @@ class _Run:
     def measure(self, **spec) -> dict:
         """`measure` of one landing_jax measurement `spec`."""
         return measure(self.raw, self.source, spec, self.bench, self.log)
+
+
+def workloads_only(raw: dict, source: str, quick=None) -> dict:
+    """Stage [9/9] alone (`workloads_stage`, with its SciPy loop at matched accuracy by
+    DOP853, the benchmark's fastest method), and its targets: {"workloads", "targets"}."""
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    from . import baselines as B
+
+    sim, bench = resolve(raw, source, quick)
+    cases = make_cases(bench, min(bench["n_cases"], 64), int(raw.get("seed", 0)))  # unused here
+    model = B.Model.from_aircraft(sim.aircraft)
+    run = _Run(raw, source, sim, bench, cases, model, B.Cases.from_batch(cases), print)
+    w = workloads_stage(run, "DOP853")
+    return dict(workloads=w, targets=workload_targets(w))
 
 
 def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=None) -> dict:
@@ -1557,6 +1573,11 @@ def main(argv=None) -> int:
         "--out", type=Path, default=None, help="output folder (default runs/benchmark[-quick])"
     )
     p.add_argument("--quick", action="store_true", help="smoke run of every stage (< ~60 s)")
+    p.add_argument(
+        "--workloads",
+        action="store_true",
+        help="only stage [9/9], the speed issue's workloads: print its rows and targets as JSON",
+    )
     p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     import matplotlib
@@ -1570,6 +1591,9 @@ def main(argv=None) -> int:
     from landing_jax.io.config import read_config
 
     raw = read_config(args.config)
+    if args.workloads:
+        print(json.dumps(workloads_only(raw, str(args.config), args.quick), indent=1))
+        return 0
     out = args.out or ROOT / "runs" / ("benchmark-quick" if args.quick else "benchmark")
     run_benchmark(raw, str(args.config), out, quick=True if args.quick else None)
     return 0
