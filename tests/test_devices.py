@@ -126,3 +126,14 @@ def test_resuming_on_another_device_count_warns(tmp_path):
         restored, history = load_checkpoint(path, state, "fp")
     np.testing.assert_array_equal(restored["u"], state["u"])
     assert history == [{"step": 0}]
+
+
+def test_a_bad_device_count_is_a_usage_error(monkeypatch, capsys, tmp_path):
+    """The command line names the variable and exits 2, before solving anything."""
+    from landing_jax.io import cli
+
+    monkeypatch.setenv(devices.DEVICES_ENV, "many")
+    code = cli.main(["simulate", "experiments/simulate_kolar2003.toml", "--out", str(tmp_path)])
+    assert code == 2
+    assert f"{devices.DEVICES_ENV}='many'" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())

@@ -168,7 +168,11 @@ def _main(argv: list[str]) -> int:
 
     args = build_parser(full=not argv or argv[0] not in LIGHT_FIRST_ARGS).parse_args(argv)
     matplotlib.use("Agg")  # the command line draws into files only
-    _configure_jax()
+    try:
+        _configure_jax()
+    except ValueError as e:  # LANDING_JAX_CPU_DEVICES is not a count (io/devices.py)
+        print(f"landing-jax: {e}", file=sys.stderr)
+        return 2
     try:
         return args.func(args)
     except ConfigError as e:
