@@ -652,19 +652,27 @@ class _Run:
         return measure(self.raw, self.source, spec, self.bench, self.log)
 
 
-def workloads_only(raw: dict, source: str, quick=None) -> dict:
-    """Stage [9/9] alone (`workloads_stage`, with its SciPy loop at matched accuracy by
-    DOP853, the benchmark's fastest method), and its targets: {"workloads", "targets"}."""
-    import jax
-
-    jax.config.update("jax_enable_x64", True)
+def _new_run(raw: dict, source: str, quick, log, n_cases=None) -> _Run:
+    """The `_Run` of a config: its settings, the benchmark's cases (`n_cases` of them, default
+    `[benchmark] n_cases`) and the SciPy baselines' model."""
     from . import baselines as B
 
     sim, bench = resolve(raw, source, quick)
-    cases = make_cases(bench, min(bench["n_cases"], 64), int(raw.get("seed", 0)))  # unused here
+    n = bench["n_cases"] if n_cases is None else min(n_cases, bench["n_cases"])
+    cases = make_cases(bench, n, int(raw.get("seed", 0)))
     model = B.Model.from_aircraft(sim.aircraft)
-    run = _Run(raw, source, sim, bench, cases, model, B.Cases.from_batch(cases), print)
-    w = workloads_stage(run, "DOP853")
+    return _Run(raw, source, sim, bench, cases, model, B.Cases.from_batch(cases), log)
+
+
+def workloads_only(raw: dict, source: str, quick=None) -> dict:
+    """Stage [9/9] alone (`workloads_stage`, its SciPy loop at matched accuracy by the first of
+    `[benchmark] scipy_methods`, DOP853 by default, the fastest in the full runs), and its
+    targets: {"workloads", "targets"}."""
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    run = _new_run(raw, source, quick, print, n_cases=64)  # the stage makes its own cases
+    w = workloads_stage(run, run.bench["scipy_methods"][0])
     return dict(workloads=w, targets=workload_targets(w))
 
 
@@ -680,17 +688,12 @@ def run_benchmark(raw: dict, source: str, out_dir, progress: bool = True, quick=
     from landing_jax.io import files as _io
     from landing_jax.io.units import with_units
 
-    from . import baselines as B
-
     t_start = time.perf_counter()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    sim, bench = resolve(raw, source, quick)
     log = print if progress else (lambda *a, **k: None)
-    seed = int(raw.get("seed", 0))
-    cases_all = make_cases(bench, bench["n_cases"], seed)
-    model = B.Model.from_aircraft(sim.aircraft)
-    run = _Run(raw, source, sim, bench, cases_all, model, B.Cases.from_batch(cases_all), log)
+    run = _new_run(raw, source, quick, log)
+    sim, bench, seed = run.sim, run.bench, int(raw.get("seed", 0))
     metrics: dict = dict(
         config=dict(
             source=str(source),

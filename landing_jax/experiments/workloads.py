@@ -31,7 +31,6 @@ reported and left out.
 
 from __future__ import annotations
 
-import os
 import shutil
 import tempfile
 import time
@@ -88,7 +87,9 @@ def workloads_stage(run, method: str) -> dict:
         rows[name] = run.measure(
             workload=name, what="gradient", generator="sea_state", derivatives=mode, **common
         )
-    cores = os.cpu_count() or 1
+    from landing_jax.io.devices import usable_cores
+
+    cores = usable_cores()  # as the command line counts them
     if cores > 1 and bench["subprocess"] and n % cores == 0:  # a fresh process per device count
         split = dict(generator="sea_state", devices=cores, **common)
         rows["spectral_both_cores"] = run.measure(
