@@ -48,9 +48,12 @@ def no_solve(monkeypatch):
     def solved(*args, **kwargs):
         raise AssertionError("a solve started")
 
+    from landing_jax.io import saved_programs
+
     for module, name in (
         ("landing_jax._simulate", "simulate"),
-        ("landing_jax", "simulate"),  # the experiment runner's
+        ("landing_jax", "simulate"),
+        (saved_programs.__name__, "landing_saved"),  # `simulate`'s and the runner's solve
         ("landing_jax._batch", "batch_loads"),
         ("landing_jax._sensitivity", "batch_sensitivities"),
     ):
@@ -150,8 +153,9 @@ def test_interrupted_run_is_refused_as_incomplete(tmp_path, monkeypatch, capsys)
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    for module in ("landing_jax._simulate", "landing_jax"):  # the CLI's and the runner's
-        monkeypatch.setattr(sys.modules[module], "simulate", interrupted)
+    from landing_jax.io import saved_programs  # the CLI's and the runner's solve
+
+    monkeypatch.setattr(saved_programs, "landing_saved", interrupted)
     cfg = _write(tmp_path, SIMULATE, "tiny_simulate")
     out = tmp_path / "run"
     with pytest.raises(KeyboardInterrupt):
@@ -177,7 +181,7 @@ def test_sigint_exits_130_with_a_message(tmp_path):
     out = tmp_path / "run"
     code = """if True:
         import sys, time
-        import landing_jax._simulate as s
+        import landing_jax.io.saved_programs as s
         def busy(*args, **kwargs):
             print("solving", flush=True)
             end = time.monotonic() + 120
@@ -186,9 +190,7 @@ def test_sigint_exits_130_with_a_message(tmp_path):
                     time.sleep(1)
                 except KeyboardInterrupt:
                     pass
-        s.simulate = busy
-        import landing_jax
-        landing_jax.simulate = busy  # the experiment runner's
+        s.landing_saved = busy  # `simulate`'s and the runner's solve
         from landing_jax.io.cli import main
         sys.exit(main(sys.argv[1:]))
     """
@@ -236,8 +238,9 @@ def test_solver_failure_names_the_key_and_marks_the_run_failed(
         settings = SMOOTH.replace(max_steps=16)
         return jax.block_until_ready(lj.landing_loads(kolar, lj.Touchdown(24.6), None, settings))
 
-    for module in ("landing_jax._simulate", "landing_jax"):  # the CLI's and the runner's
-        monkeypatch.setattr(sys.modules[module], "simulate", out_of_steps)
+    from landing_jax.io import saved_programs  # the CLI's and the runner's solve
+
+    monkeypatch.setattr(saved_programs, "landing_saved", out_of_steps)
     cfg = _write(tmp_path, SIMULATE, "tiny_simulate")
     out = tmp_path / "run"
     assert main(["run", str(cfg), "--out", str(out), "--quiet"]) == 1

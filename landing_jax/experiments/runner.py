@@ -83,12 +83,12 @@ def _simulate_check(raw, source):
 
 
 def _simulate_run(raw, source, out_dir, progress=True, resume=False):
-    from landing_jax import simulate
     from landing_jax.io.config import simulation_from_config
     from landing_jax.io.outputs import write_landing
+    from landing_jax.io.saved_programs import landing_saved
 
     sim = simulation_from_config(raw, source)
-    traj = simulate(sim.aircraft, sim.touchdown, sim.deck, sim.settings)
+    traj, energy = landing_saved(sim.aircraft, sim.touchdown, sim.deck, sim.settings)
     metrics = write_landing(
         out_dir,
         traj,
@@ -97,6 +97,7 @@ def _simulate_run(raw, source, out_dir, progress=True, resume=False):
         stroke_ft=sim.stroke_ft,
         two_mass=sim.aircraft.gear.two_mass,
         sim=sim,
+        energy=energy,
     )
     from landing_jax.io.console import landing_table
 

@@ -31,12 +31,12 @@ def _configure_jax():
 
 
 def _cmd_simulate(args) -> int:
-    from .._simulate import simulate
     from . import files as _io
     from .config import read_config, simulation_from_config
     from .console import Stages, landing_table
     from .outputs import write_landing
     from .runs import run_folder
+    from .saved_programs import landing_saved
 
     stage = Stages("simulate", progress=not args.quiet)
     raw = read_config(args.config)
@@ -44,7 +44,7 @@ def _cmd_simulate(args) -> int:
     out = Path(args.out)
     with run_folder(out, "simulate", force=args.force):
         stage("solving the landing (the first run compiles)")
-        traj = simulate(sim.aircraft, sim.touchdown, sim.deck, sim.settings)
+        traj, energy = landing_saved(sim.aircraft, sim.touchdown, sim.deck, sim.settings)
         _io.write_json(out / "resolved.json", sim.resolved)
         stage("writing metrics.json, history.csv and landing.png")
         metrics = write_landing(
@@ -55,6 +55,7 @@ def _cmd_simulate(args) -> int:
             stroke_ft=sim.stroke_ft,
             two_mass=sim.aircraft.gear.two_mass,
             sim=sim,
+            energy=energy,
         )
     print(landing_table(metrics))
     print(f"wrote {out}/metrics.json, history.csv, landing.png")

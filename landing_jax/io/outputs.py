@@ -50,12 +50,13 @@ def deck_displacement_ft(deck, aircraft, time_s) -> np.ndarray:
     return np.asarray(d)
 
 
-def energy_metrics(traj) -> dict:
+def energy_metrics(traj, energy=None) -> dict:
     """metrics.json's per-gear `energy_absorbed_ft_lb`, `strut_efficiency` and
-    `time_of_max_stroke_s`, and `peak_n_z` (`lj.strut_energy`)."""
+    `time_of_max_stroke_s`, and `peak_n_z`, from `energy` (`lj.strut_energy(traj)`, computed
+    here when not given)."""
     from .._energy import strut_energy
 
-    e = strut_energy(traj)
+    e = strut_energy(traj) if energy is None else energy
     names = traj.gear_names
     return {
         "energy_absorbed_ft_lb": _by_gear(names, e.energy_absorbed_ft_lb),
@@ -65,7 +66,7 @@ def energy_metrics(traj) -> dict:
     }
 
 
-def landing_metrics(traj, settings, stroke_ft=None, two_mass=False) -> dict:
+def landing_metrics(traj, settings, stroke_ft=None, two_mass=False, energy=None) -> dict:
     """metrics.json of a landing, over t >= 0 (`write_landing` adds its `units` block). A
     gear that never touches has 0 peak force and smooth peak, and null (no such value) stroke
     and times. With `stroke_ft` (G,; None entries allowed): whether each gear reached its full
@@ -136,7 +137,7 @@ def landing_metrics(traj, settings, stroke_ft=None, two_mass=False) -> dict:
         "time_of_peak_force_s": _by_gear(names, L.time_of_peak_force_s, touched),
         "smooth_peak_force_lb": _by_gear(names, L.smooth_peak_force_lb),
         "peak_load_factor": float(L.peak_load_factor),
-        **energy_metrics(traj),
+        **energy_metrics(traj, energy),
         "definitions": ENERGY_DEFINITIONS,
         "contact_changes": changes,
         "solver_steps": int(L.n_steps),
@@ -184,17 +185,18 @@ def deck_velocity_at_spot_ft_s(deck) -> float:
 
 
 def write_landing(
-    out_dir, traj, settings, title: str = "", stroke_ft=None, two_mass=False, sim=None
+    out_dir, traj, settings, title: str = "", stroke_ft=None, two_mass=False, sim=None, energy=None
 ) -> dict:
     """Write metrics.json (with its `units` block), history.csv and landing.png into
     `out_dir`; return the metrics.
     A two-mass gear's history adds each strut's force and tyre's deflection. With `sim` (the
     config's `Simulation`) the history and figure add the deck under each gear and the figure's
-    title states the case (sink, attitude, deck, deck speed at contact)."""
+    title states the case (sink, attitude, deck, deck speed at contact). `energy`:
+    `lj.strut_energy(traj)` when the caller has it (`saved_programs.landing_saved`)."""
     from .plots import case_title, deck_label, landing_figure
 
     out = Path(out_dir)
-    metrics = with_units(landing_metrics(traj, settings, stroke_ft, two_mass))
+    metrics = with_units(landing_metrics(traj, settings, stroke_ft, two_mass, energy))
     deck_ft = None
     if sim is not None:
         deck_ft = deck_displacement_ft(sim.deck, sim.aircraft, traj.time_s)

@@ -111,6 +111,13 @@ def _contact_marks(traj):
     return [(t, " ".join(v)) for t, v in sorted(by_time.items())]
 
 
+LANDING_LAYOUT = dict(left=0.08, right=0.975, bottom=0.045, top=0.933, wspace=0.21, hspace=0.34)
+"""The landing figure's margins and gaps (fractions of the 11 x 12.5 in figure): what
+`tight_layout` chose on still, sinusoidal, sea-state and oleo landings, rounded out. Fixed,
+because `tight_layout` lays every tick label out in a draw of its own: 0.3-0.4 s, a sixth of
+a `landing-jax simulate` (the axis labels are placed outside the tick labels either way)."""
+
+
 def landing_figure(traj, title: str = "", deck_ft=None, efficiency=None):
     """The landing in eight panels (`PANELS`) against time from touchdown: gear force, the
     load-stroke loop (force against stroke), stroke, stroke rate, the deck under each gear
@@ -179,7 +186,7 @@ def landing_figure(traj, title: str = "", deck_ft=None, efficiency=None):
     _mark_contacts(traj, [a for n, a in ax.items() if n != "load-stroke loop"], ax["gear force"])
     shown = "" if t_end >= t[-1] else f" (shown to {t_end:.3g} s of {t[-1]:.3g} s)"
     fig.suptitle((title + "\n" if title else "") + f"time from touchdown{shown}", fontsize=10)
-    fig.tight_layout()
+    fig.subplots_adjust(**LANDING_LAYOUT)
     return fig
 
 
