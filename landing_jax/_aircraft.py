@@ -12,6 +12,7 @@ I_zz and I_xz; the linear kinematics ignore them.
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
@@ -122,10 +123,14 @@ def tricycle_layout(nose_arm_ft, main_arm_ft, track_ft):
     """Gear positions (x, y) of the paper's tricycle, ordered as `TRICYCLE`.
 
     nose (x = a, y = 0), left main (x = -b, y = -c/2), right main (x = -b, y = c/2).
+    Traced arms (under jit, grad) give traced positions; numbers give host arrays, the same
+    numbers without dispatching six small programs (~0.1 s in a fresh process).
     """
-    a, b, c = (jnp.asarray(v, float) for v in (nose_arm_ft, main_arm_ft, track_ft))
-    x = jnp.stack([-b, -b, a])
-    y = jnp.stack([-c / 2, c / 2, jnp.zeros_like(a)])
+    arms = (nose_arm_ft, main_arm_ft, track_ft)
+    xp = jnp if any(isinstance(v, jax.core.Tracer) for v in arms) else np
+    a, b, c = (xp.asarray(v, float) for v in arms)
+    x = xp.stack([-b, -b, a])
+    y = xp.stack([-c / 2, c / 2, xp.zeros_like(a)])
     return x, y
 
 

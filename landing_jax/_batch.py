@@ -28,8 +28,10 @@ import numpy as np
 
 from ._aircraft import Aircraft
 from ._deck import Deck
+from ._results import Loads
 from ._settings import SolverSettings
-from ._simulate import Loads, landing_loads, strong_floats
+from ._simulate import landing_loads
+from ._solve_inputs import strong_floats
 from ._touchdown import Touchdown
 
 

@@ -25,93 +25,20 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import optimistix as optx
-from jaxtyping import Array, Float
 
 from . import _peaks, _status
 from ._aircraft import Aircraft
 from ._contact import ExactContact, SmoothContact, contact_indicator
 from ._deck import FIT_TOLERANCE, Deck
 from ._dynamics import PRE_ROLL_MAX_S, Landing
+from ._results import Loads, Trajectory
 from ._settings import SolverSettings
 from ._smooth_solve import TERM, controller, smooth_solve
+from ._solve_inputs import solve_inputs as _inputs
 from ._status import Status
 from ._touchdown import Touchdown
 
 _LOOKAHEAD_S = 1e-8  # decides the contact state of a gear sitting exactly at c = 0
-
-
-class Loads(eqx.Module):
-    """Peak loads of one landing (arrays of shape (G,) unless stated), over t >= 0 only: the
-    smooth mode's free-flight pre-roll (t < 0) is not part of the answer.
-
-    - `peak_force_lb`: max_t F_i(t) of the deck's reaction, the true maximum of the continuous
-      solution (a two-mass gear's tyre force, which includes the wheel's inertia).
-    - `time_of_peak_force_s`.
-    - `smooth_peak_force_lb`: differentiable peak, (1 + 1/(2p)) x the mean of F weighted by
-      (F / F*)^p, p = round(1 / `smooth_peak_temperature`): within -T .. +O(T^2) of the
-      exact one F* (T = F* / p; see `_peaks.smooth_peak`).
-    - `peak_stroke_ft`: max_t of the strut's stroke.
-    - `first_contact_s`: first time the deck-contact deflection (the strut's, or a two-mass
-      gear's tyre's) is positive (the paper's tau1, tau2).
-    - `peak_load_factor`: max_t sum_i F_i / W, scalar.
-    - `n_steps`: accepted solver steps, scalar.
-    - `status`: int32 scalar, a [`Status`][] code (0 = `ok`); single-case calls raise instead.
-
-    A gear that never touches (no positive force and no positive contact deflection for
-    t >= 0, `touched` False) has 0 peak force, smooth peak and stroke, and +inf times (no
-    stroke, no time; the writers print null). A failed case (`status` != 0) has the same
-    placeholders for every gear and a load factor of 0: NaN-free, so it cannot poison sums,
-    maxima or gradients over a batch, but not a result. Check `status`; the CLI writes its
-    numbers as null and optimisation refuses it.
-    """
-
-    peak_force_lb: Float[Array, " G"]
-    time_of_peak_force_s: Float[Array, " G"]
-    smooth_peak_force_lb: Float[Array, " G"]
-    peak_stroke_ft: Float[Array, " G"]
-    first_contact_s: Float[Array, " G"]
-    peak_load_factor: Float[Array, ""]
-    n_steps: Array
-    gear_names: tuple[str, ...] = eqx.field(static=True)
-    status: Array | None = None  # None only in Loads built by hand
-
-    @property
-    def touched(self):
-        """(..., G) bool: the gear carried load or was compressed at some t >= 0."""
-        return (self.peak_force_lb > 0) | jnp.isfinite(self.first_contact_s)
-
-
-class Trajectory(eqx.Module):
-    """Histories on the regular grid `time_s` (n,), plus the `loads` of the landing.
-
-    `q`, `q_dot` (n, 3): (z ft, theta rad, phi rad) and rates. `stroke_ft`, `stroke_rate_ft_s`
-    (the strut's), `force_lb` (the deck's reaction), `in_contact` (n, G). `strut_force_lb`
-    (n, G): the force each strut puts on the airframe, and `tyre_deflection_ft` (n, G): both
-    differ from `force_lb` and `stroke_ft` only for a two-mass (oleo) gear.
-    `load_factor` (n,) = sum F / W. `contact_change_s` (S,): event times of exact mode (+inf
-    unused; empty in smooth mode), with the state just after each in `contact_change_state`
-    (S, 6, or 6 + 2G for a two-mass gear), the pushing set after it in
-    `contact_change_active` and, for a two-mass gear, the struts still rigid at top-out after
-    it in `contact_change_locked` (S, G; an event that changes this set and not the other is
-    a break-out, `_top_out.py`).
-    """
-
-    time_s: Float[Array, " n"]
-    q: Float[Array, "n 3"]
-    q_dot: Float[Array, "n 3"]
-    stroke_ft: Float[Array, "n G"]
-    stroke_rate_ft_s: Float[Array, "n G"]
-    force_lb: Float[Array, "n G"]
-    in_contact: Array
-    strut_force_lb: Float[Array, "n G"]
-    tyre_deflection_ft: Float[Array, "n G"]
-    load_factor: Float[Array, " n"]
-    contact_change_s: Float[Array, " S"]
-    contact_change_state: Float[Array, "S Y"]
-    contact_change_active: Array
-    contact_change_locked: Array
-    loads: Loads
-    gear_names: tuple[str, ...] = eqx.field(static=True)
 
 
 def _channels(t, y, landing: Landing):
@@ -434,29 +361,6 @@ def _solve(aircraft, touchdown, deck, settings, grid):
     reduced, grid_y, events, n_steps, solved = solve(landing, touchdown, settings, grid)
     status = _status.first_failure(jnp.stack([status, solved]))
     return landing, _loads(landing, reduced, n_steps, status), grid_y, events
-
-
-def strong_floats(tree):
-    """Floating leaves (and Python floats) as strongly typed arrays of the default float dtype,
-    so designs built from Python numbers or `eqx.tree_at(..., jnp.full(3, 5.0))` (weakly typed)
-    and from configs share one compiled function: the compiled solves are keyed on their
-    inputs' types, and `filter_jit` treats a Python float as static. A leaf already of that
-    type is returned as it is (no copy). `simulate`, `landing_loads`, `batch_loads` and
-    `batch_sensitivities` apply it to what they are given."""
-
-    def fix(x):
-        if isinstance(x, float) or (hasattr(x, "dtype") and jnp.issubdtype(x.dtype, jnp.floating)):
-            return jnp.asarray(x, dtype=jnp.result_type(float))
-        return x
-
-    return jax.tree.map(fix, tree)
-
-
-def _inputs(aircraft, touchdown, deck):
-    """What the compiled solves take: no deck is the still deck (a one-component sinusoid of
-    zero amplitude), so still and sinusoidal decks share one compiled program, and every float
-    leaf is strongly typed (`strong_floats`)."""
-    return strong_floats((aircraft, touchdown, Deck.still() if deck is None else deck))
 
 
 @eqx.filter_jit

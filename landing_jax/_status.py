@@ -12,14 +12,12 @@ order, then the checks on its result), so a case has exactly one status.
 from __future__ import annotations
 
 import enum
+import functools
 
-import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-
-_DIFFRAX = diffrax.RESULTS
 
 
 class Status(enum.IntEnum):
@@ -56,32 +54,44 @@ class Status(enum.IntEnum):
     @property
     def message(self) -> str:
         """The error a single-case call raises for this status ("" for `ok`)."""
-        return _MESSAGES[self]
+        return _messages()[self]
 
 
-_MESSAGES = {
-    Status.ok: "",
-    **{
-        s: f"landing_jax.simulate: a non-finite (NaN or inf) {what} parameter"
-        for s, what in (
-            (Status.non_finite_aircraft, "aircraft"),
-            (Status.non_finite_touchdown, "touchdown"),
-            (Status.non_finite_deck, "deck"),
-        )
-    },
-    Status.max_steps: _DIFFRAX[_DIFFRAX.max_steps_reached],
-    Status.event_max_steps: _DIFFRAX[_DIFFRAX.nonlinear_max_steps_reached],
-    Status.solver_error: "landing_jax.simulate: the ODE solver failed (diffrax reported a "
-    "failure other than max_steps)",
-    Status.missed_contact: "exact contact: a contact change was missed within one step "
-    "(gear through the deck); please report the case, and use contact = 'smooth'",
-    Status.too_many_contact_changes: "exact contact: more contact changes than "
-    "solver.max_contact_changes before solver.duration_s; raise max_contact_changes",
-    Status.non_finite: "landing_jax.simulate: non-finite gear force or stroke (bad parameters?)",
-    Status.deck_unresolved: "landing_jax.simulate: the deck moves faster than its fit over the "
-    "simulated window resolves (a deck component with a period far below 1 s; ship motion has "
-    "periods of 3-30 s); its loads would belong to a smoothed deck",
-}
+def _diffrax_results():
+    """diffrax's `RESULTS`, imported when first needed: reading a result back
+    (`io/saved_programs.py`) needs no solver."""
+    import diffrax
+
+    return diffrax.RESULTS
+
+
+@functools.cache
+def _messages() -> dict:
+    results = _diffrax_results()
+    return {
+        Status.ok: "",
+        **{
+            s: f"landing_jax.simulate: a non-finite (NaN or inf) {what} parameter"
+            for s, what in (
+                (Status.non_finite_aircraft, "aircraft"),
+                (Status.non_finite_touchdown, "touchdown"),
+                (Status.non_finite_deck, "deck"),
+            )
+        },
+        Status.max_steps: results[results.max_steps_reached],
+        Status.event_max_steps: results[results.nonlinear_max_steps_reached],
+        Status.solver_error: "landing_jax.simulate: the ODE solver failed (diffrax reported a "
+        "failure other than max_steps)",
+        Status.missed_contact: "exact contact: a contact change was missed within one step "
+        "(gear through the deck); please report the case, and use contact = 'smooth'",
+        Status.too_many_contact_changes: "exact contact: more contact changes than "
+        "solver.max_contact_changes before solver.duration_s; raise max_contact_changes",
+        Status.non_finite: "landing_jax.simulate: non-finite gear force or stroke "
+        "(bad parameters?)",
+        Status.deck_unresolved: "landing_jax.simulate: the deck moves faster than its fit over the "
+        "simulated window resolves (a deck component with a period far below 1 s; ship motion has "
+        "periods of 3-30 s); its loads would belong to a smoothed deck",
+    }
 
 
 def code(status: Status):
@@ -96,13 +106,14 @@ def record(status, bad, failure: Status):
 
 def from_diffrax(result):
     """Our status of a diffrax `Solution.result` (an event ending the solve is `ok`)."""
-    ok = (result == _DIFFRAX.successful) | (result == _DIFFRAX.event_occurred)
+    results = _diffrax_results()
+    ok = (result == results.successful) | (result == results.event_occurred)
     root = jnp.where(
-        result == _DIFFRAX.nonlinear_max_steps_reached,
+        result == results.nonlinear_max_steps_reached,
         code(Status.event_max_steps),
         code(Status.solver_error),
     )
-    failed = jnp.where(result == _DIFFRAX.max_steps_reached, code(Status.max_steps), root)
+    failed = jnp.where(result == results.max_steps_reached, code(Status.max_steps), root)
     return jnp.where(ok, code(Status.ok), failed)
 
 

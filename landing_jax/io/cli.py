@@ -35,6 +35,7 @@ def _cmd_simulate(args) -> int:
     from .config import read_config, simulation_from_config
     from .console import Stages, landing_table
     from .outputs import write_landing
+    from .plots import while_importing_pyplot
     from .runs import run_folder
     from .saved_programs import landing_saved
 
@@ -44,7 +45,9 @@ def _cmd_simulate(args) -> int:
     out = Path(args.out)
     with run_folder(out, "simulate", force=args.force):
         stage("solving the landing (the first run compiles)")
-        traj, energy = landing_saved(sim.aircraft, sim.touchdown, sim.deck, sim.settings)
+        traj, energy = while_importing_pyplot(
+            landing_saved, sim.aircraft, sim.touchdown, sim.deck, sim.settings
+        )
         _io.write_json(out / "resolved.json", sim.resolved)
         stage("writing metrics.json, history.csv and landing.png")
         metrics = write_landing(
@@ -160,15 +163,25 @@ def main(argv=None) -> int:
         return _main(sys.argv[1:] if argv is None else list(argv))
 
 
-def _main(argv: list[str]) -> int:
-    import matplotlib
+def _use_agg() -> None:
+    """Matplotlib's Agg backend (the command line draws into files only), without importing
+    matplotlib now when it is not yet imported (0.2 s, which `simulate` spends later, side by
+    side with its solve: `plots.while_importing_pyplot`): `MPLBACKEND` is what it reads."""
+    import os
 
+    if "matplotlib" in sys.modules:
+        sys.modules["matplotlib"].use("Agg")
+    else:
+        os.environ["MPLBACKEND"] = "Agg"
+
+
+def _main(argv: list[str]) -> int:
     from .._status import FailedCasesError
     from .runs import INTERRUPTED_EXIT, OutPathError, describe_error, solver_failure
     from .schema import ConfigError
 
     args = build_parser(full=not argv or argv[0] not in LIGHT_FIRST_ARGS).parse_args(argv)
-    matplotlib.use("Agg")  # the command line draws into files only
+    _use_agg()
     try:
         _configure_jax()
     except ValueError as e:  # LANDING_JAX_CPU_DEVICES is not a count (io/devices.py)
@@ -201,6 +214,10 @@ def _main(argv: list[str]) -> int:
 def entry() -> None:
     """The `landing-jax` executable and `python -m landing_jax`: `main()`, then the process
     ends without tearing the interpreter down (`exit_now`)."""
+    if sys.argv[1:2] == ["simulate"]:
+        from . import figure_process
+
+        figure_process.start()  # its landing.png, drawn beside the solve; before JAX starts
     try:
         code = main()
     except SystemExit as e:  # argparse: --help, --version, a usage error

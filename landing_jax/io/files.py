@@ -90,11 +90,12 @@ def _cell(v):
     return v
 
 
-def save_figure(fig, path) -> Path:
-    """Save a matplotlib figure atomically as PNG (no timestamps in the metadata).
+def figure_png(fig) -> bytes:
+    """A matplotlib figure as PNG bytes (110 dpi, no timestamps in the metadata); the figure
+    is closed.
 
     A figure whose layout is done (`fig.tight_layout()` leaves a placeholder layout engine) is
-    saved without one: with any engine `savefig` first lays every text out in a draw that
+    rendered without one: with any engine `savefig` first lays every text out in a draw that
     renders nothing, then again in the draw that renders (a new renderer, so nothing is reused:
     0.1-0.3 s of landing.png's ~1 s). The PNG is the same, byte for byte."""
     from matplotlib.layout_engine import PlaceHolderLayoutEngine
@@ -106,4 +107,9 @@ def save_figure(fig, path) -> Path:
     import matplotlib.pyplot as plt
 
     plt.close(fig)
-    return write_atomic(path, buf.getvalue())
+    return buf.getvalue()
+
+
+def save_figure(fig, path) -> Path:
+    """Save a matplotlib figure atomically as PNG (`figure_png`)."""
+    return write_atomic(path, figure_png(fig))

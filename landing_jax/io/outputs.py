@@ -193,7 +193,8 @@ def write_landing(
     config's `Simulation`) the history and figure add the deck under each gear and the figure's
     title states the case (sink, attitude, deck, deck speed at contact). `energy`:
     `lj.strut_energy(traj)` when the caller has it (`saved_programs.landing_saved`)."""
-    from .plots import case_title, deck_label, landing_figure
+    from . import figure_process
+    from .plots import case_title, deck_label
 
     out = Path(out_dir)
     metrics = with_units(landing_metrics(traj, settings, stroke_ft, two_mass, energy))
@@ -209,5 +210,5 @@ def write_landing(
     _io.write_json(out / "metrics.json", metrics)
     _io.write_csv(out / "history.csv", history_columns(traj, two_mass, deck_ft))
     eff = [np.nan if v is None else v for v in metrics["strut_efficiency"].values()]
-    _io.save_figure(landing_figure(traj, title, deck_ft, eff), out / "landing.png")
+    _io.write_atomic(out / "landing.png", figure_process.landing_png(traj, title, deck_ft, eff))
     return metrics

@@ -32,6 +32,37 @@ def pyplot():
     return plt
 
 
+def while_importing_pyplot(solve, *args):
+    """`solve(*args)`, run in a thread while this thread imports `matplotlib.pyplot` for the
+    figure that follows. Reading a stored program back and running it (`saved_programs`) is
+    XLA's C++ with Python's lock released, the import is Python: done side by side they take
+    ~0.3 s less of a `landing-jax simulate`. `solve`'s exception is raised here; the thread is
+    a daemon, so an interrupt ends the process without waiting for it. With a figure process
+    (`figure_process.start`) the figure is drawn there: `solve` runs here, nothing imported."""
+    import threading
+
+    from . import figure_process
+
+    if figure_process.running():
+        return solve(*args)
+
+    out = {}
+
+    def run():
+        try:
+            out["value"] = solve(*args)
+        except BaseException as e:  # noqa: BLE001 (re-raised in the caller's thread)
+            out["error"] = e
+
+    thread = threading.Thread(target=run, name="landing-jax solve", daemon=True)
+    thread.start()
+    pyplot()
+    thread.join()
+    if "error" in out:
+        raise out["error"]
+    return out["value"]
+
+
 def deck_label(deck: dict | None, parameters: dict | None = None) -> str:
     """The deck model in words, from a resolved `[deck]` table (and, for one case of a batch, its
     drawn `parameters`: H_s, modal period, touchdown time)."""
@@ -118,13 +149,47 @@ because `tight_layout` lays every tick label out in a draw of its own: 0.3-0.4 s
 a `landing-jax simulate` (the axis labels are placed outside the tick labels either way)."""
 
 
-def landing_figure(traj, title: str = "", deck_ft=None, efficiency=None):
+_LANDING_LABELS = {
+    "gear force": "deck reaction on the gear (1000 lbf)",
+    "load-stroke loop": "deck reaction on the gear (1000 lbf)",
+    "stroke": "stroke (in, compression +; < 0: off the deck)",
+    "stroke rate": "stroke rate (ft/s, compression +)",
+    "deck under each gear": "deck displacement d_i(t) − d_i(0) (in, down +)",
+    "CG load factor": "CG load factor n_z = Σ F / W",
+    "heave": "CG heave z (in, down +)",
+    "attitude": "attitude (deg)",
+}
+
+
+def landing_axes(ticks: int = 0):
+    """`landing_figure`'s empty figure: `(fig, {panel: axes})` with every title, label, grid and
+    margin, nothing that depends on the landing. `ticks` > 0 makes that many tick marks on
+    every axis now (matplotlib makes them when the figure is first drawn, ~0.15 s), for a
+    process that lays the figure out before its data arrive (`figure_process`)."""
+    plt = pyplot()
+    fig, axes = plt.subplots(4, 2, figsize=(11, 12.5))
+    ax = dict(zip(PANELS, axes.flat))
+    for name, a in ax.items():
+        a.set_title(name, fontsize=9)
+        a.set_ylabel(_LANDING_LABELS[name], fontsize=8)
+        a.grid(alpha=0.3)
+        if name == "load-stroke loop":
+            a.set_xlabel("stroke (in, compression +)", fontsize=8)
+        else:
+            a.set_xlabel("time from touchdown (s)", fontsize=8)
+        for axis in (a.xaxis, a.yaxis):
+            axis.get_major_ticks(ticks)
+    fig.subplots_adjust(**LANDING_LAYOUT)
+    return fig, ax
+
+
+def landing_figure(traj, title: str = "", deck_ft=None, efficiency=None, axes=None):
     """The landing in eight panels (`PANELS`) against time from touchdown: gear force, the
     load-stroke loop (force against stroke), stroke, stroke rate, the deck under each gear
     (`deck_ft` (n, G), ft, positive down; the panel says so when it is not given), the CG load
     factor n_z = sum F / W, heave, pitch and roll. Contact changes are dashed lines, each named
-    in the force panel. `efficiency` (G,) adds each strut's efficiency to the loop's legend."""
-    plt = pyplot()
+    in the force panel. `efficiency` (G,) adds each strut's efficiency to the loop's legend.
+    `axes`: an empty figure from `landing_axes` to draw into (default: a new one)."""
     t = np.asarray(traj.time_s)
     force = np.asarray(traj.force_lb)
     stroke = np.asarray(traj.stroke_ft)
@@ -134,8 +199,7 @@ def landing_figure(traj, title: str = "", deck_ft=None, efficiency=None):
     names = traj.gear_names
     t_end = _shown_until(t, force)
     w = t <= t_end
-    fig, axes = plt.subplots(4, 2, figsize=(11, 12.5))
-    ax = dict(zip(PANELS, axes.flat))
+    fig, ax = landing_axes() if axes is None else axes
     for i, name in enumerate(names):
         c = f"C{i}"
         ax["gear force"].plot(t[w], force[w, i] / 1000, color=c, label=name)
@@ -162,31 +226,14 @@ def landing_figure(traj, title: str = "", deck_ft=None, efficiency=None):
             ha="center", va="bottom", transform=ax["deck under each gear"].transAxes,
             bbox=dict(facecolor="w", edgecolor="0.7"),
         )  # fmt: skip
-    labels = {
-        "gear force": "deck reaction on the gear (1000 lbf)",
-        "load-stroke loop": "deck reaction on the gear (1000 lbf)",
-        "stroke": "stroke (in, compression +; < 0: off the deck)",
-        "stroke rate": "stroke rate (ft/s, compression +)",
-        "deck under each gear": "deck displacement d_i(t) − d_i(0) (in, down +)",
-        "CG load factor": "CG load factor n_z = Σ F / W",
-        "heave": "CG heave z (in, down +)",
-        "attitude": "attitude (deg)",
-    }
     for name, a in ax.items():
-        a.set_title(name, fontsize=9)
-        a.set_ylabel(labels[name], fontsize=8)
-        a.grid(alpha=0.3)
-        if name == "load-stroke loop":
-            a.set_xlabel("stroke (in, compression +)", fontsize=8)
-        else:
-            a.set_xlabel("time from touchdown (s)", fontsize=8)
+        if name != "load-stroke loop":
             a.set_xlim(t[0], t_end)
         if a.get_legend_handles_labels()[0]:
             a.legend(fontsize=7, loc="best")
     _mark_contacts(traj, [a for n, a in ax.items() if n != "load-stroke loop"], ax["gear force"])
     shown = "" if t_end >= t[-1] else f" (shown to {t_end:.3g} s of {t[-1]:.3g} s)"
     fig.suptitle((title + "\n" if title else "") + f"time from touchdown{shown}", fontsize=10)
-    fig.subplots_adjust(**LANDING_LAYOUT)
     return fig
 
 

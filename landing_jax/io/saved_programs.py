@@ -65,10 +65,10 @@ def _machine() -> str:
 
 def program_key(inputs, settings) -> str:
     """The stored program's name for `simulate(*inputs, settings)` (see the module's list)."""
-    import diffrax
+    from importlib.metadata import version
+
     import equinox as eqx
     import jax
-    import jaxlib
 
     leaves = jax.tree.leaves(inputs)
     parts = [
@@ -77,8 +77,7 @@ def program_key(inputs, settings) -> str:
         repr([(tuple(x.shape), str(x.dtype)) if eqx.is_array(x) else repr(x) for x in leaves]),
         repr(settings),
         _source_digest(),
-        f"jax {jax.__version__} jaxlib {jaxlib.__version__} equinox {eqx.__version__} "
-        f"diffrax {diffrax.__version__}",
+        " ".join(f"{lib} {version(lib)}" for lib in ("jax", "jaxlib", "equinox", "diffrax")),
         f"x64 {jax.config.jax_enable_x64} XLA_FLAGS {os.environ.get('XLA_FLAGS', '')}",
         f"{jax.default_backend()} {jax.device_count()}",
         _machine(),
@@ -113,13 +112,13 @@ def _flat_landing(inputs, settings, name: str):
     import equinox as eqx
     import jax
 
-    from .._energy import strut_energy
-    from .._simulate import _trajectory
-
     dynamic, static = eqx.partition(inputs, eqx.is_array)
     treedef = jax.tree.structure(dynamic)
 
-    def run(*arrays):
+    def run(*arrays):  # the solver is imported when the program is traced, not to read it back
+        from .._energy import strut_energy
+        from .._simulate import _trajectory
+
         aircraft, touchdown, deck = eqx.combine(jax.tree.unflatten(treedef, arrays), static)
         traj = _trajectory(aircraft, touchdown, deck, settings)
         return traj, strut_energy(traj)
@@ -208,9 +207,10 @@ def landing_saved(aircraft, touchdown, deck, settings):
     when run), so `_compile_fresh` keeps these programs out of it."""
 
     from .. import _status
-    from .._simulate import Trajectory, _inputs
+    from .._results import Trajectory
+    from .._solve_inputs import solve_inputs
 
-    inputs = _inputs(aircraft, touchdown, deck)
+    inputs = solve_inputs(aircraft, touchdown, deck)
     key = program_key(inputs, settings)
     run, arrays = _flat_landing(inputs, settings, f"landing_{key[:16]}")
     folder = programs_dir()
