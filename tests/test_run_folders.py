@@ -4,6 +4,7 @@ interrupted or failed run is recognisable and refused as incomplete, Ctrl-C exit
 message, run names are folder-safe, solver failures name the config key. Almost nothing here
 solves: the solves are replaced by stand-ins that must not be reached or that raise."""
 
+import importlib
 import json
 import os
 import re
@@ -57,7 +58,7 @@ def no_solve(monkeypatch):
         ("landing_jax._batch", "batch_loads"),
         ("landing_jax._sensitivity", "batch_sensitivities"),
     ):
-        monkeypatch.setattr(sys.modules[module], name, solved)
+        monkeypatch.setattr(importlib.import_module(module), name, solved)
     monkeypatch.setattr(optimize.cli, "run_optimize", solved)
 
 

@@ -89,18 +89,18 @@ def _simulate_run(raw, source, out_dir, progress=True, resume=False):
     from landing_jax.io.saved_programs import landing_saved
 
     sim = simulation_from_config(raw, source)
-    traj, energy = while_importing_pyplot(
+    landed = while_importing_pyplot(
         landing_saved, sim.aircraft, sim.touchdown, sim.deck, sim.settings
     )
     metrics = write_landing(
         out_dir,
-        traj,
+        landed.trajectory,
         sim.settings,
         title=raw.get("name", Path(source).stem),
         stroke_ft=sim.stroke_ft,
         two_mass=sim.aircraft.gear.two_mass,
         sim=sim,
-        energy=energy,
+        landed=landed,
     )
     from landing_jax.io.console import landing_table
 

@@ -45,20 +45,20 @@ def _cmd_simulate(args) -> int:
     out = Path(args.out)
     with run_folder(out, "simulate", force=args.force):
         stage("solving the landing (the first run compiles)")
-        traj, energy = while_importing_pyplot(
+        landed = while_importing_pyplot(
             landing_saved, sim.aircraft, sim.touchdown, sim.deck, sim.settings
         )
         _io.write_json(out / "resolved.json", sim.resolved)
         stage("writing metrics.json, history.csv and landing.png")
         metrics = write_landing(
             out,
-            traj,
+            landed.trajectory,
             sim.settings,
             title=Path(args.config).stem,
             stroke_ft=sim.stroke_ft,
             two_mass=sim.aircraft.gear.two_mass,
             sim=sim,
-            energy=energy,
+            landed=landed,
         )
     print(landing_table(metrics))
     print(f"wrote {out}/metrics.json, history.csv, landing.png")

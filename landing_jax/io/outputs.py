@@ -185,27 +185,29 @@ def deck_velocity_at_spot_ft_s(deck) -> float:
 
 
 def write_landing(
-    out_dir, traj, settings, title: str = "", stroke_ft=None, two_mass=False, sim=None, energy=None
+    out_dir, traj, settings, title: str = "", stroke_ft=None, two_mass=False, sim=None, landed=None
 ) -> dict:
     """Write metrics.json (with its `units` block), history.csv and landing.png into
     `out_dir`; return the metrics.
     A two-mass gear's history adds each strut's force and tyre's deflection. With `sim` (the
     config's `Simulation`) the history and figure add the deck under each gear and the figure's
-    title states the case (sink, attitude, deck, deck speed at contact). `energy`:
-    `lj.strut_energy(traj)` when the caller has it (`saved_programs.landing_saved`)."""
+    title states the case (sink, attitude, deck, deck speed at contact). `landed`: the energies
+    and deck motion already computed with `traj` (`saved_programs.landing_saved`); a still
+    deck's are the zeros they are either way."""
     from . import figure_process
     from .plots import case_title, deck_label
 
     out = Path(out_dir)
+    energy = None if landed is None else landed.energy
     metrics = with_units(landing_metrics(traj, settings, stroke_ft, two_mass, energy))
     deck_ft = None
     if sim is not None:
-        deck_ft = deck_displacement_ft(sim.deck, sim.aircraft, traj.time_s)
-        case = case_title(
-            sim.touchdown,
-            deck_label(sim.resolved.get("deck")),
-            deck_velocity_at_spot_ft_s(sim.deck),
-        )
+        if landed is None or still_deck(sim.deck):
+            deck_ft = deck_displacement_ft(sim.deck, sim.aircraft, traj.time_s)
+            deck_v0 = deck_velocity_at_spot_ft_s(sim.deck)
+        else:
+            deck_ft, deck_v0 = np.asarray(landed.deck_ft), float(landed.deck_velocity_ft_s)
+        case = case_title(sim.touchdown, deck_label(sim.resolved.get("deck")), deck_v0)
         title = f"{title}: {case}" if title else case
     _io.write_json(out / "metrics.json", metrics)
     _io.write_csv(out / "history.csv", history_columns(traj, two_mass, deck_ft))

@@ -32,6 +32,7 @@ import pickle
 import platform
 from functools import lru_cache
 from pathlib import Path
+from typing import Any, NamedTuple
 
 FORMAT = 1
 """Bumped when what a stored file holds changes."""
@@ -106,11 +107,22 @@ def _dumps(obj) -> bytes:
     return buf.getvalue()
 
 
+class Landed(NamedTuple):
+    """What `landing-jax simulate` writes, computed in one program: the `Trajectory`, its
+    `StrutEnergy`, the deck's displacement under each gear on the output grid (n, G; ft, down
+    +) and its vertical velocity at the touchdown spot at t = 0 (ft/s, down +)."""
+
+    trajectory: Any
+    energy: Any
+    deck_ft: Any
+    deck_velocity_ft_s: Any
+
+
 def _flat_landing(inputs, settings, name: str):
-    """The landing's program, `(simulate, strut_energy)` of it in one, as a function `name` of
-    the inputs' array leaves."""
+    """The landing's program (`Landed`) as a function `name` of the inputs' array leaves."""
     import equinox as eqx
     import jax
+    import jax.numpy as jnp
 
     dynamic, static = eqx.partition(inputs, eqx.is_array)
     treedef = jax.tree.structure(dynamic)
@@ -121,7 +133,14 @@ def _flat_landing(inputs, settings, name: str):
 
         aircraft, touchdown, deck = eqx.combine(jax.tree.unflatten(treedef, arrays), static)
         traj = _trajectory(aircraft, touchdown, deck, settings)
-        return traj, strut_energy(traj)
+        at_gears = lambda t: deck.surface_ft(t, aircraft.gear_x_ft, aircraft.gear_y_ft)[0]
+        zero = jnp.zeros(1)
+        return Landed(
+            trajectory=traj,
+            energy=strut_energy(traj),
+            deck_ft=jax.vmap(at_gears)(traj.time_s),
+            deck_velocity_ft_s=deck.surface_ft(0.0, zero, zero)[1][0],
+        )
 
     run.__name__ = run.__qualname__ = name
     return run, jax.tree.leaves(dynamic)
@@ -195,11 +214,11 @@ def programs_dir() -> Path | None:
     return Path(cache_dir) / "programs" if cache_dir else None
 
 
-def landing_saved(aircraft, touchdown, deck, settings):
-    """`(simulate(aircraft, touchdown, deck, settings), strut_energy of it)`, raising on a
-    failed solve as `simulate` does, compiled as one program: read from `programs_dir()` when
-    stored there, else compiled (and stored when the compilation cache is on). Both ways run
-    the same program, so the cache changes no number.
+def landing_saved(aircraft, touchdown, deck, settings) -> Landed:
+    """`simulate(aircraft, touchdown, deck, settings)` and what is written of it (`Landed`),
+    raising on a failed solve as `simulate` does, compiled as one program: read from
+    `programs_dir()` when stored there, else compiled (and stored when the compilation cache is
+    on). Both ways run the same program, so the cache changes no number.
 
     The program is compiled afresh, never read from JAX's compilation cache: an executable
     XLA read back from that cache serializes without the code of some of its fusions (jaxlib
@@ -222,7 +241,7 @@ def landing_saved(aircraft, touchdown, deck, settings):
         except Exception:  # unreadable, stale or foreign: removed, then compiled as usual
             path.unlink(missing_ok=True)
             out = None
-    if not (isinstance(out, tuple) and isinstance(out[0], Trajectory)):
+    if not (isinstance(out, Landed) and isinstance(out.trajectory, Trajectory)):
         compiled = _compile_fresh(run, arrays)
         out = compiled(*arrays)
         if path is not None:
@@ -230,5 +249,5 @@ def landing_saved(aircraft, touchdown, deck, settings):
                 _store(path, compiled, arrays, out)
             except Exception:  # a read-only or full disk, an unpicklable field: not stored
                 pass
-    traj, energy = out
-    return _status.raise_if_failed(traj, traj.loads.status), energy
+    _status.raise_if_failed(out, out.trajectory.loads.status)
+    return out
