@@ -967,6 +967,8 @@ def _forward_stage(run: _Run, ref: dict) -> list:
     """[4/9] landing_jax forward passes: one case (smooth, exact), vmapped smooth and exact
     batches, chunked exact, and smooth sharded over one device per core; each batch's peaks
     checked against the one-by-one exact reference. Returns metrics["landing_jax"]."""
+    from landing_jax.io.devices import usable_cores
+
     from . import baselines as B
 
     bench, N = run.bench, run.n
@@ -996,7 +998,7 @@ def _forward_stage(run: _Run, ref: dict) -> list:
                 mode="smooth",
                 n=min(bench["sharded_cases"], N),
                 chunk=bench["chunk_size"],
-                devices=os.cpu_count() or 1,
+                devices=usable_cores(),  # as the command line counts them
             )
         )
     exact_ref = ref["exact_ref"]
