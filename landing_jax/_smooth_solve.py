@@ -31,7 +31,11 @@ sensitivities, optimisation) carry no row buffer. Reverse mode goes through
 `equinox.internal.while_loop(kind="checkpointed")` (as diffrax's RecursiveCheckpointAdjoint),
 keeping every step's state (`settings.checkpoints`: None) or as many as `checkpoints` says.
 `simulate` asks for a history: each accepted step's dense output
-(Tsit5's 4th-order interpolant) is then kept, and the regular grid evaluated from it.
+(Tsit5's 4th-order interpolant) is then kept, and the regular grid evaluated from it. Its rows
+are the loop's buffers (`while_loop(buffers=...)`, as diffrax keeps its saved steps), written
+in place: as a plain part of the loop state, a vmapped loop would select every case's whole
+history between old and new at every iteration (vmapped oleo trajectories were 26x their
+loads; now 1.3x).
 
 No host callback is in the program (no `eqx.error_if`, no `SaveAt(ts=...)`), so JAX's
 persistent compilation cache can store it.
@@ -196,7 +200,8 @@ class _State(NamedTuple):
     sample: _Sample  # at (t, y)
     pending: _Pending
     loads: _Loads
-    history: object  # (t0s, t1s, y0s, ks) of accepted steps, or None
+    history: object  # (t0s, t1s, y0s, ks) of accepted steps (loop buffers), or None
+    n_accepted: jax.Array  # rows of `history` written
 
 
 def _reduce(loads: _Loads, step: _Pending, end: _Sample, weight_lb, exponent: int) -> _Loads:
@@ -368,6 +373,7 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
             first=_First(jnp.zeros(n_gears, bool), (t0 >= 0) & (sample0.c > 0), *([zeros] * 6)),
         ),
         history=history,
+        n_accepted=jnp.asarray(0),
     )
 
     def body(s: _State) -> _State:
@@ -394,14 +400,14 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
             sample=s.sample,
         )
         history = s.history
-        if history is not None:
+        if history is not None:  # buffers (see the loop): written in place, row i once
             t0s, t1s, y0s, ks = history
-            i = jnp.where(keep, jnp.sum(jnp.isfinite(t1s)), t1s.shape[0])  # drop if rejected
+            i = jnp.minimum(s.n_accepted, t0s.shape[0] - 1)
             history = (
-                t0s.at[i].set(s.t, mode="drop"),
-                t1s.at[i].set(s.t_next, mode="drop"),
-                y0s.at[i].set(s.y, mode="drop"),
-                ks.at[i].set(k, mode="drop"),
+                t0s.at[i].set(s.t, pred=keep),
+                t1s.at[i].set(s.t_next, pred=keep),
+                y0s.at[i].set(s.y, pred=keep),
+                ks.at[i].set(k, pred=keep),
             )
         return _State(
             t=t_prev,
@@ -414,6 +420,7 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
             pending=pending,
             loads=loads,
             history=history,
+            n_accepted=jnp.where(keep, s.n_accepted + 1, s.n_accepted),
         )
 
     # Reverse mode keeps every step's state unless `settings.checkpoints` says fewer: a step
@@ -424,11 +431,15 @@ def smooth_solve(landing, t0, y0, settings, grid=None):
     # pass's own path: a plain while loop, nothing stored.
     checkpoints = settings.max_steps if settings.checkpoints is None else settings.checkpoints
     reverse = settings.derivatives == "reverse"
+    # The history rows are the loop's buffers: written in place. A plain carry would be
+    # selected whole, old against new, at every iteration of a vmapped loop (each case its
+    # `max_steps` rows of dense output), which made vmapped trajectories ~26x their loads.
     final = eqxi.while_loop(
         lambda s: s.t < duration,
         body,
         state,
         max_steps=settings.max_steps,
+        buffers=None if grid is None else (lambda s: s.history),
         kind="checkpointed" if reverse else "lax",
         checkpoints=checkpoints if reverse else None,
     )

@@ -28,7 +28,6 @@ import jax.flatten_util
 import jax.numpy as jnp
 import numpy as np
 import optax
-from jax.sharding import PartitionSpec
 from jaxtyping import Array
 
 from landing_jax import (
@@ -85,35 +84,6 @@ def batch_trajectories(aircraft, cases: CaseBatch, settings: SolverSettings, mes
     return jax.vmap(lambda td, dk: simulate(aircraft, td, dk, settings, throw=False))(
         cases.touchdown, cases.deck
     )
-
-
-def simulate_each(aircraft, cases: CaseBatch, settings: SolverSettings, mesh=None):
-    """`simulate` for every case, one case after another (`jax.lax.map`; with `mesh`, each
-    device maps its share of the cases, `jax.shard_map`, when they split evenly): pure, for
-    evaluating a design (not for differentiating: `batch_trajectories` is). A failed case
-    does not raise, its `loads.status` says so.
-
-    Why not vmapped: a trajectory's solve keeps every accepted step's dense output
-    (`settings.max_steps` rows) in its loop state, and a vmapped loop selects every case's
-    whole state, those rows included, between old and new at each iteration, so that finished
-    cases stay put. On 128 oleo cases of sea state 5 (0.6 s, 2,001 output points) the vmapped
-    trajectories took 24.1 s, their loads alone 0.91 s, and one case after another 2.8 s;
-    on 256 linear cases 4.4 s against 0.6 s. On one device each case's result is its own
-    `simulate`'s, bit for bit; split, within the solver's tolerance (each device's program is
-    compiled apart, `tests/test_devices.py`)."""
-
-    def each(touchdown, deck):
-        one = lambda case: simulate(aircraft, case[0], case[1], settings, throw=False)
-        return jax.lax.map(one, (touchdown, deck))
-
-    n_cases = jax.tree.leaves(cases)[0].shape[0]
-    if mesh is None or n_cases % mesh.size:  # shard_map splits whole shares only
-        return each(cases.touchdown, cases.deck)
-    spec = PartitionSpec(mesh.axis_names[0])
-    split = jax.shard_map(
-        each, mesh=mesh, in_specs=(spec, spec), out_specs=spec, check_vma=False
-    )  # check_vma: the solver's conds mix the replicated design and per-case values
-    return split(cases.touchdown, cases.deck)
 
 
 def evaluate_terms(problem: Problem, design: Design) -> dict:

@@ -37,7 +37,7 @@ from ._evaluate import efficiencies, linear_drop_optimum, summarize
 from ._history import multiplier_update_steps
 from ._objective import static_load_lb
 from ._outer import OuterSpec, run_outer
-from ._problem import Problem, simulate_each
+from ._problem import Problem, batch_trajectories
 
 OPTIMIZE_EPILOG = """\
 writes into DIR:
@@ -290,7 +290,7 @@ def _reference_lb(o: dict, aircraft, source: str) -> np.ndarray:
     return np.asarray([al[n] for n in names], float)
 
 
-_trajectories_jit = eqx.filter_jit(simulate_each)
+_trajectories_jit = eqx.filter_jit(batch_trajectories)
 
 
 def _per_gear(names, arr):

@@ -77,21 +77,6 @@ for what, g in (("grad", g2), ("jacfwd", j2)):
     err = np.max(np.abs(np.asarray(g) - np.asarray(g1))) / scale
     print(what, err)
     assert err < 5e-6, (what, err)
-# the evaluations' trajectories, one case after another on each device
-from optimize._problem import simulate_each
-short = settings.replace(n_output=31)
-t1 = eqx.filter_jit(simulate_each)(aircraft, cases, short, None)
-t2 = eqx.filter_jit(simulate_each)(aircraft, cases, short, mesh)
-assert len(t2.force_lb.sharding.device_set) == 2, t2.force_lb.sharding
-for f in ("peak_force_lb", "peak_stroke_ft"):
-    x, y = np.asarray(getattr(t1.loads, f)), np.asarray(getattr(t2.loads, f))
-    err = np.max(np.abs(x - y) / np.maximum(np.abs(x), 1e-300))
-    print("each", f, err)
-    assert err < 2e-8, (f, err)
-f1, f2 = np.asarray(t1.force_lb), np.asarray(t2.force_lb)
-err = np.max(np.abs(f1 - f2)) / np.max(f1)
-print("each force history", err)
-assert err < 2e-8, err
 """
 
 
@@ -101,9 +86,7 @@ def test_batches_split_over_two_cpu_devices_equal_one():
     (2026-12-21, rtol 1e-10): peaks 1.3e-9 (force), 1.5e-9 (smooth), 2.5e-9 (stroke) apart
     relative, first contacts 2.6e-12; the split gradient 5.7e-7 of its largest entry from one
     device's, in reverse and forward mode alike (as far apart as forward from reverse mode,
-    `test_sensitivity.py -k agree`). Tolerances ~10x. The evaluations' trajectories
-    (`simulate_each`, one case at a time on each device) are not bitwise either: the split
-    program is compiled apart (peaks 1.6e-9, force histories 1.4e-9 apart)."""
+    `test_sensitivity.py -k agree`). Tolerances ~10x."""
     env = dict(os.environ, JAX_PLATFORMS="cpu", **{devices.DEVICES_ENV: "2"})
     env.pop("XLA_FLAGS", None)
     root = Path(__file__).resolve().parent.parent

@@ -1,6 +1,5 @@
 """Design variables, objectives and constraints on their own (no ODE solves: fast)."""
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -428,23 +427,3 @@ def test_patience_is_opt_in():
     assert not _stalled(rows, opt.LoopSpec(optimizer="adam", patience=4, tol=1e-5))
     with pytest.raises(ValueError, match="patience"):
         opt.LoopSpec(patience=0)
-
-
-def test_simulate_each_is_each_cases_own_simulate(kolar):
-    """The evaluations' `simulate_each` (one case after another, `lax.map`) gives every case
-    what `lj.simulate` gives it alone, bit for bit, and a failed case its status, not a raise."""
-    from optimize._problem import simulate_each
-
-    settings = lj.SolverSettings(duration_s=0.3, n_output=61)
-    touchdowns = [lj.Touchdown(sink_rate_ft_s=v, pitch_rad=0.04) for v in (8.0, 12.0, 20.0)]
-    decks = [lj.Deck.sinusoidal(heave_amplitude_ft=a, heave_period_s=8.0) for a in (0.0, 1.0, 2.0)]
-    stack = lambda xs: jax.tree.map(lambda *v: jnp.stack([jnp.asarray(x, float) for x in v]), *xs)
-    cases = lj.CaseBatch(stack(touchdowns), stack(decks))
-    each = eqx.filter_jit(simulate_each)(kolar, cases, settings)
-    for i, (td, dk) in enumerate(zip(touchdowns, decks)):
-        alone = lj.simulate(kolar, td, dk, settings)
-        for a, b in zip(jax.tree.leaves(alone), jax.tree.leaves(each)):
-            assert np.asarray(b)[i].tobytes() == np.asarray(a).tobytes()
-    assert float(each.loads.peak_force_lb[2, 0]) > float(each.loads.peak_force_lb[0, 0]) > 1e4
-    short = eqx.filter_jit(simulate_each)(kolar, cases, settings.replace(max_steps=16))
-    assert np.asarray(short.loads.status).tolist() == [int(lj.Status.max_steps)] * 3

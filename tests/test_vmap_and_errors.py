@@ -77,6 +77,27 @@ def test_vmap_equals_loop(kolar):
     assert np.any(~np.isfinite(np.asarray(batched.first_contact_s)))
 
 
+def test_vmapped_histories_equal_each_cases_simulate(kolar):
+    """`jax.vmap(lj.simulate)`: each case's history on the output grid and its loads as its own
+    `simulate` gives them, to the batch tolerances above (the step history is a loop buffer,
+    written in place: `_smooth_solve`), the force history relative to the case's peak."""
+    ac = damped(kolar)
+    cases = _cases()[:8]
+    batch = lj.CaseBatch.stack(cases)
+    trajs = eqx.filter_jit(jax.vmap(lambda td, dk: lj.simulate(ac, td, dk, SMOOTH)))(
+        batch.touchdown, batch.deck
+    )
+    for i, (td, deck) in enumerate(cases):
+        one = lj.simulate(ac, td, deck, SMOOTH)
+        peak = np.max(np.asarray(one.force_lb))
+        err = np.max(np.abs(np.asarray(trajs.force_lb)[i] - np.asarray(one.force_lb))) / peak
+        assert err < 5e-5, (i, err)
+        np.testing.assert_allclose(np.asarray(trajs.q)[i], np.asarray(one.q), rtol=0, atol=1e-5)
+    for field, (rtol, _) in SMOOTH_BATCH_RTOL.items():
+        one_by_one = [lj.landing_loads(ac, td, deck, SMOOTH) for td, deck in cases]
+        assert _relative_errors(trajs.loads, one_by_one, field).max() < rtol, field
+
+
 def test_no_deck_the_still_deck_and_weak_types_share_one_compiled_solve(kolar):
     """No deck is the still deck (a one-component sinusoid of zero amplitude), and a weakly
     typed leaf (`eqx.tree_at(..., jnp.full(3, x))`) is made strong before the compiled solve:
