@@ -384,15 +384,14 @@ def _measure_forward(ac, cases, settings, bench, res):
     import landing_jax as lj
 
     chunk = res.get("chunk")
-    if res.get("devices", 1) > 1 and chunk is None:  # both cores, one jit: split by XLA
+    if res.get("devices", 1) > 1:  # both cores: the cases split over host devices
         assert jax.device_count() == res["devices"], jax.devices()
         mesh = lj.case_mesh()
-        split_jit = eqx.filter_jit(lambda a, c: lj.batch_loads(a, c, settings, mesh=mesh))
-        fn = lambda: split_jit(ac, cases)
-    elif res.get("devices", 1) > 1:  # both cores: each chunk sharded over host devices
-        assert jax.device_count() == res["devices"], jax.devices()
-        mesh = lj.case_mesh()
-        fn = lambda: lj.batch_loads(ac, cases, settings, chunk_size=chunk, mesh=mesh)
+        if chunk is None:  # one jit, split by XLA
+            split_jit = eqx.filter_jit(lambda a, c: lj.batch_loads(a, c, settings, mesh=mesh))
+            fn = lambda: split_jit(ac, cases)
+        else:  # each chunk through shard_map
+            fn = lambda: lj.batch_loads(ac, cases, settings, chunk_size=chunk, mesh=mesh)
     elif chunk is None:  # one vmap under one jit: the library's own batch, jitted
         batch_jit = eqx.filter_jit(lj.batch_loads)
         fn = lambda: batch_jit(ac, cases, settings)

@@ -85,13 +85,10 @@ def _simulate_check(raw, source):
 def _simulate_run(raw, source, out_dir, progress=True, resume=False):
     from landing_jax.io.config import simulation_from_config
     from landing_jax.io.outputs import write_landing
-    from landing_jax.io.plots import while_importing_pyplot
     from landing_jax.io.saved_programs import landing_saved
 
     sim = simulation_from_config(raw, source)
-    landed = while_importing_pyplot(
-        landing_saved, sim.aircraft, sim.touchdown, sim.deck, sim.settings
-    )
+    landed = landing_saved(sim.aircraft, sim.touchdown, sim.deck, sim.settings)
     metrics = write_landing(
         out_dir,
         landed.trajectory,

@@ -35,7 +35,6 @@ def _cmd_simulate(args) -> int:
     from .config import read_config, simulation_from_config
     from .console import Stages, landing_table
     from .outputs import write_landing
-    from .plots import while_importing_pyplot
     from .runs import run_folder
     from .saved_programs import landing_saved
 
@@ -45,9 +44,7 @@ def _cmd_simulate(args) -> int:
     out = Path(args.out)
     with run_folder(out, "simulate", force=args.force):
         stage("solving the landing (the first run compiles)")
-        landed = while_importing_pyplot(
-            landing_saved, sim.aircraft, sim.touchdown, sim.deck, sim.settings
-        )
+        landed = landing_saved(sim.aircraft, sim.touchdown, sim.deck, sim.settings)
         _io.write_json(out / "resolved.json", sim.resolved)
         stage("writing metrics.json, history.csv and landing.png")
         metrics = write_landing(
@@ -165,8 +162,8 @@ def main(argv=None) -> int:
 
 def _use_agg() -> None:
     """Matplotlib's Agg backend (the command line draws into files only), without importing
-    matplotlib now when it is not yet imported (0.2 s, which `simulate` spends later, side by
-    side with its solve: `plots.while_importing_pyplot`): `MPLBACKEND` is what it reads."""
+    matplotlib when it is not yet imported (0.2 s; `simulate` draws in its figure process,
+    `figure_process`, and never imports it): `MPLBACKEND` is what it reads."""
     import os
 
     if "matplotlib" in sys.modules:

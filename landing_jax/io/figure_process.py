@@ -71,24 +71,23 @@ def _serve(jobs_fd: int, results_fd: int) -> int:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     os.environ["MPLBACKEND"] = "Agg"
     with os.fdopen(jobs_fd, "rb") as jobs, os.fdopen(results_fd, "wb") as results:
+        axes, reply = None, None
         try:
             from . import files, plots
 
             axes = plots.landing_axes(ticks=TICKS)
         except BaseException:
-            axes, failed = None, traceback.format_exc()
+            reply = ("error", traceback.format_exc())  # sent once a landing arrives
         try:
             job = pickle.load(jobs)
         except EOFError:  # the parent is done without a figure, or gone
             return 0
-        try:
-            if axes is None:
-                raise RuntimeError(failed)
-            traj = _trajectory(job.pop("trajectory"))
-            png = files.figure_png(plots.landing_figure(traj, axes=axes, **job))
-            reply = ("png", png)
-        except BaseException:
-            reply = ("error", traceback.format_exc())
+        if axes is not None:
+            try:
+                traj = _trajectory(job.pop("trajectory"))
+                reply = ("png", files.figure_png(plots.landing_figure(traj, axes=axes, **job)))
+            except BaseException:
+                reply = ("error", traceback.format_exc())
         pickle.dump(reply, results)
     return 0
 
@@ -122,10 +121,7 @@ def _from_child(job: dict) -> bytes | None:
     except (OSError, EOFError, pickle.UnpicklingError):
         pass
     finally:
-        try:
-            os.waitpid(pid, 0)
-        except ChildProcessError:
-            pass
+        _reap(pid)
     if reply is not None and reply[0] == "png":
         return reply[1]
     why = reply[1].strip().splitlines()[-1] if reply else "it ended without a reply"
@@ -142,8 +138,8 @@ def landing_png(traj, title: str = "", deck_ft=None, efficiency=None) -> bytes:
     """landing.png's bytes: `plots.landing_figure(traj, title, deck_ft, efficiency)` rendered
     by the figure process when one was started, else here."""
     if _child is not None:
-        job = {"trajectory": _fields(traj), "title": title, "deck_ft": deck_ft}
-        png = _from_child({**job, "efficiency": efficiency})
+        job = dict(trajectory=_fields(traj), title=title, deck_ft=deck_ft, efficiency=efficiency)
+        png = _from_child(job)
         if png is not None:
             return png
     from . import files, plots
@@ -160,7 +156,11 @@ def stop() -> None:
     _child = None
     for fd in (jobs_w, results_r):
         os.close(fd)
+    _reap(pid)
+
+
+def _reap(pid: int) -> None:
     try:
         os.waitpid(pid, 0)
-    except ChildProcessError:
+    except ChildProcessError:  # already reaped
         pass

@@ -38,16 +38,28 @@ def still_deck(deck) -> bool:
     return all(not np.any(np.asarray(getattr(deck, n))) for n in names)
 
 
-def deck_displacement_ft(deck, aircraft, time_s) -> np.ndarray:
+def deck_under_gears_ft(deck, aircraft, time_s):
     """(n, G): the deck's displacement d_i(t) under each gear's position (x_i, y_i), ft, positive
-    DOWN (docs/conventions.md); zero for a still deck or None."""
+    DOWN (docs/conventions.md); traceable (`saved_programs` computes it with the solve)."""
     import jax
 
+    return jax.vmap(lambda t: deck.surface_ft(t, aircraft.gear_x_ft, aircraft.gear_y_ft)[0])(time_s)
+
+
+def deck_velocity_at_spot(deck):
+    """The deck's vertical velocity (ft/s, down +) at the touchdown spot at t = 0; traceable."""
+    import jax.numpy as jnp
+
+    zero = jnp.zeros(1)
+    return deck.surface_ft(0.0, zero, zero)[1][0]
+
+
+def deck_displacement_ft(deck, aircraft, time_s) -> np.ndarray:
+    """`deck_under_gears_ft` on the host; zero for a still deck or None."""
     t = np.asarray(time_s)
     if deck is None or still_deck(deck):
         return np.zeros((t.size, len(aircraft.gear_names)))
-    d = jax.vmap(lambda tt: deck.surface_ft(tt, aircraft.gear_x_ft, aircraft.gear_y_ft)[0])(t)
-    return np.asarray(d)
+    return np.asarray(deck_under_gears_ft(deck, aircraft, t))
 
 
 def energy_metrics(traj, energy=None) -> dict:
@@ -178,10 +190,10 @@ def history_columns(traj, two_mass=False, deck_ft=None) -> dict[str, np.ndarray]
 
 
 def deck_velocity_at_spot_ft_s(deck) -> float:
-    """The deck's vertical velocity (ft/s, down +) at the touchdown spot at t = 0."""
+    """`deck_velocity_at_spot` on the host; 0 for a still deck or None."""
     if deck is None or still_deck(deck):
         return 0.0
-    return float(deck.surface_ft(0.0, np.zeros(1), np.zeros(1))[1][0])
+    return float(deck_velocity_at_spot(deck))
 
 
 def write_landing(

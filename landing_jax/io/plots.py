@@ -32,37 +32,6 @@ def pyplot():
     return plt
 
 
-def while_importing_pyplot(solve, *args):
-    """`solve(*args)`, run in a thread while this thread imports `matplotlib.pyplot` for the
-    figure that follows. Reading a stored program back and running it (`saved_programs`) is
-    XLA's C++ with Python's lock released, the import is Python: done side by side they take
-    ~0.3 s less of a `landing-jax simulate`. `solve`'s exception is raised here; the thread is
-    a daemon, so an interrupt ends the process without waiting for it. With a figure process
-    (`figure_process.start`) the figure is drawn there: `solve` runs here, nothing imported."""
-    import threading
-
-    from . import figure_process
-
-    if figure_process.running():
-        return solve(*args)
-
-    out = {}
-
-    def run():
-        try:
-            out["value"] = solve(*args)
-        except BaseException as e:  # noqa: BLE001 (re-raised in the caller's thread)
-            out["error"] = e
-
-    thread = threading.Thread(target=run, name="landing-jax solve", daemon=True)
-    thread.start()
-    pyplot()
-    thread.join()
-    if "error" in out:
-        raise out["error"]
-    return out["value"]
-
-
 def deck_label(deck: dict | None, parameters: dict | None = None) -> str:
     """The deck model in words, from a resolved `[deck]` table (and, for one case of a batch, its
     drawn `parameters`: H_s, modal period, touchdown time)."""
@@ -177,7 +146,7 @@ def landing_axes(ticks: int = 0):
             a.set_xlabel("stroke (in, compression +)", fontsize=8)
         else:
             a.set_xlabel("time from touchdown (s)", fontsize=8)
-        for axis in (a.xaxis, a.yaxis):
+        for axis in (a.xaxis, a.yaxis) if ticks else ():
             axis.get_major_ticks(ticks)
     fig.subplots_adjust(**LANDING_LAYOUT)
     return fig, ax

@@ -122,7 +122,6 @@ def _flat_landing(inputs, settings, name: str):
     """The landing's program (`Landed`) as a function `name` of the inputs' array leaves."""
     import equinox as eqx
     import jax
-    import jax.numpy as jnp
 
     dynamic, static = eqx.partition(inputs, eqx.is_array)
     treedef = jax.tree.structure(dynamic)
@@ -130,16 +129,15 @@ def _flat_landing(inputs, settings, name: str):
     def run(*arrays):  # the solver is imported when the program is traced, not to read it back
         from .._energy import strut_energy
         from .._simulate import _trajectory
+        from .outputs import deck_under_gears_ft, deck_velocity_at_spot
 
         aircraft, touchdown, deck = eqx.combine(jax.tree.unflatten(treedef, arrays), static)
         traj = _trajectory(aircraft, touchdown, deck, settings)
-        at_gears = lambda t: deck.surface_ft(t, aircraft.gear_x_ft, aircraft.gear_y_ft)[0]
-        zero = jnp.zeros(1)
         return Landed(
             trajectory=traj,
             energy=strut_energy(traj),
-            deck_ft=jax.vmap(at_gears)(traj.time_s),
-            deck_velocity_ft_s=deck.surface_ft(0.0, zero, zero)[1][0],
+            deck_ft=deck_under_gears_ft(deck, aircraft, traj.time_s),
+            deck_velocity_ft_s=deck_velocity_at_spot(deck),
         )
 
     run.__name__ = run.__qualname__ = name
